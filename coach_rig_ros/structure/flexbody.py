@@ -1,0 +1,66 @@
+"""The contract between the structure (Craig-Bampton) and the vehicle assembly.
+
+A :class:`FlexBody` is the orthonormalised Craig-Bampton body in a small-motion formulation about
+the undeformed geometry (vehicle axes: x rearwards, y rightwards, z upwards; origin on the ground
+below the front-axle centre). Physical nodal dof ``u ≈ Ψ q`` with ``Ψᵀ M Ψ = I`` and
+``Ψᵀ K Ψ = diag(ω²)``; the first ``n_rigid`` columns are the rigid-body modes (ω = 0). Rigid-body
+rotations are small (linearised), which is acceptable for durability load cases about static
+equilibrium. Equation of motion of the generalised coordinates::
+
+    q̈ + diag(2 ζ ω) q̇ + diag(ω²) q = Σ_p Φ_pᵀ f_p + Gᵀ a_body
+
+where ``Φ_p = point_modes[p]`` (6 x n_q: 3 translations [m] and 3 rotations [rad] of point p per
+unit q), ``f_p`` the 6-vector of force [N] and moment [N m] applied at point p, and
+``G = gravity_modes`` (3 x n_q) the generalised force per unit body-force acceleration field
+[m/s²] in x, y, z (gravity: ``a_body = (0, 0, -9.81)``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FlexBody:
+    """Reduced flexible body (see module docstring for the equations).
+
+    Attributes:
+        frequencies_hz: (n_q,) natural frequencies of the orthonormalised modes [Hz], ascending,
+            rigid-body modes first (≈0).
+        n_rigid: number of rigid-body modes (6 for a free-free body).
+        point_names: names of the points (interface attachment points and sensor points).
+        point_xyz: (n_points, 3) undeformed positions [m].
+        point_modes: (n_points, 6, n_q) translations [m] and rotations [rad] per unit q.
+        gauge_names: strain gauge names.
+        gauge_strain_modes: (n_gauges, n_q) strain [m/m] at the gauge fibre per unit q.
+        gravity_modes: (3, n_q) generalised force per unit acceleration field in x, y, z.
+        mass: total mass [kg]; cog: (3,) centre of gravity [m]; inertia: (3, 3) about cog [kg m²].
+        n_fe_dof: dof count of the FE model it was reduced from.
+        config_hash: hash of the inputs (cache key).
+    """
+
+    frequencies_hz: np.ndarray
+    n_rigid: int
+    point_names: tuple[str, ...]
+    point_xyz: np.ndarray
+    point_modes: np.ndarray
+    gauge_names: tuple[str, ...]
+    gauge_strain_modes: np.ndarray
+    gravity_modes: np.ndarray
+    mass: float
+    cog: np.ndarray
+    inertia: np.ndarray
+    n_fe_dof: int = 0
+    config_hash: str = ""
+
+    @property
+    def n_modes(self) -> int:
+        return int(self.frequencies_hz.shape[0])
+
+    def point_index(self, name: str) -> int:
+        try:
+            return self.point_names.index(name)
+        except ValueError:
+            raise KeyError(f"flex body has no point {name!r}") from None
