@@ -1,0 +1,213 @@
+"""Road: ISO 8608 PSD per class, left/right coherence, obstacles, grid lookup, config."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from coach_rig_ros.config import ConfigError
+from coach_rig_ros.vehicle import road
+
+DS = 0.05
+
+
+def _plain(iso_class: str, seed: int, length: float = 2000.0, dy: float = 0.5,
+           coherence: road.Coherence | None = None) -> road.Track:
+    cfg = road.TrackConfig(name="t", sections=(road.Section(length=length, iso_class=iso_class),),
+                           ds=DS, dy=dy, width=2.0, seed=seed,
+                           coherence=coherence or road.Coherence())
+    return road.build_track(cfg)
+
+
+def _third_octave_fit(f: np.ndarray, p: np.ndarray) -> tuple[float, float]:
+    """(slope, Gd(n0) with the slope fixed at -2) from 1/3-octave band means over the ISO band."""
+    lo, hi = road.ISO_BAND
+    edges = lo * 2.0 ** (np.arange(0, 40) / 3.0)
+    edges = edges[edges <= hi * 1.0001]
+    nc, pc = [], []
+    for a, b in itertools.pairwise(edges):
+        m = (f >= a) & (f < b)
+        if m.any():
+            nc.append(np.sqrt(a * b))
+            pc.append(p[m].mean())
+    x = np.log10(np.array(nc) / road.N0)
+    ly = np.log10(np.array(pc))
+    slope = np.polyfit(x, ly, 1)[0]
+    gd = 10.0 ** np.mean(ly + 2.0 * x)
+    return float(slope), float(gd)
+
+
+def test_class_values_are_iso_geometric_means() -> None:
+    assert road.ISO8608_GD_N0["A"] == pytest.approx(16e-6)
+    assert road.ISO8608_GD_N0["C"] == pytest.approx(256e-6)
+    assert road.ISO8608_GD_N0["H"] == pytest.approx(262144e-6)
+    assert road.iso8608_psd(0.2, 1.0) == pytest.approx(0.25)
+
+
+@pytest.mark.parametrize("iso_class", ["A", "C", "D", "F", "H"])
+def test_profile_psd_matches_iso8608_class(iso_class: str) -> None:
+    total = None
+    seeds = (11, 12, 13, 14)
+    for seed in seeds:
+        z = _plain(iso_class, seed + ord(iso_class)).grid.z
+        f, p = signal.welch(z, fs=1.0 / DS, nperseg=2**13, axis=0)
+        total = p.mean(axis=1) if total is None else total + p.mean(axis=1)
+    slope, gd = _third_octave_fit(f, total / len(seeds))
+    assert slope == pytest.approx(-2.0, abs=0.1)
+    assert gd == pytest.approx(road.ISO8608_GD_N0[iso_class], rel=0.10)
+
+
+def _coherency(model: road.Coherence) -> tuple[np.ndarray, np.ndarray]:
+    pxy = pxx = pyy = 0.0
+    for seed in range(3):
+        z = _plain("C", 100 + seed, coherence=model).grid.z  # lanes y = -1, -0.5, ..., 1
+        a, b = z[:, 0], z[:, -1]
+        f, cxy = signal.csd(a, b, fs=1.0 / DS, nperseg=2**11)
+        pxy = pxy + cxy
+        pxx = pxx + signal.welch(a, fs=1.0 / DS, nperseg=2**11)[1]
+        pyy = pyy + signal.welch(b, fs=1.0 / DS, nperseg=2**11)[1]
+    return f, np.real(pxy) / np.sqrt(pxx * pyy)
+
+
+@pytest.mark.parametrize("model", [road.Coherence("isotropic"),
+                                   road.Coherence("exponential", alpha=4.0),
+                                   road.Coherence("independent"), road.Coherence("full")])
+def test_left_right_coherence_as_configured(model: road.Coherence) -> None:
+    f, coh = _coherency(model)
+    for fc in (0.03, 0.06, 0.12, 0.25, 0.5, 1.0, 2.0):
+        m = (f > fc / 1.3) & (f < fc * 1.3)
+        expected = model.gamma(f[m], 2.0).mean()
+        assert coh[m].mean() == pytest.approx(expected, abs=0.1), fc
+
+
+def test_isotropic_coherence_closed_form() -> None:
+    coh = road.Coherence("isotropic")
+    x = 2 * np.pi * 0.1 * 2.0
+    from scipy.special import k1
+    assert coh.gamma(0.1, 2.0) == pytest.approx(x * k1(x))
+    assert coh.gamma(0.0, 2.0) == pytest.approx(1.0)
+    assert coh.gamma(0.3, 0.0) == pytest.approx(1.0)
+    assert 0 < coh.gamma(0.5, 2.05) < 0.05
+
+
+def test_generation_is_seeded() -> None:
+    a = _plain("C", 5, length=200.0).grid.z
+    b = _plain("C", 5, length=200.0).grid.z
+    c = _plain("C", 6, length=200.0).grid.z
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, c)
+
+
+def _flat_with(*obstacles: road.Obstacle, length: float = 20.0) -> road.Track:
+    cfg = road.TrackConfig(name="ob", sections=(road.Section(length=length,
+                                                              obstacles=tuple(obstacles)),),
+                           ds=0.005, dy=0.05, width=3.0, seed=1)
+    return road.build_track(cfg)
+
+
+def test_bump_and_cleat_shapes() -> None:
+    g = _flat_with(road.Bump(at=5.0, length=0.4, height=0.03),
+                   road.Bump(at=10.0, length=0.2, height=0.02, shape="trapezoid", ramp=0.05,
+                             y_min=0.0)).grid
+    assert g.height(5.2, 0.0) == pytest.approx(0.03)
+    assert g.height(5.1, 0.0) == pytest.approx(0.015)
+    assert g.height(4.9, 0.0) == 0.0
+    assert g.height(10.1, 1.0) == pytest.approx(0.02)
+    assert g.height(10.025, 1.0) == pytest.approx(0.01)
+    assert g.height(10.1, -1.0) == 0.0  # one-sided
+
+
+def test_pothole_and_washboard() -> None:
+    g = _flat_with(road.Pothole(at=3.0, y=-1.0, length=0.6, width=0.5, depth=0.05),
+                   road.Pothole(at=6.0, y=1.0, length=0.6, width=0.5, depth=0.05, shape="flat"),
+                   road.Washboard(at=10.0, length=5.0, wavelength=1.0, amplitude=0.004)).grid
+    assert g.height(3.3, -1.0) == pytest.approx(-0.05)
+    assert g.height(3.3, 1.0) == 0.0
+    assert g.height(6.05, 1.1) == pytest.approx(-0.05)
+    s = np.arange(10.0, 15.0, 0.005)
+    w = g.height(s, 0.0)
+    assert w.max() == pytest.approx(0.004, rel=1e-3)
+    assert abs(w.mean()) < 1e-4
+
+
+def test_pave_blocks() -> None:
+    ob = road.Pave(block_length=0.2, block_width=0.15, height_std=0.01, joint_width=0.02,
+                   joint_depth=0.01)
+    g = _flat_with(ob, length=40.0).grid
+    z = g.z
+    # block tops: sample block centres
+    s_c = np.arange(0.1, 39.9, 0.2)
+    tops = g.height(s_c[::2], 0.075 - g.y0 % 0.15)
+    assert np.std(tops) == pytest.approx(0.01, rel=0.25)
+    assert np.abs(z).max() <= 2.5 * 0.01 + 0.01 + 1e-12
+    # heights constant inside a block, different between blocks
+    i = round(0.1 / g.ds)
+    assert z[i, 5] == z[i + 2, 5]
+
+
+def test_sections_blend_roughness() -> None:
+    cfg = road.TrackConfig(name="two", sections=(road.Section(length=300.0, iso_class="A"),
+                                                 road.Section(length=300.0, iso_class="E")),
+                           ds=0.05, dy=0.5, width=1.0, seed=2, band=(0.05, 5.0))
+    tr = road.build_track(cfg)
+    z = tr.grid.z[:, 1]
+    s = tr.grid.s
+    ratio = z[(s > 320) & (s < 600)].std() / z[(s > 0) & (s < 280)].std()
+    assert ratio == pytest.approx(np.sqrt(256.0), rel=0.35)
+    d = np.abs(np.diff(z))
+    near = (s[1:] > 297.0) & (s[1:] < 303.0)
+    assert d[near].max() <= d[s[1:] > 303.0].max()  # no step at the boundary
+    assert tr.section_at(310.0) == ""
+    assert tr.section_start[1] == 300.0
+
+
+def test_bilinear_lookup_is_exact_for_bilinear_surfaces() -> None:
+    s = np.arange(0.0, 5.0, 0.1)
+    y = np.arange(-1.0, 1.01, 0.25)
+    z = 0.01 * s[:, None] + 0.02 * y[None, :] + 0.003 * s[:, None] * y[None, :]
+    g = road.RoadGrid(z=z, s0=0.0, ds=0.1, y0=-1.0, dy=0.25, curvature=np.zeros(s.size))
+    rng = np.random.default_rng(0)
+    sq = rng.uniform(0.0, 4.9, 200)
+    yq = rng.uniform(-1.0, 1.0, 200)
+    np.testing.assert_allclose(g.height(sq, yq), 0.01 * sq + 0.02 * yq + 0.003 * sq * yq,
+                               atol=1e-14)
+    # clamped beyond the edges
+    assert g.height(-3.0, -5.0) == pytest.approx(z[0, 0])
+    np.testing.assert_allclose(g.profile(0.1), 0.01 * s + 0.02 * 0.1 + 0.003 * s * 0.1)
+
+
+def test_default_track_loads_and_is_sane() -> None:
+    tf = road.load_tracks()
+    assert tf.default == "proving_ground"
+    cfg = tf.get()
+    assert 30.0 <= cfg.speed_kmh <= 50.0
+    tr = road.build_track(cfg)
+    assert tr.grid.length == pytest.approx(cfg.length)
+    assert {"pave", "cleats", "rough_d"} <= {sec.name for sec in cfg.sections}
+    assert np.abs(tr.grid.z).max() < 0.15
+    with pytest.raises(road.RoadError, match="no track 'nope'"):
+        tf.get("nope")
+
+
+def test_config_errors_name_the_key() -> None:
+    base = {"name": "x", "sections": [{"length": 10.0, "iso_class": "C"}]}
+    road.TrackConfig.from_dict(base, "f.yaml")
+    with pytest.raises(ConfigError, match=r"f.yaml: unknown key t.sections\[0\].lenght"):
+        road.TrackConfig.from_dict({"name": "x", "sections": [{"lenght": 1.0}]}, "f.yaml", "t")
+    with pytest.raises(ConfigError, match=r"sections\[0\].iso_class"):
+        road.TrackConfig.from_dict({"name": "x", "sections": [{"length": 1.0, "iso_class": "Z"}]},
+                                   "f.yaml")
+    bad_ob = {"name": "x", "sections": [{"length": 5.0, "obstacles": [{"type": "ramp"}]}]}
+    with pytest.raises(ConfigError, match=r"obstacles\[0\].type"):
+        road.TrackConfig.from_dict(bad_ob, "f.yaml")
+    bad_h = {"name": "x", "sections": [{"length": 5.0, "obstacles": [
+        {"type": "bump", "height": 0.01, "hieght": 2}]}]}
+    with pytest.raises(ConfigError, match=r"obstacles\[0\].hieght"):
+        road.TrackConfig.from_dict(bad_h, "f.yaml")
+    with pytest.raises(ConfigError, match="ds"):
+        road.TrackConfig.from_dict({**base, "ds": -1.0}, "f.yaml")
+    with pytest.raises(ConfigError, match="unknown key wrong"):
+        road.tracks_from_dict({"tracks": {"a": base}, "wrong": 1}, "f.yaml")
