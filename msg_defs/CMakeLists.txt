@@ -22,6 +22,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ChannelBlock.msg"
   "msg/IterationStatus.msg"
   "msg/CorrelationReport.msg"
+  "msg/BlockAck.msg"
   "srv/Command.srv"
   "action/RunIteration.action"
   DEPENDENCIES builtin_interfaces std_msgs action_msgs)

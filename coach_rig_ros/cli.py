@@ -1,0 +1,192 @@
+"""``coach-rig``: the command-line interface (offline core and graph control).
+
+Verbs import their modules lazily, so ``coach-rig --help`` and the offline verbs need no ROS
+runtime. Errors of this project (:class:`~coach_rig_ros.errors.CoachRigError`) are printed as
+one line naming the file/key/channel, with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from coach_rig_ros.errors import CoachRigError
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+# ------------------------------------------------------------------------------ verbs
+def _cmd_channels(a: argparse.Namespace) -> int:
+    from coach_rig_ros.channels import load_catalog
+
+    cat = load_catalog(a.catalog)
+    names = cat.resolve(a.select)
+    print(f"{'name':10s} {'quantity':12s} {'unit':5s} dir  rec  location [m]          description")
+    for n in names:
+        c = cat[n]
+        loc = ", ".join(f"{v:5.2f}" for v in c.location)
+        print(f"{c.name:10s} {c.quantity:12s} {c.unit:5s} {c.direction:3s}  "
+              f"{'yes' if c.recorded else 'no ':3s}  [{loc}]  {c.description}")
+    print(f"{len(names)} channels ({cat.source})")
+    return 0
+
+
+def _cmd_bag_info(a: argparse.Namespace) -> int:
+    from coach_rig_ros.bags import bag_info, read_topics
+
+    info = bag_info(a.bag)
+    print(f"bag:       {info.path}")
+    print(f"duration:  {info.duration_s:.3f} s   messages: {info.message_count}")
+    for k, v in info.custom_data.items():
+        print(f"custom:    {k} = {v}")
+    data = read_topics(a.bag, allow_nonfinite=True)
+    for t in info.topics:
+        print(f"topic:     {t.name}  [{t.msgtype}]  {t.message_count} msgs  {t.rihs01}")
+        th = data.get(t.name)
+        if th is not None:
+            print(f"           {len(th.names)} channels, {th.n_samples} samples at "
+                  f"{th.sample_rate:g} Hz ({th.duration:.2f} s)")
+    return 0
+
+
+def _cmd_bag_noise(a: argparse.Namespace) -> int:
+    from coach_rig_ros.bags import MEASURED_TOPIC, write_bag
+    from coach_rig_ros.channels import load_catalog
+    from coach_rig_ros.sample_data import random_channels
+
+    cat = load_catalog()
+    names = cat.resolve(a.channels)
+    th = random_channels(a.duration, a.rate, names, seed=a.seed)
+    write_bag(a.out, {a.topic or MEASURED_TOPIC: th}, block_size=a.block_size,
+              overwrite=a.overwrite)
+    print(f"wrote {a.out}: {len(names)} channels x {th.n_samples} samples at {a.rate:g} Hz")
+    return 0
+
+
+def _node_specs(items: Sequence[str], namespace: str) -> list:
+    from coach_rig_ros.graph import NodeSpec
+
+    specs = []
+    for item in items:
+        words = shlex.split(item)
+        if not words:
+            raise CoachRigError("empty --node")
+        specs.append(NodeSpec(words[0], tuple(words[1:]), namespace=namespace))
+    return specs
+
+
+def _cmd_up(a: argparse.Namespace) -> int:
+    from coach_rig_ros.graph import Graph
+
+    specs = _node_specs(a.node, a.namespace)
+    with Graph(specs, mode="threads" if a.threads else "processes", domain_id=a.domain) as g:
+        print(f"graph up: {', '.join(s.label for s in specs)} "
+              f"(Ctrl-C to stop)", flush=True)
+        try:
+            codes = g.wait()
+        except KeyboardInterrupt:
+            print("stopping", flush=True)
+            return 0
+    bad = {k: v for k, v in codes.items() if v}
+    return 1 if bad else 0
+
+
+def _cmd_topics(a: argparse.Namespace) -> int:
+    from coach_rig_ros.nodes import inspect
+
+    inspect.topics(sys.stdout, a.duration)
+    return 0
+
+
+def _cmd_echo(a: argparse.Namespace) -> int:
+    from coach_rig_ros.nodes import inspect
+
+    chans = [c for c in (a.channels or "").split(",") if c] or None
+    return inspect.echo(a.topic, sys.stdout, chans, a.count, a.timeout)
+
+
+def _cmd_hz(a: argparse.Namespace) -> int:
+    from coach_rig_ros.nodes import inspect
+
+    inspect.hz(a.topic, sys.stdout, a.duration)
+    return 0
+
+
+def _cmd_demo(a: argparse.Namespace) -> int:
+    from coach_rig_ros.demo import run_demo
+
+    return run_demo(Path(a.out), duration=a.duration, domain_id=a.domain)
+
+
+# ------------------------------------------------------------------------------ parser
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="coach-rig", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="verb", required=True, metavar="VERB")
+
+    s = sub.add_parser("channels", help="list the channel catalog")
+    s.add_argument("--select", default="all",
+                   help="all | recorded | accelerations | strokes | forces | strains | A,B,...")
+    s.add_argument("--catalog", default=None, help="catalog YAML (default: bundled)")
+    s.set_defaults(func=_cmd_channels)
+
+    bag = sub.add_parser("bag", help="bag utilities").add_subparsers(dest="bag_verb",
+                                                                     required=True)
+    s = bag.add_parser("info", help="topics, channels, duration, type hashes of a bag")
+    s.add_argument("bag")
+    s.set_defaults(func=_cmd_bag_info)
+    s = bag.add_parser("noise", help="write a bag of seeded band-limited noise (test input)")
+    s.add_argument("--out", required=True)
+    s.add_argument("--duration", type=float, default=60.0, help="[s]")
+    s.add_argument("--rate", type=float, default=512.0, help="[Hz]")
+    s.add_argument("--channels", default="all")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--topic", default="")
+    s.add_argument("--block-size", type=int, default=128)
+    s.add_argument("--overwrite", action="store_true")
+    s.set_defaults(func=_cmd_bag_noise)
+
+    s = sub.add_parser("up", help="start a set of nodes without ros2 launch")
+    s.add_argument("--node", action="append", required=True,
+                   help='node and its options, e.g. --node "replay --bag B --lockstep true"')
+    s.add_argument("--threads", action="store_true",
+                   help="one process, a thread + executor per node (default: processes)")
+    s.add_argument("--namespace", default="", help="namespace for every node")
+    s.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID")
+    s.set_defaults(func=_cmd_up)
+
+    s = sub.add_parser("topics", help="topics, types, publishers, rates")
+    s.add_argument("--duration", type=float, default=2.0, help="rate measuring window [s]")
+    s.set_defaults(func=_cmd_topics)
+    s = sub.add_parser("echo", help="decoded channel values of a ChannelBlock topic")
+    s.add_argument("topic")
+    s.add_argument("--channels", default="", help="comma list (default: all)")
+    s.add_argument("--count", type=int, default=1)
+    s.add_argument("--timeout", type=float, default=10.0)
+    s.set_defaults(func=_cmd_echo)
+    s = sub.add_parser("hz", help="message and sample rate of a ChannelBlock topic")
+    s.add_argument("topic")
+    s.add_argument("--duration", type=float, default=5.0)
+    s.set_defaults(func=_cmd_hz)
+
+    s = sub.add_parser("demo", help="run the main job end to end on the bundled default")
+    s.add_argument("--out", default="out/demo")
+    s.add_argument("--duration", type=float, default=60.0, help="[s]")
+    s.add_argument("--domain", type=int, default=None)
+    s.set_defaults(func=_cmd_demo)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except CoachRigError as exc:
+        print(f"coach-rig: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,257 @@
+"""Launch-free startup of a set of nodes (``coach-rig up`` and the Python API).
+
+Two modes:
+
+* ``processes`` (default): every node is its own OS process (``python -m
+  coach_rig_ros.nodes.<node>``), talking over real DDS. Output of each node is prefixed with its
+  name; a node that exits with an error has its last output lines shown in the raised
+  :class:`GraphError`.
+* ``threads``: all nodes in this process, each in its own thread with its own executor (one
+  rclpy context), for quick interactive use.
+
+``Graph.start()`` returns once every node is discoverable (its name appears in the ROS graph),
+``Graph.wait()`` waits for nodes that finish by themselves, ``Graph.stop()`` (also on context
+exit, Ctrl-C and SIGTERM) sends SIGINT, then SIGTERM, then SIGKILL after timeouts, so no orphan
+process is left.
+"""
+
+from __future__ import annotations
+
+import collections
+import importlib
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from coach_rig_ros import ros_env
+from coach_rig_ros.errors import CoachRigError
+
+NODE_MODULES = {
+    "replay": "coach_rig_ros.nodes.replay",
+    "recorder": "coach_rig_ros.nodes.recorder",
+}
+SOURCE_ROOT = Path(__file__).resolve().parent.parent
+
+
+class GraphError(CoachRigError):
+    """A node failed to start, died or did not become discoverable."""
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node to start: kind (``replay``, ...), CLI options, namespace, expected ROS name."""
+
+    kind: str
+    args: tuple[str, ...] = ()
+    namespace: str = ""
+    name: str = ""
+
+    @property
+    def ros_name(self) -> str:
+        return self.name or self.kind
+
+    @property
+    def label(self) -> str:
+        return f"{self.namespace.rstrip('/')}/{self.ros_name}" if self.namespace else \
+            self.ros_name
+
+
+@dataclass
+class _Proc:
+    spec: NodeSpec
+    popen: subprocess.Popen[str]
+    tail: collections.deque[str] = field(default_factory=lambda: collections.deque(maxlen=40))
+    reader: threading.Thread | None = None
+
+
+class Graph:
+    """A running set of nodes; use as a context manager."""
+
+    def __init__(self, specs: list[NodeSpec], mode: str = "processes",
+                 domain_id: int | None = None, echo: bool = True,
+                 startup_timeout: float = 30.0, stop_timeout: float = 5.0) -> None:
+        for s in specs:
+            if s.kind not in NODE_MODULES:
+                raise GraphError(f"unknown node kind {s.kind!r}; known: "
+                                 f"{', '.join(sorted(NODE_MODULES))}")
+        if mode not in ("processes", "threads"):
+            raise GraphError(f"mode must be 'processes' or 'threads', got {mode!r}")
+        self.specs = specs
+        self.mode = mode
+        self.echo = echo
+        self.startup_timeout = startup_timeout
+        self.stop_timeout = stop_timeout
+        self.env = dict(os.environ)
+        ros_env.apply_defaults(self.env, domain_id)
+        ros_env.apply_defaults(os.environ, domain_id)
+        self._procs: list[_Proc] = []
+        self._threads: list[tuple[NodeSpec, Any, threading.Thread]] = []
+        self._errors: dict[str, str] = {}
+
+    # ------------------------------------------------------------------ lifecycle
+    def __enter__(self) -> Graph:
+        self.start()
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.stop()
+
+    def start(self) -> Graph:
+        if self.mode == "processes":
+            for s in self.specs:
+                self._spawn(s)
+        else:
+            self._start_threads()
+        self.wait_discoverable()
+        return self
+
+    def _spawn(self, spec: NodeSpec) -> None:
+        cmd = [sys.executable, "-m", NODE_MODULES[spec.kind], *spec.args]
+        ros = []
+        if spec.namespace:
+            ros += ["-r", f"__ns:={spec.namespace}"]
+        if spec.name:
+            ros += ["-r", f"__node:={spec.name}"]
+        if ros:
+            cmd += ["--ros-args", *ros]
+        env = dict(self.env)
+        env["PYTHONPATH"] = os.pathsep.join(
+            [str(SOURCE_ROOT), *filter(None, [env.get("PYTHONPATH")])])
+        env["PYTHONUNBUFFERED"] = "1"
+        # the ROS wheels' bootstrapper re-execs python once per venv; let the child redo it
+        env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
+        popen = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                 start_new_session=True)
+        proc = _Proc(spec, popen)
+        proc.reader = threading.Thread(target=self._pump, args=(proc,), daemon=True)
+        proc.reader.start()
+        self._procs.append(proc)
+
+    def _pump(self, proc: _Proc) -> None:
+        assert proc.popen.stdout is not None
+        for line in proc.popen.stdout:
+            proc.tail.append(line.rstrip())
+            if self.echo:
+                print(f"[{proc.spec.label}] {line.rstrip()}", flush=True)
+
+    def _start_threads(self) -> None:
+        import rclpy
+
+        from coach_rig_ros.nodes.common import parse_cli
+
+        if not rclpy.ok():
+            rclpy.init()
+        for spec in self.specs:
+            mod = importlib.import_module(NODE_MODULES[spec.kind])
+            overrides, _ros_args = parse_cli(spec.kind, "", mod.PARAMS, list(spec.args))
+            node = mod.NODE_CLASS(overrides, namespace=spec.namespace)
+
+            def target(spec: NodeSpec = spec, node: Any = node) -> None:
+                try:
+                    node.run()
+                except Exception as exc:
+                    self._errors[spec.label] = f"{type(exc).__name__}: {exc}"
+
+            t = threading.Thread(target=target, name=spec.label, daemon=True)
+            t.start()
+            self._threads.append((spec, node, t))
+
+    def wait_discoverable(self) -> None:
+        """Block until every node's name is in the ROS graph (or raise, showing why)."""
+        import rclpy
+        from rclpy.node import Node
+
+        own = not rclpy.ok()
+        if own:
+            rclpy.init()
+        probe = Node("_coach_rig_graph_probe")
+        try:
+            wanted = {(s.namespace.rstrip("/") or "/", s.ros_name) for s in self.specs}
+            t_end = time.monotonic() + self.startup_timeout
+            while True:
+                self.check()
+                seen = {(ns or "/", n) for n, ns in probe.get_node_names_and_namespaces()}
+                missing = wanted - seen
+                if not missing:
+                    return
+                if time.monotonic() > t_end:
+                    raise GraphError("nodes not discoverable after "
+                                     f"{self.startup_timeout:.0f} s: "
+                                     f"{', '.join(sorted(f'{a}/{b}' for a, b in missing))}")
+                time.sleep(0.1)
+        finally:
+            probe.destroy_node()
+            if own:
+                rclpy.shutdown()
+
+    def check(self) -> None:
+        """Raise :class:`GraphError` if a node died with an error."""
+        for p in self._procs:
+            code = p.popen.poll()
+            if code not in (None, 0):
+                if p.reader is not None:
+                    p.reader.join(timeout=2.0)
+                raise GraphError(f"node {p.spec.label} exited with code {code}:\n  " +
+                                 "\n  ".join(list(p.tail)[-15:]))
+        if self._errors:
+            raise GraphError("; ".join(f"node {k}: {v}" for k, v in self._errors.items()))
+
+    def wait(self, nodes: list[str] | None = None, timeout: float | None = None) -> dict[str, int]:
+        """Wait until the given nodes (labels; default all) have exited; returns exit codes."""
+        t_end = None if timeout is None else time.monotonic() + timeout
+        codes: dict[str, int] = {}
+        targets = [p for p in self._procs if nodes is None or p.spec.label in nodes]
+        for p in targets:
+            left = None if t_end is None else max(0.0, t_end - time.monotonic())
+            try:
+                codes[p.spec.label] = p.popen.wait(timeout=left)
+            except subprocess.TimeoutExpired:
+                raise GraphError(f"node {p.spec.label} still running after {timeout} s") from None
+            if p.reader is not None:
+                p.reader.join(timeout=2.0)
+        for spec, node, t in self._threads:
+            if nodes is None or spec.label in nodes:
+                left = None if t_end is None else max(0.0, t_end - time.monotonic())
+                t.join(timeout=left)
+                if t.is_alive():
+                    raise GraphError(f"node {spec.label} still running after {timeout} s")
+                codes[spec.label] = node.exit_code
+        self.check()
+        return codes
+
+    def pids(self) -> dict[str, int]:
+        return {p.spec.label: p.popen.pid for p in self._procs}
+
+    def stop(self) -> None:
+        """Stop every node: SIGINT, then SIGTERM, then SIGKILL (each after stop_timeout)."""
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            alive = [p for p in self._procs if p.popen.poll() is None]
+            if not alive:
+                break
+            for p in alive:
+                try:
+                    os.killpg(p.popen.pid, sig)
+                except ProcessLookupError:
+                    pass
+            t_end = time.monotonic() + self.stop_timeout
+            while time.monotonic() < t_end and any(p.popen.poll() is None for p in alive):
+                time.sleep(0.05)
+        for p in self._procs:
+            if p.popen.poll() is None:
+                p.popen.wait()
+            if p.reader is not None:
+                p.reader.join(timeout=2.0)
+        for _spec, node, t in self._threads:
+            node.done.set()
+            t.join(timeout=self.stop_timeout)
+            node.destroy_node()
+        self._threads.clear()

@@ -1,0 +1,207 @@
+"""What every node shares: QoS profiles, parameter declaration, message conversion, ``main``.
+
+Nodes are thin shells: they convert messages <-> :class:`~coach_rig_ros.blocks.Block` and
+parameters <-> config objects and call the core. A node's parameters are declared once, as a
+tuple of :class:`Param`; the same list generates its command-line options (``--help``), its
+ROS parameter descriptors and its documentation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import array
+import signal
+import sys
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from coach_rig_ros import ros_env
+from coach_rig_ros.blocks import Block, BlockError
+
+ros_env.apply_defaults()
+
+import rclpy  # noqa: E402
+from coach_rig_msgs.msg import ChannelBlock  # noqa: E402
+from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import (  # noqa: E402
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+
+#: Sample blocks: reliable, deep enough that a whole run is never dropped by a slow reader.
+BLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4000,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+#: Acknowledgements and commands: reliable, small.
+CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+#: Status and reports: latched, so a late subscriber sees the latest.
+STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@dataclass(frozen=True)
+class Param:
+    """A node parameter: name, default (its type is the parameter's type), description."""
+
+    name: str
+    default: Any
+    description: str
+
+    @property
+    def cli(self) -> str:
+        return "--" + self.name.replace("_", "-")
+
+
+def declare(node: Node, params: Sequence[Param]) -> dict[str, Any]:
+    """Declare ``params`` with descriptors on ``node``; returns their current values."""
+    values = {}
+    for p in params:
+        node.declare_parameter(p.name, p.default, ParameterDescriptor(description=p.description))
+        values[p.name] = node.get_parameter(p.name).value
+    return values
+
+
+def parse_cli(prog: str, description: str, params: Sequence[Param],
+               argv: Sequence[str]) -> tuple[dict[str, Any], list[str]]:
+    """Split ``argv`` into our options (-> parameter overrides) and ``--ros-args ...``."""
+    argv = list(argv)
+    ros_args: list[str] = []
+    if "--ros-args" in argv:
+        k = argv.index("--ros-args")
+        argv, ros_args = argv[:k], argv[k:]
+    parser = argparse.ArgumentParser(
+        prog=prog, description=description,
+        epilog="ROS arguments may follow --ros-args (e.g. -p name:=value, -r from:=to, "
+               "-r __ns:=/worker1).")
+    for p in params:
+        kw: dict[str, Any] = {"dest": p.name, "default": None,
+                              "help": f"{p.description} (default: {p.default!r})"}
+        if isinstance(p.default, bool):
+            parser.add_argument(p.cli, **kw, type=_bool, metavar="BOOL")
+        elif isinstance(p.default, list | tuple):
+            parser.add_argument(p.cli, **kw, nargs="*")
+        else:
+            parser.add_argument(p.cli, **kw, type=type(p.default))
+    ns = parser.parse_args(argv)
+    overrides = {k: v for k, v in vars(ns).items() if v is not None}
+    return overrides, ros_args
+
+
+def _bool(text: str) -> bool:
+    t = text.strip().lower()
+    if t in ("1", "true", "yes", "on"):
+        return True
+    if t in ("0", "false", "no", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true/false, got {text!r}")
+
+
+class ShellNode(Node):
+    """Base class: a node that may finish by itself (``finish``) with an exit code."""
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.done = threading.Event()
+        self.exit_code = 0
+        self._executor = SingleThreadedExecutor(context=self.context)
+        self._executor.add_node(self)
+
+    def spin_once(self, timeout: float = 0.1) -> None:
+        """Process pending callbacks of this node (its own executor, thread-safe per node)."""
+        self._executor.spin_once(timeout_sec=timeout)
+
+    def destroy_node(self) -> None:
+        self._executor.remove_node(self)
+        self._executor.shutdown(timeout_sec=1.0)
+        super().destroy_node()
+
+    def finish(self, code: int = 0, message: str = "") -> None:
+        if message:
+            (self.get_logger().error if code else self.get_logger().info)(message)
+        self.exit_code = code
+        self.done.set()
+
+    def run(self) -> None:
+        """Work done after construction, in the main thread (default: just spin)."""
+        while self.context.ok() and not self.done.is_set():
+            self.spin_once(0.1)
+
+
+def node_main(factory: Callable[[dict[str, Any]], ShellNode], prog: str, description: str,
+              params: Sequence[Param], argv: Sequence[str] | None = None) -> int:
+    """``main()`` of a node: parse CLI, init rclpy, build, run, shut down cleanly."""
+    overrides, ros_args = parse_cli(prog, description, params,
+                                     sys.argv[1:] if argv is None else argv)
+    rclpy.init(args=[prog, *ros_args])
+    stop = threading.Event()
+
+    def _term(_signum: int, _frame: Any) -> None:
+        stop.set()
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _term)
+    node = None
+    try:
+        node = factory(overrides)
+        node.run()
+        return node.exit_code
+    except KeyboardInterrupt:
+        return 0 if node is None else node.exit_code
+    except Exception as exc:
+        name = prog if node is None else node.get_name()
+        print(f"[{name}] error: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+def parameter_overrides(values: dict[str, Any]) -> list[rclpy.parameter.Parameter]:
+    return [rclpy.parameter.Parameter(k, value=list(v) if isinstance(v, tuple) else v)
+            for k, v in values.items()]
+
+
+# ------------------------------------------------------------------- message conversion
+def block_to_ros(block: Block) -> ChannelBlock:
+    msg = ChannelBlock()
+    sec, nsec = divmod(int(block.stamp_ns), 1_000_000_000)
+    msg.header.stamp.sec = sec
+    msg.header.stamp.nanosec = nsec
+    msg.run_id = block.run_id
+    msg.seq = int(block.seq)
+    msg.first_sample = int(block.first_sample)
+    msg.sample_rate = float(block.sample_rate)
+    msg.names = list(block.names)
+    msg.units = list(block.units)
+    msg.samples = int(block.samples)
+    buf = array.array("d")
+    buf.frombytes(np.ascontiguousarray(block.data, dtype=np.float64).tobytes())
+    msg.data = buf
+    msg.end_of_run = bool(block.end_of_run)
+    return msg
+
+
+def ros_to_block(msg: ChannelBlock, where: str) -> Block:
+    names = tuple(msg.names)
+    data = np.frombuffer(msg.data, dtype=np.float64) if len(msg.data) else np.zeros(0)
+    if data.size != int(msg.samples) * len(names):
+        raise BlockError(f"{where} seq {msg.seq}: {data.size} values for "
+                         f"{msg.samples} samples x {len(names)} channels")
+    return Block(seq=int(msg.seq), first_sample=int(msg.first_sample),
+                 sample_rate=float(msg.sample_rate), names=names, units=tuple(msg.units),
+                 data=data.reshape(int(msg.samples), len(names)).copy(),
+                 stamp_ns=msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                 run_id=msg.run_id, end_of_run=bool(msg.end_of_run))

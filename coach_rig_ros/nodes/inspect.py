@@ -1,0 +1,142 @@
+"""Topic inspection that understands channels: ``coach-rig topics``, ``echo``, ``hz``."""
+
+from __future__ import annotations
+
+import importlib
+import time
+from collections.abc import Callable
+from typing import Any, TextIO
+
+import numpy as np
+
+from coach_rig_ros import ros_env
+
+ros_env.apply_defaults()
+
+import rclpy  # noqa: E402
+from coach_rig_msgs.msg import ChannelBlock  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+from coach_rig_ros.nodes.common import BLOCK_QOS, ros_to_block  # noqa: E402
+
+CHANNEL_BLOCK_TYPE = "coach_rig_msgs/msg/ChannelBlock"
+
+
+def _msg_class(type_name: str) -> Any:
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+class _Probe:
+    def __init__(self) -> None:
+        self.own = not rclpy.ok()
+        if self.own:
+            rclpy.init()
+        self.node = Node(f"coach_rig_inspect_{int(time.time() * 1000) % 100000}")
+
+    def spin_for(self, seconds: float, until: Callable[[], bool] | None = None) -> None:
+        t_end = time.monotonic() + seconds
+        while time.monotonic() < t_end and not (until and until()):
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        if self.own:
+            rclpy.shutdown()
+
+
+def topics(out: TextIO, duration: float = 2.0) -> list[dict[str, Any]]:
+    """Topics with types, publisher/subscriber counts and measured rates (msg/s, samples/s)."""
+    probe = _Probe()
+    try:
+        probe.spin_for(1.0)  # discovery
+        rows = []
+        counters: dict[str, list[int]] = {}
+        for name, types in sorted(probe.node.get_topic_names_and_types()):
+            row = {"topic": name, "type": ",".join(types),
+                   "publishers": probe.node.count_publishers(name),
+                   "subscribers": probe.node.count_subscribers(name)}
+            rows.append(row)
+            if CHANNEL_BLOCK_TYPE in types and row["publishers"]:
+                counters[name] = [0, 0]
+                probe.node.create_subscription(
+                    ChannelBlock, name,
+                    lambda m, c=counters[name]: c.__setitem__(slice(0, 2),
+                                                              [c[0] + 1, c[1] + m.samples]),
+                    BLOCK_QOS)
+        probe.spin_for(duration)
+        for row in rows:
+            c = counters.get(row["topic"])
+            row["msg_per_s"] = c[0] / duration if c else None
+            row["samples_per_s"] = c[1] / duration if c else None
+        out.write(f"{'topic':32s} {'type':36s} pub sub  msg/s  samples/s\n")
+        for r in rows:
+            rate = (f"{r['msg_per_s']:6.1f} {r['samples_per_s']:10.1f}"
+                    if r["msg_per_s"] is not None else "")
+            out.write(f"{r['topic']:32s} {r['type']:36s} {r['publishers']:3d} "
+                      f"{r['subscribers']:3d} {rate}\n")
+        return rows
+    finally:
+        probe.close()
+
+
+def echo(topic: str, out: TextIO, channels: list[str] | None = None, count: int = 1,
+         timeout: float = 10.0) -> int:
+    """Print decoded blocks of ``topic``: per channel min/mean/max with units."""
+    probe = _Probe()
+    got = [0]
+
+    def on_block(msg: ChannelBlock) -> None:
+        b = ros_to_block(msg, f"topic {topic}")
+        sel = list(b.names) if not channels else channels
+        missing = [c for c in sel if c not in b.names]
+        if missing:
+            out.write(f"{topic}: channels not on topic: {missing}\n")
+            got[0] = count
+            return
+        t = b.stamp_ns / 1e9
+        out.write(f"{topic} run={b.run_id} seq={b.seq} first_sample={b.first_sample} "
+                  f"samples={b.samples} rate={b.sample_rate:g} Hz t={t:.3f} s"
+                  f"{' END' if b.end_of_run else ''}\n")
+        for c in sel:
+            x = b.data[:, b.names.index(c)]
+            out.write(f"  {c:12s} [{b.units[b.names.index(c)]:5s}] first {x[0]: .6g}  "
+                      f"min {x.min(): .6g}  mean {x.mean(): .6g}  max {x.max(): .6g}\n")
+        got[0] += 1
+
+    try:
+        probe.node.create_subscription(ChannelBlock, topic, on_block, BLOCK_QOS)
+        probe.spin_for(timeout, lambda: got[0] >= count)
+        if got[0] == 0:
+            out.write(f"{topic}: no message within {timeout:g} s\n")
+            return 1
+        return 0
+    finally:
+        probe.close()
+
+
+def hz(topic: str, out: TextIO, duration: float = 5.0) -> dict[str, float]:
+    """Message rate, sample rate (samples/s) and block-arrival jitter of a ChannelBlock topic."""
+    probe = _Probe()
+    arrivals: list[float] = []
+    samples = [0]
+
+    def on_block(msg: ChannelBlock) -> None:
+        arrivals.append(time.monotonic())
+        samples[0] += msg.samples
+
+    try:
+        probe.node.create_subscription(ChannelBlock, topic, on_block, BLOCK_QOS)
+        probe.spin_for(duration)
+        if len(arrivals) < 2:
+            out.write(f"{topic}: fewer than 2 messages in {duration:g} s\n")
+            return {"msg_per_s": 0.0, "samples_per_s": 0.0, "jitter_s": float("nan")}
+        span = arrivals[-1] - arrivals[0]
+        d = np.diff(arrivals)
+        res = {"msg_per_s": (len(arrivals) - 1) / span,
+               "samples_per_s": samples[0] / duration, "jitter_s": float(np.std(d))}
+        out.write(f"{topic}: {res['msg_per_s']:.1f} msg/s, {res['samples_per_s']:.0f} samples/s, "
+                  f"inter-arrival std {res['jitter_s'] * 1e3:.2f} ms\n")
+        return res
+    finally:
+        probe.close()

@@ -1,0 +1,65 @@
+"""ament_python package coach_rig_ros (pip and colcon).
+
+Besides the Python package and the ``coach-rig`` CLI, this lays the package out the way
+``ros2 run`` expects: an ament index marker, ``share/coach_rig_ros/package.xml`` and one
+executable per node under ``lib/coach_rig_ros/`` (a two-line wrapper around the console script).
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+
+from setuptools import find_packages, setup
+
+PACKAGE = "coach_rig_ros"
+# node executable name -> module with main()
+NODES = {
+    "replay": "coach_rig_ros.nodes.replay",
+    "recorder": "coach_rig_ros.nodes.recorder",
+}
+
+HERE = Path(__file__).resolve().parent
+WRAPPER_DIR = HERE / "build" / "ros_lib"
+
+
+def _node_wrappers() -> list[str]:
+    """Write lib/coach_rig_ros/<node> wrappers (exec the console script next to bin/)."""
+    WRAPPER_DIR.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for node in NODES:
+        p = WRAPPER_DIR / node
+        p.write_text('#!/bin/sh\nexec "$(dirname "$0")/../../bin/coach-rig-%s" "$@"\n' % node)
+        p.chmod(p.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
+        paths.append(os.path.relpath(p, HERE))
+    return paths
+
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    description="Full-vehicle virtual durability testing of a coach on a ROS 2 node graph",
+    python_requires=">=3.11",
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
+    package_data={PACKAGE: ["signals/*.json", "data/**/*"]},
+    install_requires=[
+        "numpy>=1.26", "scipy>=1.11", "pyyaml>=6", "matplotlib>=3.8", "numba>=0.59",
+        "rosbags>=0.11.9", "mcap>=1.2", "mcap-ros2-support>=0.5", "asammdf>=8",
+    ],
+    extras_require={"test": ["pytest>=8", "hypothesis>=6", "fatpack", "rainflow", "ruff"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", sorted(str(p.relative_to(HERE))
+                                          for p in (HERE / "config").glob("*.yaml"))),
+        (f"lib/{PACKAGE}", _node_wrappers()),
+    ],
+    entry_points={
+        "console_scripts": [
+            "coach-rig = coach_rig_ros.cli:main",
+            *[f"coach-rig-{node} = {mod}:main" for node, mod in NODES.items()],
+        ],
+    },
+    zip_safe=False,
+)
