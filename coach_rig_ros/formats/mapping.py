@@ -1,0 +1,217 @@
+"""Channel mapping: lab channel names -> catalog names, with scale, sign and unit fixes.
+
+Mapping file (YAML)::
+
+    schema_version: 1          # optional
+    passthrough: true          # optional (default true): channels already named like a
+                               # catalog channel map onto themselves
+    channels:
+      Acc_FA_R_X: ACFNHX                      # short form: target name only
+      SG_03:      {to: TCX03_HB, unit: ustrain}
+      DamperFL:   {to: DFAVZ, sign: -1}       # lab measures compression positive
+      F_FL_Z:     {to: FFAVZ, scale: 1.02, unit: kN}
+
+Per channel: ``to`` (catalog name, required), ``scale`` (finite, non-zero, default 1),
+``sign`` (+1 or -1, default +1), ``unit`` (the source channel's true unit, overriding the
+file's unit string — for files with missing or wrong units). Unknown keys anywhere are rejected
+with :class:`MappingError` naming the key.
+
+Applied to a source channel :math:`x` in source unit :math:`u` (file unit or ``unit``):
+
+.. math::  y = \\mathrm{sign}\\cdot\\mathrm{scale}\\cdot c_{u \\to u_{cat}}\\; x
+
+where :math:`c` is the unit conversion factor (:mod:`coach_rig_ros.formats.units`) to the
+catalog unit :math:`u_{cat}`. ``sign`` is how a lab's sign convention is made to match the
+catalog's (x rearwards, y rightwards, z upwards; damper rebound positive).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.formats.units import UnitError, canonical_unit, conversion_factor
+from coach_rig_ros.timehistory import TimeHistory
+
+_TOP_KEYS = ("schema_version", "passthrough", "channels")
+_CHANNEL_KEYS = ("to", "scale", "sign", "unit")
+
+
+class MappingError(CoachRigError):
+    """Invalid mapping file, or a mapping that does not fit the data or the catalog."""
+
+
+@dataclass(frozen=True)
+class ChannelMap:
+    """How one source channel becomes one catalog channel."""
+
+    source: str
+    target: str
+    scale: float = 1.0
+    sign: int = 1
+    unit: str | None = None
+
+
+@dataclass(frozen=True)
+class ChannelMapping:
+    """A validated mapping file."""
+
+    channels: tuple[ChannelMap, ...]
+    passthrough: bool = True
+    source: str = ""
+
+    @classmethod
+    def from_dict(cls, raw: Any, source: str = "") -> ChannelMapping:
+        """Build and validate from the plain dict of a YAML file (errors name the key)."""
+        where = source or "mapping"
+        if raw is None:
+            raw = {}
+        if not isinstance(raw, Mapping):
+            raise MappingError(f"{where}: top level must be a mapping")
+        unknown = [k for k in raw if k not in _TOP_KEYS]
+        if unknown:
+            raise MappingError(f"{where}: unknown key {unknown[0]!r} (allowed: "
+                               f"{', '.join(_TOP_KEYS)})")
+        if raw.get("schema_version", 1) != 1:
+            raise MappingError(f"{where}: key 'schema_version': only 1 is supported")
+        passthrough = raw.get("passthrough", True)
+        if not isinstance(passthrough, bool):
+            raise MappingError(f"{where}: key 'passthrough' must be true or false")
+        chans = raw.get("channels", {}) or {}
+        if not isinstance(chans, Mapping):
+            raise MappingError(f"{where}: key 'channels' must map source names to entries")
+        out = []
+        for src_name, entry in chans.items():
+            key = f"channels.{src_name}"
+            if isinstance(entry, str):
+                entry = {"to": entry}
+            if not isinstance(entry, Mapping):
+                raise MappingError(f"{where}: key {key!r}: must be a catalog name or a "
+                                   f"mapping with 'to'")
+            bad = [k for k in entry if k not in _CHANNEL_KEYS]
+            if bad:
+                raise MappingError(f"{where}: key '{key}.{bad[0]}' is unknown (allowed: "
+                                   f"{', '.join(_CHANNEL_KEYS)})")
+            target = entry.get("to")
+            if not isinstance(target, str) or not target:
+                raise MappingError(f"{where}: key '{key}.to' must be a catalog channel name")
+            scale = entry.get("scale", 1.0)
+            if isinstance(scale, bool) or not isinstance(scale, int | float) \
+                    or not math.isfinite(scale) or scale == 0:
+                raise MappingError(f"{where}: key '{key}.scale' must be a finite non-zero "
+                                   f"number, got {scale!r}")
+            sign = entry.get("sign", 1)
+            if isinstance(sign, bool) or sign not in (1, -1):
+                raise MappingError(f"{where}: key '{key}.sign' must be +1 or -1, got {sign!r}")
+            unit = entry.get("unit")
+            if unit is not None:
+                if not isinstance(unit, str):
+                    raise MappingError(f"{where}: key '{key}.unit' must be a string")
+                try:
+                    canonical_unit(unit, str(src_name))
+                except UnitError as exc:
+                    raise MappingError(f"{where}: key '{key}.unit': {exc}") from None
+            out.append(ChannelMap(str(src_name), target, float(scale), int(sign), unit))
+        targets = [c.target for c in out]
+        dup = sorted({t for t in targets if targets.count(t) > 1})
+        if dup:
+            srcs = [c.source for c in out if c.target == dup[0]]
+            raise MappingError(f"{where}: catalog channel {dup[0]!r} is the target of several "
+                               f"source channels {srcs}")
+        return cls(tuple(out), passthrough, source)
+
+    def get(self, source: str) -> ChannelMap | None:
+        return next((c for c in self.channels if c.source == source), None)
+
+
+def load_mapping(path: str | Path) -> ChannelMapping:
+    """Read and validate a mapping YAML file."""
+    try:
+        raw = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise MappingError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except yaml.YAMLError as exc:
+        raise MappingError(f"{path}: invalid YAML: {exc}") from None
+    return ChannelMapping.from_dict(raw, str(path))
+
+
+@dataclass(frozen=True)
+class MappingResult:
+    """Outcome of :func:`apply_mapping`; unpacks as ``history, unmapped = result``."""
+
+    history: TimeHistory
+    unmapped: tuple[str, ...]
+    """Source channels that were not mapped (and are not in ``history``)."""
+
+    def __iter__(self) -> Iterator[Any]:
+        yield self.history
+        yield list(self.unmapped)
+
+
+def apply_mapping(th: TimeHistory, mapping: ChannelMapping | None,
+                  catalog_units: Mapping[str, str],
+                  required: list[str] | tuple[str, ...] = ()) -> MappingResult:
+    """Rename, scale, sign-flip and unit-convert ``th`` into catalog channels.
+
+    Args:
+        th: source time history (file channel names and units).
+        mapping: the mapping; ``None`` = passthrough only.
+        catalog_units: catalog name -> catalog unit for every catalog channel.
+        required: catalog names that must be present afterwards.
+
+    Returns:
+        :class:`MappingResult` with the mapped history (channels in source order) and the
+        source channels left unmapped.
+
+    Raises:
+        MappingError: a target is not in the catalog; a unit is missing, unknown or of the
+            wrong dimension (names channel and unit); two sources end up on one target;
+            required channels are missing (all named, with the unmapped source channels).
+            Mapping entries whose source channel the data lack are not an error (one mapping
+            file may serve several lab files); they are named if a required channel is missing.
+    """
+    mapping = mapping or ChannelMapping((), True)
+    where = th.source or "time history"
+    absent = [c.source for c in mapping.channels if c.source not in th.names]
+    names, units, cols, unmapped = [], [], [], []
+    for i, src_name in enumerate(th.names):
+        entry = mapping.get(src_name)
+        if entry is None and mapping.passthrough and src_name in catalog_units:
+            entry = ChannelMap(src_name, src_name)
+        if entry is None:
+            unmapped.append(src_name)
+            continue
+        if entry.target not in catalog_units:
+            raise MappingError(f"{where}: channel {src_name!r} maps to {entry.target!r}, "
+                               f"which is not a catalog channel")
+        if entry.target in names:
+            raise MappingError(f"{where}: catalog channel {entry.target!r} would be filled "
+                               f"twice (from {src_name!r} and another source channel)")
+        src_unit = entry.unit if entry.unit is not None else th.units[i]
+        if not src_unit:
+            raise MappingError(f"{where}: channel {src_name!r} has no unit; give 'unit' in "
+                               f"the mapping")
+        try:
+            factor = conversion_factor(src_unit, catalog_units[entry.target],
+                                       f"{src_name} -> {entry.target}")
+        except UnitError as exc:
+            raise MappingError(f"{where}: {exc}") from None
+        names.append(entry.target)
+        units.append(catalog_units[entry.target])
+        cols.append(entry.sign * entry.scale * factor * th.data[:, i])
+    missing = [r for r in required if r not in names]
+    if missing:
+        hint = f"; mapping entries without data: {absent}" if absent else ""
+        raise MappingError(f"{where}: required catalog channels missing after mapping: "
+                           f"{missing} (unmapped source channels: {unmapped}){hint}")
+    data = np.column_stack(cols) if cols else np.zeros((th.n_samples, 0))
+    out = TimeHistory(tuple(names), tuple(units), th.sample_rate, data, th.start_time_ns,
+                      th.source)
+    return MappingResult(out, tuple(unmapped))
