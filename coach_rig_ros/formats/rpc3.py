@@ -60,6 +60,7 @@ Every failure raises :class:`Rpc3Error` with the file, and the keyword or channe
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -85,6 +86,9 @@ TIME_TYPES = ("DRIVE", "RESPONSE", "MULT_DRIVE", "MULT_RESP", "CONFIG_DRIVE", "C
 EXTENSION_TIME_TYPES = {".drv": "DRIVE", ".rsp": "RESPONSE", ".tim": "RESPONSE",
                         ".rpc": "RESPONSE"}
 """TIME_TYPE written for each extension unless given explicitly."""
+
+
+_CHAN_KEY = re.compile(r"(DESC|UNITS|SCALE)\.CHAN_(\d+)", re.ASCII)
 
 
 class Rpc3Error(CoachRigError):
@@ -266,7 +270,7 @@ def parse_header(buf: bytes, source: str = "<bytes>") -> Rpc3Header:
             raise Rpc3Error(f"{src}: keyword SAMPLES={n_samples} exceeds FRAMES*PTS_PER_FRAME"
                             f"={stored}")
     channels = []
-    chan_keys = {k for k in params if ".CHAN_" in k}
+    chan_keys = [k for k in params if ".CHAN_" in k]
     for n in range(1, n_ch + 1):
         ctx = f" (channel {n} of CHANNELS={n_ch})"
         name = _unquote(need(f"DESC.CHAN_{n}", ctx)) or f"CHAN_{n}"
@@ -284,8 +288,7 @@ def parse_header(buf: bytes, source: str = "<bytes>") -> Rpc3Header:
             lims.append(None if raw is None else _float(src, f"{kw}.CHAN_{n}", raw))
         channels.append(Rpc3Channel(n, name, unit, scale, lims[0], lims[1]))
     extra = sorted(k for k in chan_keys
-                   if k.rsplit("_", 1)[-1].isdigit() and int(k.rsplit("_", 1)[-1]) > n_ch
-                   and k.split(".", 1)[0] in ("DESC", "UNITS", "SCALE"))
+                   if (m := _CHAN_KEY.fullmatch(k)) and int(m.group(2)) > n_ch)
     if extra:
         raise Rpc3Error(f"{src}: keyword CHANNELS={n_ch} but the header describes more "
                         f"channels ({', '.join(extra[:4])}{' ...' if len(extra) > 4 else ''})")
@@ -360,11 +363,13 @@ def decode_rpc3(buf: bytes, source: str = "<bytes>",
         per_ch = np.concatenate([head.reshape(n_ch, full), tail], axis=1)
     data = per_ch[cols, :hdr.n_samples].T.astype(np.float64)
     if hdr.data_type == "SHORT_INTEGER":
-        data *= np.array([hdr.channels[c].scale for c in cols])
-    elif not np.all(np.isfinite(data)):
-        bad = [hdr.channels[c].name for c, ok in zip(cols, np.isfinite(data).all(axis=0),
-                                                     strict=True) if not ok]
-        raise Rpc3Error(f"{source}: non-finite FLOATING_POINT samples in channel(s) {bad}")
+        with np.errstate(over="ignore"):
+            data *= np.array([hdr.channels[c].scale for c in cols])
+    finite = np.isfinite(data).all(axis=0)
+    if not finite.all():
+        bad = [hdr.channels[c].name for c, ok in zip(cols, finite, strict=True) if not ok]
+        raise Rpc3Error(f"{source}: non-finite samples in channel(s) {bad} "
+                        f"(NaN/inf FLOATING_POINT data or SCALE overflow)")
     return TimeHistory(tuple(names[c] for c in cols), tuple(hdr.channels[c].unit for c in cols),
                        hdr.sample_rate, data, 0, source)
 
