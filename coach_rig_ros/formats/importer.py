@@ -95,13 +95,15 @@ def merge(histories: list[TimeHistory] | tuple[TimeHistory, ...],
                 raise ImporterError(f"channel {n!r} is in both {owner[n] or '?'} and "
                                     f"{h.source or '?'}")
             owner[n] = h.source
-    t_start = max(h.start_time_ns for h in hs)
+    latest = max(hs, key=lambda h: h.start_time_ns)
+    t_start = latest.start_time_ns
     offsets = []
     for h in hs:
         k = (t_start - h.start_time_ns) * 1e-9 * fs
         if abs(k - round(k)) > 0.01:
-            raise ImporterError(f"{h.source or '?'}: start time is {k:.3f} samples from the "
-                                f"latest start; files are not on a common sample grid")
+            raise ImporterError(f"{h.source or '?'} starts {k:.3f} samples before "
+                                f"{latest.source or '?'}: not a whole number of samples, the "
+                                f"files are not on a common sample grid")
         offsets.append(round(k))
     n = min(h.n_samples - o for h, o in zip(hs, offsets, strict=True))
     if n <= 0:

@@ -361,7 +361,8 @@ def decode_rpc3(buf: bytes, source: str = "<bytes>",
         head = raw[:full * n_ch].reshape(groups - 1, n_ch, ppg).transpose(1, 0, 2)
         tail = raw[full * n_ch:].reshape(n_ch, stored - full)
         per_ch = np.concatenate([head.reshape(n_ch, full), tail], axis=1)
-    data = per_ch[cols, :hdr.n_samples].T.astype(np.float64)
+    with np.errstate(invalid="ignore"):  # signalling-NaN float32 patterns; rejected below
+        data = per_ch[cols, :hdr.n_samples].T.astype(np.float64)
     if hdr.data_type == "SHORT_INTEGER":
         with np.errstate(over="ignore"):
             data *= np.array([hdr.channels[c].scale for c in cols])
