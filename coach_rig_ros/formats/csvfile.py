@@ -17,7 +17,9 @@ Layout (read and written)::
   names the row. :math:`f_s = 1/\\Delta t`, snapped to 0.001 Hz
   (:func:`~coach_rig_ros.formats.resample.snap_rate`); ``start_time_ns = round(t_0 \\cdot 10^9)``.
 * Without a time column ``rate`` [Hz] is required; with both, they must agree (1e-6 relative).
-* Every data cell must be a finite number; the error names file, row and channel.
+* Every data cell must be a finite number; the error names file, line and channel. Text is
+  read as UTF-8 (BOM allowed), falling back to Windows-1252; ``decimal=","`` reads
+  ``1,5;2,25``-style files (with ``delimiter=";"``).
 
 The writer emits ``time`` + channels, a units row (``s`` for time), and values printed with
 ``%.17g`` so float64 data read back bit-exact. Time is
@@ -54,36 +56,53 @@ def _is_number(s: str) -> bool:
     return True
 
 
-def _parse_rows(src: str, rows: list[list[str]], first_line: int,
-                header: list[str]) -> np.ndarray:
-    """Rows of strings -> float array; the error names line and column of the first bad cell."""
+def _parse_body(src: str, lines: list[str], numbers: list[int], header: list[str],
+                delimiter: str, decimal: str) -> np.ndarray:
+    """Data lines -> float array (fast path: :func:`numpy.loadtxt`; on failure a cell-by-cell
+    pass that handles quoted cells and names the line and channel of the first bad one)."""
     n_col = len(header)
-    text = "\n".join(",".join(r) for r in rows)
+    body = "\n".join(lines[i] for i in numbers)
+    if decimal != ".":
+        body = body.replace(decimal, ".")
     try:
-        arr = np.loadtxt(io.StringIO(text), delimiter=",", ndmin=2, dtype=np.float64)
-        if arr.shape == (len(rows), n_col) and np.isfinite(arr).all():
+        arr = np.loadtxt(io.StringIO(body), delimiter=delimiter, ndmin=2, comments=None,
+                         dtype=np.float64)
+        if arr.shape == (len(numbers), n_col) and np.isfinite(arr).all():
             return arr
     except ValueError:
         pass
-    for i, row in enumerate(rows):
+    out = np.empty((len(numbers), n_col))
+    for r, i in enumerate(numbers):
+        row = next(csv.reader([lines[i]], delimiter=delimiter))
         if len(row) != n_col:
-            raise CsvError(f"{src}: line {first_line + i}: {len(row)} fields, header has "
-                           f"{n_col}")
+            raise CsvError(f"{src}: line {i + 1}: {len(row)} fields, header has {n_col}")
         for j, cell in enumerate(row):
             try:
-                v = float(cell)
+                v = float(cell.strip().replace(decimal, "."))
             except ValueError:
-                raise CsvError(f"{src}: line {first_line + i}, channel {header[j]!r}: "
-                               f"not a number: {cell!r}") from None
+                raise CsvError(f"{src}: line {i + 1}, channel {header[j]!r}: not a number: "
+                               f"{cell.strip()!r}") from None
             if not np.isfinite(v):
-                raise CsvError(f"{src}: line {first_line + i}, channel {header[j]!r}: "
-                               f"non-finite value {cell!r}")
-    raise CsvError(f"{src}: cannot parse data rows")  # pragma: no cover - loadtxt disagreed
+                raise CsvError(f"{src}: line {i + 1}, channel {header[j]!r}: non-finite value "
+                               f"{cell.strip()!r}")
+            out[r, j] = v
+    return out
+
+
+def _decode(raw: bytes) -> str:
+    """UTF-8 (with or without BOM), else Windows-1252, else Latin-1 (never fails)."""
+    for enc in ("utf-8-sig", "cp1252"):
+        try:
+            return raw.decode(enc)
+        except UnicodeDecodeError:
+            continue
+    return raw.decode("latin-1")
 
 
 def read_csv(path: str | Path, rate: float | None = None,
              channels: list[str] | tuple[str, ...] | None = None, *, delimiter: str = ",",
-             time_column: str | None = None, units_row: bool | None = None) -> TimeHistory:
+             time_column: str | None = None, units_row: bool | None = None,
+             decimal: str = ".") -> TimeHistory:
     """Read a CSV time history (layout in the module docstring).
 
     Args:
@@ -93,41 +112,46 @@ def read_csv(path: str | Path, rate: float | None = None,
         delimiter: field separator.
         time_column: name of the time column; default: auto-detect by name.
         units_row: whether line 2 holds units; default: auto-detect.
+        decimal: decimal separator, ``"."`` or ``","`` (then use another delimiter, e.g. ``;``).
     """
     src = str(path)
+    if decimal not in (".", ","):
+        raise CsvError(f"{src}: decimal separator must be '.' or ',', got {decimal!r}")
+    if decimal == delimiter:
+        raise CsvError(f"{src}: decimal separator and delimiter are both {delimiter!r}")
     try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CsvError(f"{src}: cannot read: {exc}") from None
-    rows = [[c.strip() for c in r] for r in csv.reader(io.StringIO(text), delimiter=delimiter)]
-    rows = [r for r in rows if any(r)]
-    if not rows:
+        lines = _decode(Path(path).read_bytes()).splitlines()
+    except OSError as exc:
+        raise CsvError(f"{src}: cannot read: {exc.strerror or exc}") from None
+    numbers = [i for i, line in enumerate(lines) if line.strip()]
+    if not numbers:
         raise CsvError(f"{src}: empty file")
-    header = rows[0]
+    header = [c.strip() for c in next(csv.reader([lines[numbers[0]]], delimiter=delimiter))]
     if any(not h for h in header):
         raise CsvError(f"{src}: header row has an empty column name at column "
                        f"{header.index('') + 1}")
     dup = sorted({h for h in header if header.count(h) > 1})
     if dup:
         raise CsvError(f"{src}: duplicate column names {dup}")
-    body = rows[1:]
-    has_units = (bool(body) and any(not _is_number(c) for c in body[0] if c)) \
-        if units_row is None else units_row
-    if has_units:
-        if not body or len(body[0]) != len(header):
-            raise CsvError(f"{src}: units row (line 2) must have {len(header)} fields")
-        units = body[0]
-        body = body[1:]
+    numbers = numbers[1:]
+    second = [c.strip() for c in next(csv.reader([lines[numbers[0]]], delimiter=delimiter))] \
+        if numbers else []
+    if units_row is None:
+        units_row = any(not _is_number(c.replace(decimal, ".")) for c in second if c)
+    if units_row:
+        if len(second) != len(header):
+            raise CsvError(f"{src}: units row must have {len(header)} fields")
+        units = second
+        numbers = numbers[1:]
     else:
         units = [""] * len(header)
-    first_line = 3 if has_units else 2
     if time_column is None:
         tcol = next((i for i, h in enumerate(header) if h.lower() in TIME_COLUMN_NAMES), None)
     else:
         if time_column not in header:
             raise CsvError(f"{src}: no time column {time_column!r} (columns: {header})")
         tcol = header.index(time_column)
-    values = _parse_rows(src, body, first_line, header) if body \
+    values = _parse_body(src, lines, numbers, header, delimiter, decimal) if numbers \
         else np.zeros((0, len(header)))
     start_ns = 0
     if tcol is not None:
@@ -140,7 +164,7 @@ def read_csv(path: str | Path, rate: float | None = None,
             k = int(np.argmax(dev))
             if dev[k] > JITTER_TOL * dt:
                 raise CsvError(f"{src}: time column {header[tcol]!r} is not equidistant: line "
-                               f"{first_line + k} (t={t[k]!r}) is {dev[k] / dt:.3g} sample "
+                               f"{numbers[k] + 1} (t={t[k]!r}) is {dev[k] / dt:.3g} sample "
                                f"intervals off the grid of dt={dt:.6g} s")
             file_rate = snap_rate(1.0 / dt)
             if rate is not None and abs(file_rate - rate) > 1e-6 * rate:

@@ -346,6 +346,8 @@ def decode_rpc3(buf: bytes, source: str = "<bytes>",
         missing = [c for c in channels if c not in names]
         if missing:
             raise Rpc3Error(f"{source}: no channel(s) {missing} (file has {names})")
+        if len(set(channels)) != len(channels):
+            raise Rpc3Error(f"{source}: channel selection {list(channels)} repeats a channel")
         cols = [names.index(c) for c in channels]
     n_ch = len(hdr.channels)
     ppg = hdr.pts_per_group
@@ -509,7 +511,7 @@ def encode_rpc3(th: TimeHistory, *, data_type: str = "SHORT_INTEGER",
         ("PTS_PER_FRAME", str(pts_per_frame)), ("PTS_PER_GROUP", str(ppg)),
         ("FRAMES", str(frames)), ("SAMPLES", str(n)), ("INT_FULL_SCALE", str(int_full_scale)),
         ("HALF_FRAMES", "0"), ("REPEATS", "1"), ("BYPASS_FILTER", "0"),
-        ("DATE", datetime.now(UTC).strftime("%d-%m-%Y %H:%M:%S")),
+        ("DATE", datetime.now(UTC).strftime("%d-%b-%Y %H:%M:%S")),
         ("OPERATION", "coach_rig_ros"),
     ]
     for c, (name, unit) in enumerate(zip(th.names, th.units, strict=True), start=1):

@@ -122,3 +122,13 @@ def test_mat_errors(tmp_path: Path) -> None:
     p.write_bytes(b"garbage" * 20)
     with pytest.raises(MatError, match=r"e\.mat: cannot read"):
         read_mat(p)
+
+
+def test_csv_european_windows_file(tmp_path: Path) -> None:
+    p = tmp_path / "lab.csv"
+    p.write_bytes('Zeit;"SG 03";F\ns;µm/m;kN\n0,0;"1,5";2\n0,5;-3,25;4\n'.encode("cp1252"))
+    th = read_csv(p, delimiter=";", decimal=",")
+    assert th.names == ("SG 03", "F")
+    assert th.units == ("µm/m", "kN")
+    assert th.sample_rate == 2.0
+    np.testing.assert_array_equal(th.data, [[1.5, 2.0], [-3.25, 4.0]])
