@@ -69,6 +69,7 @@ import numpy as np
 
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.formats.atomic import atomic_write
+from coach_rig_ros.formats.resample import snap_rate
 from coach_rig_ros.timehistory import TimeHistory
 
 BLOCK_BYTES = 512
@@ -188,12 +189,6 @@ def _float(src: str, key: str, value: str) -> float:
     return f
 
 
-def _snap_rate(rate: float) -> float:
-    """1/DELTA_T snapped to a multiple of 0.001 Hz when within 1e-6 relative (see module doc)."""
-    snapped = round(rate, 3)
-    return snapped if snapped > 0 and abs(snapped - rate) <= 1e-6 * rate else rate
-
-
 def _unquote(s: str) -> str:
     return s[1:-1].strip() if len(s) >= 2 and s[0] == s[-1] and s[0] in "\"'" else s
 
@@ -310,13 +305,16 @@ def parse_header(buf: bytes, source: str = "<bytes>") -> Rpc3Header:
     elif available == unpadded:
         padded_last = False
     else:
+        group_bytes = n_ch * ppg * itemsize
+        g, c = available // group_bytes, (available % group_bytes) // (ppg * itemsize)
         raise Rpc3Error(
-            f"{src}: data truncated: CHANNELS={n_ch}, FRAMES={frames}, PTS_PER_FRAME={ppf}, "
+            f"{src}: data truncated in group {g + 1} of {groups}, channel {c + 1} "
+            f"{names[c]!r}: CHANNELS={n_ch}, FRAMES={frames}, PTS_PER_FRAME={ppf}, "
             f"PTS_PER_GROUP={ppg}, DATA_TYPE={data_type} need {padded} data bytes, file has "
             f"{available}")
     time_type = params.get("TIME_TYPE")
     try:
-        rate = _snap_rate(1.0 / delta_t)
+        rate = snap_rate(1.0 / delta_t)
     except (OverflowError, ZeroDivisionError):
         rate = math.inf
     if not math.isfinite(rate):

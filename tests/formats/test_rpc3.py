@@ -111,8 +111,13 @@ def _good(history: TimeHistory) -> bytes:
 
 def test_truncated_data_names_file(tmp_path: Path, history: TimeHistory) -> None:
     path = tmp_path / "cut.rsp"
-    path.write_bytes(_good(history)[:-100])
-    with pytest.raises(Rpc3Error, match=r"cut\.rsp: data truncated: CHANNELS=4"):
+    good = _good(history)  # 1500 samples, 256-point groups: 6 groups of 4 x 512 bytes
+    path.write_bytes(good[:-100])
+    with pytest.raises(Rpc3Error, match=r"cut\.rsp: data truncated in group 6 of 6, channel 4 "
+                                        r"'TCX03_HB': CHANNELS=4"):
+        read_rpc3(path)
+    path.write_bytes(good[:parse_header(good).header_bytes + 5 * 2048 + 700])
+    with pytest.raises(Rpc3Error, match=r"group 6 of 6, channel 2 'DFAHZ'"):
         read_rpc3(path)
 
 
