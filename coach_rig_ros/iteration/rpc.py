@@ -1,0 +1,645 @@
+r"""RPC-style drive-signal iteration on a generic plant (thesis 2.9.1, Figure 10).
+
+A *plant* is anything that plays a drive (samples x m, drive units: m or N) and returns the
+responses (samples x n, response units) — the rig + coach simulation, or a test system.
+
+1. **System identification** (:func:`identify`): play the noise drive
+   :math:`u_{si}` of :mod:`~coach_rig_ros.iteration.noise`, record :math:`y_{si}`, estimate
+   :math:`H = S_{yu}S_{uu}^{-1}` (eq. 49-51, :mod:`~coach_rig_ros.iteration.frf`).
+2. **Inverse** :math:`J = (H^H W H + \lambda I)^{-1} H^H W` (eq. 52-54 regularised,
+   :mod:`~coach_rig_ros.iteration.inverse`).
+3. **Initial drive** (iteration 0): :math:`u_0 = J\,w` (eq. 53), ``w`` the target responses.
+4. **Iteration** ``i >= 1``: :math:`u_i = u_b + \alpha\,\mathrm{diag}(g)\,J\,(w - y_b)`, with
+   :math:`(u_b, y_b)` the last accepted drive and its response, :math:`\alpha` the global gain
+   and :math:`g` the per-drive gains (thesis :math:`[\alpha_i] = diag(\alpha_{i,1..m})`); the
+   response weights enter through ``W`` in ``J`` ("weighting added before the error
+   back-calculation"). For a linear plant with an exact FRF the error contracts per line by
+   :math:`(1 - \alpha)`: geometric convergence.
+5. **Metrics** per iteration: TDDI per response channel (thesis eq. 55-57, in the iteration band
+   when ``evaluate_in_band``), RMS error, optional :math:`D_{rel}` (pass a ``drel`` function),
+   and the mean TDDI over the weighted (``w_r > 0``) responses.
+6. **Divergence guard**: if the mean TDDI exceeds ``divergence_factor`` times the best mean so
+   far (or the response is not finite), the iteration is *reverted*: the base goes back to the
+   best drive and the gain is multiplied by ``gain_reduction``; below ``min_gain`` the run stops
+   as ``stalled``.
+7. **Stop** when an accepted iteration has mean TDDI ``<= target_tddi`` (``converged``) or
+   after iteration ``max_iterations`` (iterations are numbered 0..max_iterations, so at most
+   ``max_iterations + 1`` plant runs after the identification).
+
+**FRF update** (``frf_update``, thesis: "updating the system model ... to localize the
+linearisation of the often non-linear vehicle behaviour"): after every accepted iteration the
+Welch spectra of its record :math:`(u_i, y_i)` are averaged into the accumulated spectra
+(noise record + earlier iterations, old segments down-weighted by ``frf_forgetting``) and H1 is
+re-estimated from the stack, then ``J`` is recomputed. Why this and not a secant/Broyden rank-1
+update per line: an iteration record carries one drive vector per fine DFT line, so a Broyden
+update only corrects ``H`` in the one direction of the last drive change and is driven by the
+line-to-line noise of a single record; re-estimating H1 from the stacked records uses every
+Welch segment (many independent drive vectors per line), averages the nonlinear distortion like
+noise, and so converges to the *best linear approximation at the operating level and spectrum
+of the target* — exactly the localised linearisation that speeds up a nonlinear plant. It also
+reduces to the plain estimate for a linear plant.
+
+The run is resumable: all progress lives in an immutable :class:`IterationState` (drives,
+responses, accumulated spectra, gain, history); :meth:`RPCIteration.step` advances by exactly one
+plant run, so a node can checkpoint (:mod:`~coach_rig_ros.iteration.checkpoint`) between calls
+and a resumed run reproduces the uninterrupted one exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Protocol
+
+import numpy as np
+
+from coach_rig_ros.channels import config_dir
+from coach_rig_ros.config import ConfigError, build, load_yaml
+from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.iteration.frf import FRFResult, WelchConfig, cross_spectra, estimate_frf, h1
+from coach_rig_ros.iteration.inverse import (
+    InverseConfig,
+    apply_frequency_matrix,
+    band_limit,
+    inverse_frf,
+)
+from coach_rig_ros.iteration.noise import NoiseConfig, noise_drive
+from coach_rig_ros.signals.damage import relative_pseudo_damage
+from coach_rig_ros.signals.rainflow import pseudo_damage
+from coach_rig_ros.signals.tddi import tddi
+
+Status = Literal["identify", "running", "converged", "max_iterations", "stalled"]
+ProgressCallback = Callable[[str, int, Mapping[str, float]], None]
+"""``callback(phase, iteration, metrics)``; phases ``identification``, ``iteration``, ``done``."""
+DrelFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""``drel(target, response) -> (n,)`` relative pseudo-damage per channel (samples x n in)."""
+
+
+class IterationError(CoachRigError):
+    """Invalid iteration input, plant output or state."""
+
+
+class IterationConfigError(IterationError, ValueError):
+    """Invalid :class:`IterationConfig` (a ``ValueError`` so config loading names the key)."""
+
+
+class Plant(Protocol):
+    """A system that plays a drive and returns its responses."""
+
+    def __call__(self, drive: np.ndarray) -> np.ndarray:
+        """Drive samples x m (drive units) -> responses samples x n (same number of samples)."""
+        ...
+
+
+@dataclass(frozen=True)
+class IterationConfig:
+    """Iteration settings (built from YAML with :meth:`from_dict`; unknown keys rejected).
+
+    Attributes:
+        n_drives: number of drive channels ``m`` (actuators).
+        sample_rate: [Hz] of drives, responses and targets.
+        max_iterations: last iteration index (iteration 0 is ``u0 = J w``).
+        target_tddi: stop when the mean TDDI of an accepted iteration is at or below this.
+        gain: global iteration gain :math:`\\alpha` in (0, 10]; on a linear plant with an exact
+            FRF values above 1 overshoot and values of 2 or more diverge (the guard then
+            reverts and reduces the gain). Typical: 0.5-1.
+        drive_gains: per-drive gains ``g`` (one per drive) or ``None`` for all 1.
+        response_weights: ``W`` diagonal (one per response, >= 0) or ``None`` for all 1.
+        inverse: regularisation method, epsilon and band (:class:`InverseConfig`).
+        frf_update: re-estimate H1 from the accumulated iteration records (module docstring).
+        frf_forgetting: weight (0, 1] of earlier spectra at each FRF update.
+        divergence_factor: revert when the mean TDDI exceeds this factor times the best (> 1).
+        gain_reduction: gain multiplier on a revert (0, 1).
+        min_gain: stop as ``stalled`` when the gain falls below this.
+        evaluate_in_band: compute TDDI / errors on signals band-limited to ``inverse.band``.
+        welch: spectral estimation settings.
+        noise: identification noise drive.
+    """
+
+    n_drives: int
+    sample_rate: float
+    max_iterations: int = 10
+    target_tddi: float = 0.05
+    gain: float = 0.8
+    drive_gains: tuple[float, ...] | None = None
+    response_weights: tuple[float, ...] | None = None
+    inverse: InverseConfig = field(default_factory=InverseConfig)
+    frf_update: bool = False
+    frf_forgetting: float = 1.0
+    divergence_factor: float = 1.2
+    gain_reduction: float = 0.5
+    min_gain: float = 0.02
+    evaluate_in_band: bool = True
+    welch: WelchConfig = field(default_factory=WelchConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+
+    def validate(self) -> None:
+        """Cross-field checks (raise ``ValueError`` naming the key)."""
+        if self.n_drives < 1:
+            raise ValueError(f"n_drives must be >= 1, got {self.n_drives}")
+        if not (self.sample_rate > 0):
+            raise ValueError(f"sample_rate must be > 0, got {self.sample_rate}")
+        if self.max_iterations < 0:
+            raise ValueError(f"max_iterations must be >= 0, got {self.max_iterations}")
+        if not (self.target_tddi >= 0):
+            raise ValueError(f"target_tddi must be >= 0, got {self.target_tddi}")
+        if not (0 < self.gain <= 10):
+            raise ValueError(f"gain must be in (0, 10], got {self.gain}")
+        if self.drive_gains is not None and (
+                len(self.drive_gains) != self.n_drives or any(not (g > 0) for g in
+                                                              self.drive_gains)):
+            raise ValueError(f"drive_gains must be {self.n_drives} values > 0, "
+                             f"got {self.drive_gains}")
+        if self.response_weights is not None and (
+                any(not (w >= 0) for w in self.response_weights)
+                or not any(w > 0 for w in self.response_weights)):
+            raise ValueError(f"response_weights must be >= 0 and not all 0, "
+                             f"got {self.response_weights}")
+        if not (0 < self.frf_forgetting <= 1):
+            raise ValueError(f"frf_forgetting must be in (0, 1], got {self.frf_forgetting}")
+        if not (self.divergence_factor > 1):
+            raise ValueError(f"divergence_factor must be > 1, got {self.divergence_factor}")
+        if not (0 < self.gain_reduction < 1):
+            raise ValueError(f"gain_reduction must be in (0, 1), got {self.gain_reduction}")
+        if not (0 < self.min_gain <= self.gain):
+            raise ValueError(f"min_gain must be in (0, gain], got {self.min_gain}")
+        if self.inverse.band[1] > self.sample_rate / 2:
+            raise ValueError(f"inverse.band {self.inverse.band} exceeds Nyquist "
+                             f"{self.sample_rate / 2} Hz")
+        lo, hi = self.noise.band
+        if self.inverse.band[0] < lo or self.inverse.band[1] > hi:
+            raise ValueError(f"inverse.band {self.inverse.band} Hz must lie inside noise.band "
+                             f"{self.noise.band} Hz (H is only identified there)")
+        if self.noise.duration * self.sample_rate < self.welch.nperseg:
+            raise ValueError(f"noise.duration {self.noise.duration} s is shorter than one "
+                             f"welch segment ({self.welch.nperseg} samples)")
+        if len(self.noise.rms) not in (1, self.n_drives):
+            raise ValueError(f"noise.rms has {len(self.noise.rms)} values for "
+                             f"{self.n_drives} drives")
+
+    def __post_init__(self) -> None:
+        try:
+            self.validate()
+        except ValueError as exc:
+            raise IterationConfigError(f"iteration config: {exc}") from None
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "<iteration config>",
+                  ) -> IterationConfig:
+        """Build and validate from a plain mapping (parsed YAML / JSON); errors name the key."""
+        return build(cls, dict(data), source=source)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path | None = None, **overrides: Any) -> IterationConfig:
+        """Load the ``iteration`` section of ``path`` (default: bundled ``iteration.yaml``).
+
+        ``overrides`` replace top-level keys before validation (e.g. ``n_drives=11``).
+        """
+        p = Path(path) if path is not None else config_dir() / "iteration.yaml"
+        raw = load_yaml(p)
+        if not isinstance(raw, dict) or "iteration" not in raw:
+            raise ConfigError(f"{p}: missing top-level key 'iteration'")
+        section = dict(raw["iteration"] or {})
+        section.update(overrides)
+        return build(cls, section, source=str(p), key="iteration")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able mapping; ``from_dict(to_dict())`` reproduces the config."""
+        return _plain(dataclasses.asdict(self))
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+def _json_float(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _from_json_float(x: float | None) -> float:
+    return math.nan if x is None else float(x)
+
+
+@dataclass(frozen=True)
+class IterationRecord:
+    """Metrics of one iteration (one plant run).
+
+    Attributes:
+        iteration: index ``i`` of the drive :math:`u_i` (0 = ``J w``).
+        tddi: TDDI per response channel (nan for a flat target channel).
+        mean_tddi: mean over the weighted responses; ``inf`` for a non-finite response.
+        max_tddi: maximum over the weighted responses.
+        rms_error: RMS of ``w - y`` per response channel [response units].
+        drel: relative pseudo-damage per response, or ``None`` when no ``drel`` function.
+        gain: global gain used to form this drive (``None`` for iteration 0).
+        accepted: False when the divergence guard reverted this iteration.
+        frf_updated: whether H was re-estimated with this iteration's record.
+        plant_seconds: wall time of the plant run [s].
+    """
+
+    iteration: int
+    tddi: tuple[float, ...]
+    mean_tddi: float
+    max_tddi: float
+    rms_error: tuple[float, ...]
+    drel: tuple[float, ...] | None
+    gain: float | None
+    accepted: bool
+    frf_updated: bool
+    plant_seconds: float
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        for k in ("tddi", "rms_error", "drel"):
+            if d[k] is not None:
+                d[k] = [_json_float(v) for v in d[k]]
+        d["mean_tddi"] = _json_float(self.mean_tddi)
+        d["max_tddi"] = _json_float(self.max_tddi)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> IterationRecord:
+        try:
+            return cls(
+                iteration=int(d["iteration"]),
+                tddi=tuple(_from_json_float(v) for v in d["tddi"]),
+                mean_tddi=_from_json_float(d["mean_tddi"]),
+                max_tddi=_from_json_float(d["max_tddi"]),
+                rms_error=tuple(_from_json_float(v) for v in d["rms_error"]),
+                drel=None if d["drel"] is None else tuple(_from_json_float(v)
+                                                          for v in d["drel"]),
+                gain=None if d["gain"] is None else float(d["gain"]),
+                accepted=bool(d["accepted"]),
+                frf_updated=bool(d["frf_updated"]),
+                plant_seconds=float(d["plant_seconds"]))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise IterationError(f"iteration record: invalid or missing field ({exc})") from None
+
+
+@dataclass(frozen=True)
+class IterationHistory:
+    """All iteration records, in order; JSON round-trip via :meth:`to_json` / :meth:`from_json`.
+
+    Attributes:
+        records: one :class:`IterationRecord` per plant run after the identification.
+        channels: response channel names (or ``r0..`` when none were given).
+        mean_coherence: mean multiple coherence of the identification in the band.
+    """
+
+    records: tuple[IterationRecord, ...] = ()
+    channels: tuple[str, ...] = ()
+    mean_coherence: float | None = None
+
+    def append(self, record: IterationRecord) -> IterationHistory:
+        return dataclasses.replace(self, records=(*self.records, record))
+
+    @property
+    def mean_tddi(self) -> np.ndarray:
+        """Mean TDDI per iteration (including reverted ones)."""
+        return np.array([r.mean_tddi for r in self.records])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"channels": list(self.channels),
+                "mean_coherence": (None if self.mean_coherence is None
+                                   else _json_float(self.mean_coherence)),
+                "records": [r.to_dict() for r in self.records]}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> IterationHistory:
+        try:
+            mc = d.get("mean_coherence")
+            return cls(records=tuple(IterationRecord.from_dict(r) for r in d["records"]),
+                       channels=tuple(str(c) for c in d["channels"]),
+                       mean_coherence=None if mc is None else float(mc))
+        except (KeyError, TypeError, AttributeError) as exc:
+            raise IterationError(f"iteration history: invalid or missing field ({exc})") from None
+
+    def to_json(self, indent: int | None = 1) -> str:
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    @classmethod
+    def from_json(cls, text: str) -> IterationHistory:
+        try:
+            return cls.from_dict(json.loads(text))
+        except json.JSONDecodeError as exc:
+            raise IterationError(f"iteration history: invalid JSON ({exc})") from None
+
+
+@dataclass(frozen=True)
+class IterationState:
+    """Everything needed to continue a run (checkpointed after every iteration).
+
+    Attributes:
+        next_iteration: index of the next drive to play.
+        gain: current global gain :math:`\\alpha`.
+        status: ``identify`` (no FRF yet), ``running`` or a final status.
+        frf: current FRF with its accumulated spectra (``None`` before identification).
+        drive, response: last accepted drive and response (base of the next update).
+        mean_tddi: mean TDDI of the base.
+        best_drive, best_response, best_mean_tddi: lowest mean TDDI so far.
+        history: iteration records.
+        target_digest: SHA-256 of the target, so a resume with other targets is refused.
+    """
+
+    next_iteration: int
+    gain: float
+    status: Status
+    frf: FRFResult | None
+    drive: np.ndarray | None
+    response: np.ndarray | None
+    mean_tddi: float
+    best_drive: np.ndarray | None
+    best_response: np.ndarray | None
+    best_mean_tddi: float
+    history: IterationHistory
+    target_digest: str
+
+    @property
+    def done(self) -> bool:
+        return self.status in ("converged", "max_iterations", "stalled")
+
+
+@dataclass(frozen=True)
+class IterationResult:
+    """Outcome of a run: the best drive, its response, the history and why it stopped."""
+
+    drive: np.ndarray
+    response: np.ndarray
+    history: IterationHistory
+    status: Status
+    frf: FRFResult
+
+
+def target_digest(target: np.ndarray) -> str:
+    """SHA-256 over shape and float64 bytes of the target responses."""
+    t = np.ascontiguousarray(target, dtype=np.float64)
+    h = hashlib.sha256(repr(t.shape).encode())
+    h.update(t.tobytes())
+    return h.hexdigest()
+
+
+def relative_damage(target: np.ndarray, response: np.ndarray) -> np.ndarray:
+    """Default :data:`DrelFunction`: :math:`D_{rel} = D_{sim} / D_{meas}` per channel.
+
+    Pseudo-damage by ASTM rainflow + Basquin (beta = 6, no knee) + Miner
+    (:func:`coach_rig_ros.signals.rainflow.pseudo_damage`, thesis eq. 58-61).
+    """
+    d_meas = np.array([pseudo_damage(target[:, c], name=f"target[{c}]")
+                       for c in range(target.shape[1])])
+    d_sim = np.array([pseudo_damage(response[:, c], name=f"response[{c}]")
+                      for c in range(response.shape[1])])
+    return relative_pseudo_damage(d_sim, d_meas)
+
+
+def _run_plant(plant: Plant, drive: np.ndarray, n_resp: int | None, what: str) -> np.ndarray:
+    y = np.asarray(plant(drive), dtype=np.float64)
+    if y.ndim == 1:
+        y = y[:, None]
+    if y.ndim != 2 or y.shape[0] != drive.shape[0] or (n_resp is not None
+                                                       and y.shape[1] != n_resp):
+        want = f"({drive.shape[0]}, {n_resp if n_resp is not None else 'n'})"
+        raise IterationError(f"plant returned shape {y.shape} for the {what} drive "
+                             f"{drive.shape}; expected {want}")
+    return y
+
+
+def identify(plant: Plant, config: IterationConfig) -> FRFResult:
+    """System identification: play the noise drive, estimate H1 (thesis eq. 49-51)."""
+    u = noise_drive(config.noise, config.n_drives, config.sample_rate)
+    y = _run_plant(plant, u, None, "identification noise")
+    if not np.isfinite(y).all():
+        raise IterationError("plant returned non-finite responses to the identification noise")
+    if y.shape[1] < config.n_drives:
+        raise IterationError(f"{y.shape[1]} responses < {config.n_drives} drives: the inverse "
+                             "is under-determined (thesis 2.9.1 requires m <= n)")
+    return estimate_frf(u, y, config.sample_rate, config.welch)
+
+
+class RPCIteration:
+    """The iteration loop as a resumable object: :meth:`step` runs one plant evaluation.
+
+    Args:
+        plant: the system to drive.
+        target: desired responses ``w``, samples x n.
+        config: iteration settings.
+        state: a state to continue from (e.g. from a checkpoint); default a fresh run.
+        frf: an FRF from an earlier identification (skips the noise run); ignored with state.
+        channels: response names for the history (default ``r0, r1, ...``).
+        drel: :data:`DrelFunction` for the relative pseudo-damage per iteration (default
+            :func:`relative_damage`; ``None`` to skip).
+        callback: optional :data:`ProgressCallback`.
+    """
+
+    def __init__(self, plant: Plant, target: np.ndarray, config: IterationConfig, *,
+                 state: IterationState | None = None, frf: FRFResult | None = None,
+                 channels: tuple[str, ...] | None = None,
+                 drel: DrelFunction | None = relative_damage,
+                 callback: ProgressCallback | None = None) -> None:
+        w = np.asarray(target, dtype=np.float64)
+        if w.ndim != 2 or w.shape[0] < config.welch.nperseg:
+            raise IterationError(f"target must be samples x channels with at least "
+                                 f"{config.welch.nperseg} samples, got shape {w.shape}")
+        if not np.isfinite(w).all():
+            bad = np.flatnonzero(~np.isfinite(w).all(axis=0)).tolist()
+            raise IterationError(f"target has non-finite samples in channel(s) {bad}")
+        n = w.shape[1]
+        if n < config.n_drives:
+            raise IterationError(f"{n} target responses < {config.n_drives} drives: the inverse "
+                                 "is under-determined (thesis 2.9.1 requires m <= n)")
+        if config.response_weights is not None and len(config.response_weights) != n:
+            raise IterationError(f"response_weights has {len(config.response_weights)} values "
+                                 f"for {n} target channels")
+        if channels is not None and len(channels) != n:
+            raise IterationError(f"{len(channels)} channel names for {n} target channels")
+        self.plant = plant
+        self.config = config
+        self.target = w
+        self.drel = drel
+        self.callback = callback
+        self._weights = (np.ones(n) if config.response_weights is None
+                         else np.asarray(config.response_weights, dtype=np.float64))
+        self._gains = (np.ones(config.n_drives) if config.drive_gains is None
+                       else np.asarray(config.drive_gains, dtype=np.float64))
+        self._w_eval = (band_limit(w, config.sample_rate, config.inverse.band)
+                        if config.evaluate_in_band else w)
+        digest = target_digest(w)
+        if state is None:
+            names = channels if channels is not None else tuple(f"r{i}" for i in range(n))
+            state = IterationState(
+                next_iteration=0, gain=config.gain, status="identify", frf=None, drive=None,
+                response=None, mean_tddi=math.inf, best_drive=None, best_response=None,
+                best_mean_tddi=math.inf, history=IterationHistory(channels=names),
+                target_digest=digest)
+            if frf is not None:
+                state = self._with_frf(state, frf)
+        elif state.target_digest != digest:
+            raise IterationError("cannot resume: the target responses differ from the ones "
+                                 "the state was computed for (digest mismatch)")
+        self._state = state
+        self._J: np.ndarray | None = None
+
+    # -- state ---------------------------------------------------------------------------
+    @property
+    def state(self) -> IterationState:
+        return self._state
+
+    @property
+    def done(self) -> bool:
+        return self._state.done
+
+    @property
+    def J(self) -> np.ndarray:
+        """Current inverse ``(nf, m, n)``."""
+        if self._state.frf is None:
+            raise IterationError("no FRF yet: run identify() or step() first")
+        if self._J is None:
+            self._J = inverse_frf(self._state.frf.H, self._state.frf.freq, self.config.inverse,
+                                  self._weights)
+        return self._J
+
+    def _with_frf(self, state: IterationState, frf: FRFResult) -> IterationState:
+        if frf.n_drives != self.config.n_drives or frf.n_responses != self.target.shape[1]:
+            raise IterationError(f"FRF is {frf.n_responses} x {frf.n_drives} (responses x "
+                                 f"drives); target/config need {self.target.shape[1]} x "
+                                 f"{self.config.n_drives}")
+        if frf.freq.size != self.config.welch.nperseg // 2 + 1:
+            raise IterationError(f"FRF has {frf.freq.size} lines; welch.nperseg "
+                                 f"{self.config.welch.nperseg} needs "
+                                 f"{self.config.welch.nperseg // 2 + 1}")
+        f = frf.freq
+        band = (f >= self.config.inverse.band[0]) & (f <= self.config.inverse.band[1])
+        coh = float(np.mean(frf.coherence[band])) if band.any() else math.nan
+        history = dataclasses.replace(state.history, mean_coherence=coh)
+        return dataclasses.replace(state, frf=frf, history=history,
+                                   status="running" if state.status == "identify"
+                                   else state.status)
+
+    def _notify(self, phase: str, iteration: int, metrics: Mapping[str, float]) -> None:
+        if self.callback is not None:
+            self.callback(phase, iteration, metrics)
+
+    # -- phases --------------------------------------------------------------------------
+    def identify(self) -> FRFResult:
+        """Run the identification (if not done yet) and return the FRF."""
+        if self._state.frf is None:
+            self._notify("identification", -1, {})
+            frf = identify(self.plant, self.config)
+            if frf.n_responses != self.target.shape[1]:
+                raise IterationError(f"plant has {frf.n_responses} responses, target "
+                                     f"{self.target.shape[1]} channels")
+            self._state = self._with_frf(self._state, frf)
+            self._J = None
+            coh = self._state.history.mean_coherence
+            self._notify("identification", -1, {"mean_coherence": float(coh or math.nan)})
+        assert self._state.frf is not None
+        return self._state.frf
+
+    def _metrics(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        y_eval = (band_limit(y, self.config.sample_rate, self.config.inverse.band)
+                  if self.config.evaluate_in_band else y)
+        g = tddi(self._w_eval, y_eval)
+        rms = np.sqrt(np.mean((self._w_eval - y_eval) ** 2, axis=0))
+        drel = None if self.drel is None else np.asarray(self.drel(self._w_eval, y_eval),
+                                                         dtype=np.float64)
+        return g, rms, drel
+
+    def step(self) -> IterationRecord:
+        """Play the next drive (identifying first if needed) and update the state."""
+        if self.done:
+            raise IterationError(f"iteration already finished ({self._state.status})")
+        self.identify()
+        st = self._state
+        cfg = self.config
+        i = st.next_iteration
+        if i == 0:
+            drive = apply_frequency_matrix(self.J, self.target)
+            gain_used: float | None = None
+        else:
+            assert st.drive is not None
+            assert st.response is not None
+            corr = apply_frequency_matrix(self.J, self.target - st.response)
+            drive = st.drive + st.gain * self._gains[None, :] * corr
+            gain_used = st.gain
+        t0 = time.perf_counter()
+        y = _run_plant(self.plant, drive, self.target.shape[1], f"iteration {i}")
+        plant_s = time.perf_counter() - t0
+        finite = bool(np.isfinite(y).all())
+        if finite:
+            g, rms, drel = self._metrics(y)
+            sel = g[self._weights > 0]
+            mean_g, max_g = float(np.mean(sel)), float(np.max(sel))
+        else:
+            n = self.target.shape[1]
+            g, rms, drel = np.full(n, np.nan), np.full(n, np.nan), None
+            mean_g = max_g = math.inf
+        if i == 0:
+            if not (finite and math.isfinite(mean_g)):
+                raise IterationError("plant returned non-finite responses (or TDDI) for the "
+                                     "initial drive u0 = J w")
+            accepted = True
+        else:
+            accepted = finite and mean_g <= cfg.divergence_factor * st.best_mean_tddi
+        frf_updated = False
+        if accepted:
+            new = dataclasses.replace(st, drive=drive, response=y, mean_tddi=mean_g)
+            if mean_g < st.best_mean_tddi:
+                new = dataclasses.replace(new, best_drive=drive, best_response=y,
+                                          best_mean_tddi=mean_g)
+            if cfg.frf_update:
+                assert st.frf is not None
+                spectra = st.frf.spectra.combine(
+                    cross_spectra(drive, y, cfg.sample_rate, cfg.welch), cfg.frf_forgetting)
+                new = dataclasses.replace(new, frf=h1(spectra))
+                self._J = None
+                frf_updated = True
+            gain = st.gain
+        else:
+            new = dataclasses.replace(st, drive=st.best_drive, response=st.best_response,
+                                      mean_tddi=st.best_mean_tddi)
+            gain = st.gain * cfg.gain_reduction
+        record = IterationRecord(
+            iteration=i, tddi=tuple(float(v) for v in g), mean_tddi=mean_g, max_tddi=max_g,
+            rms_error=tuple(float(v) for v in rms),
+            drel=None if drel is None else tuple(float(v) for v in drel), gain=gain_used,
+            accepted=accepted, frf_updated=frf_updated, plant_seconds=plant_s)
+        if accepted and mean_g <= cfg.target_tddi:
+            status: Status = "converged"
+        elif i >= cfg.max_iterations:
+            status = "max_iterations"
+        elif gain < cfg.min_gain:
+            status = "stalled"
+        else:
+            status = "running"
+        self._state = dataclasses.replace(new, next_iteration=i + 1, gain=gain, status=status,
+                                          history=st.history.append(record))
+        self._notify("iteration", i, {"mean_tddi": mean_g, "max_tddi": max_g,
+                                      "gain": float(gain_used or 0.0),
+                                      "accepted": float(accepted)})
+        if self.done:
+            self._notify("done", i, {"best_mean_tddi": self._state.best_mean_tddi})
+        return record
+
+    def run(self, after_step: Callable[[RPCIteration], None] | None = None) -> IterationResult:
+        """Step until done; ``after_step(self)`` runs after every iteration (e.g. checkpoint)."""
+        while not self.done:
+            self.step()
+            if after_step is not None:
+                after_step(self)
+        return self.result()
+
+    def result(self) -> IterationResult:
+        """Best drive and response so far, the history and the status."""
+        st = self._state
+        if st.best_drive is None or st.best_response is None or st.frf is None:
+            raise IterationError("no iteration has been run yet")
+        return IterationResult(st.best_drive, st.best_response, st.history, st.status, st.frf)

@@ -1,0 +1,33 @@
+# RPC-style drive-signal iteration (thesis 2.9.1, design.md section 6).
+# Schema: coach_rig_ros.iteration.rpc.IterationConfig (unknown keys are rejected).
+# Units: Hz, s; noise rms in drive units (m for displacement actuators, N for force actuators).
+iteration:
+  n_drives: 10                 # 10-channel rig (11 for the 11-channel layout)
+  sample_rate: 512.0           # Hz, drives = responses = targets
+  max_iterations: 10           # iterations 0..10 (0 = initial drive u0 = J w)
+  target_tddi: 0.05            # stop at mean TDDI <= this (thesis limit per channel: 0.3)
+  gain: 0.8                    # global gain alpha of u_{i+1} = u_i + alpha J (w - y_i)
+  drive_gains: null            # per-drive gains (list of n_drives) or null = all 1
+  response_weights: null       # W diagonal per target channel or null = all 1
+  inverse:
+    method: tikhonov           # tikhonov | tsvd
+    epsilon: 1.0e-3            # lambda = epsilon * sigma_max^2 per line (tsvd: keep sigma > epsilon * sigma_max)
+    band: [0.5, 45.0]          # Hz, J = 0 outside; also the TDDI evaluation band
+  frf_update: true             # re-estimate H1 from the accumulated iteration records
+  frf_forgetting: 1.0          # weight of earlier spectra at each update (0, 1]
+  divergence_factor: 1.2       # revert when mean TDDI > factor * best
+  gain_reduction: 0.5          # gain multiplier on a revert
+  min_gain: 0.02               # stop ("stalled") below this gain
+  evaluate_in_band: true       # TDDI on band-limited target and response
+  welch:
+    nperseg: 1024              # 0.5 Hz resolution at 512 Hz
+    overlap: 0.5
+    window: hann
+    detrend: constant
+  noise:
+    duration: 120.0            # s
+    band: [0.25, 50.0]         # Hz, must contain inverse.band
+    spectrum: pink             # white | pink
+    rms: [0.002]               # one value for all drives or one per drive
+    seed: 0
+    fade: 2.0                  # s half-cosine fade-in/out
