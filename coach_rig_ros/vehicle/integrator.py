@@ -1,0 +1,453 @@
+r"""Fixed-step HHT-α integration of the assembled coach, block by block (numba inner loop).
+
+Equations (:mod:`~coach_rig_ros.vehicle.assembly`)::
+
+    M z̈ + D_C ż + D_K z + Bᵀ F(s, ṡ, t) = f_g + f_ext,     s = B z,
+
+with diagonal ``M, D_C, D_K`` and ``m`` element rows. Scheme: Hilber–Hughes–Taylor α
+(:math:`\alpha \in [-1/3, 0]`, :math:`\beta = (1-\alpha)^2/4`, :math:`\gamma = 1/2 - \alpha`)
+applied to the *whole* nonlinear system, each step solved exactly (to a force tolerance), not
+linearised:
+
+.. math::
+   M a_{n+1} + (1+\alpha)\,g_{n+1} - \alpha\,g_n = f,\quad
+   g = D_C v + D_K z + B^T F,\quad
+   z_{n+1} = \tilde z + \beta h^2 a_{n+1},\ v_{n+1} = \tilde v + \gamma h a_{n+1}.
+
+Because ``M + (1+α)(γh D_C + βh² D_K) =: S_D`` is diagonal, the step reduces to the
+*element space*: with :math:`\hat F = (1+\alpha)F_{n+1} - \alpha F_n`,
+:math:`a = S_D^{-1}(r_0 - B^T \hat F)` and :math:`s_{n+1} = \bar s - \beta' W F_{n+1}`,
+:math:`\dot s_{n+1} = \bar{\dot s} - \gamma' W F_{n+1}` with the precomputed compliance
+:math:`W = B S_D^{-1} B^T` (m x m), :math:`\beta' = (1+\alpha)\beta h^2`,
+:math:`\gamma' = (1+\alpha)\gamma h`. The linear rows (links, bushings, anti-roll bars,
+mounts and the stiff actuator rods, :math:`F_L = k(s-d) + c(\dot s - \dot d) + F_0`) are
+eliminated exactly with a precomputed factorisation :math:`A = (I + K_L W_{LL})^{-1}`; what is
+left is a small system in the nonlinear rows (air springs, dampers, bump stops),
+:math:`F_N = f(\hat s_N - \beta' \tilde W F_N, \hat{\dot s}_N - \gamma' \tilde W F_N)` with
+the Schur complement :math:`\tilde W = W_{NN} - W_{NL} A K_L W_{LN}`, solved by a modified
+Newton iteration whose matrix :math:`I + K_N^0 \tilde W` (tangents at static equilibrium) is
+factorised once. Per step this costs two sparse products with ``B`` (O(m n_q)) and a few
+O(m²) products — the n x n system is never formed.
+
+Stability: for the linear part HHT-α is unconditionally stable (A-stable, second-order
+accurate; α < 0 damps modes with ωh ≫ 1 — rod/link modes at hundreds of Hz — and barely
+touches the 0–45 Hz band), so the 1e8 N/m rods are no step-size limit. The nonlinear rows are
+implicit too; the modified Newton converges when the spectral radius of
+:math:`(I + K^0\tilde W)^{-1}(K_t - K^0)\tilde W` is below 1. With
+:math:`K = (1+\alpha)(\beta h^2 k_t + \gamma h c_t)` and effective inverse masses
+:math:`\tilde W_{ii} \sim 10^{-3}` kg⁻¹ this is ~0.05 for damper slope changes of 30 kN s/m
+and ~0.01 for a bump stop at 5e6 N/m (h ≈ 1 ms), i.e. a few iterations; non-converged steps are
+counted in :attr:`Simulator.newton_failures`. The energy test (α = 0, trapezoidal rule:
+energy-conserving for linear undamped systems) verifies the scheme.
+
+Sub-steps: ``substeps`` steps per output sample; the prescribed spindle motion is interpolated
+linearly between samples (constant ḋ over a sample interval). Input row ``k`` is the motion at
+``t_k``; the state before the first row is the static equilibrium at ``d = 0``. The result does
+not depend on how the samples are split into blocks (state carried bit-identically).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.vehicle.assembly import Assembly, StaticSolution, static_equilibrium
+from coach_rig_ros.vehicle.force_elements import KIND_LINEAR, eval_law
+
+
+class IntegratorError(CoachRigError):
+    """Invalid integrator settings or input block (message names the parameter)."""
+
+
+@dataclass(frozen=True)
+class IntegratorConfig:
+    """Output sample rate [Hz], sub-steps per sample, HHT α ∈ [-1/3, 0], modified-Newton
+    relative force tolerance and iteration limit."""
+
+    sample_rate: float = 512.0
+    substeps: int = 2
+    alpha: float = -0.05
+    newton_tol: float = 1e-9
+    newton_max_iter: int = 30
+
+    def __post_init__(self) -> None:
+        if not self.sample_rate > 0:
+            raise IntegratorError(f"sample_rate must be > 0, got {self.sample_rate}")
+        if self.substeps < 1:
+            raise IntegratorError(f"substeps must be >= 1, got {self.substeps}")
+        if not -1.0 / 3.0 <= self.alpha <= 0.0:
+            raise IntegratorError(f"alpha must lie in [-1/3, 0], got {self.alpha}")
+
+
+@dataclass(frozen=True)
+class RawBlock:
+    """Recorded states of one block, one row per output sample: z, ż, z̈ (samples x n), row
+    coordinates s = B z (raw, prescribed input not subtracted), row forces F (samples x m),
+    the input d (samples x n_inputs) and, in road mode, the wheel-centre forces of the tyre
+    hook (samples x n_wheels x 3) [N] (``None`` in rig mode: the rod forces are the spindle
+    forces)."""
+
+    z: np.ndarray
+    zd: np.ndarray
+    zdd: np.ndarray
+    s: np.ndarray
+    forces: np.ndarray
+    inputs: np.ndarray
+    wheel_forces: np.ndarray | None = None
+
+
+@numba.njit(cache=True, fastmath=True)
+def _scatter_t(A: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
+    """out = Aᵀ f (row-wise axpy, contiguous)."""
+    for j in range(out.shape[0]):
+        out[j] = 0.0
+    for i in range(A.shape[0]):
+        fi = f[i]
+        if fi != 0.0:
+            for j in range(A.shape[1]):
+                out[j] += A[i, j] * fi
+
+
+@numba.njit(cache=True, fastmath=True)
+def _matvec(A: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    for i in range(A.shape[0]):
+        acc = 0.0
+        for j in range(A.shape[1]):
+            acc += A[i, j] * x[j]
+        out[i] = acc
+
+
+@numba.njit(cache=True)
+def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: float,
+         fg: np.ndarray, dc: np.ndarray, dk: np.ndarray, sinv: np.ndarray,
+         Bd: np.ndarray, W: np.ndarray, li: np.ndarray, ni: np.ndarray, kL: np.ndarray,
+         cL: np.ndarray,
+         f0L: np.ndarray, inpL: np.ndarray, A: np.ndarray, P: np.ndarray, Q: np.ndarray,
+         Wt: np.ndarray, J0inv: np.ndarray, kindN: np.ndarray, parN: np.ndarray,
+         tx: np.ndarray, ty: np.ndarray, tm: np.ndarray, tol: float, max_iter: int,
+         x: np.ndarray, v: np.ndarray, a: np.ndarray, s: np.ndarray, sd: np.ndarray,
+         sdd: np.ndarray, F: np.ndarray, WF: np.ndarray, dprev: np.ndarray,
+         rec_x: np.ndarray, rec_v: np.ndarray, rec_a: np.ndarray, rec_s: np.ndarray,
+         rec_f: np.ndarray) -> int:
+    n = x.shape[0]
+    m = s.shape[0]
+    mL = li.shape[0]
+    mN = ni.shape[0]
+    nin = dprev.shape[0]
+    h = 1.0 / (fs * nsub)
+    beta = 0.25 * (1.0 - alpha) ** 2
+    gamma = 0.5 - alpha
+    bp = (1.0 + alpha) * beta * h * h
+    gp = (1.0 + alpha) * gamma * h
+    fails = 0
+    r0 = np.empty(n)
+    y = np.empty(n)
+    e = np.empty(m)
+    sbar = np.empty(m)
+    sdbar = np.empty(m)
+    st = np.empty(m)
+    sdt = np.empty(m)
+    bL = np.empty(mL)
+    yL = np.empty(mL)
+    Pb = np.empty(mN)
+    sh = np.empty(mN)
+    sdh = np.empty(mN)
+    FN = np.empty(mN)
+    WtF = np.empty(mN)
+    G = np.empty(mN)
+    dF = np.empty(mN)
+    QF = np.empty(mL)
+    WFn = np.empty(m)
+    Fh = np.empty(m)
+    Fold = np.empty(m)
+    bt = np.empty(n)
+    d = np.empty(nin)
+    dd = np.empty(nin)
+    one_ext = fext.shape[0] == 1
+    for k in range(inputs.shape[0]):
+        fe = fext[0] if one_ext else fext[k]
+        for c in range(nin):
+            dd[c] = (inputs[k, c] - dprev[c]) * fs
+        for j in range(1, nsub + 1):
+            w = j / nsub
+            for c in range(nin):
+                d[c] = dprev[c] + w * (inputs[k, c] - dprev[c])
+            # predictors and the diagonal part
+            for i in range(n):
+                xt = x[i] + h * v[i] + (0.5 - beta) * h * h * a[i]
+                vt = v[i] + (1.0 - gamma) * h * a[i]
+                r0[i] = (fg[i] + fe[i] + alpha * (dc[i] * v[i] + dk[i] * x[i])
+                         - (1.0 + alpha) * (dc[i] * vt + dk[i] * xt))
+                y[i] = r0[i] * sinv[i]
+                x[i] = xt
+                v[i] = vt
+            _matvec(Bd, y, e)
+            for r in range(m):
+                st[r] = s[r] + h * sd[r] + (0.5 - beta) * h * h * sdd[r]
+                sdt[r] = sd[r] + (1.0 - gamma) * h * sdd[r]
+                g = e[r] + alpha * WF[r]
+                sbar[r] = st[r] + beta * h * h * g
+                sdbar[r] = sdt[r] + gamma * h * g
+            # linear rows: exact elimination
+            for q in range(mL):
+                r = li[q]
+                if inpL[q] >= 0:
+                    bL[q] = (kL[q] * (sbar[r] - d[inpL[q]]) + cL[q] * (sdbar[r] - dd[inpL[q]])
+                             + f0L[q])
+                else:
+                    bL[q] = kL[q] * sbar[r] + cL[q] * sdbar[r] + f0L[q]
+            _matvec(A, bL, yL)
+            _matvec(P, bL, Pb)
+            for q in range(mN):
+                r = ni[q]
+                sh[q] = sbar[r] - bp * Pb[q]
+                sdh[q] = sdbar[r] - gp * Pb[q]
+                FN[q] = F[r]
+            # nonlinear rows: modified Newton
+            conv = mN == 0
+            for _it in range(max_iter):
+                _matvec(Wt, FN, WtF)
+                scale = 1.0
+                for q in range(mN):
+                    fq, _kt, _ct = eval_law(kindN[q], parN[q], tx, ty, tm,
+                                            sh[q] - bp * WtF[q], sdh[q] - gp * WtF[q])
+                    G[q] = FN[q] - fq
+                    if abs(fq) > scale:
+                        scale = abs(fq)
+                _matvec(J0inv, G, dF)
+                big = 0.0
+                for q in range(mN):
+                    FN[q] -= dF[q]
+                    if abs(dF[q]) > big:
+                        big = abs(dF[q])
+                if big <= tol * scale:
+                    conv = True
+                    break
+            if not conv:
+                fails += 1
+            for r in range(m):
+                Fold[r] = F[r]
+            _matvec(Q, FN, QF)
+            for q in range(mL):
+                F[li[q]] = yL[q] - QF[q]
+            for q in range(mN):
+                F[ni[q]] = FN[q]
+            _matvec(W, F, WFn)
+            for r in range(m):
+                Fh[r] = (1.0 + alpha) * F[r] - alpha * Fold[r]
+                sdd_r = e[r] - ((1.0 + alpha) * WFn[r] - alpha * WF[r])
+                s[r] = st[r] + beta * h * h * sdd_r
+                sd[r] = sdt[r] + gamma * h * sdd_r
+                sdd[r] = sdd_r
+            _scatter_t(Bd, Fh, bt)
+            for i in range(n):
+                a[i] = y[i] - sinv[i] * bt[i]
+                x[i] += beta * h * h * a[i]
+                v[i] += gamma * h * a[i]
+            for r in range(m):
+                WF[r] = WFn[r]
+        for c in range(nin):
+            dprev[c] = inputs[k, c]
+        for i in range(n):
+            rec_x[k, i] = x[i]
+            rec_v[k, i] = v[i]
+            rec_a[k, i] = a[i]
+        for r in range(m):
+            rec_s[k, r] = s[r]
+            rec_f[k, r] = F[r]
+    return fails
+
+
+@dataclass(frozen=True)
+class WheelStates:
+    """Wheel-centre states handed to a road/tyre force function: displacement from the design
+    position (static deflection included) [m] and velocity [m/s], (n_wheels, 3) in vehicle
+    axes, and steer angle (rotation of the wheel carrier about z) [rad], (n_wheels,)."""
+
+    names: tuple[str, ...]
+    position: np.ndarray
+    velocity: np.ndarray
+    steer: np.ndarray
+
+
+WheelForceFn = Callable[[float, WheelStates], np.ndarray]
+"""Road/tyre hook: ``f(t, states) -> (n_wheels, 3)`` forces on the wheel centres [N], vehicle
+axes (e.g. tyre contact forces transferred to the wheel centre)."""
+
+
+class Simulator:
+    """Block-by-block simulation of an assembly from its static equilibrium.
+
+    Rig mode: ``step_block(spindle_motion)`` with ``spindle_motion`` (samples x n_inputs), the
+    prescribed wheel-centre displacements [m] from the static position in the order
+    ``assembly.input_names``; returns the sensor outputs (samples x channels) of ``sensors``.
+    Road mode (``mode='road'``: rods removed): ``step_road(n, wheel_force_fn)`` applies the
+    tyre forces of the hook at the wheel centres, evaluated at the start of each output sample
+    and held over it (explicit coupling; tyre modes ≪ 1/h).
+    """
+
+    def __init__(self, assembly: Assembly, config: IntegratorConfig | None = None,
+                 sensors: object | None = None, static: StaticSolution | None = None,
+                 mode: str = "rig") -> None:
+        if mode not in ("rig", "road"):
+            raise IntegratorError(f"mode must be 'rig' or 'road', got {mode!r}")
+        self.config = config or IntegratorConfig()
+        self.static = static if static is not None else static_equilibrium(assembly)
+        a = self.static.assembly
+        if mode == "road":
+            a = a.without_rods()
+        self.assembly = a
+        self.mode = mode
+        self.sensors = sensors
+        self._precompute()
+        self.reset()
+
+    # ----------------------------------------------------------------- set-up
+    def _precompute(self) -> None:
+        a, cfg = self.assembly, self.config
+        h = 1.0 / (cfg.sample_rate * cfg.substeps)
+        al = cfg.alpha
+        beta = 0.25 * (1.0 - al) ** 2
+        gamma = 0.5 - al
+        sd = a.mass + (1.0 + al) * (gamma * h * a.damping + beta * h * h * a.stiffness)
+        self._sinv = 1.0 / sd
+        Bd = a.B.toarray()
+        W = (Bd * self._sinv) @ Bd.T
+        kind = a.laws.kind
+        li = np.flatnonzero(kind == KIND_LINEAR)
+        ni = np.flatnonzero(kind != KIND_LINEAR)
+        par = a.laws.par
+        kL, cL, f0L = par[li, 0].copy(), par[li, 1].copy(), par[li, 2].copy()
+        KL = (1.0 + al) * (beta * h * h * kL + gamma * h * cL)
+        A = np.linalg.inv(np.eye(li.size) + KL[:, None] * W[np.ix_(li, li)])
+        P = W[np.ix_(ni, li)] @ A
+        Q = A @ (KL[:, None] * W[np.ix_(li, ni)])
+        Wt = W[np.ix_(ni, ni)] - W[np.ix_(ni, li)] @ Q
+        _, kt, ct = a.row_forces(self.static.z, np.zeros(a.n_dof))
+        K0 = (1.0 + al) * (beta * h * h * kt[ni] + gamma * h * ct[ni])
+        J0inv = np.linalg.inv(np.eye(ni.size) + K0[:, None] * Wt)
+        c = np.ascontiguousarray
+        self._k = {
+            "fg": c(a.gravity_force), "dc": c(a.damping), "dk": c(a.stiffness),
+            "sinv": c(self._sinv), "Bd": c(Bd), "W": c(W), "li": c(li.astype(np.int64)),
+            "ni": c(ni.astype(np.int64)), "kL": c(kL), "cL": c(cL), "f0L": c(f0L),
+            "inpL": c(a.input_index[li].astype(np.int64)), "A": c(A), "P": c(P), "Q": c(Q),
+            "Wt": c(Wt), "J0inv": c(J0inv), "kindN": c(kind[ni].astype(np.int64)),
+            "parN": c(par[ni]), "tx": c(a.laws.tab_x), "ty": c(a.laws.tab_y),
+            "tm": c(a.laws.tab_m)}
+        self._W = W
+        self._Bd = Bd
+        self._wheel_ops = np.stack([a.wheel_operator(w.name) for w in a.wheels]) \
+            if a.wheels else np.zeros((0, 3, a.n_dof))
+        self._steer_dof = np.array([a.part_dofs(w.part).start + 5 if w.steered else -1
+                                    for w in a.wheels], dtype=np.int64)
+
+    def reset(self) -> None:
+        """Back to the static equilibrium at t = 0 with zero input."""
+        self.newton_failures = 0
+        self.n_samples = 0
+        self.set_state(self.static.z, np.zeros(self.assembly.n_dof))
+
+    def set_state(self, z: np.ndarray, zd: np.ndarray, d: np.ndarray | None = None,
+                  f_ext: np.ndarray | None = None) -> None:
+        """Start from state (z, ż) with input d (default 0); z̈ from the equations of motion."""
+        a = self.assembly
+        nin = len(a.input_names)
+        dd = np.zeros(nin) if d is None else np.asarray(d, dtype=float).copy()
+        self._x = np.array(z, dtype=float)
+        self._v = np.array(zd, dtype=float)
+        f, _, _ = a.row_forces(self._x, self._v, dd, np.zeros(nin))
+        self._a = a.acceleration(self._x, self._v, dd, np.zeros(nin), f_ext)
+        self._s = self._Bd @ self._x
+        self._sd = self._Bd @ self._v
+        self._sdd = self._Bd @ self._a
+        self._F = f
+        self._WF = self._W @ f
+        self._dprev = dd
+
+    @property
+    def time(self) -> float:
+        """Time of the last output sample [s] (0 = static state)."""
+        return self.n_samples / self.config.sample_rate
+
+    @property
+    def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Copies of (z, ż, z̈) now."""
+        return self._x.copy(), self._v.copy(), self._a.copy()
+
+    # -------------------------------------------------------------- stepping
+    def _advance(self, inputs: np.ndarray, fext: np.ndarray) -> RawBlock:
+        a, cfg, k = self.assembly, self.config, self._k
+        ns = inputs.shape[0]
+        rec_x = np.empty((ns, a.n_dof))
+        rec_v = np.empty((ns, a.n_dof))
+        rec_a = np.empty((ns, a.n_dof))
+        rec_s = np.empty((ns, a.n_rows))
+        rec_f = np.empty((ns, a.n_rows))
+        fails = _run(np.ascontiguousarray(inputs, dtype=np.float64),
+                     np.ascontiguousarray(fext, dtype=np.float64), cfg.substeps,
+                     cfg.sample_rate, cfg.alpha, k["fg"], k["dc"], k["dk"], k["sinv"],
+                     k["Bd"], k["W"], k["li"], k["ni"], k["kL"],
+                     k["cL"], k["f0L"], k["inpL"], k["A"], k["P"], k["Q"], k["Wt"], k["J0inv"],
+                     k["kindN"], k["parN"], k["tx"], k["ty"], k["tm"], cfg.newton_tol,
+                     cfg.newton_max_iter, self._x, self._v, self._a, self._s, self._sd,
+                     self._sdd, self._F, self._WF, self._dprev, rec_x, rec_v, rec_a, rec_s,
+                     rec_f)
+        self.newton_failures += int(fails)
+        self.n_samples += ns
+        return RawBlock(rec_x, rec_v, rec_a, rec_s, rec_f, np.array(inputs, dtype=float))
+
+    def step_raw(self, spindle_motion: np.ndarray) -> RawBlock:
+        """Advance by ``len(spindle_motion)`` samples (rig mode); recorded states."""
+        d = np.asarray(spindle_motion, dtype=float)
+        nin = len(self.assembly.input_names)
+        if d.ndim != 2 or d.shape[1] != nin:
+            raise IntegratorError(
+                f"spindle_motion: expected (samples x {nin}) for inputs "
+                f"{list(self.assembly.input_names)}, got shape {d.shape}")
+        if not np.all(np.isfinite(d)):
+            raise IntegratorError("spindle_motion: contains NaN/inf")
+        return self._advance(d, np.zeros((1, self.assembly.n_dof)))
+
+    def step_block(self, spindle_motion: np.ndarray) -> np.ndarray:
+        """Advance one block in rig mode and return the sensor outputs (samples x channels)."""
+        if self.sensors is None:
+            raise IntegratorError("step_block needs a SensorSet (sensors=...); use step_raw")
+        raw = self.step_raw(spindle_motion)
+        return self.sensors.evaluate(raw)  # type: ignore[attr-defined]
+
+    def wheel_states(self) -> WheelStates:
+        """Current wheel-centre states (road hook input)."""
+        pos = self._wheel_ops @ self._x
+        vel = self._wheel_ops @ self._v
+        steer = np.array([self._x[i] if i >= 0 else 0.0 for i in self._steer_dof])
+        return WheelStates(tuple(w.name for w in self.assembly.wheels), pos, vel, steer)
+
+    def step_road(self, n_samples: int, wheel_force_fn: WheelForceFn) -> RawBlock:
+        """Advance ``n_samples`` in road mode with tyre forces from ``wheel_force_fn``."""
+        nin = len(self.assembly.input_names)
+        if self.mode != "road" and nin:
+            raise IntegratorError("step_road needs mode='road' (rods removed)")
+        blocks = []
+        fws = []
+        zero_in = np.zeros((1, nin))
+        for _ in range(int(n_samples)):
+            t = (self.n_samples + 1) / self.config.sample_rate
+            fw = np.asarray(wheel_force_fn(t, self.wheel_states()), dtype=float)
+            if fw.shape != (len(self.assembly.wheels), 3):
+                raise IntegratorError(f"wheel_force_fn returned shape {fw.shape}, expected "
+                                      f"({len(self.assembly.wheels)}, 3)")
+            fext = np.einsum("wkn,wk->n", self._wheel_ops, fw)[None, :]
+            blocks.append(self._advance(zero_in, fext))
+            fws.append(fw)
+
+        def cat(name: str) -> np.ndarray:
+            return np.concatenate([getattr(b, name) for b in blocks])
+
+        return RawBlock(cat("z"), cat("zd"), cat("zdd"), cat("s"), cat("forces"), cat("inputs"),
+                        np.array(fws).reshape(-1, len(self.assembly.wheels), 3))
+
