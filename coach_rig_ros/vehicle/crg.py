@@ -413,17 +413,38 @@ def write_crg(path: str | Path, data: CrgData, fmt: CrgFormat | None = None) -> 
         cols.append(data.z[:, j])
     out.append("$")
     out.append("$$$$")
-    table = np.column_stack(cols)
-    per = _PER_RECORD[fmt]
-    for row in table:
-        texts = [format_value(float(x), fmt) for x in row]
-        out.extend("".join(texts[k:k + per]) for k in range(0, len(texts), per))
+    out.extend(_format_rows(np.column_stack(cols), fmt))
     p = Path(path)
     try:
         p.write_text("\n".join(out) + "\n", encoding="latin-1")
     except OSError as exc:
         raise CrgError(f"{p}: cannot write CRG file ({exc.strerror or exc})") from None
     return p
+
+
+def _format_rows(table: np.ndarray, fmt: CrgFormat) -> list[str]:
+    """Data records of ``table`` (rows = cross sections), identical to :func:`format_value`.
+
+    Rows whose values all take the common format (LRFI ``%10.7f`` for |x| < 9, LDFI ``%20.13e``
+    for finite x) are printed with one %-template per row; the others value by value.
+    """
+    per = _PER_RECORD[fmt]
+    nch = table.shape[1]
+    one = "%10.7f" if fmt == "LRFI" else "%20.13e"
+    template = "\n".join(one * min(per, nch - k) for k in range(0, nch, per))
+    with np.errstate(invalid="ignore"):
+        a = np.abs(table)
+        fast = np.all(np.isfinite(table), axis=1)
+        fast &= np.all(a < 9.0, axis=1) if fmt == "LRFI" else np.all((a == 0) | (a > 1e-99),
+                                                                    axis=1)
+    lines: list[str] = []
+    for row, ok in zip(table.tolist(), fast.tolist(), strict=True):
+        if ok:
+            lines.append(template % tuple(row))
+        else:
+            texts = [format_value(float(x), fmt) for x in row]
+            lines.append("\n".join("".join(texts[k:k + per]) for k in range(0, nch, per)))
+    return lines
 
 
 # --------------------------------------------------------------------------------------------

@@ -165,3 +165,17 @@ def test_modifiers_are_refused_not_ignored(tmp_path: Path) -> None:
         crg.crg_to_road(d)
     with pytest.raises(crg.CrgError, match="cannot read"):
         crg.read_crg(tmp_path / "missing.crg")
+
+
+@pytest.mark.parametrize("fmt", ["LRFI", "LDFI"])
+def test_row_fast_path_equals_value_formatting(fmt: crg.CrgFormat) -> None:
+    rng = np.random.default_rng(1)
+    table = rng.normal(0.0, 1.0, (40, 11)) * 10.0 ** rng.integers(-9, 4, (40, 11))
+    table[3, 4] = np.nan
+    table[5, :] = 0.0
+    table[7, 2] = 8.99999999
+    lines = crg._format_rows(table, fmt)
+    per = 8 if fmt == "LRFI" else 4
+    for row, text in zip(table, lines, strict=True):
+        vals = [crg.format_value(float(x), fmt) for x in row]
+        assert text == "\n".join("".join(vals[k:k + per]) for k in range(0, row.size, per))
