@@ -177,8 +177,10 @@ class ChannelCorrelation:
 class CorrelationSummary:
     """Over all channels: mean TDDI (eq. 57), max TDDI, mean D_rel and the targets met.
 
-    Means are over the channels where the value is defined (finite); ``mean_abs_log_drel`` is
-    the mean of :math:`|\\ln D_{rel}|` (0 = perfect, symmetric in over/under-prediction).
+    Means are over the channels where the value is defined (finite; ``D_rel = 0``, a simulated
+    channel without damage, counts); ``mean_abs_log_drel`` is the mean of
+    :math:`|\\ln D_{rel}|` over the channels with ``D_rel > 0`` (0 = perfect, symmetric in
+    over/under-prediction).
     """
 
     n_channels: int
@@ -368,7 +370,8 @@ def summarize(g: np.ndarray, drel: np.ndarray, names: tuple[str, ...],
     g = np.asarray(g, dtype=np.float64)
     drel = np.asarray(drel, dtype=np.float64)
     fin_g = np.isfinite(g)
-    fin_d = np.isfinite(drel) & (drel > 0)
+    fin_d = np.isfinite(drel)
+    pos_d = fin_d & (drel > 0)
     if fin_g.any():
         jmax = int(np.argmax(np.where(fin_g, g, -np.inf)))
         mean_g, max_g, max_name = float(g[fin_g].mean()), float(g[jmax]), names[jmax]
@@ -378,7 +381,7 @@ def summarize(g: np.ndarray, drel: np.ndarray, names: tuple[str, ...],
         n_channels=len(names), mean_tddi=mean_g, max_tddi=max_g, max_tddi_channel=max_name,
         n_tddi_ok=int(np.sum(fin_g & (g <= config.tddi_target))),
         mean_drel=float(drel[fin_d].mean()) if fin_d.any() else math.nan,
-        mean_abs_log_drel=float(np.abs(np.log(drel[fin_d])).mean()) if fin_d.any()
+        mean_abs_log_drel=float(np.abs(np.log(drel[pos_d])).mean()) if pos_d.any()
         else math.nan,
         n_drel_in_band=int(np.sum(in_band(drel, config.drel_band))))
 
