@@ -5,7 +5,7 @@
 # in the superstructure; 80x120 mm rails in the underframe); they were tuned so the loaded body's
 # first torsion (~7 Hz) and first vertical bending (~10 Hz) fall in the bands design.md asks for.
 
-element_length: 1.0          # [m] max beam element length (mesh-size parameter)
+element_length: 0.25         # [m] max beam element length (mesh size: 1.0 ≈ 3.7k dof, 0.25 ≈ 19.5k dof, 0.05 ≈ 103k dof)
 shear_deformation: true      # Timoshenko (true) or Euler-Bernoulli (false) stiffness
 bracket_nodes: 3             # underframe nodes each attachment bracket connects to
 stiffness_scale: {}          # {region: factor} joint-stiffness model extension

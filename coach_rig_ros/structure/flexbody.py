@@ -39,6 +39,8 @@ class FlexBody:
         mass: total mass [kg]; cog: (3,) centre of gravity [m]; inertia: (3, 3) about cog [kg m²].
         n_fe_dof: dof count of the FE model it was reduced from.
         config_hash: hash of the inputs (cache key).
+        n_interface: the first ``n_interface`` points are the Craig-Bampton interface
+            (attachment) points; the rest are output-only sensor points snapped to FE nodes.
     """
 
     frequencies_hz: np.ndarray
@@ -54,6 +56,7 @@ class FlexBody:
     inertia: np.ndarray
     n_fe_dof: int = 0
     config_hash: str = ""
+    n_interface: int = 0
 
     @property
     def n_modes(self) -> int:

@@ -1,0 +1,473 @@
+r"""Craig-Bampton reduction with Adams-style orthonormalisation → :class:`FlexBody`.
+
+Partition the FE dof into boundary ``b`` (the 6 dof of every interface node) and interior ``i``
+(thesis eq. 31). The reduction basis (thesis eq. 40)
+
+.. math::
+    u = W q, \qquad W = \begin{bmatrix} I & 0 \\ Ψ & Φ \end{bmatrix}, \qquad
+    Ψ = -K_{ii}^{-1} K_{ib}, \qquad (K_{ii} - ω_j^2 M_{ii}) φ_j = 0
+
+holds the static constraint modes ``Ψ`` (one sparse LU factorisation of ``K_ii``, ``splu``) and
+the fixed-interface normal modes ``Φ`` (shift-invert Lanczos, ``eigsh`` with a slightly negative
+shift, by count or up to a cut-off frequency), mass-normalised. Projection gives
+``K_cb = Wᵀ K W`` (block-diagonal: ``K_bb + K_bi Ψ`` and ``diag(ω²)``) and
+``M_cb = Wᵀ M W`` (thesis eqs. 41-43).
+
+**Orthonormalisation** (Adams, thesis eqs. 45-47): dependent basis vectors are filtered first —
+``M_cb = V diag(μ) Vᵀ``, directions with ``μ < dependency_tol · max μ`` are dropped and
+``T = V_k diag(μ_k)^{-1/2}``; then the reduced eigenproblem ``Tᵀ K_cb T x = λ x`` is solved
+(dense ``eigh``) and ``N = T X`` so that ``Nᵀ M_cb N = I`` and ``Nᵀ K_cb N = diag(ω²)``.
+Modes with ``ω < 2π · rigid_tol_hz`` are the rigid-body modes (exactly ``expected_rigid`` = 6
+for the free-free body, else an error); their subspace is replaced by the clean rigid-body basis
+``q = [R_b; 0]`` (``R_b`` = rigid motion of the boundary dof; the interior follows exactly, since
+``Ψ R_b = R_i``), mass-normalised: three translations ``1/√m`` and three rotations about the
+principal axes through the CoG. The check ``max |Nᵀ M_cb N - I| ≤ mass_tol`` (1e-8) is enforced.
+
+Outputs (with ``Ψ* = W N``): point modes = rows of ``Ψ*`` at the points' nodes; gauge strain
+modes = :func:`coach_rig_ros.structure.beam.strain_operator` rows times the gauge element's
+rows of ``Ψ*``; gravity modes ``G_d = Ψ*ᵀ M r_d`` for unit translation fields ``r_d``.
+
+Reductions are cached on disk as ``.npz`` keyed by a SHA-256 of every input (matrices, interface
+dof, options, points, strain operators, code version), written atomically (temporary file +
+``os.replace``) and verified on load (key and content checksum); a corrupt file is rebuilt.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import tempfile
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.structure.beam import element_dofs, rigid_body_modes, strain_operator
+from coach_rig_ros.structure.bodyinwhite import BodyModel
+from coach_rig_ros.structure.flexbody import FlexBody
+
+log = logging.getLogger(__name__)
+
+CACHE_VERSION = "cb-v1"
+
+
+class CraigBamptonError(CoachRigError):
+    """Reduction failure (singular interior, wrong rigid-body count, lost orthonormality)."""
+
+
+@dataclass(frozen=True)
+class CBOptions:
+    """Craig-Bampton settings.
+
+    Attributes:
+        n_modes: number of fixed-interface normal modes (used if ``cutoff_hz`` is None).
+        cutoff_hz: keep all fixed-interface modes up to this frequency [Hz] instead.
+        sigma_hz: shift ``σ = -(2π sigma_hz)²`` of the shift-invert eigensolver.
+        rigid_tol_hz: orthonormalised modes below this frequency are rigid-body modes.
+        expected_rigid: required number of rigid-body modes (None: do not check).
+        dependency_tol: relative eigenvalue of M_cb below which a direction is dependent.
+        mass_tol: tolerance on ``max |Nᵀ M_cb N - I|``.
+    """
+
+    n_modes: int = 170
+    cutoff_hz: float | None = None
+    sigma_hz: float = 0.1
+    rigid_tol_hz: float = 0.05
+    expected_rigid: int | None = 6
+    dependency_tol: float = 1e-12
+    mass_tol: float = 1e-8
+
+    def validate(self) -> None:
+        if self.cutoff_hz is None and self.n_modes < 1:
+            raise ValueError("n_modes must be >= 1")
+        if self.cutoff_hz is not None and not self.cutoff_hz > 0:
+            raise ValueError("cutoff_hz must be > 0")
+
+
+@dataclass(frozen=True)
+class CBReduction:
+    """Craig-Bampton matrices of an FE model.
+
+    Attributes:
+        boundary: (n_b,) boundary dof; interior: (n_i,) interior dof (ascending).
+        Psi: (n_i, n_b) constraint modes (interior part). Phi: (n_i, m) fixed-interface modes.
+        fixed_hz: (m,) fixed-interface frequencies [Hz].
+        K_cb, M_cb: reduced matrices (n_b + m)².
+        N: (n_b + m, n_q) orthonormalisation; frequencies_hz: (n_q,); n_rigid; n_dropped:
+        dependent directions filtered out.
+    """
+
+    boundary: np.ndarray
+    interior: np.ndarray
+    Psi: np.ndarray
+    Phi: np.ndarray
+    fixed_hz: np.ndarray
+    K_cb: np.ndarray
+    M_cb: np.ndarray
+    N: np.ndarray
+    frequencies_hz: np.ndarray
+    n_rigid: int
+    n_dropped: int
+
+    def basis_rows(self, dofs: np.ndarray) -> np.ndarray:
+        """Rows of the orthonormalised physical basis ``Ψ* = W N`` at the global ``dofs``."""
+        dofs = np.asarray(dofs, dtype=np.int64)
+        nb = self.boundary.size
+        W = np.zeros((dofs.size, nb + self.Phi.shape[1]))
+        bpos = np.searchsorted(self.boundary, dofs)
+        isb = (bpos < nb) & (self.boundary[np.minimum(bpos, nb - 1)] == dofs)
+        W[np.flatnonzero(isb), bpos[isb]] = 1.0
+        ipos = np.searchsorted(self.interior, dofs[~isb])
+        W[np.flatnonzero(~isb), :nb] = self.Psi[ipos]
+        W[np.flatnonzero(~isb), nb:] = self.Phi[ipos]
+        return W @ self.N
+
+
+def fixed_interface_modes(K_ii: sp.csc_matrix, M_ii: sp.csc_matrix, n_modes: int,
+                          cutoff_hz: float | None, sigma_hz: float) -> tuple[np.ndarray, ...]:
+    """Fixed-interface modes (ω² ascending, mass-normalised Φ) by count or cut-off."""
+    n = K_ii.shape[0]
+    sigma = -(2 * np.pi * sigma_hz) ** 2
+    try:
+        lu = spla.splu((K_ii - sigma * M_ii).tocsc())
+    except RuntimeError as exc:
+        raise CraigBamptonError(f"interior stiffness K_ii is singular: {exc}") from None
+    opinv = spla.LinearOperator(K_ii.shape, matvec=lu.solve, dtype=float)
+    k = min(n_modes if cutoff_hz is None else 60, n - 2)
+    while True:
+        try:
+            w2, phi = spla.eigsh(K_ii, k=k, M=M_ii, sigma=sigma, which="LM", OPinv=opinv)
+        except (RuntimeError, spla.ArpackError) as exc:
+            raise CraigBamptonError(f"fixed-interface eigen-solution failed: {exc}") from None
+        order = np.argsort(w2)
+        w2, phi = w2[order], phi[:, order]
+        if cutoff_hz is None or w2[-1] > (2 * np.pi * cutoff_hz) ** 2 or k >= n - 2:
+            break
+        k = min(2 * k, n - 2)
+    if cutoff_hz is not None:
+        keep = w2 <= (2 * np.pi * cutoff_hz) ** 2
+        w2, phi = w2[keep], phi[:, keep]
+    if w2.size and w2[0] <= 0:
+        raise CraigBamptonError("interior stiffness K_ii is singular (a mechanism remains with "
+                                "the interface fixed); add interface points or connect members")
+    mm = np.einsum("ij,ij->j", phi, M_ii @ phi)
+    return w2, phi / np.sqrt(mm)
+
+
+def reduce(K: sp.spmatrix, M: sp.spmatrix, boundary: np.ndarray, xyz: np.ndarray,
+           options: CBOptions) -> CBReduction:
+    """Craig-Bampton reduction and orthonormalisation (module docstring)."""
+    n = K.shape[0]
+    b = np.unique(np.asarray(boundary, dtype=np.int64))
+    interior = np.setdiff1d(np.arange(n), b)
+    K, M = sp.csr_matrix(K), sp.csr_matrix(M)
+    K_ii = K[interior][:, interior].tocsc()
+    M_ii = M[interior][:, interior].tocsc()
+    K_ib = K[interior][:, b]
+    M_ib = M[interior][:, b]
+    try:
+        lu = spla.splu(K_ii)
+    except RuntimeError as exc:
+        raise CraigBamptonError(f"interior stiffness K_ii is singular: {exc}") from None
+    Psi = -lu.solve(K_ib.toarray())
+    w2, Phi = fixed_interface_modes(K_ii, M_ii, options.n_modes, options.cutoff_hz,
+                                    options.sigma_hz)
+    nb, m = b.size, Phi.shape[1]
+    K_bb = K[b][:, b].toarray()
+    M_bb = M[b][:, b].toarray()
+    MiiPsi = M_ii @ Psi
+    M_cc = M_bb + M_ib.T @ Psi + Psi.T @ M_ib.toarray() + Psi.T @ MiiPsi
+    M_nc = Phi.T @ (M_ib.toarray() + MiiPsi)
+    K_cc = K_bb + K_ib.T @ Psi
+    K_nn = Phi.T @ (K_ii @ Phi)
+    M_nn = Phi.T @ (M_ii @ Phi)
+    K_cb = np.zeros((nb + m, nb + m))
+    M_cb = np.zeros((nb + m, nb + m))
+    K_cb[:nb, :nb], K_cb[nb:, nb:] = K_cc, K_nn
+    M_cb[:nb, :nb], M_cb[nb:, nb:] = M_cc, M_nn
+    M_cb[nb:, :nb], M_cb[:nb, nb:] = M_nc, M_nc.T
+    K_cb = 0.5 * (K_cb + K_cb.T)
+    M_cb = 0.5 * (M_cb + M_cb.T)
+    N, lam, n_rigid, n_dropped = orthonormalise(K_cb, M_cb, b, xyz, options)
+    f = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
+    f[:n_rigid] = 0.0
+    return CBReduction(boundary=b, interior=interior, Psi=Psi, Phi=Phi,
+                       fixed_hz=np.sqrt(w2) / (2 * np.pi), K_cb=K_cb, M_cb=M_cb, N=N,
+                       frequencies_hz=f, n_rigid=n_rigid, n_dropped=n_dropped)
+
+
+def orthonormalise(K_cb: np.ndarray, M_cb: np.ndarray, boundary: np.ndarray, xyz: np.ndarray,
+                   options: CBOptions) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """Adams-style orthonormalisation: returns ``N``, eigenvalues ω², rigid count, dropped.
+
+    Numerics: the CB coordinates are first equilibrated by ``D = diag(M_cb)^{-1/2}`` (interface
+    rotations and massless brackets make ``M_cb`` badly scaled); after the rigid-body subspace is
+    replaced, the flexible modes are projected M-orthogonal to it and refined by one
+    Rayleigh-Ritz step (Löwdin orthonormalisation + ``eigh`` of the projected stiffness) so that
+    ``Nᵀ M_cb N = I`` holds to round-off.
+    """
+    dm = np.diag(M_cb).copy()
+    d = np.where(dm > 0, 1.0 / np.sqrt(np.where(dm > 0, dm, 1.0)), 1.0)
+    Ms = d[:, None] * M_cb * d[None, :]
+    Ks = d[:, None] * K_cb * d[None, :]
+    mu, V = sla.eigh(Ms)
+    keep = mu > options.dependency_tol * mu.max()
+    T = V[:, keep] / np.sqrt(mu[keep])
+    n_dropped = int((~keep).sum())
+    lam, X = sla.eigh(T.T @ Ks @ T)
+    N = d[:, None] * (T @ X)
+    rigid = lam < (2 * np.pi * options.rigid_tol_hz) ** 2
+    n_rigid = int(rigid.sum())
+    if options.expected_rigid is not None and n_rigid != options.expected_rigid:
+        raise CraigBamptonError(
+            f"orthonormalised body has {n_rigid} rigid-body modes below "
+            f"{options.rigid_tol_hz} Hz, expected {options.expected_rigid} "
+            f"(lowest frequencies {np.sqrt(np.abs(lam[:8])) / (2 * np.pi)} Hz)")
+    if n_rigid == 6:
+        N[:, :6] = _rigid_basis(M_cb, boundary, xyz)
+        lam[:6] = 0.0
+    Nr, P = N[:, :n_rigid], N[:, n_rigid:]
+    for _ in range(2):
+        P = P - Nr @ (Nr.T @ M_cb @ P)
+        C = P.T @ M_cb @ P
+        w, U = np.linalg.eigh(0.5 * (C + C.T))
+        P = P @ (U / np.sqrt(w)) @ U.T
+        lf, Y = np.linalg.eigh(P.T @ K_cb @ P)
+        P = P @ Y
+    N = np.hstack([Nr, P])
+    lam = np.concatenate([lam[:n_rigid], lf])
+    err = float(np.abs(N.T @ M_cb @ N - np.eye(N.shape[1])).max())
+    if err > options.mass_tol:
+        raise CraigBamptonError(f"orthonormalised modal mass deviates from identity by {err:.2e}"
+                                f" (> mass_tol {options.mass_tol:.0e})")
+    return N, lam, n_rigid, n_dropped
+
+
+def _rigid_basis(M_cb: np.ndarray, boundary: np.ndarray, xyz: np.ndarray) -> np.ndarray:
+    """Mass-normalised rigid-body modes in CB coordinates: translations, principal rotations."""
+    n_cb = M_cb.shape[0]
+    R = rigid_body_modes(xyz)[boundary]
+    Q = np.zeros((n_cb, 6))
+    Q[:boundary.size] = R
+    Mq = Q.T @ M_cb @ Q
+    mass = Mq[0, 0]
+    S = Mq[:3, 3:] / mass
+    cog = np.array([S[1, 2], S[2, 0], S[0, 1]])
+    Q[:boundary.size] = rigid_body_modes(xyz, cog)[boundary]
+    Mq = Q.T @ M_cb @ Q
+    Jc, axes = np.linalg.eigh(Mq[3:, 3:])
+    out = np.zeros((n_cb, 6))
+    out[:, :3] = Q[:, :3] / np.sqrt(mass)
+    out[:, 3:] = (Q[:, 3:] @ axes) / np.sqrt(Jc)
+    return out
+
+
+# ------------------------------------------------------------------------------- flex body
+
+
+@dataclass(frozen=True)
+class FlexBuild:
+    """A :class:`FlexBody` with build diagnostics (cache hit, timing, reduction sizes)."""
+
+    flex: FlexBody
+    cache_hit: bool
+    cache_file: Path | None
+    seconds: float
+    n_fixed_modes: int
+    fixed_interface_hz: np.ndarray
+    n_dropped: int
+    point_snap_m: np.ndarray
+
+
+def default_cache_dir() -> Path:
+    """``$COACH_RIG_CACHE`` or ``~/.cache/coach_rig_ros``."""
+    env = os.environ.get("COACH_RIG_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "coach_rig_ros"
+
+
+def _gauge_operators(model: BodyModel) -> tuple[np.ndarray, np.ndarray]:
+    if not model.gauges:
+        return np.zeros((0, 12)), np.zeros((0, 12), dtype=np.int64)
+    el = np.array([g.element for g in model.gauges])
+    S = strain_operator(model.xyz, model.beams, el, np.array([g.xi for g in model.gauges]),
+                        np.array([g.fibre_yz for g in model.gauges]),
+                        shear=model.config.shear_deformation)
+    return S, element_dofs(model.beams.conn[el])
+
+
+def _digest(parts: list[Any]) -> str:
+    h = hashlib.sha256(CACHE_VERSION.encode())
+    for p in parts:
+        if isinstance(p, np.ndarray):
+            a = np.ascontiguousarray(p)
+            h.update(str((a.dtype.str, a.shape)).encode())
+            h.update(a.tobytes())
+        else:
+            h.update(repr(p).encode())
+    return h.hexdigest()
+
+
+def _content_checksum(arrays: Mapping[str, np.ndarray]) -> str:
+    h = hashlib.sha256()
+    for k in sorted(arrays):
+        if k == "checksum":
+            continue
+        a = np.ascontiguousarray(arrays[k])
+        h.update(k.encode())
+        h.update(str((a.dtype.str, a.shape)).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+_ARRAYS = ("frequencies_hz", "point_xyz", "point_modes", "gauge_strain_modes", "gravity_modes",
+           "cog", "inertia", "fixed_interface_hz", "point_snap_m")
+
+
+def _save(path: Path, fb: FlexBuild) -> None:
+    f = fb.flex
+    meta = {"n_rigid": f.n_rigid, "point_names": list(f.point_names),
+            "gauge_names": list(f.gauge_names), "mass": f.mass, "n_fe_dof": f.n_fe_dof,
+            "config_hash": f.config_hash, "n_fixed_modes": fb.n_fixed_modes,
+            "n_dropped": fb.n_dropped, "n_interface": f.n_interface}
+    arrays: dict[str, np.ndarray] = {
+        "frequencies_hz": f.frequencies_hz, "point_xyz": f.point_xyz,
+        "point_modes": f.point_modes, "gauge_strain_modes": f.gauge_strain_modes,
+        "gravity_modes": f.gravity_modes, "cog": f.cog, "inertia": f.inertia,
+        "fixed_interface_hz": fb.fixed_interface_hz, "point_snap_m": fb.point_snap_m,
+        "meta": np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)}
+    arrays["checksum"] = np.frombuffer(_content_checksum(arrays).encode(), dtype=np.uint8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **arrays)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _load(path: Path, key: str) -> FlexBuild | None:
+    """Cached build, or None if missing; corrupt or mismatching files are reported and ignored."""
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        if bytes(arrays["checksum"]).decode() != _content_checksum(arrays):
+            raise ValueError("content checksum mismatch")
+        meta = json.loads(bytes(arrays["meta"]).decode())
+        if meta["config_hash"] != key:
+            raise ValueError("cache key mismatch")
+        flex = FlexBody(
+            frequencies_hz=arrays["frequencies_hz"], n_rigid=int(meta["n_rigid"]),
+            point_names=tuple(meta["point_names"]), point_xyz=arrays["point_xyz"],
+            point_modes=arrays["point_modes"], gauge_names=tuple(meta["gauge_names"]),
+            gauge_strain_modes=arrays["gauge_strain_modes"],
+            gravity_modes=arrays["gravity_modes"], mass=float(meta["mass"]),
+            cog=arrays["cog"], inertia=arrays["inertia"], n_fe_dof=int(meta["n_fe_dof"]),
+            config_hash=key, n_interface=int(meta["n_interface"]))
+    except Exception as exc:
+        log.warning("flex-body cache %s is corrupt (%s); rebuilding", path, exc)
+        return None
+    return FlexBuild(flex=flex, cache_hit=True, cache_file=path, seconds=0.0,
+                     n_fixed_modes=int(meta["n_fixed_modes"]),
+                     fixed_interface_hz=arrays["fixed_interface_hz"],
+                     n_dropped=int(meta["n_dropped"]), point_snap_m=arrays["point_snap_m"])
+
+
+def build_flex_body(model: BodyModel, options: CBOptions | None = None,
+                    sensor_points: Mapping[str, Any] | None = None,
+                    cache_dir: str | Path | None = None, use_cache: bool = True) -> FlexBuild:
+    """Reduce ``model`` to a :class:`FlexBody` with the attachment points as interface nodes.
+
+    Args:
+        model: body-in-white FE model (its attachment points become the CB interface, 6 dof
+            each, listed first in ``point_names``).
+        options: CB settings (default: 170 fixed-interface modes).
+        sensor_points: extra output points ``name -> (x, y, z)`` [m], snapped to the nearest
+            node (``FlexBuild.point_snap_m`` holds the snap distances).
+        cache_dir: cache directory (default :func:`default_cache_dir`); ``use_cache=False``
+            neither reads nor writes it.
+    """
+    opts = options or CBOptions()
+    try:
+        opts.validate()
+    except ValueError as exc:
+        raise CraigBamptonError(f"CB options: {exc}") from None
+    sensors = dict(sensor_points or {})
+    dup = set(sensors) & set(model.point_names)
+    if dup:
+        raise CraigBamptonError(f"sensor point {sorted(dup)[0]!r} clashes with an attachment "
+                                "point name")
+    names = list(model.point_names) + list(sensors)
+    nodes = list(model.point_nodes)
+    snap = [0.0] * len(model.point_names)
+    for p in sensors.values():
+        nd, d = model.nearest_node(p)
+        nodes.append(nd)
+        snap.append(d)
+    nodes_a = np.asarray(nodes, dtype=np.int64)
+    S, gdofs = _gauge_operators(model)
+    K, M = model.K.tocsr(), model.M.tocsr()
+    key = _digest([K.data, K.indices, K.indptr, M.data, M.indices, M.indptr, model.xyz,
+                   model.point_nodes, repr(opts), names, nodes_a, S, gdofs,
+                   [g.name for g in model.gauges]])
+    cdir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    path = cdir / f"flexbody-{key[:32]}.npz"
+    if use_cache:
+        hit = _load(path, key)
+        if hit is not None:
+            return hit
+    t0 = time.perf_counter()
+    boundary = (6 * np.asarray(model.point_nodes)[:, None] + np.arange(6)).ravel()
+    red = reduce(K, M, boundary, model.xyz, opts)
+    pdofs = (6 * nodes_a[:, None] + np.arange(6)).ravel()
+    point_modes = red.basis_rows(pdofs).reshape(len(names), 6, -1)
+    if S.shape[0]:
+        rows = red.basis_rows(gdofs.ravel()).reshape(S.shape[0], 12, -1)
+        gauge_modes = np.einsum("gk,gkq->gq", S, rows)
+    else:
+        gauge_modes = np.zeros((0, red.N.shape[1]))
+    grav = np.zeros((3, red.N.shape[1]))
+    for d in range(3):
+        r = np.zeros(K.shape[0])
+        r[d::6] = 1.0
+        fvec = M @ r
+        wt = np.concatenate([fvec[red.boundary] + red.Psi.T @ fvec[red.interior],
+                             red.Phi.T @ fvec[red.interior]])
+        grav[d] = red.N.T @ wt
+    flex = FlexBody(frequencies_hz=red.frequencies_hz, n_rigid=red.n_rigid,
+                    point_names=tuple(names), point_xyz=model.xyz[nodes_a].copy(),
+                    point_modes=point_modes, gauge_names=tuple(g.name for g in model.gauges),
+                    gauge_strain_modes=gauge_modes, gravity_modes=grav, mass=model.mass,
+                    cog=model.cog.copy(), inertia=model.inertia.copy(), n_fe_dof=model.n_dof,
+                    config_hash=key, n_interface=len(model.point_names))
+    fb = FlexBuild(flex=flex, cache_hit=False, cache_file=path if use_cache else None,
+                   seconds=time.perf_counter() - t0, n_fixed_modes=red.Phi.shape[1],
+                   fixed_interface_hz=red.fixed_hz, n_dropped=red.n_dropped,
+                   point_snap_m=np.asarray(snap))
+    if use_cache:
+        try:
+            _save(path, fb)
+        except OSError as exc:
+            log.warning("cannot write flex-body cache %s: %s", path, exc)
+    return fb
+
+
+def flex_body(model: BodyModel, options: CBOptions | None = None,
+              sensor_points: Mapping[str, Any] | None = None,
+              cache_dir: str | Path | None = None, use_cache: bool = True) -> FlexBody:
+    """:func:`build_flex_body` returning only the :class:`FlexBody`."""
+    return build_flex_body(model, options, sensor_points, cache_dir, use_cache).flex

@@ -1,0 +1,103 @@
+"""Model sanity table (``coach-rig model info``): mass, CoG, dof, interface, mode table.
+
+In the spirit of pyyeti's ``cbcheck``: a user can call :func:`model_info` on their own body
+config and see at a glance whether the model is plausible — mass and CoG against the tuning
+target, exactly 6 rigid-body modes, the first torsion and vertical bending frequencies (mode
+types identified from the shapes, :mod:`coach_rig_ros.structure.modeshapes`) and, if a
+Craig-Bampton body is given, its frequencies next to the full FE ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from coach_rig_ros.structure.bodyinwhite import BodyModel
+from coach_rig_ros.structure.flexbody import FlexBody
+from coach_rig_ros.structure.modeshapes import ModeShapeError, classify_modes, free_modes
+
+
+@dataclass(frozen=True)
+class ModeRow:
+    """One row of the mode table: 1-based mode number, FE frequency [Hz], type label, and the
+    Craig-Bampton frequency [Hz] of the same mode number (NaN if no CB body given)."""
+
+    number: int
+    frequency_hz: float
+    label: str
+    cb_frequency_hz: float
+
+
+@dataclass(frozen=True)
+class ModelInfo:
+    """Summary of a body model (see :func:`model_info`)."""
+
+    n_nodes: int
+    n_elements: int
+    n_dof: int
+    mass: float
+    cog: tuple[float, float, float]
+    target_mass: float
+    target_cog: tuple[float, float, float]
+    n_interface: int
+    n_rigid: int
+    first_torsion_hz: float
+    first_vertical_bending_hz: float
+    modes: tuple[ModeRow, ...]
+    mass_breakdown: dict[str, float]
+    gauges: tuple[tuple[str, int, float], ...]
+    n_cb_modes: int
+
+    def format(self) -> str:
+        """Human-readable multi-line table."""
+        lines = [
+            f"nodes {self.n_nodes}   elements {self.n_elements}   dof {self.n_dof}   "
+            f"interface points {self.n_interface} ({6 * self.n_interface} dof)",
+            f"mass {self.mass:10.1f} kg   (target {self.target_mass:.1f} kg)",
+            "CoG  ({:.4f}, {:.4f}, {:.4f}) m".format(*self.cog)
+            + "   (target ({:.4f}, {:.4f}, {:.4f}))".format(*self.target_cog),
+            f"rigid-body modes {self.n_rigid}   first torsion {self.first_torsion_hz:.2f} Hz   "
+            f"first vertical bending {self.first_vertical_bending_hz:.2f} Hz",
+        ]
+        if self.n_cb_modes:
+            lines.append(f"Craig-Bampton body: {self.n_cb_modes} orthonormalised modes")
+        lines.append("mass breakdown [kg]:")
+        lines += [f"  {k:38s} {v:9.1f}" for k, v in self.mass_breakdown.items()]
+        if self.gauges:
+            lines.append("strain gauges (element, distance to nominal position [m]):")
+            lines += [f"  {n:12s} element {e:6d}  {d:.3f}" for n, e, d in self.gauges]
+        lines.append("mode  f_FE [Hz]  f_CB [Hz]  type")
+        for r in self.modes:
+            cb = "" if np.isnan(r.cb_frequency_hz) else f"{r.cb_frequency_hz:9.3f}"
+            lines.append(f"{r.number:4d}  {r.frequency_hz:9.3f}  {cb:>9s}  {r.label}")
+        return "\n".join(lines)
+
+
+def model_info(model: BodyModel, flex: FlexBody | None = None, n_modes: int = 26) -> ModelInfo:
+    """Free-free modes of ``model`` (the first ``n_modes``, rigid-body modes included) with type
+    labels, mass properties against the tuning target and (optionally) CB frequencies."""
+    modes = free_modes(model.K, model.M, n_modes)
+    labels = classify_modes(model.xyz, model.M, modes)
+    f = modes.frequencies_hz
+
+    def first(pattern: str) -> float:
+        try:
+            return float(f[labels.first(pattern)])
+        except ModeShapeError:
+            return float("nan")
+
+    cbf = flex.frequencies_hz if flex is not None else np.zeros(0)
+    rows = tuple(ModeRow(number=i + 1, frequency_hz=float(fi), label=lab,
+                         cb_frequency_hz=float(cbf[i]) if i < cbf.size else float("nan"))
+                 for i, (fi, lab) in enumerate(zip(f, labels.labels, strict=True)))
+    tun = model.config.tuning
+    return ModelInfo(
+        n_nodes=model.n_nodes, n_elements=model.n_elements, n_dof=model.n_dof,
+        mass=model.mass, cog=tuple(float(c) for c in model.cog),  # type: ignore[arg-type]
+        target_mass=tun.target_mass, target_cog=tun.target_cog,
+        n_interface=len(model.point_names), n_rigid=sum(lab == "rigid" for lab in labels.labels),
+        first_torsion_hz=first("torsion"), first_vertical_bending_hz=first("vertical bending"),
+        modes=rows, mass_breakdown=dict(model.mass_breakdown),
+        gauges=tuple((g.name, g.element, g.distance) for g in model.gauges),
+        n_cb_modes=flex.n_modes if flex is not None else 0)
