@@ -43,7 +43,7 @@ boundaries (no steps).
 
 * ``isotropic`` — a homogeneous isotropic surface whose every parallel line has the 1-D PSD
   :math:`C n^{-w}`: its 2-D spectrum is :math:`\propto \kappa^{-(w+1)}` and integrating it along the
-  wavenumber across gives (Bogsjö 2007; Kropáč & Múčka 2005)
+  wavenumber across gives (the isotropic road of Dodds & Robson 1973, J. Sound Vib. 31(2))
 
   .. math:: \gamma(n, b) = \frac{2^{1-\nu}}{\Gamma(\nu)}\,x^{\nu} K_{\nu}(x),\quad
             x = 2\pi n b,\ \nu = w/2

@@ -25,10 +25,11 @@ and two such cams ``l_s`` apart (front and rear of the footprint) give
 
 averaged over ``n_lines`` lateral lines spread over the tread (both tyres of a twin). Documented
 behaviour (tested): a step of height H becomes a monotone ramp from 0 to H over
-:math:`l_s + 2\sqrt{2 b_e H}`-ish (finite slope instead of an infinite one), and a cleat much
-shorter than the footprint is attenuated — for the 20 mm × 20 mm cleat and the default
-parameters the effective peak height is ≈ 10 mm and it is spread over ≈ 0.5 m, so the peak
-vertical force is well below the point follower's. ``model: point`` switches the filter off
+:math:`\approx l_s + \sqrt{2 b_e H}` (0.34 m for H = 20 mm with the defaults; finite slope
+instead of an infinite one), and a cleat much shorter than the footprint is attenuated — for a
+20 mm × 20 mm cleat the effective peak height is ≈ 12 mm spread over ≈ 0.5 m, and the peak
+dynamic wheel load of a quarter car crossing it at 30 km/h is ≈ 23 kN against ≈ 118 kN for the
+point follower (test_tyre.py). ``model: point`` switches the filter off
 (``w = h``, ``tan β = dh/ds``: a point follower, for comparison).
 
 **2. Vertical force** normal to the effective plane, with lift-off. Deflection and its rate:
@@ -44,7 +45,7 @@ longitudinal spindle-force content of obstacles that the thesis's model under-pr
 
 **3. Slip forces** (Magic-Formula-style, combined slip on a friction circle). Transient slips
 :math:`\kappa'` (longitudinal) and :math:`\alpha'` (lateral, ≈ tan α) are states with first-order
-relaxation (Pacejka's stretched-string approximation, eq. 7.x):
+relaxation (the first-order transient model of Pacejka, *Tyre and Vehicle Dynamics*, ch. 7):
 
 .. math:: \sigma_\kappa \dot\kappa' + |V|\kappa' = V_{sx} = \Omega r_e - V,\qquad
           \sigma_\alpha \dot\alpha' + |V|\alpha' = V_{sy}
