@@ -175,3 +175,24 @@ def test_bundled_iteration_yaml_loads() -> None:
     assert IterationConfig.from_yaml(n_drives=11).n_drives == 11
     with pytest.raises(ConfigError, match=r"iteration\.gain"):
         IterationConfig.from_yaml(gain="fast")
+
+
+def test_non_finite_response_is_reverted(plant: ModalPlant) -> None:
+    w = plant(true_drive())
+    calls = {"n": 0}
+
+    def glitchy(drive: np.ndarray) -> np.ndarray:
+        calls["n"] += 1
+        y = plant(drive)
+        if calls["n"] == 3:  # identification, iteration 0, then a NaN burst in iteration 1
+            y[100:110, 2] = np.nan
+        return y
+
+    res = RPCIteration(glitchy, w, iteration_config(max_iterations=3, target_tddi=0.0),
+                       drel=None).run()
+    recs = res.history.records
+    assert not recs[1].accepted
+    assert recs[1].mean_tddi == np.inf
+    assert recs[2].accepted
+    assert recs[2].gain == pytest.approx(0.25)
+    assert np.isfinite(res.response).all()
