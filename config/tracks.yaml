@@ -9,7 +9,7 @@ schema_version: 1
 default: proving_ground
 
 tracks:
-  # Default durability loop, ~600 m, driven at 40 km/h (11.1 m/s, ~54 s):
+  # Default durability loop, 600 m per lap, driven at 40 km/h (11.1 m/s, 54 s per lap):
   #  * 1-2 Hz (body bounce/pitch): long waves 5.5-11 m -> class D rough road and an 8 m
   #    undulation (1.4 Hz at 40 km/h);
   #  * 8-12 Hz (axle hop, powertrain on mounts, body bending): 0.9-1.4 m waves -> class D
@@ -17,6 +17,7 @@ tracks:
   #  * one-sided bumps and potholes excite roll and body torsion (first torsion 5-9 Hz).
   proving_ground:
     speed_kmh: 40.0
+    loop: true          # closed loop: drive it for any duration, the lap joint is seamless
     seed: 2012
     ds: 0.01
     dy: 0.1

@@ -307,6 +307,9 @@ class TrackConfig:
         blend: length of the linear roughness cross-fade at section boundaries [m].
         coherence: left/right coherence model.
         speed_kmh: recommended driving speed [km/h] (the synthesizer's default).
+        loop: the track is a closed loop: the road repeats with period = track length, the
+            random profile is generated periodic so that the lap joint is seamless (obstacles
+            must not cross s = 0 / s = length).
     """
 
     name: str
@@ -320,6 +323,7 @@ class TrackConfig:
     blend: float = 2.0
     coherence: Coherence = field(default_factory=Coherence)
     speed_kmh: float = 40.0
+    loop: bool = False
 
     def validate(self) -> None:
         _positive(self, "ds", "dy", "width", "waviness", "speed_kmh")
@@ -401,6 +405,7 @@ class _TrackShell:
     blend: float = 2.0
     coherence: Coherence = field(default_factory=Coherence)
     speed_kmh: float = 40.0
+    loop: bool = False
 
 
 def _build_shell(data: dict[str, Any], source: str, where: str) -> _TrackShell:
@@ -430,14 +435,18 @@ def _check_y_range(y_min: float | None, y_max: float | None) -> None:
 # grid and lookup kernels
 # --------------------------------------------------------------------------------------------
 @numba.njit(cache=True, nogil=True)
-def bilinear(z: np.ndarray, s0: float, ds: float, y0: float, dy: float, s: float, y: float,
-             out: np.ndarray) -> None:
+def bilinear(z: np.ndarray, s0: float, ds: float, y0: float, dy: float, period: float,
+             s: float, y: float, out: np.ndarray) -> None:
     """Bilinear lookup of every channel of ``z`` (n_s, n_y, n_c) at (s, y) into ``out`` (n_c,).
 
-    Clamped at the grid edges (edge values continue). The kernel of :meth:`RoadGrid.height` and of
-    the tyre's contact grid; call it from a numba loop with the grid's flat arrays.
+    ``period`` > 0: the road repeats along s with that period (a closed loop; s is wrapped into
+    [s0, s0 + period)); 0: clamped at the grid edges (edge values continue). Across y always
+    clamped. The kernel of :meth:`RoadGrid.height` and of the tyre's contact grid; call it from a
+    numba loop with the grid's flat arrays.
     """
     ns, ny, nc = z.shape
+    if period > 0.0:
+        s = s0 + (s - s0) % period
     fs = (s - s0) / ds
     fy = (y - y0) / dy
     fs = min(max(fs, 0.0), ns - 1.0)
@@ -454,11 +463,11 @@ def bilinear(z: np.ndarray, s0: float, ds: float, y0: float, dy: float, s: float
 
 
 @numba.njit(cache=True, nogil=True)
-def bilinear_many(z: np.ndarray, s0: float, ds: float, y0: float, dy: float, s: np.ndarray,
-                  y: np.ndarray, out: np.ndarray) -> None:
+def bilinear_many(z: np.ndarray, s0: float, ds: float, y0: float, dy: float, period: float,
+                  s: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
     """:func:`bilinear` at every (s[k], y[k]) into ``out[k, :]``."""
     for k in range(s.shape[0]):
-        bilinear(z, s0, ds, y0, dy, s[k], y[k], out[k])
+        bilinear(z, s0, ds, y0, dy, period, s[k], y[k], out[k])
 
 
 @dataclass(frozen=True)
@@ -471,6 +480,8 @@ class RoadGrid:
         y0, dy: first y (rightmost is the last; y rightwards positive) [m] and spacing [m].
         curvature: (n_s,) path curvature [1/m] (left turn positive), zeros for a straight track.
         name: label.
+        period: 0 for an open road (clamped beyond the ends), or the loop length [m] of a closed
+            loop, ``ds (n_s - 1)``: lookups wrap and the last row equals the first.
     """
 
     z: np.ndarray
@@ -480,6 +491,7 @@ class RoadGrid:
     dy: float
     curvature: np.ndarray
     name: str = ""
+    period: float = 0.0
 
     def __post_init__(self) -> None:
         z = np.ascontiguousarray(self.z, dtype=np.float64)
@@ -492,6 +504,10 @@ class RoadGrid:
         curv = np.ascontiguousarray(self.curvature, dtype=np.float64)
         if curv.shape != (z.shape[0],):
             raise RoadError(f"road {self.name!r}: curvature must have shape ({z.shape[0]},)")
+        if self.period != 0.0 and not math.isclose(self.period, self.ds * (z.shape[0] - 1),
+                                                    rel_tol=1e-9):
+            raise RoadError(f"road {self.name!r}: period must be 0 or ds (n_s - 1) = "
+                            f"{self.ds * (z.shape[0] - 1)}, got {self.period}")
         object.__setattr__(self, "z", z)
         object.__setattr__(self, "curvature", curv)
 
@@ -517,7 +533,8 @@ class RoadGrid:
         sf = np.ascontiguousarray(sb.ravel())
         yf = np.ascontiguousarray(yb.ravel())
         out = np.empty((sf.shape[0], 1))
-        bilinear_many(self.z[:, :, None], self.s0, self.ds, self.y0, self.dy, sf, yf, out)
+        bilinear_many(self.z[:, :, None], self.s0, self.ds, self.y0, self.dy, self.period, sf,
+                      yf, out)
         return out[:, 0].reshape(shape)
 
     def profile(self, y: float) -> np.ndarray:
@@ -563,12 +580,14 @@ _NODES_PER_DECADE = 48
 
 def random_field(n_s: int, ds: float, y: np.ndarray, band: tuple[float, float],
                  coherence: Coherence, rng: np.random.Generator, waviness: float = 2.0,
-                 gd_n0: float = 1.0) -> np.ndarray:
+                 gd_n0: float = 1.0, periodic: bool = False) -> np.ndarray:
     """(n_s, n_y) Gaussian ISO 8608-shaped field with Gd(n0) = ``gd_n0`` and the coherence model.
 
     See the module docstring for the construction. ``y`` are the lane positions [m].
+    ``periodic``: period ``(n_s - 1) ds`` (the last row equals the first), else an FFT length of
+    the next power of two is used and truncated.
     """
-    n_fft = int(2 ** math.ceil(math.log2(max(n_s, 16))))
+    n_fft = n_s - 1 if periodic else int(2 ** math.ceil(math.log2(max(n_s, 16))))
     freqs = np.fft.rfftfreq(n_fft, d=ds)
     dn = 1.0 / (n_fft * ds)
     lo, hi = band
@@ -592,7 +611,10 @@ def random_field(n_s: int, ds: float, y: np.ndarray, band: tuple[float, float],
         fac = vec * np.sqrt(np.clip(lam, 0.0, None))[None, :]
         sel = idx == m
         spec[kk[sel]] = amp[sel, None] * (xi[sel] @ fac.T)
-    return np.fft.irfft(spec, n=n_fft, axis=0)[:n_s]
+    z = np.fft.irfft(spec, n=n_fft, axis=0)
+    if periodic:
+        return np.concatenate([z, z[:1]], axis=0)
+    return z[:n_s]
 
 
 def _section_edges(cfg: TrackConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -611,7 +633,10 @@ def _roughness_envelope(cfg: TrackConfig, s: np.ndarray) -> np.ndarray:
     nb = round(cfg.blend / cfg.ds)
     if nb > 1:
         ker = np.ones(nb) / nb
-        padded = np.concatenate([np.full(nb, amp[0]), amp, np.full(nb, amp[-1])])
+        if cfg.loop:  # wrap: the last section blends into the first across the lap joint
+            padded = np.concatenate([amp[-nb - 1:-1], amp, amp[1:nb + 1]])
+        else:
+            padded = np.concatenate([np.full(nb, amp[0]), amp, np.full(nb, amp[-1])])
         amp = np.convolve(padded, ker, mode="same")[nb:-nb]
     return amp
 
@@ -702,7 +727,7 @@ def build_track(cfg: TrackConfig) -> Track:
     if np.any(env > 0):
         try:
             unit = random_field(n_s, cfg.ds, y, cfg.band, cfg.coherence,
-                                np.random.default_rng(field_seed), cfg.waviness, 1.0)
+                                np.random.default_rng(field_seed), cfg.waviness, 1.0, cfg.loop)
         except RoadError as exc:
             raise RoadError(f"track {cfg.name!r}: {exc}") from None
         z += env[:, None] * unit
@@ -712,8 +737,11 @@ def build_track(cfg: TrackConfig) -> Track:
         rng = np.random.default_rng(sq)
         for ob in sec.obstacles:
             add_obstacle(z, s, y, ob, float(a), float(b), rng)
+    if cfg.loop:
+        z[-1] = z[0]
     grid = RoadGrid(z=z, s0=0.0, ds=cfg.ds, y0=float(y[0]), dy=cfg.dy,
-                    curvature=np.zeros(n_s), name=cfg.name)
+                    curvature=np.zeros(n_s), name=cfg.name,
+                    period=cfg.ds * (n_s - 1) if cfg.loop else 0.0)
     return Track(config=cfg, grid=grid, section_start=start, section_end=end)
 
 

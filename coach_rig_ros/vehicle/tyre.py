@@ -269,8 +269,10 @@ def load_tyres(path: str | Path = DEFAULT_TYRE_FILE) -> TyreSet:
 # enveloping: contact grid
 # --------------------------------------------------------------------------------------------
 @numba.njit(cache=True, nogil=True)
-def _cam_envelope(h: np.ndarray, ds: float, a_e: float, b_e: float, c_e: float) -> np.ndarray:
-    """w_cam(x) = max_{|ξ|<=a_e} [h(x+ξ) - z_c(ξ)] on the samples of ``h`` (edges clamped)."""
+def _cam_envelope(h: np.ndarray, ds: float, a_e: float, b_e: float, c_e: float,
+                  periodic: bool) -> np.ndarray:
+    """w_cam(x) = max_{|ξ|<=a_e} [h(x+ξ) - z_c(ξ)] on the samples of ``h`` (edges clamped, or
+    wrapped when ``periodic``: then h[-1] is h[0] and the period is n - 1 samples)."""
     n = h.shape[0]
     m = int(a_e / ds)
     zc = np.empty(2 * m + 1)
@@ -281,7 +283,10 @@ def _cam_envelope(h: np.ndarray, ds: float, a_e: float, b_e: float, c_e: float) 
     for i in range(n):
         best = -1e300
         for k in range(-m, m + 1):
-            j = min(max(i + k, 0), n - 1)
+            if periodic:
+                j = (i + k) % (n - 1)
+            else:
+                j = min(max(i + k, 0), n - 1)
             v = h[j] - zc[k + m]
             if v > best:
                 best = v
@@ -300,13 +305,15 @@ class ContactGrid:
     y0: float
     dy: float
     model: str
+    period: float = 0.0
 
     def lookup(self, s: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
         """(…, 3) bilinear lookup of (w, dw/ds, tan β) at contact points (s, y)."""
         sb, yb = np.broadcast_arrays(np.asarray(s, float), np.asarray(y, float))
         out = np.empty((sb.size, 3))
         for k, (sk, yk) in enumerate(zip(sb.ravel(), yb.ravel(), strict=True)):
-            bilinear(self.data, self.s0, self.ds, self.y0, self.dy, float(sk), float(yk), out[k])
+            bilinear(self.data, self.s0, self.ds, self.y0, self.dy, self.period, float(sk),
+                     float(yk), out[k])
         return out.reshape((*sb.shape, 3))
 
 
@@ -315,6 +322,7 @@ def envelop(grid: RoadGrid, tyre: TyreParams) -> ContactGrid:
     env = tyre.envelope
     ds = grid.ds
     n_s, n_y = grid.z.shape
+    periodic = grid.period > 0.0
     if env.model == "tandem_cam":
         if env.a_e < 2 * ds or env.l_s < 2 * ds:
             raise TyreError(f"tyre {tyre.name!r}: road spacing ds = {ds} m too coarse for the "
@@ -324,14 +332,15 @@ def envelop(grid: RoadGrid, tyre: TyreParams) -> ContactGrid:
         t_lanes = np.empty((n_s, n_y))
         half = 0.5 * env.l_s
         for j in range(n_y):
-            cam = _cam_envelope(grid.z[:, j], ds, env.a_e, env.b_e, env.c_e)
-            front = np.interp(s + half, s, cam)
-            rear = np.interp(s - half, s, cam)
+            cam = _cam_envelope(grid.z[:, j], ds, env.a_e, env.b_e, env.c_e, periodic)
+            per = grid.period if periodic else None
+            front = np.interp(s + half, s, cam, period=per)
+            rear = np.interp(s - half, s, cam, period=per)
             w_lanes[:, j] = 0.5 * (front + rear)
             t_lanes[:, j] = (front - rear) / env.l_s
     else:
         w_lanes = grid.z.copy()
-        t_lanes = np.gradient(grid.z, ds, axis=0)
+        t_lanes = _ds_derivative(grid.z, ds, periodic)
     # lateral average over the tread lines (linear across y, clamped at the grid edges)
     y = grid.y
     lines = tyre.lateral_lines()
@@ -349,10 +358,21 @@ def envelop(grid: RoadGrid, tyre: TyreParams) -> ContactGrid:
     tb /= lines.size
     data = np.empty((n_s, n_y, 3))
     data[:, :, C_W] = w
-    data[:, :, C_DWDS] = np.gradient(w, ds, axis=0)
+    data[:, :, C_DWDS] = _ds_derivative(w, ds, periodic)
     data[:, :, C_TANB] = tb
+    if periodic:
+        data[-1] = data[0]  # exact (np.interp with a period rounds differently at the ends)
     return ContactGrid(data=np.ascontiguousarray(data), s0=grid.s0, ds=ds, y0=grid.y0,
-                       dy=grid.dy, model=env.model)
+                       dy=grid.dy, model=env.model, period=grid.period)
+
+
+def _ds_derivative(z: np.ndarray, ds: float, periodic: bool) -> np.ndarray:
+    """Central difference along axis 0 (wrapped for a loop whose last row is its first)."""
+    if not periodic:
+        return np.gradient(z, ds, axis=0)
+    core = z[:-1]
+    d = (np.roll(core, -1, axis=0) - np.roll(core, 1, axis=0)) / (2.0 * ds)
+    return np.concatenate([d, d[:1]], axis=0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -413,21 +433,23 @@ def tyre_eval(p: np.ndarray, w: float, dwds: float, tanb: float, z_w: float, zdo
 
 @numba.njit(cache=True, nogil=True)
 def tyre_step(contacts: tuple[np.ndarray, ...], s0: float, ds: float, y0: float, dy: float,
-              grid_index: np.ndarray, params: np.ndarray, s_c: np.ndarray, y_c: np.ndarray,
-              z_w: np.ndarray, zdot_w: np.ndarray, omega: np.ndarray, v_fwd: np.ndarray,
-              v_lat: np.ndarray, slip: np.ndarray, out: np.ndarray, dslip: np.ndarray) -> None:
+              period: float, grid_index: np.ndarray, params: np.ndarray, s_c: np.ndarray,
+              y_c: np.ndarray, z_w: np.ndarray, zdot_w: np.ndarray, omega: np.ndarray,
+              v_fwd: np.ndarray, v_lat: np.ndarray, slip: np.ndarray, out: np.ndarray,
+              dslip: np.ndarray) -> None:
     """All tyre positions of a vehicle in one call (the integration-loop kernel).
 
     ``contacts``: tuple of :attr:`ContactGrid.data` arrays (one per tyre type, all on the same
-    road grid ``s0, ds, y0, dy``); tyre ``k`` reads ``contacts[grid_index[k]]``. Arrays of length
-    n (tyre positions): contact-point track coordinates ``s_c``, ``y_c`` [m] (below the wheel
-    centres), wheel-centre height ``z_w`` [m] and rate [m/s], spin ``omega`` [rad/s], wheel-frame
-    velocities ``v_fwd``, ``v_lat`` [m/s]; ``params`` (n, N_PARAMS); ``slip`` (n, 2) states
-    (κ', α'). Writes ``out`` (n, N_OUT) and ``dslip`` (n, 2) = d(κ', α')/dt [1/s].
+    road grid ``s0, ds, y0, dy, period``); tyre ``k`` reads ``contacts[grid_index[k]]``.
+    Arrays of length n (tyre positions): contact-point track coordinates ``s_c``, ``y_c`` [m]
+    (below the wheel centres), wheel-centre height ``z_w`` [m] and rate [m/s], spin ``omega``
+    [rad/s], wheel-frame velocities ``v_fwd``, ``v_lat`` [m/s]; ``params`` (n, N_PARAMS);
+    ``slip`` (n, 2) states (κ', α'). Writes ``out`` (n, N_OUT) and ``dslip`` (n, 2) =
+    d(κ', α')/dt [1/s].
     """
     road = np.empty(3)
     for k in range(s_c.shape[0]):
-        bilinear(contacts[grid_index[k]], s0, ds, y0, dy, s_c[k], y_c[k], road)
+        bilinear(contacts[grid_index[k]], s0, ds, y0, dy, period, s_c[k], y_c[k], road)
         tyre_eval(params[k], road[0], road[1], road[2], z_w[k], zdot_w[k], omega[k], v_fwd[k],
                   v_lat[k], slip[k, 0], slip[k, 1], out[k], dslip[k])
 

@@ -211,3 +211,22 @@ def test_config_errors_name_the_key() -> None:
         road.TrackConfig.from_dict({**base, "ds": -1.0}, "f.yaml")
     with pytest.raises(ConfigError, match="unknown key wrong"):
         road.tracks_from_dict({"tracks": {"a": base}, "wrong": 1}, "f.yaml")
+
+
+def test_closed_loop_track_wraps_seamlessly() -> None:
+    cfg = road.TrackConfig(name="loop", sections=(road.Section(length=150.0, iso_class="D"),
+                                                  road.Section(length=50.0, iso_class="B")),
+                           ds=0.02, dy=0.25, width=2.0, seed=9, loop=True)
+    g = road.build_track(cfg).grid
+    assert g.period == pytest.approx(200.0)
+    np.testing.assert_array_equal(g.z[-1], g.z[0])
+    s = np.linspace(0.0, 200.0, 777)
+    np.testing.assert_allclose(g.height(s + 200.0, 0.3), g.height(s, 0.3), atol=1e-12)
+    np.testing.assert_allclose(g.height(s - 400.0, -0.7), g.height(s, -0.7), atol=1e-12)
+    d = np.abs(np.diff(g.z[:, 2]))
+    assert abs(g.z[1, 2] - g.z[0, 2]) <= np.percentile(d, 99.9)  # no step at the lap joint
+    assert abs(g.z[-1, 2] - g.z[-2, 2]) <= np.percentile(d, 99.9)
+    open_grid = road.build_track(road.TrackConfig(**{**cfg.__dict__, "loop": False})).grid
+    assert open_grid.period == 0.0
+    assert open_grid.height(1e4, 0.0) == pytest.approx(open_grid.z[-1, 4])  # clamped
+    assert road.load_tracks().get().loop

@@ -220,7 +220,8 @@ def test_tyre_step_kernel_matches_single_evaluations(front: tyre.TyreParams,
     slip = rng.normal(0, 0.01, (n, 2))
     out = np.zeros((n, tyre.N_OUT))
     dslip = np.zeros((n, 2))
-    tyre.tyre_step((cg_f.data, cg_d.data), g.s0, g.ds, g.y0, g.dy, np.array([0, 0, 1, 1]),
+    tyre.tyre_step((cg_f.data, cg_d.data), g.s0, g.ds, g.y0, g.dy, g.period,
+                   np.array([0, 0, 1, 1]),
                    params, s_c, y_c, z_w, zd, om, vf, vl, slip, out, dslip)
     for k, (tp, cg) in enumerate([(front, cg_f), (front, cg_f), (tyres.get("drive"), cg_d),
                                   (tyres.get("drive"), cg_d)]):
@@ -239,3 +240,18 @@ def test_config_errors_name_the_key() -> None:
         tyre.TyreParams.from_dict({"shape": 2.5}, "tyre.yaml", "tyres.x")
     with pytest.raises(ConfigError, match=r"envelope\.n_lines"):
         tyre.TyreParams.from_dict({"envelope": {"n_lines": 0.5}}, "tyre.yaml", "tyres.x")
+
+
+def test_contact_grid_of_a_loop_wraps(front: tyre.TyreParams) -> None:
+    cfg = road.TrackConfig(name="loop", sections=(road.Section(length=40.0, iso_class="D"),),
+                           ds=0.01, dy=0.1, width=1.0, seed=5, loop=True)
+    g = road.build_track(cfg).grid
+    cg = tyre.envelop(g, front)
+    assert cg.period == g.period
+    np.testing.assert_array_equal(cg.data[-1], cg.data[0])
+    s = np.array([0.0, 0.05, 0.3, 39.9])
+    np.testing.assert_allclose(cg.lookup(s + 40.0, 0.2), cg.lookup(s, 0.2), atol=1e-12)
+    # the enveloped height across the joint is as smooth as elsewhere
+    w = cg.data[:, 5, tyre.C_W]
+    d = np.abs(np.diff(w))
+    assert max(d[0], d[-1]) <= np.percentile(d, 99.9)
