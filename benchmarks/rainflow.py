@@ -14,8 +14,8 @@ Contenders, all in this run, each after a warm-up call:
   "fatpack exact": its 4-point kernel ``find_rainflow_cycles`` on exact turning points with the
   residue counted as half cycles, which must agree with ours to 1e-9.
 
-Usage: ``python benchmarks/rainflow.py [--samples N] [--repeat R]``. Exits non-zero when a damage
-disagrees by more than 1e-9 relative.
+Usage: ``python benchmarks/rainflow.py [--samples N] [--repeat R] [--white]``.
+Exits non-zero when a damage disagrees by more than 1e-9 relative.
 """
 
 from __future__ import annotations
@@ -89,11 +89,14 @@ def main() -> int:
     ap.add_argument("--samples", type=int, default=10_000_000)
     ap.add_argument("--repeat", type=int, default=3, help="best of R runs for our code")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--white", action="store_true",
+                    help="unfiltered white noise (2/3 of the samples are turning points)")
     args = ap.parse_args()
 
     rng = np.random.default_rng(args.seed)
-    sos = ss.butter(4, 45.0, fs=512.0, output="sos")
-    x = ss.sosfilt(sos, rng.standard_normal(args.samples))
+    x = rng.standard_normal(args.samples)
+    if not args.white:
+        x = ss.sosfilt(ss.butter(4, 45.0, fs=512.0, output="sos"), x)
     n_tp = turning_points(x).size
     print(f"signal: {args.samples} samples, {n_tp} turning points")
 

@@ -126,13 +126,10 @@ def turning_points(x: np.ndarray, name: str = "signal") -> np.ndarray:
             return a[:1].copy()
         d = np.diff(a)
     up = d > 0.0
-    rev = up[1:] != up[:-1]
-    inner = a[1:-1][rev]
-    out = np.empty(inner.size + 2, dtype=np.float64)
-    out[0] = a[0]
-    out[1:-1] = inner
-    out[-1] = a[-1]
-    return out
+    rev = np.empty(a.size, dtype=bool)  # rev[i]: keep sample i
+    rev[0] = rev[-1] = True
+    np.not_equal(up[1:], up[:-1], out=rev[1:-1])
+    return np.compress(rev, a)  # several times faster than boolean indexing
 
 
 def _periodic(tp: np.ndarray) -> np.ndarray:
@@ -150,6 +147,9 @@ def _periodic(tp: np.ndarray) -> np.ndarray:
     return turning_points(cyc)
 
 
+# Note on numba's on-disk cache: it is keyed on this file, not on the files of the functions it
+# calls. After editing ``damage.sn_weight``, touch this file (or clear __pycache__) so the
+# kernel is recompiled.
 @numba.njit(cache=True, nogil=True)
 def _emit(a: float, b: float, c: float, k: int, store: bool, ranges: np.ndarray,
           means: np.ndarray, counts: np.ndarray, beta: float, knee: float) -> float:
