@@ -540,7 +540,8 @@ class RPCIteration:
             self._state = self._with_frf(self._state, frf)
             self._J = None
             coh = self._state.history.mean_coherence
-            self._notify("identification", -1, {"mean_coherence": float(coh or math.nan)})
+            self._notify("identification", -1,
+                         {"mean_coherence": math.nan if coh is None else float(coh)})
         assert self._state.frf is not None
         return self._state.frf
 

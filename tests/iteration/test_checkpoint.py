@@ -105,3 +105,21 @@ def test_failed_write_keeps_previous_checkpoint(plant: ModalPlant, tmp_path: Pat
     monkeypatch.undo()
     ck = load_checkpoint(tmp_path)  # the manifest of iteration 0 and its npz are intact
     assert ck.state.next_iteration == 1
+
+
+def test_checkpoint_after_identification_skips_noise_run(plant: ModalPlant,
+                                                         tmp_path: Path) -> None:
+    w = plant(true_drive())
+    calls = {"n": 0}
+
+    def counting(drive: np.ndarray) -> np.ndarray:
+        calls["n"] += 1
+        return plant(drive)
+
+    it = RPCIteration(counting, w, iteration_config(max_iterations=1), drel=None)
+    frf = it.identify()
+    save_checkpoint(tmp_path, it.config, it.state)
+    resumed = resume(tmp_path, counting, w, drel=None)
+    np.testing.assert_array_equal(resumed.state.frf.H, frf.H)  # type: ignore[union-attr]
+    resumed.run()
+    assert calls["n"] == 3  # noise once, then iterations 0 and 1 only
