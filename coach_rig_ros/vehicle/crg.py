@@ -39,7 +39,7 @@ the left side).
 interpolation across v (constant beyond the outermost valid value); non-uniform v is resampled
 linearly onto a uniform grid of the smallest v spacing; curvature ``dφ/du`` goes to
 :attr:`RoadGrid.curvature`. :func:`road_to_crg` is the inverse (straight reference line unless the
-grid has curvature).
+grid has curvature; a closed loop's period is not stored — OpenCRG has no such flag).
 
 **Precision.** The writer prints each value with the most digits its field holds: LRFI fixed-point
 ``%10.{8-k}f`` for a value with ``k`` integer digits (7 decimals = 0.1 µm for |z| < 10 m), LDFI

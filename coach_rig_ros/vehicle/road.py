@@ -59,7 +59,10 @@ boundaries (no steps).
 :class:`Pave` (Belgian blocks: random heights on a staggered block grid with sunk joints),
 :class:`Pothole` (cosine bowl or sharp-edged), :class:`Bump` (cosine or trapezoid cleat, optionally
 one-sided), :class:`Washboard` (sinusoidal corrugation / long undulation). A :class:`Track` is the
-composed grid plus its config; :func:`load_tracks` reads ``config/tracks.yaml``.
+composed grid plus its config; :func:`load_tracks` reads ``config/tracks.yaml``. A track with
+``loop: true`` is a closed loop (:attr:`RoadGrid.period` = its length): lookups wrap, the random
+profile is generated periodic and the roughness cross-fade wraps, so any duration can be driven
+without a step at the lap joint.
 """
 
 from __future__ import annotations
@@ -566,7 +569,10 @@ class Track:
         return self.config.name
 
     def section_at(self, s: float) -> str:
-        """Name of the section at distance ``s`` [m] (first/last beyond the ends)."""
+        """Name of the section at distance ``s`` [m] (wrapped on a loop, else first/last
+        beyond the ends)."""
+        if self.grid.period > 0:
+            s = s % self.grid.period
         k = int(np.searchsorted(self.section_end, s, side="right"))
         sec = self.config.sections[min(k, len(self.config.sections) - 1)]
         return sec.name

@@ -230,3 +230,4 @@ def test_closed_loop_track_wraps_seamlessly() -> None:
     assert open_grid.period == 0.0
     assert open_grid.height(1e4, 0.0) == pytest.approx(open_grid.z[-1, 4])  # clamped
     assert road.load_tracks().get().loop
+    assert road.build_track(cfg).section_at(410.0) == ""
