@@ -3,7 +3,7 @@
 # centre. SI units (m, kg). Tube sections: b along the member's local y, h along local z, wall t.
 # Section sizes are typical of welded steel-tube coach bodies (40x40..60x80 mm, 2-3 mm walls
 # in the superstructure; 80x120 mm rails in the underframe); they were tuned so the loaded body's
-# first torsion (~7 Hz) and first vertical bending (~10 Hz) fall in the bands design.md asks for.
+# first torsion (~7 Hz) and first vertical bending (~11 Hz) fall in the bands design.md asks for.
 
 element_length: 0.25         # [m] max beam element length (mesh size: 1.0 ≈ 3.7k dof, 0.25 ≈ 19.5k dof, 0.05 ≈ 103k dof)
 shear_deformation: true      # Timoshenko (true) or Euler-Bernoulli (false) stiffness
@@ -41,7 +41,7 @@ geometry:
   side_wall_diagonals: true
 
 sections:
-  chassis_rail:     {b: 0.06, h: 0.10, t: 0.003}
+  chassis_rail:     {b: 0.05, h: 0.08, t: 0.0025}
   chassis_cross:    {b: 0.05, h: 0.08, t: 0.003}
   chassis_post:     {b: 0.05, h: 0.05, t: 0.003}
   chassis_diagonal: {b: 0.04, h: 0.04, t: 0.003}
@@ -49,7 +49,7 @@ sections:
   engine_cradle:    {b: 0.08, h: 0.10, t: 0.005}
   floor_cross:      {b: 0.04, h: 0.06, t: 0.0025}
   floor_stringer:   {b: 0.04, h: 0.04, t: 0.002}
-  floor_side_rail:  {b: 0.06, h: 0.08, t: 0.003}
+  floor_side_rail:  {b: 0.05, h: 0.07, t: 0.003}
   floor_diagonal:   {b: 0.03, h: 0.03, t: 0.002}
   pillar:           {b: 0.05, h: 0.05, t: 0.0025}
   lower_rail:       {b: 0.05, h: 0.05, t: 0.0025}
@@ -131,11 +131,11 @@ nonstructural:
     description: "floor panels, 49 seats (~20 kg), trim, toilet, interior"
   front_end:
     regions: [front_frame]
-    total_kg: 450.0
+    total_kg: 300.0
     description: "windscreen, dashboard, driver seat, front bumper and mask"
   rear_end:
     regions: [rear_frame]
-    total_kg: 300.0
+    total_kg: 400.0
     description: "rear panels, engine hatch, rear bumper"
   underframe_equipment:
     regions: [underframe]

@@ -47,7 +47,8 @@ distribution to the measured mass and CoG, section 3.1): the scale factors ``s_g
 
 .. math:: \\sum_g s_g m_g = m^* - m_f, \\qquad \\sum_g s_g m_g c_g = m^* c^* - m_f c_f
 
-(``min Σ (s_g - 1)²``; ``m_f, c_f`` mass and CoG of structure, fixed items and lumped masses),
+(``min Σ m_g (s_g - 1)²``: heavy items absorb most of the change; ``m_f, c_f`` mass and
+CoG of structure, fixed items and lumped masses),
 so mass and CoG hit the target exactly; a scale outside ``tuning.scale_bounds`` is an error
 that names the item (the targets are then not reachable with plausible masses).
 
@@ -814,8 +815,11 @@ def build_body(cfg: BodyConfig) -> BodyModel:
         if A.shape[1] < 4 or np.linalg.matrix_rank(A) < 4:
             raise BodyModelError("tuning: need at least 4 tunable non-structural items with "
                                  "independent centres (front/rear, left/right, low/high)")
+        # minimum mass-weighted change: min Σ m_g (s_g - 1)²  s.t.  A s = rhs
         s0 = np.ones(A.shape[1])
-        s = s0 + np.linalg.lstsq(A, rhs - A @ s0, rcond=None)[0]
+        winv = 1.0 / np.maximum(item_m[tunable], 1e-9)
+        AW = A * winv[None, :]
+        s = s0 + AW.T @ np.linalg.solve(AW @ A.T, rhs - A @ s0)
         lo, hi = tun.scale_bounds
         for (name, _), sj in zip([it for it in items if it[1].tunable], s, strict=True):
             if not lo <= sj <= hi:
