@@ -82,6 +82,14 @@ def _panel_figure(n: int, panel_h: float) -> tuple[Figure, int, int]:
     return fig, rows, cols
 
 
+def _panel_title(name: str, notes: Sequence[str] | None, k: int) -> str:
+    if notes is None:
+        return name
+    if len(notes) <= k:
+        raise FigureError(f"figure: no note for panel {k} ({name})")
+    return f"{name}   {notes[k]}" if notes[k] else name
+
+
 def _label_bars(ax: object, names: Sequence[str]) -> None:
     ax.set_xticks(np.arange(len(names)))  # type: ignore[attr-defined]
     ax.set_xticklabels(names, rotation=90, fontsize=8, family="monospace")  # type: ignore[attr-defined]
@@ -222,12 +230,14 @@ def band_ratio_heatmap(names: Sequence[str], band_labels: Sequence[str], ratios:
 
 def psd_overlay(names: Sequence[str], units: Sequence[str], frequencies: np.ndarray,
                 psd_meas: np.ndarray, psd_sim: np.ndarray, fmax: float | None = 56.25,
-                title: str = "PSD", cutoff: float | None = 45.0) -> Figure:
+                title: str = "PSD", cutoff: float | None = 45.0,
+                notes: Sequence[str] | None = None) -> Figure:
     """Measured vs simulated Welch PSD per channel, log y, one panel per channel.
 
     ``psd_*``: (frequencies x channels) in unit^2/Hz. At most :data:`PANELS_PER_PAGE` panels;
     the caller pages larger groups. ``fmax`` limits the frequency axis [Hz]; ``cutoff`` (the
-    evaluation low-pass) is drawn as a dotted line.
+    evaluation low-pass) is drawn as a dotted line; ``notes`` (one per channel, e.g.
+    "TDDI 0.12  Drel 0.94") are appended to the panel titles.
     """
     pm = np.asarray(psd_meas, dtype=np.float64)
     ps = np.asarray(psd_sim, dtype=np.float64)
@@ -245,7 +255,7 @@ def psd_overlay(names: Sequence[str], units: Sequence[str], frequencies: np.ndar
         if pos.size:
             peak = float(pos.max())
             ax.set_ylim(max(float(pos.min()), peak * 1e-7), peak * 3)
-        ax.set_title(name, fontsize=9, family="monospace")
+        ax.set_title(_panel_title(name, notes, k), fontsize=9, family="monospace")
         ax.set_xlabel("frequency [Hz]", fontsize=8)
         ax.set_ylabel(f"PSD [{unit}²/Hz]", fontsize=8)
         ax.tick_params(labelsize=7)
@@ -261,12 +271,13 @@ def psd_overlay(names: Sequence[str], units: Sequence[str], frequencies: np.ndar
 
 def time_segments(names: Sequence[str], units: Sequence[str], sample_rate: float,
                   measured: np.ndarray, simulated: np.ndarray, segment_s: float = 3.0,
-                  title: str = "Time history") -> Figure:
+                  title: str = "Time history", notes: Sequence[str] | None = None) -> Figure:
     """Measured vs simulated time-history segments, one panel per channel.
 
     Each panel shows ``segment_s`` seconds centred on the channel's largest measured
     magnitude (the most damaging event), clipped to the record. ``measured``/``simulated``:
-    (samples x channels), conditioned. At most :data:`PANELS_PER_PAGE` panels.
+    (samples x channels), conditioned. At most :data:`PANELS_PER_PAGE` panels; ``notes`` as
+    in :func:`psd_overlay`.
     """
     a = np.asarray(measured, dtype=np.float64)
     s = np.asarray(simulated, dtype=np.float64)
@@ -281,7 +292,7 @@ def time_segments(names: Sequence[str], units: Sequence[str], sample_rate: float
         ax = fig.add_subplot(rows, cols, k + 1)
         ax.plot(t, a[i0:i0 + w, k], **MEAS_STYLE)
         ax.plot(t, s[i0:i0 + w, k], **SIM_STYLE)
-        ax.set_title(name, fontsize=9, family="monospace")
+        ax.set_title(_panel_title(name, notes, k), fontsize=9, family="monospace")
         ax.set_xlabel("time [s]", fontsize=8)
         ax.set_ylabel(f"{name} [{unit}]", fontsize=8)
         ax.tick_params(labelsize=7)

@@ -31,7 +31,12 @@ from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.formats.atomic import atomic_write
 from coach_rig_ros.report import figures
 from coach_rig_ros.signals.bands import band_label
-from coach_rig_ros.signals.correlation import CorrelationResult, pair_psd, prepare
+from coach_rig_ros.signals.correlation import (
+    ChannelCorrelation,
+    CorrelationResult,
+    pair_psd,
+    prepare,
+)
 from coach_rig_ros.timehistory import TimeHistory
 
 
@@ -75,6 +80,11 @@ def resolve_groups(names: Sequence[str], groups: Mapping[str, Sequence[str]] | N
     if rest:
         out["other" if "other" not in out else "other channels"] = rest
     return out
+
+
+def _note(c: ChannelCorrelation) -> str:
+    """Panel-title note: TDDI and D_rel of the channel."""
+    return f"TDDI {_fmt(c.tddi)}  Drel {_fmt(c.drel)}"
 
 
 def _fmt(v: float, digits: int = 3) -> str:
@@ -152,13 +162,14 @@ def write_report(result: CorrelationResult, measured: TimeHistory, simulated: Ti
             pn = [names[i] for i in part]
             pu = [pair.units[i] for i in part]
             suffix = f" ({pg}/{len(pages)})" if len(pages) > 1 else ""
+            notes = [_note(result.channel(n)) for n in pn]
             emit(figures.psd_overlay(pn, pu, p_m.frequencies, p_m.values[:, part],
                                      p_s.values[:, part], fmax, f"PSD - {g}{suffix}",
-                                     cfg.conditioning.lowpass_hz),
+                                     cfg.conditioning.lowpass_hz, notes),
                  f"{slug}_psd_{pg}.png", f"PSD, {g}{suffix}", g, "psd")
             emit(figures.time_segments(pn, pu, pair.sample_rate, pair.measured[:, part],
                                        pair.simulated[:, part], segment_s,
-                                       f"Time history - {g}{suffix}"),
+                                       f"Time history - {g}{suffix}", notes),
                  f"{slug}_time_{pg}.png", f"Time history segments, {g}{suffix}", g, "time")
 
     with atomic_write(out / "report.json", "w", encoding="utf-8") as fh:

@@ -132,3 +132,14 @@ def test_bar_charts_scale_with_channel_count_and_mark_undefined() -> None:
         figures.tddi_bars(names, g[:-1])
     with pytest.raises(figures.FigureError, match="shape"):
         figures.band_ratio_heatmap(names, ["a"], np.ones((54, 2)))
+
+
+def test_panel_notes_carry_the_channel_numbers() -> None:
+    fr = np.linspace(0, 256, 257)
+    p = np.ones((257, 2))
+    fig = figures.psd_overlay(["A", "B"], ["g", "mm"], fr, p, p, notes=["TDDI 0.1", ""])
+    assert [ax.get_title() for ax in fig.axes] == ["A   TDDI 0.1", "B"]
+    assert fig.axes[1].get_ylabel() == "PSD [mm²/Hz]"
+    with pytest.raises(figures.FigureError, match="no note for panel 1"):
+        figures.time_segments(["A", "B"], ["g", "g"], FS, np.zeros((100, 2)),
+                              np.zeros((100, 2)), notes=["x"])
