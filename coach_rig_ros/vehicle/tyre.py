@@ -63,8 +63,9 @@ and :math:`C_\alpha(N) = C_{\alpha 0}(N/F_{z0})^{q_\alpha}` [N/rad], the normali
 
 so that :math:`\partial F_{long}/\partial\kappa = C_\kappa`, :math:`\partial F_{lat}/\partial\alpha
 = -C_\alpha` at zero slip (the configured stiffnesses are the initial slopes exactly), the peak is
-:math:`\mu N` and the sliding value :math:`\mu N \sin(C\pi/2)`. Rolling resistance
-:math:`-f_r N \tanh(V / 0.1\,\mathrm{m/s})` acts at the contact.
+:math:`\mu N` and the sliding value :math:`\mu N \sin(C\pi/2)`. Rolling resistance is a moment
+on the wheel, :math:`M_{rr} = -f_r N r_l \tanh(V / 0.1\,\mathrm{m/s})` (MF's :math:`M_y`), so
+a free-rolling wheel settles at the small braking slip whose force is :math:`-f_r N`.
 
 **4. Rolling radius** :math:`r_e = r_0 - f_e\rho` (``f_e`` ≈ 1/3 for radial tyres: the belt is
 nearly inextensible, so the effective radius drops by about a third of the deflection).
@@ -75,7 +76,7 @@ rightwards positive, ``omega`` [rad/s] spin, positive rolling forwards, ``z_w``/
 centre height above the road datum [m] and its rate. Outputs are in the project's vehicle axes
 resolved in the wheel-heading frame: ``fx`` [N] **rearwards** positive, ``fy`` [N] rightwards,
 ``fz`` [N] upwards (forces *on the wheel*), ``t_spin`` [N m] torque on the wheel about its spin
-axis, positive accelerating forward rolling (:math:`-(F_{long} + F_{rr}) r_l`, ``r_l = r0 - ρ``).
+axis, positive accelerating forward rolling (:math:`-F_{long} r_l + M_{rr}`, ``r_l = r0 - ρ``).
 
 **Loop API.** :func:`tyre_step` (numba) evaluates all tyres of a vehicle in one call: bilinear
 lookup of the contact grid at each contact point, forces and slip-state derivatives into
@@ -417,12 +418,12 @@ def tyre_eval(p: np.ndarray, w: float, dwds: float, tanb: float, z_w: float, zdo
     r_e = p[P_R0] - p[P_FE] * rho_c
     r_l = p[P_R0] - rho_c
     f_long, f_lat = slip_force(p, load, kappa, alpha)
-    f_rr = -p[P_FRR] * load * math.tanh(v_fwd / 0.1)
+    m_rr = -p[P_FRR] * load * r_l * math.tanh(v_fwd / 0.1)
     f_obst = -load * sinb
-    out[OUT_FX] = -(f_long + f_rr + f_obst)
+    out[OUT_FX] = -(f_long + f_obst)
     out[OUT_FY] = f_lat
     out[OUT_FZ] = load * cosb
-    out[OUT_TSPIN] = -(f_long + f_rr) * r_l
+    out[OUT_TSPIN] = -f_long * r_l + m_rr
     out[OUT_DEFLECTION] = rho
     out[OUT_RE] = r_e
     out[OUT_LOAD] = load

@@ -255,3 +255,20 @@ def test_contact_grid_of_a_loop_wraps(front: tyre.TyreParams) -> None:
     w = cg.data[:, 5, tyre.C_W]
     d = np.abs(np.diff(w))
     assert max(d[0], d[-1]) <= np.percentile(d, 99.9)
+
+
+def test_rolling_resistance_is_a_moment(front: tyre.TyreParams) -> None:
+    """A free-rolling wheel (no drive torque) settles where the slip force is -f_r N."""
+    t = tyre.Tyre(front)
+    z, v = 0.49, 10.0
+    ref = t.evaluate(z_w=z, v_fwd=v)
+    assert ref.fx == 0.0  # no horizontal force at zero slip
+    assert ref.t_spin == pytest.approx(-front.rolling_resistance * ref.load * (front.unloaded_radius
+                                                                              - ref.deflection),
+                                       rel=1e-9)
+    ratio = ref.load / front.nominal_load
+    c_k = front.longitudinal_stiffness * ratio**front.load_exponent_kappa
+    kap = -front.rolling_resistance * ref.load / c_k
+    free = t.evaluate(z_w=z, v_fwd=v, kappa=kap)
+    assert abs(free.t_spin) < 1e-3 * abs(ref.t_spin)
+    assert free.fx == pytest.approx(front.rolling_resistance * ref.load, rel=1e-3)  # rearwards
