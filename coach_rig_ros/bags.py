@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import struct
 import tempfile
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -24,6 +25,7 @@ from types import TracebackType
 from typing import Any
 
 import numpy as np
+import yaml
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
@@ -38,6 +40,11 @@ MEASURED_TOPIC = "/measured/sensors"
 
 class BagError(CoachRigError):
     """A bag cannot be read or written; the message names the file/topic and the problem."""
+
+
+#: What the MCAP/CDR layers raise on damaged files (besides rosbags' own ReaderError).
+_CORRUPTION = (OSError, ValueError, KeyError, IndexError, EOFError, OverflowError,
+               MemoryError, struct.error, UnicodeDecodeError)
 
 
 # --------------------------------------------------------------------------- messages <-> blocks
@@ -185,9 +192,19 @@ def _open_reader(path: Path) -> Reader:
         reader.open()
     except ReaderError as exc:
         raise BagError(f"{path}: cannot open bag: {exc}") from None
-    except (OSError, ValueError, KeyError, IndexError, UnicodeDecodeError) as exc:
+    except _CORRUPTION as exc:
         raise BagError(f"{path}: corrupt bag: {type(exc).__name__}: {exc}") from None
     return reader
+
+
+def _custom_data(path: Path) -> dict[str, str]:
+    """``custom_data`` of metadata.yaml (rosbags' Reader does not expose it)."""
+    try:
+        meta = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))
+        custom = meta["rosbag2_bagfile_information"].get("custom_data") or {}
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError):
+        return {}
+    return {str(k): str(v) for k, v in custom.items()}
 
 
 def bag_info(path: str | Path) -> BagInfo:
@@ -196,8 +213,7 @@ def bag_info(path: str | Path) -> BagInfo:
     try:
         topics = tuple(TopicInfo(c.topic, c.msgtype, c.msgcount, getattr(c, "digest", "") or "")
                        for c in reader.connections)
-        meta = getattr(reader, "metadata", {}) or {}
-        custom = dict(meta.get("custom_data") or {})
+        custom = _custom_data(p)
         return BagInfo(p, reader.duration / 1e9, reader.start_time, reader.message_count,
                        topics, custom)
     finally:
@@ -230,7 +246,7 @@ def iter_blocks(path: str | Path, topic: str | None = None) -> Iterator[tuple[st
                 yield conn.topic, msg_to_block(msg, f"{p}: topic {conn.topic}")
         except ReaderError as exc:
             raise BagError(f"{p}: corrupt or truncated bag: {exc}") from None
-        except (OSError, ValueError, KeyError, IndexError, EOFError) as exc:
+        except _CORRUPTION as exc:
             raise BagError(f"{p}: corrupt or truncated bag: {type(exc).__name__}: "
                            f"{exc}") from None
     finally:

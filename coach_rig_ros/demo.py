@@ -36,7 +36,7 @@ def run_demo(out: Path, duration: float = 60.0, domain_id: int | None = None) ->
     print(f"[1/3] wrote measured bag {measured} ({len(th.names)} channels, "
           f"{th.duration:.0f} s at {th.sample_rate:g} Hz)", flush=True)
     if domain_id is None:
-        domain_id = 100 + os.getpid() % 100
+        domain_id = 1 + os.getpid() % 100
     t0 = time.perf_counter()
     specs = [NodeSpec("recorder", ("--topics", MEASURED_TOPIC, "--out", str(recorded),
                                    "--overwrite", "true", "--lockstep-ack", "true")),

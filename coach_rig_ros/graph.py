@@ -123,8 +123,9 @@ class Graph:
         if ros:
             cmd += ["--ros-args", *ros]
         env = dict(self.env)
-        env["PYTHONPATH"] = os.pathsep.join(
-            [str(SOURCE_ROOT), *filter(None, [env.get("PYTHONPATH")])])
+        if (SOURCE_ROOT / "setup.py").is_file():  # running from a checkout: children use it too
+            env["PYTHONPATH"] = os.pathsep.join(
+                [str(SOURCE_ROOT), *filter(None, [env.get("PYTHONPATH")])])
         env["PYTHONUNBUFFERED"] = "1"
         # the ROS wheels' bootstrapper re-execs python once per venv; let the child redo it
         env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)

@@ -20,7 +20,9 @@ def apply_defaults(env: MutableMapping[str, str] | None = None,
     e.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     e.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     if domain_id is not None:
-        if not 0 <= domain_id <= 232:
-            raise ValueError(f"ROS_DOMAIN_ID must be 0..232, got {domain_id}")
+        # Fast DDS uses ports 7400 + 250 * domain + ...: above ~101 they enter Linux's
+        # ephemeral range and may collide with other sockets.
+        if not 0 <= domain_id <= 101:
+            raise ValueError(f"ROS_DOMAIN_ID must be 0..101, got {domain_id}")
         e["ROS_DOMAIN_ID"] = str(domain_id)
     return e

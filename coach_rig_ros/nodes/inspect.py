@@ -49,7 +49,7 @@ def topics(out: TextIO, duration: float = 2.0) -> list[dict[str, Any]]:
     """Topics with types, publisher/subscriber counts and measured rates (msg/s, samples/s)."""
     probe = _Probe()
     try:
-        probe.spin_for(1.0)  # discovery
+        probe.spin_for(2.5)  # discovery
         rows = []
         counters: dict[str, list[int]] = {}
         for name, types in sorted(probe.node.get_topic_names_and_types()):
@@ -120,13 +120,17 @@ def hz(topic: str, out: TextIO, duration: float = 5.0) -> dict[str, float]:
     probe = _Probe()
     arrivals: list[float] = []
     samples = [0]
+    first_samples = [0]
 
     def on_block(msg: ChannelBlock) -> None:
         arrivals.append(time.monotonic())
         samples[0] += msg.samples
+        if len(arrivals) == 1:
+            first_samples[0] = msg.samples
 
     try:
         probe.node.create_subscription(ChannelBlock, topic, on_block, BLOCK_QOS)
+        probe.spin_for(10.0, lambda: bool(arrivals))  # discovery: wait for the first block
         probe.spin_for(duration)
         if len(arrivals) < 2:
             out.write(f"{topic}: fewer than 2 messages in {duration:g} s\n")
@@ -134,7 +138,8 @@ def hz(topic: str, out: TextIO, duration: float = 5.0) -> dict[str, float]:
         span = arrivals[-1] - arrivals[0]
         d = np.diff(arrivals)
         res = {"msg_per_s": (len(arrivals) - 1) / span,
-               "samples_per_s": samples[0] / duration, "jitter_s": float(np.std(d))}
+               "samples_per_s": (samples[0] - first_samples[0]) / span,
+               "jitter_s": float(np.std(d))}
         out.write(f"{topic}: {res['msg_per_s']:.1f} msg/s, {res['samples_per_s']:.0f} samples/s, "
                   f"inter-arrival std {res['jitter_s'] * 1e3:.2f} ms\n")
         return res
