@@ -18,6 +18,7 @@ process is left.
 from __future__ import annotations
 
 import collections
+import contextlib
 import importlib
 import os
 import signal
@@ -239,10 +240,8 @@ class Graph:
             if not alive:
                 break
             for p in alive:
-                try:
+                with contextlib.suppress(ProcessLookupError):
                     os.killpg(p.popen.pid, sig)
-                except ProcessLookupError:
-                    pass
             t_end = time.monotonic() + self.stop_timeout
             while time.monotonic() < t_end and any(p.popen.poll() is None for p in alive):
                 time.sleep(0.05)

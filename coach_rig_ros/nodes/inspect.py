@@ -88,7 +88,7 @@ def echo(topic: str, out: TextIO, channels: list[str] | None = None, count: int 
 
     def on_block(msg: ChannelBlock) -> None:
         b = ros_to_block(msg, f"topic {topic}")
-        sel = list(b.names) if not channels else channels
+        sel = channels if channels else list(b.names)
         missing = [c for c in sel if c not in b.names]
         if missing:
             out.write(f"{topic}: channels not on topic: {missing}\n")
