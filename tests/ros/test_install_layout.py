@@ -23,7 +23,8 @@ def _env() -> dict[str, str]:
 
 def test_ament_index_finds_the_package() -> None:
     code = ("from ament_index_python.packages import get_package_prefix, "
-            "get_package_share_directory as s; print(get_package_prefix('coach_rig_ros')); print(s('coach_rig_ros'))")
+            "get_package_share_directory as s; "
+            "print(get_package_prefix('coach_rig_ros')); print(s('coach_rig_ros'))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env=_env(), timeout=60, check=True).stdout.split()
     assert Path(out[0]).resolve() == PREFIX.resolve()

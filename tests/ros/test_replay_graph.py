@@ -63,10 +63,11 @@ def test_threads_mode_gives_the_same_data(tmp_path: Path) -> None:
 
 
 def test_failing_node_error_is_shown(tmp_path: Path) -> None:
-    with pytest.raises(GraphError, match=r"(?s)node replay exited with code 2:.*nope: bag not found"):
-        with Graph([NodeSpec("replay", ("--bag", str(tmp_path / "nope")))], echo=False,
-                   startup_timeout=20):
-            pass
+    graph = Graph([NodeSpec("replay", ("--bag", str(tmp_path / "nope")))], echo=False,
+                  startup_timeout=20)
+    with pytest.raises(GraphError, match=r"(?s)node replay exited with code 2:.*nope: bag not "
+                                         r"found"), graph:
+        pass
 
 
 def test_topics_echo_hz_understand_channels(tmp_path: Path) -> None:
