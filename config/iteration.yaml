@@ -20,12 +20,12 @@ iteration:
   min_gain: 0.02               # stop ("stalled") below this gain
   evaluate_in_band: true       # TDDI on band-limited target and response
   welch:
-    nperseg: 1024              # 0.5 Hz resolution at 512 Hz
+    nperseg: 4096              # 0.125 Hz resolution at 512 Hz (8 s): resolves lightly damped modes
     overlap: 0.5
     window: hann
     detrend: constant
   noise:
-    duration: 120.0            # s
+    duration: 300.0            # s (73 Welch averages with 8 s segments, 50 % overlap)
     band: [0.25, 50.0]         # Hz, must contain inverse.band
     spectrum: pink             # white | pink
     rms: [0.002]               # one value for all drives or one per drive
