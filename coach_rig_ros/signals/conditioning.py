@@ -77,7 +77,7 @@ class ConditioningConfig:
         return as_dict(self)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==
 class ShiftEstimate:
     """Per-channel time shift of simulated vs measured.
 
@@ -199,7 +199,7 @@ def estimate_shifts(measured: np.ndarray, simulated: np.ndarray, sample_rate: fl
     lags = np.concatenate((np.arange(-maxlag, 0), np.arange(0, maxlag + 1)))
     shift = np.full(nch, np.nan)
     corr = np.full(nch, np.nan)
-    step = max(1, int(2**25 // nfft))  # bound the FFT work arrays to ~0.5 GB
+    step = max(1, int(2**24 // nfft))  # bound each FFT work array to ~130 MB
     for c0 in range(0, nch, step):
         aa, ff = a[:, c0:c0 + step], f[:, c0:c0 + step]
         r = sfft.irfft(np.conj(sfft.rfft(aa, nfft, axis=0)) * sfft.rfft(ff, nfft, axis=0),

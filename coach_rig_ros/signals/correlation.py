@@ -275,7 +275,7 @@ def _from_num(v: Any) -> Any:
     return v
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==
 class ConditionedPair:
     """Measured and simulated after :func:`condition`, channels in the same order."""
 

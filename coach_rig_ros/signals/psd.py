@@ -66,7 +66,7 @@ class PSDConfig:
         return as_dict(self)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==
 class PSD:
     """One-sided PSD of several channels.
 

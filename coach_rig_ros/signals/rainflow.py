@@ -60,7 +60,7 @@ class RainflowError(CoachRigError):
     """Invalid rainflow input (not 1-D, non-finite samples, unknown residue policy)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==
 class Cycles:
     """Rainflow cycles of one signal, in counting order.
 
