@@ -66,6 +66,38 @@ def _cmd_bag_noise(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_import(a: argparse.Namespace) -> int:
+    from coach_rig_ros.bags import MEASURED_TOPIC, write_bag
+    from coach_rig_ros.channels import load_catalog
+    from coach_rig_ros.formats.importer import read_many
+    from coach_rig_ros.formats.mapping import apply_mapping, load_mapping
+
+    cat = load_catalog()
+    th = read_many(a.files, rate=a.rate)
+    required = cat.resolve(a.require) if a.require else ()
+    result = apply_mapping(th, load_mapping(a.map) if a.map else None,
+                           {c.name: c.unit for c in cat.channels}, required=required)
+    if result.unmapped:
+        print(f"unmapped source channels (not imported): {', '.join(result.unmapped)}")
+    out = result.history
+    write_bag(a.out, {a.topic: out}, overwrite=a.overwrite,
+              custom_data={"imported_from": ", ".join(str(f) for f in a.files)})
+    print(f"wrote {a.out}: {len(out.names)} channels x {out.n_samples} samples at "
+          f"{out.sample_rate:g} Hz (topic {a.topic or MEASURED_TOPIC})")
+    return 0
+
+
+def _cmd_export(a: argparse.Namespace) -> int:
+    from coach_rig_ros.bags import read_bag
+    from coach_rig_ros.formats.importer import export
+
+    th = read_bag(a.bag, topic=a.topic or None,
+                  channels=[c for c in a.channels.split(",") if c] or None)
+    path = export(th, a.out, a.format)
+    print(f"wrote {path}: {len(th.names)} channels x {th.n_samples} samples")
+    return 0
+
+
 def _node_specs(items: Sequence[str], namespace: str) -> list:
     from coach_rig_ros.graph import NodeSpec
 
@@ -147,6 +179,26 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--block-size", type=int, default=128)
     s.add_argument("--overwrite", action="store_true")
     s.set_defaults(func=_cmd_bag_noise)
+
+    s = sub.add_parser("import", help="lab files (RPC III, MDF4, CSV, MAT) -> measured bag")
+    s.add_argument("files", nargs="+")
+    s.add_argument("--out", required=True, help="bag directory to write")
+    s.add_argument("--map", default=None, help="mapping YAML: source channel -> catalog channel")
+    s.add_argument("--rate", type=float, default=None,
+                   help="common sample rate [Hz] (required when the files' rates differ)")
+    s.add_argument("--require", default="",
+                   help="channels that must be present: accelerations | recorded | A,B,...")
+    s.add_argument("--topic", default="/measured/sensors")
+    s.add_argument("--overwrite", action="store_true")
+    s.set_defaults(func=_cmd_import)
+    s = sub.add_parser("export", help="bag topic -> RPC III / CSV / MAT file")
+    s.add_argument("bag")
+    s.add_argument("--out", required=True, help="file (.rsp/.drv/.tim, .csv, .mat)")
+    s.add_argument("--format", choices=("rpc3", "csv", "mat"), default=None,
+                   help="default: from the extension")
+    s.add_argument("--topic", default="")
+    s.add_argument("--channels", default="")
+    s.set_defaults(func=_cmd_export)
 
     s = sub.add_parser("up", help="start a set of nodes without ros2 launch")
     s.add_argument("--node", action="append", required=True,

@@ -13,7 +13,7 @@ class TimeHistoryError(CoachRigError):
     """Inconsistent time-history contents."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TimeHistory:
     """Equidistantly sampled multichannel signal.
 
@@ -24,6 +24,8 @@ class TimeHistory:
         data: float64 array, samples along axis 0, channels along axis 1.
         start_time_ns: time of the first sample [ns since epoch or since start of run].
         source: where the data came from (file path, topic), for error messages.
+
+    Equality is identity (arrays do not compare to one bool); compare ``data`` explicitly.
     """
 
     names: tuple[str, ...]
