@@ -35,9 +35,10 @@ Residue policies (explicit, selectable with ``residue=``):
   a full cycle. This gives the same cycles as counting the history once and then the 4-point
   residue concatenated with itself (the scheme of ``fatpack.find_rainflow_ranges`` and Marsh et
   al. 2016), and as the steady state of the repeated history (counting three repetitions minus
-  counting two); the tests check both. (``fatpack.concatenate_reversals`` keeps a mid-slope
-  point at the junction when the history ends on a slope that continues into its start, so
-  fatpack agrees only for histories that end where they start.)
+  counting two); the tests check both. (When the history ends on a slope that continues into
+  its first point, ``fatpack.concatenate_reversals`` 0.7.8 keeps the mid-slope last point and
+  drops the first, a true extreme, so fatpack agrees only for histories that end where they
+  start.)
 
 The two policies give the same full cycles inside the history and differ only in how the residue
 is closed: ``"half"`` has the residue's half cycles, ``"repeat"`` replaces them by the full
