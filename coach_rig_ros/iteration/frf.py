@@ -215,7 +215,9 @@ def cross_spectra(u: np.ndarray, y: np.ndarray, sample_rate: float,
     # batched over lines: S[f] = Z[f]^T conj(Z[f]) sums the K segment outer products (BLAS)
     suu = np.matmul(zu.transpose(0, 2, 1), zu_c) * scale[:, None, None]
     syu = np.matmul(zy.transpose(0, 2, 1), zu_c) * scale[:, None, None]
-    syy = (zy.real**2 + zy.imag**2).sum(axis=1) * scale[:, None]
+    zv = zy.view(np.float64)  # (nf, K, 2n): re/im interleaved, |Y|^2 = re^2 + im^2
+    sq = np.einsum("fkc,fkc->fc", zv, zv)
+    syy = (sq[:, 0::2] + sq[:, 1::2]) * scale[:, None]
     freq = np.fft.rfftfreq(nper, 1.0 / sample_rate)
     return CrossSpectra(freq, suu, syu, syy, float(n_seg))
 
