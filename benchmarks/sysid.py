@@ -13,6 +13,7 @@ Goal (design.md section 9): <= 0.1 s (naive about 1.7 s). Run: ``python benchmar
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from collections.abc import Callable
 
@@ -70,13 +71,20 @@ def naive_h1(u: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.linalg.solve(suu.transpose(0, 2, 1), syu.transpose(0, 2, 1)).transpose(0, 2, 1)
 
 
-def best_of(fn: Callable[[], np.ndarray], repeats: int) -> tuple[float, np.ndarray]:
-    times, out = [], np.empty(0)
+def best_of(fn: Callable[[], np.ndarray], repeats: int) -> tuple[float, float, np.ndarray]:
+    """Best wall time and best CPU time (``process_time``, all threads) of ``repeats`` runs.
+
+    On a shared, loaded machine the wall time includes waiting for a core; the CPU time of
+    this process is the load-independent figure (>= the wall time of an unloaded single-core
+    run, since BLAS threads are summed).
+    """
+    walls, cpus, out = [], [], np.empty(0)
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return min(walls), min(cpus), out
 
 
 def main() -> None:
@@ -87,17 +95,20 @@ def main() -> None:
     welch = WelchConfig(nperseg=NPERSEG, overlap=0.5, window="hann", detrend="constant")
     print(f"system identification: {N_RESP} responses x {N_DRIVES} drives, "
           f"{DURATION:.0f} s at {FS:.0f} Hz, nperseg {NPERSEG} (best of {args.repeats})")
-    t_ours, res = best_of(lambda: estimate_frf(u, y, FS, welch).H, args.repeats)
-    t_naive, h_naive = best_of(lambda: naive_h1(u, y), max(1, args.repeats // 2))
+    w_ours, c_ours, res = best_of(lambda: estimate_frf(u, y, FS, welch).H, args.repeats)
+    w_naive, c_naive, h_naive = best_of(lambda: naive_h1(u, y), max(1, args.repeats // 2))
     freq = np.fft.rfftfreq(NPERSEG, 1.0 / FS)
     excited = (freq >= 1.0) & (freq <= 99.0)  # inside the noise band (outside: H = 0 vs. noise)
     rel = (np.linalg.norm(res[excited] - h_naive[excited], axis=(1, 2))
            / np.linalg.norm(h_naive[excited], axis=(1, 2)))
-    print(f"  naive per-pair scipy.signal.csd + solve : {t_naive:8.4f} s")
-    print(f"  batched H1 (one FFT per channel/segment) : {t_ours:8.4f} s")
-    print(f"  speed-up                                 : {t_naive / t_ours:8.1f} x")
-    print(f"  goal <= 0.1 s                            : {'met' if t_ours <= 0.1 else 'MISSED'}")
-    print(f"  max relative difference of H, 1-99 Hz    : {rel.max():.2e}")
+    print(f"  {'':42s} {'wall [s]':>9s} {'CPU [s]':>9s}")
+    print(f"  {'naive per-pair scipy.signal.csd + solve':42s} {w_naive:9.4f} {c_naive:9.4f}")
+    print(f"  {'batched H1 (one FFT per channel/segment)':42s} {w_ours:9.4f} {c_ours:9.4f}")
+    print(f"  {'speed-up':42s} {w_naive / w_ours:8.1f}x {c_naive / c_ours:8.1f}x")
+    print(f"  goal <= 0.1 s: wall {'met' if w_ours <= 0.1 else 'missed'}, "
+          f"CPU {'met' if c_ours <= 0.1 else 'missed'} (load average {os.getloadavg()[0]:.1f} "
+          f"on {os.cpu_count()} cores)")
+    print(f"  max relative difference of H, 1-99 Hz: {rel.max():.2e}")
     if not rel.max() < 1e-8:
         raise SystemExit("batched and naive H1 disagree")
 
