@@ -54,6 +54,7 @@ from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.structure.beam import element_dofs, rigid_body_modes, strain_operator
 from coach_rig_ros.structure.bodyinwhite import BodyModel
 from coach_rig_ros.structure.flexbody import FlexBody
+from coach_rig_ros.structure.threads import blas_threads
 
 log = logging.getLogger(__name__)
 
@@ -142,10 +143,12 @@ def fixed_interface_modes(K_ii: sp.csc_matrix, M_ii: sp.csc_matrix, n_modes: int
     except RuntimeError as exc:
         raise CraigBamptonError(f"interior stiffness K_ii is singular: {exc}") from None
     opinv = spla.LinearOperator(K_ii.shape, matvec=lu.solve, dtype=float)
+    v0 = np.random.default_rng(12345).standard_normal(n)  # deterministic Lanczos start
     k = min(n_modes if cutoff_hz is None else 60, n - 2)
     while True:
         try:
-            w2, phi = spla.eigsh(K_ii, k=k, M=M_ii, sigma=sigma, which="LM", OPinv=opinv)
+            w2, phi = spla.eigsh(K_ii, k=k, M=M_ii, sigma=sigma, which="LM", OPinv=opinv,
+                                 v0=v0)
         except (RuntimeError, spla.ArpackError) as exc:
             raise CraigBamptonError(f"fixed-interface eigen-solution failed: {exc}") from None
         order = np.argsort(w2)
@@ -166,6 +169,12 @@ def fixed_interface_modes(K_ii: sp.csc_matrix, M_ii: sp.csc_matrix, n_modes: int
 def reduce(K: sp.spmatrix, M: sp.spmatrix, boundary: np.ndarray, xyz: np.ndarray,
            options: CBOptions) -> CBReduction:
     """Craig-Bampton reduction and orthonormalisation (module docstring)."""
+    with blas_threads():
+        return _reduce(K, M, boundary, xyz, options)
+
+
+def _reduce(K: sp.spmatrix, M: sp.spmatrix, boundary: np.ndarray, xyz: np.ndarray,
+            options: CBOptions) -> CBReduction:
     n = K.shape[0]
     b = np.unique(np.asarray(boundary, dtype=np.int64))
     interior = np.setdiff1d(np.arange(n), b)
@@ -387,6 +396,27 @@ def _load(path: Path, key: str) -> FlexBuild | None:
                      n_dropped=int(meta["n_dropped"]), point_snap_m=arrays["point_snap_m"])
 
 
+def _outputs(red: CBReduction, K: sp.csr_matrix, M: sp.csr_matrix, nodes: np.ndarray,
+             S: np.ndarray, gdofs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Point modes (n_p, 6, n_q), gauge strain modes (n_g, n_q), gravity modes (3, n_q)."""
+    pdofs = (6 * nodes[:, None] + np.arange(6)).ravel()
+    point_modes = red.basis_rows(pdofs).reshape(nodes.size, 6, -1)
+    if S.shape[0]:
+        rows = red.basis_rows(gdofs.ravel()).reshape(S.shape[0], 12, -1)
+        gauge_modes = np.einsum("gk,gkq->gq", S, rows)
+    else:
+        gauge_modes = np.zeros((0, red.N.shape[1]))
+    grav = np.zeros((3, red.N.shape[1]))
+    for d in range(3):
+        r = np.zeros(K.shape[0])
+        r[d::6] = 1.0
+        fvec = M @ r
+        wt = np.concatenate([fvec[red.boundary] + red.Psi.T @ fvec[red.interior],
+                             red.Phi.T @ fvec[red.interior]])
+        grav[d] = red.N.T @ wt
+    return point_modes, gauge_modes, grav
+
+
 def build_flex_body(model: BodyModel, options: CBOptions | None = None,
                     sensor_points: Mapping[str, Any] | None = None,
                     cache_dir: str | Path | None = None, use_cache: bool = True) -> FlexBuild:
@@ -433,21 +463,8 @@ def build_flex_body(model: BodyModel, options: CBOptions | None = None,
     t0 = time.perf_counter()
     boundary = (6 * np.asarray(model.point_nodes)[:, None] + np.arange(6)).ravel()
     red = reduce(K, M, boundary, model.xyz, opts)
-    pdofs = (6 * nodes_a[:, None] + np.arange(6)).ravel()
-    point_modes = red.basis_rows(pdofs).reshape(len(names), 6, -1)
-    if S.shape[0]:
-        rows = red.basis_rows(gdofs.ravel()).reshape(S.shape[0], 12, -1)
-        gauge_modes = np.einsum("gk,gkq->gq", S, rows)
-    else:
-        gauge_modes = np.zeros((0, red.N.shape[1]))
-    grav = np.zeros((3, red.N.shape[1]))
-    for d in range(3):
-        r = np.zeros(K.shape[0])
-        r[d::6] = 1.0
-        fvec = M @ r
-        wt = np.concatenate([fvec[red.boundary] + red.Psi.T @ fvec[red.interior],
-                             red.Phi.T @ fvec[red.interior]])
-        grav[d] = red.N.T @ wt
+    with blas_threads():
+        point_modes, gauge_modes, grav = _outputs(red, K, M, nodes_a, S, gdofs)
     flex = FlexBody(frequencies_hz=red.frequencies_hz, n_rigid=red.n_rigid,
                     point_names=tuple(names), point_xyz=model.xyz[nodes_a].copy(),
                     point_modes=point_modes, gauge_names=tuple(g.name for g in model.gauges),

@@ -26,6 +26,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.structure.threads import blas_threads
 
 PATTERNS = ("vertical bending", "lateral bending", "torsion", "longitudinal")
 
@@ -65,7 +66,9 @@ def free_modes(K: sp.spmatrix, M: sp.spmatrix, n_modes: int, sigma_hz: float = -
     k = min(n_modes, n - 2)
     sigma = -(2 * np.pi * abs(sigma_hz)) ** 2
     try:
-        w2, phi = sla.eigsh(K.tocsc(), k=k, M=M.tocsc(), sigma=sigma, which="LM")
+        v0 = np.random.default_rng(12345).standard_normal(n)  # deterministic Lanczos start
+        with blas_threads():
+            w2, phi = sla.eigsh(K.tocsc(), k=k, M=M.tocsc(), sigma=sigma, which="LM", v0=v0)
     except (RuntimeError, sla.ArpackError) as exc:
         raise ModeShapeError(f"eigen-solution failed: {exc}") from None
     order = np.argsort(w2)
