@@ -159,10 +159,12 @@ class FRFResult:
 
     @property
     def n_responses(self) -> int:
+        """Number of responses ``n``."""
         return int(self.H.shape[1])
 
     @property
     def n_drives(self) -> int:
+        """Number of drives ``m``."""
         return int(self.H.shape[2])
 
     @property

@@ -259,6 +259,7 @@ class IterationRecord:
     plant_seconds: float
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-able mapping; non-finite floats become ``null``."""
         d = dataclasses.asdict(self)
         for k in ("tddi", "rms_error", "drel"):
             if d[k] is not None:
@@ -269,6 +270,7 @@ class IterationRecord:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> IterationRecord:
+        """Inverse of :meth:`to_dict` (``null`` -> nan)."""
         try:
             return cls(
                 iteration=int(d["iteration"]),
@@ -301,6 +303,7 @@ class IterationHistory:
     mean_coherence: float | None = None
 
     def append(self, record: IterationRecord) -> IterationHistory:
+        """A new history with ``record`` added."""
         return dataclasses.replace(self, records=(*self.records, record))
 
     @property
@@ -309,6 +312,7 @@ class IterationHistory:
         return np.array([r.mean_tddi for r in self.records])
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-able mapping (``iteration.json`` content)."""
         return {"channels": list(self.channels),
                 "mean_coherence": (None if self.mean_coherence is None
                                    else _json_float(self.mean_coherence)),
@@ -316,6 +320,7 @@ class IterationHistory:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> IterationHistory:
+        """Inverse of :meth:`to_dict`."""
         try:
             mc = d.get("mean_coherence")
             return cls(records=tuple(IterationRecord.from_dict(r) for r in d["records"]),
@@ -325,10 +330,12 @@ class IterationHistory:
             raise IterationError(f"iteration history: invalid or missing field ({exc})") from None
 
     def to_json(self, indent: int | None = 1) -> str:
+        """Strict JSON text (no NaN literals)."""
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
     @classmethod
     def from_json(cls, text: str) -> IterationHistory:
+        """Parse :meth:`to_json` output."""
         try:
             return cls.from_dict(json.loads(text))
         except json.JSONDecodeError as exc:
@@ -366,6 +373,7 @@ class IterationState:
 
     @property
     def done(self) -> bool:
+        """True once converged, at max iterations or stalled."""
         return self.status in ("converged", "max_iterations", "stalled")
 
 
@@ -491,10 +499,12 @@ class RPCIteration:
     # -- state ---------------------------------------------------------------------------
     @property
     def state(self) -> IterationState:
+        """Current immutable state (checkpoint it after every :meth:`step`)."""
         return self._state
 
     @property
     def done(self) -> bool:
+        """True once the run has stopped."""
         return self._state.done
 
     @property

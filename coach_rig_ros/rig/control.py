@@ -151,6 +151,7 @@ class PairForceController:
 
     @property
     def n_pairs(self) -> int:
+        """Number of controlled pairs."""
         return len(self.pairs)
 
     def reset(self) -> None:

@@ -131,6 +131,7 @@ class RigLayout:
 
     @property
     def n_channels(self) -> int:
+        """Number of actuators / drive channels."""
         return len(self.actuators)
 
     def index(self, name: str) -> int:
@@ -154,6 +155,7 @@ class RigLayout:
         return tuple("N" if n in force else "m" for n in self.names)
 
     def limits(self) -> tuple[ActuatorLimits, ...]:
+        """Limits of every actuator in drive-channel order."""
         return tuple(a.limits for a in self.actuators)
 
     def servo_bank(self, sample_rate: float, method: Discretisation = "zoh") -> ServoBank:

@@ -106,9 +106,11 @@ class LimitViolation:
 
     @property
     def n_samples(self) -> int:
+        """Number of violating samples in the run."""
         return self.last_sample - self.first_sample + 1
 
     def describe(self) -> str:
+        """One line naming channel, kind, peak, limit and time span."""
         unit = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2"}[self.kind]
         return (f"{self.channel}: {self.kind} {self.peak:.4g} {unit} beyond limit "
                 f"{self.limit:.4g} {unit} at t = {self.t_start:.4f}-{self.t_end:.4f} s "
@@ -131,9 +133,11 @@ class LimitReport:
 
     @property
     def ok(self) -> bool:
+        """True when nothing was violated."""
         return not self.violations
 
     def summary(self, max_lines: int = 10) -> str:
+        """Human-readable list of (at most ``max_lines``) violations."""
         if self.ok:
             return "no actuator limit violations"
         lines = [v.describe() for v in self.violations[:max_lines]]

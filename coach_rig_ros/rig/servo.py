@@ -136,6 +136,7 @@ class ServoBank:
 
     @property
     def n_actuators(self) -> int:
+        """Number of actuators (columns)."""
         return len(self.configs)
 
     def reset(self, position: np.ndarray | None = None) -> None:
