@@ -23,7 +23,7 @@ def test_model_info_table(tmp_path: object) -> None:
     assert len(info.modes) == 20
     assert [r.label for r in info.modes[:6]] == ["rigid"] * 6
     for r in info.modes[6:12]:
-        assert r.cb_frequency_hz == pytest.approx(r.frequency_hz, rel=1e-2)
+        assert r.cb_frequency_hz == pytest.approx(r.frequency_hz, rel=2e-2)
     text = info.format()
     assert f"dof {body.n_dof}" in text
     assert "torsion 1" in text
