@@ -17,7 +17,7 @@ unit q), ``f_p`` the 6-vector of force [N] and moment [N m] applied at point p, 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -67,3 +67,25 @@ class FlexBody:
             return self.point_names.index(name)
         except ValueError:
             raise KeyError(f"flex body has no point {name!r}") from None
+
+    def select_modes(self, indices: np.ndarray | list[int]) -> FlexBody:
+        """Copy keeping only the modes ``indices`` (0-based, ascending; must include the rigid
+        modes if ``n_rigid`` > 0). Mass normalisation is unaffected (modes are orthonormal)."""
+        idx = np.asarray(indices, dtype=np.int64)
+        if np.any(np.diff(idx) <= 0) or (idx.size and (idx[0] < 0 or idx[-1] >= self.n_modes)):
+            raise ValueError(f"mode indices must be ascending within 0..{self.n_modes - 1}")
+        if not np.array_equal(idx[:self.n_rigid], np.arange(self.n_rigid)):
+            raise ValueError(f"the {self.n_rigid} rigid-body modes must be kept")
+        return replace(self, frequencies_hz=self.frequencies_hz[idx],
+                       point_modes=self.point_modes[:, :, idx],
+                       gauge_strain_modes=self.gauge_strain_modes[:, idx],
+                       gravity_modes=self.gravity_modes[:, idx])
+
+    def truncated(self, max_hz: float) -> FlexBody:
+        """Copy without the modes above ``max_hz`` [Hz] (rigid-body modes always kept), like
+        disabling high orthonormalised modes in Adams. The discarded boundary modes carry the
+        local static compliance at the attachments, so keep ``max_hz`` well above the input
+        band."""
+        keep = np.flatnonzero((self.frequencies_hz <= max_hz)
+                              | (np.arange(self.n_modes) < self.n_rigid))
+        return self.select_modes(keep)

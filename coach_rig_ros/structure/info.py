@@ -10,10 +10,12 @@ Craig-Bampton body is given, its frequencies next to the full FE ones.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from coach_rig_ros.structure.bodyinwhite import BodyModel
+from coach_rig_ros.structure.bodyinwhite import BodyModel, build_body, load_body_config
+from coach_rig_ros.structure.craig_bampton import CBOptions, flex_body
 from coach_rig_ros.structure.flexbody import FlexBody
 from coach_rig_ros.structure.modeshapes import ModeShapeError, classify_modes, free_modes
 
@@ -101,3 +103,17 @@ def model_info(model: BodyModel, flex: FlexBody | None = None, n_modes: int = 26
         modes=rows, mass_breakdown=dict(model.mass_breakdown),
         gauges=tuple((g.name, g.element, g.distance) for g in model.gauges),
         n_cb_modes=flex.n_modes if flex is not None else 0)
+
+
+def model_info_text(config_path: str | Path | None = None, element_length: float | None = None,
+                    cb_modes: int | None = None, cache_dir: str | Path | None = None,
+                    n_modes: int = 26) -> str:
+    """The text ``coach-rig model info`` prints: build the body from ``config_path`` (default
+    ``config/body.yaml``; ``element_length`` overrides the mesh size), optionally reduce it with
+    ``cb_modes`` fixed-interface modes (cached in ``cache_dir``), and format :func:`model_info`."""
+    overrides = {} if element_length is None else {"element_length": element_length}
+    model = build_body(load_body_config(config_path, **overrides))
+    flex = None
+    if cb_modes is not None:
+        flex = flex_body(model, CBOptions(n_modes=cb_modes), cache_dir=cache_dir)
+    return model_info(model, flex, n_modes=n_modes).format()

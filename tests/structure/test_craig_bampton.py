@@ -198,3 +198,14 @@ def test_sensor_name_clash_is_rejected(body: BodyModel, tmp_path: Path) -> None:
     with pytest.raises(CraigBamptonError, match="FS_L_damper"):
         build_flex_body(body, CBOptions(n_modes=5), {"FS_L_damper": (0, 0, 1)},
                         cache_dir=tmp_path)
+
+
+def test_truncated_flex_body_keeps_rigid_and_low_modes(flex_and_dir: tuple) -> None:
+    flex = flex_and_dir[0].flex
+    low = flex.truncated(50.0)
+    assert low.n_rigid == 6
+    assert low.frequencies_hz.max() <= 50.0
+    assert low.n_modes == int(np.sum(flex.frequencies_hz <= 50.0))
+    np.testing.assert_array_equal(low.point_modes, flex.point_modes[:, :, :low.n_modes])
+    with pytest.raises(ValueError, match="rigid-body modes must be kept"):
+        flex.select_modes([3, 4, 5, 6])

@@ -30,3 +30,12 @@ def test_model_info_table(tmp_path: object) -> None:
     assert "vertical bending 1" in text
     assert "TCX03_HB" in text
     assert np.isfinite(info.first_torsion_hz)
+
+
+def test_model_info_text_from_config() -> None:
+    from coach_rig_ros.structure.bodyinwhite import DEFAULT_CONFIG_PATH
+    from coach_rig_ros.structure.info import model_info_text
+
+    text = model_info_text(DEFAULT_CONFIG_PATH, element_length=1.0, n_modes=12)
+    assert "mass    11500.0 kg" in text
+    assert "rigid-body modes 6" in text
