@@ -1,1 +1,13 @@
-"""structure."""
+"""Structural dynamics of the coach body (functional core, no ROS).
+
+* :mod:`.sections` — thin-walled rectangular tube sections, material.
+* :mod:`.beam` — 3-D Timoshenko beam elements, consistent mass, sparse assembly, point masses,
+  strain recovery.
+* :mod:`.bodyinwhite` — procedural body-in-white from ``config/body.yaml`` (regions, doors,
+  attachment points, gauges, mass tuning, joint-stiffness scaling).
+* :mod:`.modeshapes` — free-free modes and automatic mode-type labels.
+* :mod:`.craig_bampton` — Craig-Bampton + Adams orthonormalisation → :class:`.flexbody.FlexBody`,
+  with an on-disk cache.
+* :mod:`.damping` — modal damping laws (Adams default, STEP, nested IF, overrides).
+* :mod:`.info` — ``coach-rig model info`` table.
+"""

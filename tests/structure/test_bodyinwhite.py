@@ -211,3 +211,25 @@ def test_unknown_config_key_is_rejected_naming_the_key(tmp_path: Path) -> None:
 def test_config_overrides_are_validated() -> None:
     with pytest.raises(BodyModelError, match="element_length"):
         load_body_config(element_length=0.0)
+
+
+@pytest.mark.parametrize("region", ["right_door_portals", "rear_overhang", "roof"])
+def test_region_scaling_shifts_follow_modal_strain_energy(body: BodyModel, region: str) -> None:
+    """First-order perturbation: d(ω²)/ω² = (factor - 1) x (strain-energy share of the region)."""
+    from coach_rig_ros.structure.beam import _transformation as transformation
+    from coach_rig_ros.structure.beam import element_dofs, local_frames, stiffness_local
+
+    base = free_modes(body.K, body.M, 12)
+    L, R = local_frames(body.xyz, body.beams.conn, body.beams.orient)
+    T = transformation(R)
+    Kg = T.transpose(0, 2, 1) @ stiffness_local(L, body.beams) @ T
+    ue = base.shapes[element_dofs(body.beams.conn)]  # (n_e, 12, n_modes)
+    se = np.einsum("eim,eij,ejm->em", ue, Kg, ue)
+    share = se[body.region_mask(region)].sum(0) / se.sum(0)
+    factor = 0.95
+    soft = scale_region_stiffness(body, region, factor)
+    f_new = free_modes(soft.K, soft.M, 12).frequencies_hz
+    actual = (f_new[6:] / base.frequencies_hz[6:]) ** 2 - 1
+    predicted = (factor - 1) * share[6:]
+    np.testing.assert_allclose(actual, predicted, rtol=0.3, atol=3e-4)
+    assert predicted.min() < -1e-3  # the region matters for at least one of these modes
