@@ -9,7 +9,7 @@ Two modes:
 * ``threads``: all nodes in this process, each in its own thread with its own executor (one
   rclpy context), for quick interactive use.
 
-``Graph.start()`` returns once every node is discoverable (its name appears in the ROS graph),
+``Graph.start()`` returns once every node is up (its DDS endpoints exist),
 ``Graph.wait()`` waits for nodes that finish by themselves, ``Graph.stop()`` (also on context
 exit, Ctrl-C and SIGTERM) sends SIGINT, then SIGTERM, then SIGKILL after timeouts, so no orphan
 process is left.
@@ -39,6 +39,7 @@ NODE_MODULES = {
     "recorder": "coach_rig_ros.nodes.recorder",
 }
 SOURCE_ROOT = Path(__file__).resolve().parent.parent
+READY_PREFIX = "READY "  # printed by nodes.common.node_main once a node's endpoints exist
 
 
 class GraphError(CoachRigError):
@@ -70,6 +71,7 @@ class _Proc:
     popen: subprocess.Popen[str]
     tail: collections.deque[str] = field(default_factory=lambda: collections.deque(maxlen=40))
     reader: threading.Thread | None = None
+    ready: threading.Event = field(default_factory=threading.Event)
 
 
 class Graph:
@@ -141,6 +143,9 @@ class Graph:
     def _pump(self, proc: _Proc) -> None:
         assert proc.popen.stdout is not None
         for line in proc.popen.stdout:
+            if line.startswith(READY_PREFIX):
+                proc.ready.set()
+                continue
             proc.tail.append(line.rstrip())
             if self.echo:
                 print(f"[{proc.spec.label}] {line.rstrip()}", flush=True)
@@ -168,32 +173,23 @@ class Graph:
             self._threads.append((spec, node, t))
 
     def wait_discoverable(self) -> None:
-        """Block until every node's name is in the ROS graph (or raise, showing why)."""
-        import rclpy
-        from rclpy.node import Node
+        """Block until every node is up with its DDS endpoints created (or raise, showing why).
 
-        own = not rclpy.ok()
-        if own:
-            rclpy.init()
-        probe = Node("_coach_rig_graph_probe")
-        try:
-            wanted = {(s.namespace.rstrip("/") or "/", s.ros_name) for s in self.specs}
-            t_end = time.monotonic() + self.startup_timeout
-            while True:
-                self.check()
-                seen = {(ns or "/", n) for n, ns in probe.get_node_names_and_namespaces()}
-                missing = wanted - seen
-                if not missing:
-                    return
-                if time.monotonic() > t_end:
-                    raise GraphError("nodes not discoverable after "
-                                     f"{self.startup_timeout:.0f} s: "
-                                     f"{', '.join(sorted(f'{a}/{b}' for a, b in missing))}")
-                time.sleep(0.1)
-        finally:
-            probe.destroy_node()
-            if own:
-                rclpy.shutdown()
+        Processes report ``READY <name>`` on stdout once their publishers, subscriptions and
+        services exist (``nodes.common.node_main``); in-process nodes are ready when
+        constructed. Matching between nodes is then checked by the nodes themselves (replay
+        waits for its subscribers, lock-step consumers acknowledge every block).
+        """
+        t_end = time.monotonic() + self.startup_timeout
+        while True:
+            self.check()
+            missing = [p.spec.label for p in self._procs if not p.ready.is_set()]
+            if not missing:
+                return
+            if time.monotonic() > t_end:
+                raise GraphError(f"nodes not up after {self.startup_timeout:.0f} s: "
+                                 f"{', '.join(missing)}")
+            time.sleep(0.05)
 
     def check(self) -> None:
         """Raise :class:`GraphError` if a node died with an error."""
@@ -255,3 +251,4 @@ class Graph:
             t.join(timeout=self.stop_timeout)
             node.destroy_node()
         self._threads.clear()
+

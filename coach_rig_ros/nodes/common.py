@@ -154,6 +154,7 @@ def node_main(factory: Callable[[dict[str, Any]], ShellNode], prog: str, descrip
     node = None
     try:
         node = factory(overrides)
+        print(f"READY {node.get_fully_qualified_name()}", flush=True)  # graph.READY_PREFIX
         node.run()
         return node.exit_code
     except KeyboardInterrupt:
