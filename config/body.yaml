@@ -147,6 +147,7 @@ nonstructural:
     x_range: [-2.0, 8.5]
     total_kg: 2200.0
     tunable: false
+    payload: true
     description: "payload: ~30 passengers at 75 kg on the floor cross members"
 
 lumped:
@@ -160,10 +161,15 @@ lumped:
   batteries: {xyz: [-1.8, 0.6, 0.8], mass: 150.0, spread_nodes: 4, regions: [underframe],
               description: "batteries"}
   luggage: {xyz: [3.0, 0.0, 0.9], mass: 600.0, inertia: [200.0, 400.0, 400.0], spread_nodes: 12,
-            regions: [luggage_truss], description: "payload: luggage in the luggage bay"}
+            regions: [luggage_truss], payload: true,
+            description: "payload: luggage in the luggage bay"}
 
 tuning:
   enabled: true
-  target_mass: 11500.0       # [kg] sprung body incl. non-structural and lumped masses
-  target_cog: [3.25, 0.0, 1.6]
+  # Mass and CoG of the sprung body WITHOUT the payload items (passengers 2200 kg, luggage
+  # 600 kg): 8700 kg at (3.3356, 0, 1.7368) m, so that the laden body is 11 500 kg with its CoG
+  # at (3.25, 0.0, 1.60) m (x from the static axle loads 5.6 t / 8.9 t minus powertrain and
+  # unsprung masses, design geometry). A payload change moves the total as it physically would.
+  target_mass: 8700.0
+  target_cog: [3.3356, 0.0, 1.7368]
   scale_bounds: [0.2, 5.0]

@@ -49,7 +49,9 @@ distribution to the measured mass and CoG, section 3.1): the scale factors ``s_g
 
 (``min Σ m_g (s_g - 1)²``: heavy items absorb most of the change; ``m_f, c_f`` mass and
 CoG of structure, fixed items and lumped masses),
-so mass and CoG hit the target exactly; a scale outside ``tuning.scale_bounds`` is an error
+so mass and CoG of the body *without payload* hit the target exactly (payload items —
+passengers, luggage — are added on top, so a payload change moves the total mass and CoG as it
+physically would); a scale outside ``tuning.scale_bounds`` is an error
 that names the item (the targets are then not reachable with plausible masses).
 
 **Joint stiffness model extension.** ``stiffness_scale: {region: factor}`` multiplies E and G of
@@ -178,7 +180,9 @@ class NonStructuralItem:
     """Non-structural mass [kg] spread over the elements of ``regions`` by element length.
 
     ``kinds`` (section names) further restricts the members, ``x_range`` [m] the element
-    midpoints. ``tunable`` items are rescaled by the mass tuning.
+    midpoints. ``tunable`` items are rescaled by the mass tuning. ``payload`` items
+    (passengers, luggage) are never tuned and not part of the tuning target: the tuned body is
+    the body without payload, so changing the payload changes the total mass and CoG.
     """
 
     regions: tuple[str, ...]
@@ -186,9 +190,12 @@ class NonStructuralItem:
     kinds: tuple[str, ...] = ()
     x_range: tuple[float, float] | None = None
     tunable: bool = True
+    payload: bool = False
     description: str = ""
 
     def validate(self) -> None:
+        if self.payload and self.tunable:
+            raise ValueError("payload items cannot be tunable (set tunable: false)")
         bad = [r for r in self.regions if r not in REGIONS]
         if bad or not self.regions:
             raise ValueError(f"unknown region {bad[0] if bad else '(none)'}; "
@@ -204,13 +211,15 @@ class NonStructuralItem:
 class LumpedItem:
     """Rigid lumped mass [kg] at ``xyz`` [m], principal inertia ``inertia`` [kg m²] about its own
     centre (axes parallel to vehicle axes), shared by the ``spread_nodes`` nearest frame joints
-    (key points, never mid-member mesh nodes) of ``regions`` (all regions if empty)."""
+    (key points, never mid-member mesh nodes) of ``regions`` (all regions if empty).
+    ``payload`` masses are excluded from the tuning target (see :class:`NonStructuralItem`)."""
 
     xyz: tuple[float, float, float]
     mass: float
     inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)
     spread_nodes: int = 4
     regions: tuple[str, ...] = ()
+    payload: bool = False
     description: str = ""
 
     def validate(self) -> None:
@@ -225,11 +234,12 @@ class LumpedItem:
 
 @dataclass(frozen=True)
 class TuningConfig:
-    """Mass tuning targets: sprung body mass [kg] and CoG [m] (vehicle axes)."""
+    """Mass tuning targets: mass [kg] and CoG [m] (vehicle axes) of the sprung body *without*
+    payload items (structure, equipment, interior)."""
 
     enabled: bool = True
-    target_mass: float = 11500.0
-    target_cog: tuple[float, float, float] = (3.25, 0.0, 1.5)
+    target_mass: float = 8700.0
+    target_cog: tuple[float, float, float] = (3.25, 0.0, 1.7)
     scale_bounds: tuple[float, float] = (0.2, 5.0)
 
 
@@ -339,7 +349,11 @@ class BodyModel:
         point_names, point_nodes: attachment points and their nodes.
         gauges: resolved strain gauges.
         nsm_scales: tuning scale per non-structural item.
-        mass, cog, inertia: rigid-body mass [kg], CoG [m] and inertia about the CoG [kg m²].
+        mass, cog, inertia: rigid-body mass [kg], CoG [m] and inertia about the CoG [kg m²]
+            of the whole body including payload.
+        mass_breakdown: mass [kg] per item (after tuning).
+        tuned_mass, tuned_cog: mass [kg] and CoG [m] without the payload items (what the
+            tuning targets).
     """
 
     config: BodyConfig
@@ -357,6 +371,8 @@ class BodyModel:
     cog: np.ndarray
     inertia: np.ndarray
     mass_breakdown: dict[str, float]
+    tuned_mass: float
+    tuned_cog: np.ndarray
 
     @property
     def n_nodes(self) -> int:
@@ -771,7 +787,7 @@ def build_body(cfg: BodyConfig) -> BodyModel:
         per_item[j, mask] = it.total_kg / max(Le[mask].sum(), 1e-12)
 
     # lumped masses: rigid offset masses shared among the nearest nodes
-    lm_nodes, lm_mass, lm_off, lm_J = [], [], [], []
+    lm_nodes, lm_mass, lm_off, lm_J, lm_pay = [], [], [], [], []
     for name, lit in cfg.lumped.items():
         emask = np.ones(ne, bool)
         if lit.regions:
@@ -790,10 +806,16 @@ def build_body(cfg: BodyConfig) -> BodyModel:
             lm_mass.append(share)
             lm_off.append(p - xyz[node])
             lm_J.append(np.diag(lit.inertia) / lit.spread_nodes)
+            lm_pay.append(lit.payload)
     n_nodes = xyz.shape[0]
-    M_lumped = point_mass_matrix(n_nodes, np.asarray(lm_nodes, dtype=np.int64),
-                                 np.asarray(lm_mass), np.asarray(lm_off).reshape(-1, 3),
-                                 np.asarray(lm_J).reshape(-1, 3, 3))
+    pay = np.asarray(lm_pay, dtype=bool)
+
+    def lumped_matrix(sel: np.ndarray) -> sp.csr_matrix:
+        return point_mass_matrix(n_nodes, np.asarray(lm_nodes, dtype=np.int64)[sel],
+                                 np.asarray(lm_mass)[sel], np.asarray(lm_off).reshape(-1, 3)[sel],
+                                 np.asarray(lm_J).reshape(-1, 3, 3)[sel])
+
+    M_lumped, M_payload = lumped_matrix(~pay), lumped_matrix(pay)
 
     # mass tuning: the mass matrix is linear in the item scales
     zero = np.zeros(ne)
@@ -807,8 +829,9 @@ def build_body(cfg: BodyConfig) -> BodyModel:
     tun = cfg.tuning
     if tun.enabled:
         tunable = np.array([it.tunable for _, it in items], dtype=bool)
-        fixed_m = m_f + item_m[~tunable].sum()
-        fixed_mom = m_f * c_f + (item_m[~tunable, None] * item_c[~tunable]).sum(axis=0)
+        fixed = ~tunable & ~np.array([it.payload for _, it in items], dtype=bool)
+        fixed_m = m_f + item_m[fixed].sum()
+        fixed_mom = m_f * c_f + (item_m[fixed, None] * item_c[fixed]).sum(axis=0)
         A = np.vstack([item_m[tunable], (item_m[tunable, None] * item_c[tunable]).T])
         rhs = np.concatenate([[tun.target_mass - fixed_m],
                               tun.target_mass * np.asarray(tun.target_cog) - fixed_mom])
@@ -828,12 +851,17 @@ def build_body(cfg: BodyConfig) -> BodyModel:
                     f"scale_bounds {tun.scale_bounds} to reach target_mass {tun.target_mass} kg "
                     f"and target_cog {list(tun.target_cog)}")
         scales[tunable] = s
+    payload_items = np.array([it.payload for _, it in items], dtype=bool)
+    _, M_curb = assemble_beams(xyz, dataclasses.replace(base, nsm=scales[~payload_items]
+                                                        @ per_item[~payload_items]),
+                               shear=cfg.shear_deformation)
+    tuned_mass, tuned_cog, _ = _rigid_mass_props(M_curb + M_lumped, xyz)
     nsm = scales @ per_item
     beams = dataclasses.replace(base, nsm=nsm)
     _, M = assemble_beams(xyz, beams, shear=cfg.shear_deformation)
-    M = (M + M_lumped).tocsr()
+    M = (M + M_lumped + M_payload).tocsr()
     mass, cog, inertia = _rigid_mass_props(M, xyz)
-    breakdown = {"structure": float(m_f - sum(lm_mass)),
+    breakdown = {"structure": float(m_f - np.asarray(lm_mass)[~pay].sum()),
                  **{f"nonstructural.{n}": float(sc * it.total_kg)
                     for (n, it), sc in zip(items, scales, strict=True)},
                  **{f"lumped.{n}": float(it.mass) for n, it in cfg.lumped.items()}}
@@ -841,7 +869,8 @@ def build_body(cfg: BodyConfig) -> BodyModel:
     return BodyModel(config=cfg, xyz=xyz, beams=beams, kinds=kinds, region=region, K=K, M=M,
                      point_names=tuple(cfg.attachments), point_nodes=pnodes, gauges=gauges,
                      nsm_scales={n: float(s) for (n, _), s in zip(items, scales, strict=True)},
-                     mass=mass, cog=cog, inertia=inertia, mass_breakdown=breakdown)
+                     mass=mass, cog=cog, inertia=inertia, mass_breakdown=breakdown,
+                     tuned_mass=tuned_mass, tuned_cog=tuned_cog)
 
 
 def _resolve_gauges(cfg: BodyConfig, xyz: np.ndarray, beams: BeamSet, kinds: np.ndarray,

@@ -40,6 +40,8 @@ class ModelInfo:
     n_dof: int
     mass: float
     cog: tuple[float, float, float]
+    tuned_mass: float
+    tuned_cog: tuple[float, float, float]
     target_mass: float
     target_cog: tuple[float, float, float]
     n_interface: int
@@ -56,9 +58,12 @@ class ModelInfo:
         lines = [
             f"nodes {self.n_nodes}   elements {self.n_elements}   dof {self.n_dof}   "
             f"interface points {self.n_interface} ({6 * self.n_interface} dof)",
-            f"mass {self.mass:10.1f} kg   (target {self.target_mass:.1f} kg)",
-            "CoG  ({:.4f}, {:.4f}, {:.4f}) m".format(*self.cog)
-            + "   (target ({:.4f}, {:.4f}, {:.4f}))".format(*self.target_cog),
+            f"mass {self.mass:10.1f} kg   CoG ({self.cog[0]:.4f}, {self.cog[1]:.4f}, "
+            f"{self.cog[2]:.4f}) m   (whole body incl. payload)",
+            f"without payload {self.tuned_mass:.1f} kg, CoG ({self.tuned_cog[0]:.4f}, "
+            f"{self.tuned_cog[1]:.4f}, {self.tuned_cog[2]:.4f}) m   (tuning target "
+            f"{self.target_mass:.1f} kg, ({self.target_cog[0]:.4f}, {self.target_cog[1]:.4f}, "
+            f"{self.target_cog[2]:.4f}) m)",
             f"rigid-body modes {self.n_rigid}   first torsion {self.first_torsion_hz:.2f} Hz   "
             f"first vertical bending {self.first_vertical_bending_hz:.2f} Hz",
         ]
@@ -97,6 +102,8 @@ def model_info(model: BodyModel, flex: FlexBody | None = None, n_modes: int = 26
     return ModelInfo(
         n_nodes=model.n_nodes, n_elements=model.n_elements, n_dof=model.n_dof,
         mass=model.mass, cog=tuple(float(c) for c in model.cog),  # type: ignore[arg-type]
+        tuned_mass=model.tuned_mass,
+        tuned_cog=tuple(float(c) for c in model.tuned_cog),  # type: ignore[arg-type]
         target_mass=tun.target_mass, target_cog=tun.target_cog,
         n_interface=len(model.point_names), n_rigid=sum(lab == "rigid" for lab in labels.labels),
         first_torsion_hz=first("torsion"), first_vertical_bending_hz=first("vertical bending"),

@@ -39,8 +39,11 @@ def test_coarse_mesh_is_a_few_thousand_dof_and_fine_mesh_over_100k() -> None:
 
 def test_mass_and_cog_hit_the_configured_targets(body: BodyModel) -> None:
     tun = body.config.tuning
-    assert body.mass == pytest.approx(tun.target_mass, rel=1e-9)
-    np.testing.assert_allclose(body.cog, tun.target_cog, atol=1e-6)
+    assert body.tuned_mass == pytest.approx(tun.target_mass, rel=1e-9)
+    np.testing.assert_allclose(body.tuned_cog, tun.target_cog, atol=1e-6)
+    # the default config is set up so that the laden body is 11.5 t at (3.25, 0, 1.6) m
+    assert body.mass == pytest.approx(11500.0, rel=1e-6)
+    np.testing.assert_allclose(body.cog, (3.25, 0.0, 1.6), atol=1e-4)
     assert sum(body.mass_breakdown.values()) == pytest.approx(body.mass, rel=1e-9)
     # tuning only rescales tunable items; the payload is left as configured
     assert body.nsm_scales["passengers"] == 1.0
@@ -52,12 +55,22 @@ def test_mass_and_cog_hit_the_configured_targets(body: BodyModel) -> None:
     assert body.inertia[2, 2] > body.inertia[0, 0]
 
 
-def test_changed_cog_target_is_reached(tmp_path: Path) -> None:
+def test_changed_cog_target_is_reached() -> None:
     cfg = load_body_config(element_length=COARSE)
-    tun = dataclasses.replace(cfg.tuning, target_cog=(3.35, 0.02, 1.57), target_mass=11700.0)
+    tun = dataclasses.replace(cfg.tuning, target_cog=(3.45, 0.02, 1.70), target_mass=8900.0)
     m = build_body(dataclasses.replace(cfg, tuning=tun))
-    assert m.mass == pytest.approx(11700.0, rel=1e-9)
-    np.testing.assert_allclose(m.cog, (3.35, 0.02, 1.57), atol=1e-6)
+    assert m.tuned_mass == pytest.approx(8900.0, rel=1e-9)
+    np.testing.assert_allclose(m.tuned_cog, (3.45, 0.02, 1.70), atol=1e-6)
+
+
+def test_payload_change_moves_total_but_not_the_tuned_body(body: BodyModel) -> None:
+    cfg = body.config
+    pax = dataclasses.replace(cfg.nonstructural["passengers"], total_kg=3000.0)
+    heavy = build_body(cfg.with_changes(nonstructural={**cfg.nonstructural, "passengers": pax}))
+    assert heavy.mass == pytest.approx(body.mass + 800.0, rel=1e-9)
+    assert heavy.tuned_mass == pytest.approx(body.tuned_mass, rel=1e-12)
+    assert heavy.nsm_scales == body.nsm_scales
+    assert heavy.cog[2] < body.cog[2]  # passengers sit below the body CoG
 
 
 def test_unreachable_tuning_target_names_the_item() -> None:

@@ -15,7 +15,8 @@ def test_model_info_table(tmp_path: object) -> None:
     flex = build_flex_body(body, CBOptions(n_modes=60), use_cache=False).flex
     info = model_info(body, flex, n_modes=20)
     assert info.n_dof == body.n_dof
-    assert info.mass == pytest.approx(body.config.tuning.target_mass)
+    assert info.mass == pytest.approx(11500.0)
+    assert info.tuned_mass == pytest.approx(body.config.tuning.target_mass)
     assert info.n_interface == 33
     assert info.n_rigid == 6
     assert 5 <= info.first_torsion_hz <= 9
@@ -38,4 +39,5 @@ def test_model_info_text_from_config() -> None:
 
     text = model_info_text(DEFAULT_CONFIG_PATH, element_length=1.0, n_modes=12)
     assert "mass    11500.0 kg" in text
+    assert "without payload 8700.0 kg" in text
     assert "rigid-body modes 6" in text
