@@ -14,10 +14,12 @@ from pathlib import Path
 from setuptools import find_packages, setup
 
 PACKAGE = "coach_rig_ros"
-# node executable name -> module with main()
+# node executable name -> module with main() (same table as coach_rig_ros.graph.NODE_MODULES;
+# tests/ros/test_install_layout.py checks every one is installed)
 NODES = {
     "replay": "coach_rig_ros.nodes.replay",
     "recorder": "coach_rig_ros.nodes.recorder",
+    "analyzer": "coach_rig_ros.nodes.analyzer",
 }
 
 HERE = Path(__file__).resolve().parent
@@ -30,7 +32,7 @@ def _node_wrappers() -> list[str]:
     paths = []
     for node in NODES:
         p = WRAPPER_DIR / node
-        p.write_text('#!/bin/sh\nexec "$(dirname "$0")/../../bin/coach-rig-%s" "$@"\n' % node)
+        p.write_text(f'#!/bin/sh\nexec "$(dirname "$0")/../../bin/coach-rig-{node}" "$@"\n')
         p.chmod(p.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
         paths.append(os.path.relpath(p, HERE))
     return paths

@@ -98,6 +98,23 @@ def _cmd_export(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_analyze(a: argparse.Namespace) -> int:
+    from coach_rig_ros.analysis import analyze, load_correlation_config
+    from coach_rig_ros.bags import read_bag
+
+    measured = read_bag(a.measured, topic=a.measured_topic or None)
+    simulated = read_bag(a.simulated, topic=a.simulated_topic or None)
+    res = analyze(measured, simulated, load_correlation_config(a.config), a.channels or None,
+                  a.out)
+    s = res.result.summary
+    print(f"{s.n_channels} channels: mean TDDI {s.mean_tddi:.3f} (max {s.max_tddi:.3f} "
+          f"{s.max_tddi_channel}), {s.n_tddi_ok} <= {res.result.config.tddi_target:g}; mean "
+          f"Drel {s.mean_drel:.3f}, {s.n_drel_in_band} in "
+          f"{res.result.config.drel_band[0]:g}-{res.result.config.drel_band[1]:g}")
+    print(f"report: {res.report_html}")
+    return 0
+
+
 def _node_specs(items: Sequence[str], namespace: str) -> list:
     from coach_rig_ros.graph import NodeSpec
 
@@ -199,6 +216,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--topic", default="")
     s.add_argument("--channels", default="")
     s.set_defaults(func=_cmd_export)
+
+    s = sub.add_parser("analyze", help="correlate a simulated bag against a measured bag")
+    s.add_argument("--measured", required=True)
+    s.add_argument("--simulated", required=True)
+    s.add_argument("--out", required=True, help="report directory")
+    s.add_argument("--channels", default="", help="catalog selection (default: common channels)")
+    s.add_argument("--config", default=None, help="correlation YAML (default: bundled)")
+    s.add_argument("--measured-topic", default="")
+    s.add_argument("--simulated-topic", default="")
+    s.set_defaults(func=_cmd_analyze)
 
     s = sub.add_parser("up", help="start a set of nodes without ros2 launch")
     s.add_argument("--node", action="append", required=True,

@@ -37,6 +37,7 @@ from coach_rig_ros.errors import CoachRigError
 NODE_MODULES = {
     "replay": "coach_rig_ros.nodes.replay",
     "recorder": "coach_rig_ros.nodes.recorder",
+    "analyzer": "coach_rig_ros.nodes.analyzer",
 }
 SOURCE_ROOT = Path(__file__).resolve().parent.parent
 READY_PREFIX = "READY "  # printed by nodes.common.node_main once a node's endpoints exist
