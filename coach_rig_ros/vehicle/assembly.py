@@ -48,7 +48,6 @@ from coach_rig_ros.vehicle.force_elements import (
     KIND_DAMPER,
     KIND_LINEAR,
     LawPack,
-    LinearLaw,
     eval_laws,
     law_potential,
     pack_laws,
@@ -328,13 +327,10 @@ class Assembly:
 
     def without_rods(self) -> Assembly:
         """The same assembly with the actuator rods removed (road/tyre input mode)."""
-        laws = [self._law(i) for i in range(self.n_rows)]
-        for i in np.flatnonzero(self.input_index >= 0):
-            laws[i] = LinearLaw(0.0, 0.0)
-        return self.with_laws(pack_laws(laws))
-
-    def _law(self, i: int) -> Any:
-        return self.rows[i].law
+        par = self.laws.par.copy()
+        rods = self.input_index >= 0
+        par[rods, :3] = 0.0
+        return self.with_laws(dataclasses.replace(self.laws, par=par))
 
 
 def build_assembly(body: FlexBody, subsystem: Subsystem, rig: RigConfig | None = None,
@@ -409,7 +405,8 @@ def build_assembly(body: FlexBody, subsystem: Subsystem, rig: RigConfig | None =
                 raise AssemblyError(f"levelling circuit {circuit}: {s!r} is not an air spring")
             idx.append(i)
         levelling.append((circuit, tuple(idx)))
-    return dataclasses.replace(proto, rows=tuple(rows), laws=pack_laws([r.law for r in rows]),
+    return dataclasses.replace(proto, rows=tuple(rows),
+                               laws=pack_laws([r.law for r in rows], [r.stop for r in rows]),
                                B=scipy.sparse.csr_matrix(Bd), input_index=input_index,
                                levelling=tuple(levelling))
 

@@ -84,5 +84,5 @@ def from_dict(cls: type[T], data: dict[str, Any], where: str = "") -> T:
         return cls(**kwargs)
     except VehicleConfigError:
         raise
-    except (ValueError, TypeError) as exc:
+    except (ValueError, TypeError, CoachRigError) as exc:
         raise VehicleConfigError(f"{where or cls.__name__}: {exc}") from exc

@@ -42,6 +42,10 @@ Laws (``kind`` codes):
     Clearance plus progressive elastomer: penetration :math:`\delta = \max(0, -\sigma s - c)`
     (``σ = +1`` compression stop, ``σ = -1`` rebound stop), :math:`F = -\sigma (k_1 \delta +
     k_3 \delta^3)`. Elastomer hysteresis neglected.
+
+Any row may carry one *attached* bump stop on the same axis in addition to its law (bump stop
+inside an air spring, rebound stop inside a damper): its force is added to the row force, so
+coaxial elements share one row (``par`` columns 8–11).
 """
 
 from __future__ import annotations
@@ -59,7 +63,7 @@ KIND_LINEAR = 0
 KIND_DAMPER = 1
 KIND_AIRSPRING = 2
 KIND_BUMPSTOP = 3
-N_PAR = 8
+N_PAR = 12
 P_ATM = 101325.0
 
 
@@ -201,14 +205,23 @@ class LawPack:
     tab_y: np.ndarray
     tab_m: np.ndarray
 
+    def is_linear(self) -> np.ndarray:
+        """(m,) True for LINEAR rows without an attached stop."""
+        return (self.kind == KIND_LINEAR) & (self.par[:, 9] == 0.0) & (self.par[:, 10] == 0.0)
 
-def pack_laws(laws: list[Law] | tuple[Law, ...]) -> LawPack:
-    """Flatten laws into a :class:`LawPack`.
+
+def pack_laws(laws: list[Law] | tuple[Law, ...],
+              stops: list[BumpStopLaw | None] | tuple[BumpStopLaw | None, ...] | None = None,
+              ) -> LawPack:
+    """Flatten laws (and optional attached stops, one per row or None) into a :class:`LawPack`.
 
     ``par`` layout: LINEAR ``[k, c, F0]``; DAMPER ``[offset, length]``; AIRSPRING
-    ``[P0_abs, p_atm, V0, A0, a1, n, s_min, s_max]``; BUMPSTOP ``[clearance, k1, k3, σ]``.
+    ``[P0_abs, p_atm, V0, A0, a1, n, s_min, s_max]``; BUMPSTOP ``[clearance, k1, k3, σ]``;
+    columns 8–11: attached stop ``[clearance, k1, k3, σ]`` (zeros: none).
     """
     m = len(laws)
+    if stops is not None and len(stops) != m:
+        raise ForceElementError(f"pack_laws: {len(stops)} stops for {m} laws")
     kind = np.zeros(m, dtype=np.int64)
     par = np.zeros((m, N_PAR))
     xs: list[np.ndarray] = []
@@ -230,7 +243,7 @@ def pack_laws(laws: list[Law] | tuple[Law, ...]) -> LawPack:
         elif isinstance(law, AirSpringLaw):
             kind[i] = KIND_AIRSPRING
             s_min, s_max = law.stroke_limits()
-            par[i] = (law.pressure + law.atmospheric_pressure, law.atmospheric_pressure,
+            par[i, :8] = (law.pressure + law.atmospheric_pressure, law.atmospheric_pressure,
                       law.volume, law.area, law.area_gradient, law.polytropic_exponent,
                       s_min, s_max)
         elif isinstance(law, BumpStopLaw):
@@ -239,6 +252,10 @@ def pack_laws(laws: list[Law] | tuple[Law, ...]) -> LawPack:
                           1.0 if law.side == "compression" else -1.0)
         else:
             raise ForceElementError(f"unknown law type {type(law).__name__}")
+        stop = stops[i] if stops is not None else None
+        if stop is not None:
+            par[i, 8:12] = (stop.clearance, stop.k1, stop.k3,
+                            1.0 if stop.side == "compression" else -1.0)
 
     def cat(a: list[np.ndarray]) -> np.ndarray:
         return np.concatenate(a) if a else np.zeros(1)
@@ -246,7 +263,7 @@ def pack_laws(laws: list[Law] | tuple[Law, ...]) -> LawPack:
     return LawPack(kind, par, cat(xs), cat(ys), cat(ms))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _pchip(x: np.ndarray, y: np.ndarray, m: np.ndarray, off: int, n: int,
            v: float) -> tuple[float, float]:
     """Monotone cubic Hermite value and slope at ``v`` (linear extrapolation outside)."""
@@ -280,9 +297,9 @@ def _pchip(x: np.ndarray, y: np.ndarray, m: np.ndarray, off: int, n: int,
     return f, df
 
 
-@numba.njit(cache=True)
-def _air(p: np.ndarray, s: float) -> tuple[float, float]:
-    p0, pa, v0, a0, a1, n = p[0], p[1], p[2], p[3], p[4], p[5]
+@numba.njit(cache=True, inline="always")
+def _air(p: np.ndarray, i: int, s: float) -> tuple[float, float]:
+    p0, pa, v0, a0, a1, n = p[i, 0], p[i, 1], p[i, 2], p[i, 3], p[i, 4], p[i, 5]
     vol = v0 + a0 * s - 0.5 * a1 * s * s
     ae = a0 - a1 * s
     pr = p0 * (v0 / vol) ** n
@@ -291,34 +308,49 @@ def _air(p: np.ndarray, s: float) -> tuple[float, float]:
     return f, k
 
 
-@numba.njit(cache=True)
-def eval_law(kind: int, p: np.ndarray, tx: np.ndarray, ty: np.ndarray, tm: np.ndarray,
-             s: float, sd: float) -> tuple[float, float, float]:
-    """Force F [N] and tangents dF/ds [N/m], dF/dṡ [N s/m] of one row (module docstring).
+@numba.njit(cache=True, inline="always")
+def _stop(c: float, k1: float, k3: float, sig: float, s: float) -> tuple[float, float]:
+    delta = -sig * s - c
+    if delta <= 0.0:
+        return 0.0, 0.0
+    return -sig * (k1 * delta + k3 * delta ** 3), k1 + 3.0 * k3 * delta * delta
 
-    For LINEAR rows ``s``/``sd`` must already have the prescribed input subtracted.
+
+@numba.njit(cache=True, inline="always")
+def eval_law(kind: int, p: np.ndarray, i: int, tx: np.ndarray, ty: np.ndarray,
+             tm: np.ndarray, s: float, sd: float) -> tuple[float, float, float]:
+    """Force F [N] and tangents dF/ds [N/m], dF/dṡ [N s/m] of row ``i`` of the parameter
+    array ``p`` (module docstring), attached stop included. For LINEAR rows ``s``/``sd`` must
+    already have the prescribed input subtracted.
     """
+    f, k, c = _primary(kind, p, i, tx, ty, tm, s, sd)
+    if p[i, 9] != 0.0 or p[i, 10] != 0.0:
+        fs, ks = _stop(p[i, 8], p[i, 9], p[i, 10], p[i, 11], s)
+        return f + fs, k + ks, c
+    return f, k, c
+
+
+@numba.njit(cache=True, inline="always")
+def _primary(kind: int, p: np.ndarray, i: int, tx: np.ndarray, ty: np.ndarray,
+             tm: np.ndarray, s: float, sd: float) -> tuple[float, float, float]:
     if kind == KIND_LINEAR:
-        return p[0] * s + p[1] * sd + p[2], p[0], p[1]
+        return p[i, 0] * s + p[i, 1] * sd + p[i, 2], p[i, 0], p[i, 1]
     if kind == KIND_DAMPER:
-        f, c = _pchip(tx, ty, tm, int(p[0]), int(p[1]), sd)
+        f, c = _pchip(tx, ty, tm, int(p[i, 0]), int(p[i, 1]), sd)
         return f, 0.0, c
     if kind == KIND_AIRSPRING:
-        s_min, s_max = p[6], p[7]
+        s_min, s_max = p[i, 6], p[i, 7]
         if s < s_min:
-            f, k = _air(p, s_min)
+            f, k = _air(p, i, s_min)
             return f + k * (s - s_min), k, 0.0
         if s > s_max:
-            f, k = _air(p, s_max)
+            f, k = _air(p, i, s_max)
             return f + k * (s - s_max), k, 0.0
-        f, k = _air(p, s)
+        f, k = _air(p, i, s)
         return f, k, 0.0
     # BUMPSTOP
-    sig = p[3]
-    delta = -sig * s - p[0]
-    if delta <= 0.0:
-        return 0.0, 0.0, 0.0
-    return -sig * (p[1] * delta + p[2] * delta ** 3), p[1] + 3.0 * p[2] * delta * delta, 0.0
+    f, k = _stop(p[i, 0], p[i, 1], p[i, 2], p[i, 3], s)
+    return f, k, 0.0
 
 
 @numba.njit(cache=True)
@@ -327,10 +359,11 @@ def eval_laws(kind: np.ndarray, par: np.ndarray, tx: np.ndarray, ty: np.ndarray,
               ct: np.ndarray) -> None:
     """Vectorised :func:`eval_law` into ``f``, ``kt``, ``ct`` (all (m,))."""
     for i in range(kind.shape[0]):
-        f[i], kt[i], ct[i] = eval_law(kind[i], par[i], tx, ty, tm, s[i], sd[i])
+        f[i], kt[i], ct[i] = eval_law(kind[i], par, i, tx, ty, tm, s[i], sd[i])
 
 
-def _air_potential(p: np.ndarray, s: float) -> float:
+def _air_potential(par: np.ndarray, i: int, s: float) -> float:
+    p = par[i]
     p0, pa, v0, a0, a1, n = p[:6]
 
     def u(x: float) -> float:
@@ -341,7 +374,7 @@ def _air_potential(p: np.ndarray, s: float) -> float:
     sc = min(max(s, s_min), s_max)
     val = u(sc) - u(0.0)
     if s != sc:
-        f, k = _air(p, sc)
+        f, k = _air(par, i, sc)
         val += f * (s - sc) + 0.5 * k * (s - sc) ** 2
     return float(val)
 
@@ -355,8 +388,10 @@ def law_potential(pack: LawPack, s: np.ndarray) -> np.ndarray:
         if k == KIND_LINEAR:
             out[i] = 0.5 * p[0] * si * si + p[2] * si
         elif k == KIND_AIRSPRING:
-            out[i] = _air_potential(p, si)
+            out[i] = _air_potential(pack.par, i, si)
         elif k == KIND_BUMPSTOP:
             d = max(0.0, -p[3] * si - p[0])
             out[i] = 0.5 * p[1] * d * d + 0.25 * p[2] * d ** 4
+        d = max(0.0, -p[11] * si - p[8])
+        out[i] += 0.5 * p[9] * d * d + 0.25 * p[10] * d ** 4
     return out

@@ -56,7 +56,7 @@ import numpy as np
 
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.vehicle.assembly import Assembly, StaticSolution, static_equilibrium
-from coach_rig_ros.vehicle.force_elements import KIND_LINEAR, eval_law
+from coach_rig_ros.vehicle.force_elements import KIND_DAMPER, eval_law
 
 
 class IntegratorError(CoachRigError):
@@ -69,10 +69,11 @@ class IntegratorConfig:
     relative force tolerance and iteration limit."""
 
     sample_rate: float = 512.0
-    substeps: int = 2
-    alpha: float = -0.05
-    newton_tol: float = 1e-9
+    substeps: int = 3
+    alpha: float = -0.02
+    newton_tol: float = 1e-6
     newton_max_iter: int = 30
+    newton_refresh_after: int = 8
 
     def __post_init__(self) -> None:
         if not self.sample_rate > 0:
@@ -101,18 +102,6 @@ class RawBlock:
 
 
 @numba.njit(cache=True, fastmath=True)
-def _scatter_t(A: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
-    """out = Aᵀ f (row-wise axpy, contiguous)."""
-    for j in range(out.shape[0]):
-        out[j] = 0.0
-    for i in range(A.shape[0]):
-        fi = f[i]
-        if fi != 0.0:
-            for j in range(A.shape[1]):
-                out[j] += A[i, j] * fi
-
-
-@numba.njit(cache=True, fastmath=True)
 def _matvec(A: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
     for i in range(A.shape[0]):
         acc = 0.0
@@ -124,15 +113,17 @@ def _matvec(A: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
 @numba.njit(cache=True)
 def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: float,
          fg: np.ndarray, dc: np.ndarray, dk: np.ndarray, sinv: np.ndarray,
-         Bd: np.ndarray, W: np.ndarray, li: np.ndarray, ni: np.ndarray, kL: np.ndarray,
-         cL: np.ndarray,
-         f0L: np.ndarray, inpL: np.ndarray, A: np.ndarray, P: np.ndarray, Q: np.ndarray,
+         Bd: np.ndarray, BdT: np.ndarray, W: np.ndarray, li: np.ndarray, ni: np.ndarray,
+         kL: np.ndarray, cL: np.ndarray, f0L: np.ndarray, inpL: np.ndarray, A: np.ndarray,
+         P: np.ndarray, Q: np.ndarray,
          Wt: np.ndarray, J0inv: np.ndarray, kindN: np.ndarray, parN: np.ndarray,
          tx: np.ndarray, ty: np.ndarray, tm: np.ndarray, tol: float, max_iter: int,
+         refresh_after: int,
          x: np.ndarray, v: np.ndarray, a: np.ndarray, s: np.ndarray, sd: np.ndarray,
-         sdd: np.ndarray, F: np.ndarray, WF: np.ndarray, dprev: np.ndarray,
+         sdd: np.ndarray, F: np.ndarray, Fold: np.ndarray, WF: np.ndarray,
+         dprev: np.ndarray, ddprev: np.ndarray, WM: np.ndarray, MinvBT: np.ndarray,
          rec_x: np.ndarray, rec_v: np.ndarray, rec_a: np.ndarray, rec_s: np.ndarray,
-         rec_f: np.ndarray) -> int:
+         rec_f: np.ndarray) -> tuple[int, int, int]:
     n = x.shape[0]
     m = s.shape[0]
     mL = li.shape[0]
@@ -144,6 +135,10 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
     bp = (1.0 + alpha) * beta * h * h
     gp = (1.0 + alpha) * gamma * h
     fails = 0
+    iters = 0
+    refreshes = 0
+    kap = np.empty(mN)
+    Jm = np.empty((mN, mN))
     r0 = np.empty(n)
     y = np.empty(n)
     e = np.empty(m)
@@ -163,7 +158,6 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
     QF = np.empty(mL)
     WFn = np.empty(m)
     Fh = np.empty(m)
-    Fold = np.empty(m)
     bt = np.empty(n)
     d = np.empty(nin)
     dd = np.empty(nin)
@@ -172,6 +166,23 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
         fe = fext[0] if one_ext else fext[k]
         for c in range(nin):
             dd[c] = (inputs[k, c] - dprev[c]) * fs
+        # the input velocity jumps at the sample instant (piecewise-linear motion): move the
+        # left-end rod damping forces and accelerations to their right limits, so that the
+        # trapezoidal average over the first sub-step sees the new ḋ on both ends
+        for q in range(mL):
+            c = inpL[q]
+            if c >= 0 and cL[q] != 0.0:
+                dF_r = -cL[q] * (dd[c] - ddprev[c])
+                if dF_r != 0.0:
+                    r = li[q]
+                    F[r] += dF_r
+                    for i in range(m):
+                        WF[i] += W[i, r] * dF_r
+                        sdd[i] -= WM[i, r] * dF_r
+                    for i in range(n):
+                        a[i] -= MinvBT[i, r] * dF_r
+        for c in range(nin):
+            ddprev[c] = dd[c]
         for j in range(1, nsub + 1):
             w = j / nsub
             for c in range(nin):
@@ -206,18 +217,33 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
                 r = ni[q]
                 sh[q] = sbar[r] - bp * Pb[q]
                 sdh[q] = sdbar[r] - gp * Pb[q]
-                FN[q] = F[r]
+                # predictor: linear extrapolation of the force history
+                FN[q] = 2.0 * F[r] - Fold[r]
             # nonlinear rows: modified Newton
             conv = mN == 0
-            for _it in range(max_iter):
+            for it in range(max_iter):
+                iters += 1
                 _matvec(Wt, FN, WtF)
                 scale = 1.0
                 for q in range(mN):
-                    fq, _kt, _ct = eval_law(kindN[q], parN[q], tx, ty, tm,
+                    fq, ktq, ctq = eval_law(kindN[q], parN, q, tx, ty, tm,
                                             sh[q] - bp * WtF[q], sdh[q] - gp * WtF[q])
                     G[q] = FN[q] - fq
+                    kap[q] = bp * ktq + gp * ctq
                     if abs(fq) > scale:
                         scale = abs(fq)
+                if it == refresh_after:
+                    # slow contraction: refresh the iteration matrix with the current tangents
+                    # (kept for the following steps; part of the carried state)
+                    for q in range(mN):
+                        for p in range(mN):
+                            Jm[q, p] = kap[q] * Wt[q, p]
+                        Jm[q, q] += 1.0
+                    Jnew = np.linalg.inv(Jm)
+                    for q in range(mN):
+                        for p in range(mN):
+                            J0inv[q, p] = Jnew[q, p]
+                    refreshes += 1
                 _matvec(J0inv, G, dF)
                 big = 0.0
                 for q in range(mN):
@@ -243,7 +269,7 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
                 s[r] = st[r] + beta * h * h * sdd_r
                 sd[r] = sdt[r] + gamma * h * sdd_r
                 sdd[r] = sdd_r
-            _scatter_t(Bd, Fh, bt)
+            _matvec(BdT, Fh, bt)
             for i in range(n):
                 a[i] = y[i] - sinv[i] * bt[i]
                 x[i] += beta * h * h * a[i]
@@ -259,7 +285,7 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
         for r in range(m):
             rec_s[k, r] = s[r]
             rec_f[k, r] = F[r]
-    return fails
+    return fails, iters, refreshes
 
 
 @dataclass(frozen=True)
@@ -318,8 +344,9 @@ class Simulator:
         Bd = a.B.toarray()
         W = (Bd * self._sinv) @ Bd.T
         kind = a.laws.kind
-        li = np.flatnonzero(kind == KIND_LINEAR)
-        ni = np.flatnonzero(kind != KIND_LINEAR)
+        lin = a.laws.is_linear()
+        li = np.flatnonzero(lin)
+        ni = np.flatnonzero(~lin)
         par = a.laws.par
         kL, cL, f0L = par[li, 0].copy(), par[li, 1].copy(), par[li, 2].copy()
         KL = (1.0 + al) * (beta * h * h * kL + gamma * h * cL)
@@ -328,12 +355,22 @@ class Simulator:
         Q = A @ (KL[:, None] * W[np.ix_(li, ni)])
         Wt = W[np.ix_(ni, ni)] - W[np.ix_(ni, li)] @ Q
         _, kt, ct = a.row_forces(self.static.z, np.zeros(a.n_dof))
+        # iteration matrix: tangents at the static state, except dampers, whose slope varies
+        # most (digressive: steep at low speed): the mid-range slope minimises the worst-case
+        # contraction factor of the modified Newton iteration
+        for r in np.flatnonzero(kind == KIND_DAMPER):
+            off, ln = int(par[r, 0]), int(par[r, 1])
+            sl = a.laws.tab_m[off:off + ln]
+            ct[r] = 0.5 * (float(sl.max()) + float(sl.min()))
         K0 = (1.0 + al) * (beta * h * h * kt[ni] + gamma * h * ct[ni])
         J0inv = np.linalg.inv(np.eye(ni.size) + K0[:, None] * Wt)
+        self._J0inv = J0inv
         c = np.ascontiguousarray
         self._k = {
             "fg": c(a.gravity_force), "dc": c(a.damping), "dk": c(a.stiffness),
-            "sinv": c(self._sinv), "Bd": c(Bd), "W": c(W), "li": c(li.astype(np.int64)),
+            "sinv": c(self._sinv), "Bd": c(Bd), "BdT": c(Bd.T), "W": c(W),
+            "WM": c((Bd / a.mass) @ Bd.T), "MinvBT": c(Bd.T / a.mass[:, None]),
+            "li": c(li.astype(np.int64)),
             "ni": c(ni.astype(np.int64)), "kL": c(kL), "cL": c(cL), "f0L": c(f0L),
             "inpL": c(a.input_index[li].astype(np.int64)), "A": c(A), "P": c(P), "Q": c(Q),
             "Wt": c(Wt), "J0inv": c(J0inv), "kindN": c(kind[ni].astype(np.int64)),
@@ -349,8 +386,17 @@ class Simulator:
     def reset(self) -> None:
         """Back to the static equilibrium at t = 0 with zero input."""
         self.newton_failures = 0
+        self.newton_iterations = 0
+        self.jacobian_refreshes = 0
         self.n_samples = 0
-        self.set_state(self.static.z, np.zeros(self.assembly.n_dof))
+        self._k["J0inv"] = self._J0inv.copy()
+        f_ext = None
+        if self.mode == "road":
+            # the tyres carry the static wheel loads the rods carried
+            loads = dict(self.static.wheel_loads)
+            f_ext = sum(self._wheel_ops[i].T @ loads[w.name]
+                        for i, w in enumerate(self.assembly.wheels))
+        self.set_state(self.static.z, np.zeros(self.assembly.n_dof), f_ext=f_ext)
 
     def set_state(self, z: np.ndarray, zd: np.ndarray, d: np.ndarray | None = None,
                   f_ext: np.ndarray | None = None) -> None:
@@ -366,8 +412,10 @@ class Simulator:
         self._sd = self._Bd @ self._v
         self._sdd = self._Bd @ self._a
         self._F = f
+        self._Fold = f.copy()
         self._WF = self._W @ f
         self._dprev = dd
+        self._ddprev = np.zeros(nin)
 
     @property
     def time(self) -> float:
@@ -388,16 +436,18 @@ class Simulator:
         rec_a = np.empty((ns, a.n_dof))
         rec_s = np.empty((ns, a.n_rows))
         rec_f = np.empty((ns, a.n_rows))
-        fails = _run(np.ascontiguousarray(inputs, dtype=np.float64),
-                     np.ascontiguousarray(fext, dtype=np.float64), cfg.substeps,
-                     cfg.sample_rate, cfg.alpha, k["fg"], k["dc"], k["dk"], k["sinv"],
-                     k["Bd"], k["W"], k["li"], k["ni"], k["kL"],
-                     k["cL"], k["f0L"], k["inpL"], k["A"], k["P"], k["Q"], k["Wt"], k["J0inv"],
-                     k["kindN"], k["parN"], k["tx"], k["ty"], k["tm"], cfg.newton_tol,
-                     cfg.newton_max_iter, self._x, self._v, self._a, self._s, self._sd,
-                     self._sdd, self._F, self._WF, self._dprev, rec_x, rec_v, rec_a, rec_s,
-                     rec_f)
+        fails, iters, refreshes = _run(
+            np.ascontiguousarray(inputs, dtype=np.float64),
+            np.ascontiguousarray(fext, dtype=np.float64), cfg.substeps, cfg.sample_rate,
+            cfg.alpha, k["fg"], k["dc"], k["dk"], k["sinv"], k["Bd"], k["BdT"], k["W"], k["li"],
+            k["ni"], k["kL"], k["cL"], k["f0L"], k["inpL"], k["A"], k["P"], k["Q"], k["Wt"],
+            k["J0inv"], k["kindN"], k["parN"], k["tx"], k["ty"], k["tm"], cfg.newton_tol,
+            cfg.newton_max_iter, cfg.newton_refresh_after, self._x, self._v, self._a, self._s,
+            self._sd, self._sdd, self._F, self._Fold, self._WF, self._dprev, self._ddprev,
+            k["WM"], k["MinvBT"], rec_x, rec_v, rec_a, rec_s, rec_f)
         self.newton_failures += int(fails)
+        self.newton_iterations += int(iters)
+        self.jacobian_refreshes += int(refreshes)
         self.n_samples += ns
         return RawBlock(rec_x, rec_v, rec_a, rec_s, rec_f, np.array(inputs, dtype=float))
 

@@ -217,8 +217,14 @@ class SensorSet:
         """Outputs (samples x channels) of a recorded block (``raw.wheel_forces`` or the rod
         forces give the spindle forces)."""
         st = self.static
-        y = raw.zdd @ self.Ca.T + (raw.z - st.z) @ self.Cx.T \
-            + (raw.s - st.strokes) @ self.Cs.T
+        y = np.zeros((raw.z.shape[0], len(self.specs)))
+        for C, data, ref in ((self.Ca, raw.zdd, None), (self.Cx, raw.z, st.z),
+                             (self.Cs, raw.s, st.strokes)):
+            rows = np.flatnonzero(np.any(C != 0.0, axis=1))
+            if rows.size:
+                cols = np.flatnonzero(np.any(C[rows] != 0.0, axis=0))
+                x = data[:, cols] if ref is None else data[:, cols] - ref[cols]
+                y[:, rows] += x @ C[np.ix_(rows, cols)].T
         if self.force_ch:
             wf = wheel_forces if wheel_forces is not None else getattr(raw, "wheel_forces",
                                                                        None)

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from coach_rig_ros.errors import CoachRigError
-from coach_rig_ros.vehicle.force_elements import Law, LinearLaw
+from coach_rig_ros.vehicle.force_elements import BumpStopLaw, Law, LinearLaw
 
 BODY = "body"
 GROUND = "ground"
@@ -78,6 +78,7 @@ class Row:
     terms: tuple[RowTerm, ...]
     law: Law
     input: str | None = None
+    stop: BumpStopLaw | None = None
 
 
 Resolver = Callable[[Attachment], np.ndarray]
@@ -94,8 +95,9 @@ def _unit(a: np.ndarray, b: np.ndarray, name: str) -> np.ndarray:
 @dataclass(frozen=True)
 class Strut:
     """Axial element from ``a`` (usually the body) to ``b``: row ``s = n · (u_b - u_a)`` with
-    ``n`` the design unit vector a→b; several laws on the same axis (e.g. air spring + bump
-    stop, damper + rebound stop) give one row each, named ``name`` and ``name/<i>``."""
+    ``n`` the design unit vector a→b. The first law is the row's law; a following
+    :class:`BumpStopLaw` is attached to the same row (bump stop inside an air spring, rebound
+    stop inside a damper); any further laws give rows ``name/<i>``."""
 
     name: str
     a: Attachment
@@ -105,8 +107,17 @@ class Strut:
     def rows(self, resolve: Resolver) -> list[Row]:
         n = _unit(resolve(self.a), resolve(self.b), self.name)
         terms = (RowTerm(self.b, False, tuple(n)), RowTerm(self.a, False, tuple(-n)))
-        return [Row(self.name if i == 0 else f"{self.name}/{i}", self.name, terms, law)
-                for i, law in enumerate(self.laws)]
+        if not self.laws:
+            raise TopologyError(f"element {self.name}: no force law")
+        laws = list(self.laws)
+        stop = None
+        if len(laws) > 1 and isinstance(laws[1], BumpStopLaw) and not isinstance(
+                laws[0], BumpStopLaw):
+            stop = laws.pop(1)
+        rows = [Row(self.name, self.name, terms, laws[0], stop=stop)]
+        rows += [Row(f"{self.name}/{i}", self.name, terms, law)
+                 for i, law in enumerate(laws[1:], start=1)]
+        return rows
 
 
 @dataclass(frozen=True)
