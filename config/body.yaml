@@ -115,15 +115,15 @@ gauges:
 nonstructural:
   side_left:
     regions: [side_wall_left]
-    total_kg: 450.0
+    total_kg: 370.0
     description: "left side panels, glazing (6 mm, ~12 m2), insulation"
   side_right:
     regions: [side_wall_right, right_door_portals]
-    total_kg: 480.0
+    total_kg: 390.0
     description: "right side panels, glazing, front and middle door leaves and actuators"
   roof:
     regions: [roof]
-    total_kg: 550.0
+    total_kg: 380.0
     description: "roof skin, insulation, luggage racks, ducts"
   floor_interior:
     regions: [floor]
@@ -131,11 +131,11 @@ nonstructural:
     description: "floor panels, 49 seats (~20 kg), trim, toilet, interior"
   front_end:
     regions: [front_frame]
-    total_kg: 300.0
+    total_kg: 180.0
     description: "windscreen, dashboard, driver seat, front bumper and mask"
   rear_end:
     regions: [rear_frame]
-    total_kg: 400.0
+    total_kg: 460.0
     description: "rear panels, engine hatch, rear bumper"
   underframe_equipment:
     regions: [underframe]
@@ -167,9 +167,10 @@ lumped:
 tuning:
   enabled: true
   # Mass and CoG of the sprung body WITHOUT the payload items (passengers 2200 kg, luggage
-  # 600 kg): 8700 kg at (3.3356, 0, 1.7368) m, so that the laden body is 11 500 kg with its CoG
-  # at (3.25, 0.0, 1.60) m (x from the static axle loads 5.6 t / 8.9 t minus powertrain and
-  # unsprung masses, design geometry). A payload change moves the total as it physically would.
-  target_mass: 8700.0
-  target_cog: [3.3356, 0.0, 1.7368]
+  # 600 kg): 7900 kg at (3.4955, 0, 1.7506) m, so that the laden body is 10 700 kg with its CoG
+  # at (3.3617, 0, 1.60) m: with the vehicle's multibody parts (3800 kg, config/vehicle.yaml)
+  # this gives the static axle loads 5.6 t / 8.9 t (wheelbase 6.1 m) of the design geometry.
+  # A payload change moves the total mass and CoG as it physically would.
+  target_mass: 7900.0
+  target_cog: [3.4955, 0.0, 1.7506]
   scale_bounds: [0.2, 5.0]

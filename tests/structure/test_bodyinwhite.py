@@ -41,9 +41,10 @@ def test_mass_and_cog_hit_the_configured_targets(body: BodyModel) -> None:
     tun = body.config.tuning
     assert body.tuned_mass == pytest.approx(tun.target_mass, rel=1e-9)
     np.testing.assert_allclose(body.tuned_cog, tun.target_cog, atol=1e-6)
-    # the default config is set up so that the laden body is 11.5 t at (3.25, 0, 1.6) m
-    assert body.mass == pytest.approx(11500.0, rel=1e-6)
-    np.testing.assert_allclose(body.cog, (3.25, 0.0, 1.6), atol=1e-4)
+    # the default config is set up so that the laden body is 10.7 t at (3.3617, 0, 1.6) m:
+    # with the vehicle's 3.8 t of multibody parts the axle loads are 5.6 t / 8.9 t
+    assert body.mass == pytest.approx(10700.0, rel=1e-6)
+    np.testing.assert_allclose(body.cog, (3.3617, 0.0, 1.6), atol=1e-4)
     assert sum(body.mass_breakdown.values()) == pytest.approx(body.mass, rel=1e-9)
     # tuning only rescales tunable items; the payload is left as configured
     assert body.nsm_scales["passengers"] == 1.0
@@ -57,10 +58,10 @@ def test_mass_and_cog_hit_the_configured_targets(body: BodyModel) -> None:
 
 def test_changed_cog_target_is_reached() -> None:
     cfg = load_body_config(element_length=COARSE)
-    tun = dataclasses.replace(cfg.tuning, target_cog=(3.45, 0.02, 1.70), target_mass=8900.0)
+    tun = dataclasses.replace(cfg.tuning, target_cog=(3.55, 0.02, 1.72), target_mass=8000.0)
     m = build_body(dataclasses.replace(cfg, tuning=tun))
-    assert m.tuned_mass == pytest.approx(8900.0, rel=1e-9)
-    np.testing.assert_allclose(m.tuned_cog, (3.45, 0.02, 1.70), atol=1e-6)
+    assert m.tuned_mass == pytest.approx(8000.0, rel=1e-9)
+    np.testing.assert_allclose(m.tuned_cog, (3.55, 0.02, 1.72), atol=1e-6)
 
 
 def test_payload_change_moves_total_but_not_the_tuned_body(body: BodyModel) -> None:

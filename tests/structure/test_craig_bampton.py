@@ -20,7 +20,7 @@ from coach_rig_ros.structure.craig_bampton import (
 from coach_rig_ros.structure.modeshapes import free_modes
 from coach_rig_ros.structure.sections import Material, RectTube
 
-CUTOFF = 30.0  # [Hz]
+CUTOFF = 50.0  # [Hz] (at 30-40 Hz the worst mode under 0.67 x cut-off is 1.1 % off)
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ def test_model_info_table(tmp_path: object) -> None:
     flex = build_flex_body(body, CBOptions(n_modes=60), use_cache=False).flex
     info = model_info(body, flex, n_modes=20)
     assert info.n_dof == body.n_dof
-    assert info.mass == pytest.approx(11500.0)
+    assert info.mass == pytest.approx(10700.0)
     assert info.tuned_mass == pytest.approx(body.config.tuning.target_mass)
     assert info.n_interface == 33
     assert info.n_rigid == 6
@@ -38,6 +38,6 @@ def test_model_info_text_from_config() -> None:
     from coach_rig_ros.structure.info import model_info_text
 
     text = model_info_text(DEFAULT_CONFIG_PATH, element_length=1.0, n_modes=12)
-    assert "mass    11500.0 kg" in text
-    assert "without payload 8700.0 kg" in text
+    assert "mass    10700.0 kg" in text
+    assert "without payload 7900.0 kg" in text
     assert "rigid-body modes 6" in text
