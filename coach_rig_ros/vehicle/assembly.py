@@ -469,12 +469,37 @@ def _rod_loads(a: Assembly, forces: np.ndarray) -> dict[str, np.ndarray]:
     return loads
 
 
+def _released_rods(a: Assembly) -> list[int]:
+    """Horizontal rods released in the static solve: all x/y rods except a statically
+    determinate set (first x rod; two y rods, or one y rod and a second x rod) that holds
+    fore-aft, lateral and yaw."""
+    rods = [int(i) for i in np.flatnonzero(a.input_index >= 0)]
+    axis = {i: a.input_names[a.input_index[i]].partition("_")[2] for i in rods}
+    xs = [i for i in rods if axis[i] == "x"]
+    ys = [i for i in rods if axis[i] == "y"]
+    keep = set(xs[:1])
+    if len(ys) >= 2:
+        keep |= set(ys[:2])
+    else:
+        keep |= set(ys[:1]) | set(xs[1:2])
+    return [i for i in xs + ys if i not in keep]
+
+
 def static_equilibrium(a: Assembly, levelling: bool = True, tol: float = 1e-9,
-                       max_iter: int = 60) -> StaticSolution:
-    """Newton solution of the static problem with the spindles held (module docstring)."""
+                       max_iter: int = 60, zero_horizontal: bool = True) -> StaticSolution:
+    """Newton solution of the static problem with the spindles held (module docstring).
+
+    ``zero_horizontal``: as a rig zeroes its longitudinal/lateral actuators on the vehicle at
+    rest, the x/y rods beyond a statically determinate set are released during the solve and
+    then get a preload ``F0 = -k s_static`` (reference position = static spindle position), so
+    they carry no static force; the vertical rods carry the wheel loads.
+    """
     n, m = a.n_dof, a.n_rows
     laws = a.laws
     par = laws.par.copy()
+    released = _released_rods(a) if zero_horizontal else []
+    saved = par[released, :3].copy()
+    par[released, :3] = 0.0
     circuits = a.levelling if levelling else ()
     nc = len(circuits)
     for _, idx in circuits:
@@ -517,9 +542,11 @@ def static_equilibrium(a: Assembly, levelling: bool = True, tol: float = 1e-9,
     else:
         raise AssemblyError(f"static equilibrium did not converge in {max_iter} iterations "
                             f"(residual {np.max(np.abs(R[:n])):.3g} N)")
+    s = Bd @ z
+    par[released, :3] = saved
+    par[released, 2] = -par[released, 0] * s[released]
     new_laws = dataclasses.replace(laws, par=par)
     aa = a.with_laws(new_laws)
-    s = Bd @ z
     f, _, _ = aa.row_forces(z, np.zeros(n))
     loads = _rod_loads(aa, f)
     front = sum(v[2] for k, v in loads.items() if k.startswith("F")) / a.gravity
