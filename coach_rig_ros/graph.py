@@ -227,6 +227,18 @@ class Graph:
         self.check()
         return codes
 
+    def output(self, label: str) -> list[str]:
+        """The last lines a node process printed (for error reports and tests)."""
+        for p in self._procs:
+            if p.spec.label == label:
+                if p.popen.poll() is not None and p.reader is not None:
+                    p.reader.join(timeout=2.0)
+                return list(p.tail)
+        raise GraphError(f"no node {label!r} in this graph")
+
+    def returncodes(self) -> dict[str, int | None]:
+        return {p.spec.label: p.popen.poll() for p in self._procs}
+
     def pids(self) -> dict[str, int]:
         return {p.spec.label: p.popen.pid for p in self._procs}
 

@@ -26,6 +26,7 @@ from coach_rig_ros.nodes.common import (
     STATUS_QOS,
     Param,
     ShellNode,
+    StreamWatch,
     declare,
     node_main,
     ros_to_block,
@@ -41,6 +42,7 @@ PARAMS = (
     Param("lockstep_ack", False, "acknowledge every block on ack_topic (lock-step replay)"),
     Param("ack_topic", "/replay/ack", "topic of BlockAck messages"),
     Param("exit_on_report", True, "exit after the report of a complete run"),
+    Param("stall_timeout", 60.0, "fail when a started run gets no block for this long [s]"),
 )
 
 
@@ -84,11 +86,17 @@ class AnalyzerNode(ShellNode):
 
     def _reset(self) -> None:
         self.asm = {role: BlockAssembler(f"topic {t}") for role, t in self.topics.items()}
+        by_topic = {self.topics[r]: a for r, a in self.asm.items()}
+        if hasattr(self, "watch"):
+            self.watch.assemblers = by_topic
+        else:
+            self.watch = StreamWatch(self, by_topic, float(self.cfg["stall_timeout"]))
 
     def _on_block(self, role: str, msg: ChannelBlock) -> None:
         if self.done.is_set():
             return
         topic = self.topics[role]
+        self.watch.arrived(topic)
         try:
             self.asm[role].add(ros_to_block(msg, f"topic {topic}"))
         except BlockError as exc:

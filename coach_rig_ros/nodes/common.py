@@ -13,6 +13,7 @@ import array
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -136,6 +137,46 @@ class ShellNode(Node):
         """Work done after construction, in the main thread (default: just spin)."""
         while self.context.ok() and not self.done.is_set():
             self.spin_once(0.1)
+
+
+class StreamWatch:
+    """Liveliness of incoming block streams: a run that stops arriving is an error, not a hang.
+
+    Checked once per second by a timer on ``node``: for every stream that has started but not
+    ended, (a) no publisher left on its topic -> the producer died; (b) no block for
+    ``stall_timeout`` seconds -> stalled. Either calls ``node.finish(5, message)`` naming the
+    topic and the last ``seq`` received.
+    """
+
+    def __init__(self, node: ShellNode, assemblers: dict[str, Any], stall_timeout: float
+                 ) -> None:
+        self.node = node
+        self.assemblers = assemblers  # topic -> BlockAssembler
+        self.stall_timeout = stall_timeout
+        self.last_arrival: dict[str, float] = {}
+        node.create_timer(1.0, self._check)
+
+    def arrived(self, topic: str) -> None:
+        self.last_arrival[topic] = time.monotonic()
+
+    def _check(self) -> None:
+        if self.node.done.is_set():
+            return
+        now = time.monotonic()
+        for topic, asm in self.assemblers.items():
+            if asm.finished or asm.n_blocks == 0:
+                continue
+            last = asm.n_blocks - 1
+            if self.node.count_publishers(topic) == 0:
+                self.node.finish(5, f"{self.node.get_name()}: publisher of {topic} disappeared "
+                                    f"after seq {last} (run incomplete, nothing written)")
+                return
+            idle = now - self.last_arrival.get(topic, now)
+            if self.stall_timeout > 0 and idle > self.stall_timeout:
+                self.node.finish(5, f"{self.node.get_name()}: no block on {topic} for "
+                                    f"{idle:.0f} s after seq {last} (stall timeout "
+                                    f"{self.stall_timeout:g} s)")
+                return
 
 
 def node_main(factory: Callable[[dict[str, Any]], ShellNode], prog: str, description: str,

@@ -21,6 +21,7 @@ from coach_rig_ros.nodes.common import (
     CONTROL_QOS,
     Param,
     ShellNode,
+    StreamWatch,
     declare,
     node_main,
     ros_to_block,
@@ -35,6 +36,7 @@ PARAMS = (
     Param("exit_on_end", True, "exit after the end_of_run block of every topic"),
     Param("allow_nonfinite", False, "accept NaN/Inf samples (reported) instead of failing"),
     Param("block_size", 128, "samples per message in the written bag"),
+    Param("stall_timeout", 60.0, "fail when a started run gets no block for this long [s]"),
 )
 
 
@@ -53,10 +55,12 @@ class RecorderNode(ShellNode):
         for t in topics:
             self.create_subscription(ChannelBlock, t, lambda m, t=t: self._on_block(t, m),
                                      BLOCK_QOS)
+        self.watch = StreamWatch(self, self.assemblers, float(self.cfg["stall_timeout"]))
 
     def _on_block(self, topic: str, msg: ChannelBlock) -> None:
         if self.done.is_set():
             return
+        self.watch.arrived(topic)
         try:
             self.assemblers[topic].add(ros_to_block(msg, f"topic {topic}"))
         except BlockError as exc:

@@ -141,8 +141,18 @@ class ReplayNode(ShellNode):
                 self.clock_pub.publish(c)
             if lockstep:
                 key = (topic, run_id, out.seq)
-                self._spin_until(lambda key=key: len(self.acks.get(key, ())) >= n_ack, timeout,
-                                 f"acknowledgement of {topic} seq {out.seq}")
+                pub = self.pubs[topic]
+
+                def acked(key: tuple[str, str, int] = key, pub: Any = pub,
+                          seq: int = out.seq, topic: str = topic) -> bool:
+                    if len(self.acks.get(key, ())) >= n_ack:
+                        return True
+                    if pub.get_subscription_count() == 0:
+                        raise ConnectionError(f"replay: consumer of {topic} disappeared while "
+                                              f"waiting for the acknowledgement of seq {seq}")
+                    return False
+
+                self._spin_until(acked, timeout, f"acknowledgement of {topic} seq {out.seq}")
                 self.acks.pop(key, None)
             seq[topic] += 1
             first[topic] += block.samples
