@@ -3,6 +3,7 @@ but the project's documented error types."""
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import tempfile
 from pathlib import Path
@@ -73,10 +74,8 @@ def test_random_metadata_yaml(good_bag: Path, text: str) -> None:
     bag = _copy(good_bag)
     try:
         (bag / "metadata.yaml").write_text(text)
-        try:
+        with contextlib.suppress(BagError):
             read_bag(bag)
-        except BagError:
-            pass
     finally:
         shutil.rmtree(bag.parent)
 
