@@ -60,10 +60,8 @@ def test_mutated_mcap(good_bag: Path, edits: list[tuple[int, int]], cut: int | N
         if cut is not None:
             raw = raw[: cut % len(raw)]
         (bag / "good.mcap").write_bytes(bytes(raw))
-        try:
-            read_bag(bag)  # a harmless edit (e.g. in padding) may still read fine
-        except BagError:
-            pass
+        with contextlib.suppress(BagError):  # a harmless edit (padding) may still read fine
+            read_bag(bag)
     finally:
         shutil.rmtree(bag.parent)
 
