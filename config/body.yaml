@@ -60,7 +60,7 @@ sections:
   roof_bow:         {b: 0.08, h: 0.04, t: 0.002}
   roof_rail:        {b: 0.04, h: 0.04, t: 0.002}
   roof_diagonal:    {b: 0.03, h: 0.03, t: 0.0015}
-  frame_member:     {b: 0.05, h: 0.05, t: 0.003}
+  frame_member:     {b: 0.06, h: 0.06, t: 0.003}
   door_post:        {b: 0.10, h: 0.08, t: 0.004}
   door_header:      {b: 0.10, h: 0.08, t: 0.004}
   door_sill:        {b: 0.08, h: 0.12, t: 0.004}
