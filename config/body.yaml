@@ -64,7 +64,7 @@ sections:
   door_post:        {b: 0.10, h: 0.08, t: 0.004}
   door_header:      {b: 0.10, h: 0.08, t: 0.004}
   door_sill:        {b: 0.08, h: 0.12, t: 0.004}
-  bracket:          {b: 0.10, h: 0.10, t: 0.008}   # massless (rho = 0) attachment brackets
+  bracket:          {b: 0.06, h: 0.06, t: 0.005}   # attachment brackets (~8.5 kg/m)
 
 # Interface (Craig-Bampton attachment) points [m], names agreed with the vehicle assembly.
 attachments:
@@ -127,7 +127,7 @@ nonstructural:
     description: "roof skin, insulation, luggage racks, ducts"
   floor_interior:
     regions: [floor]
-    total_kg: 1200.0
+    total_kg: 1000.0
     description: "floor panels, 49 seats (~20 kg), trim, toilet, interior"
   front_end:
     regions: [front_frame]
@@ -139,7 +139,7 @@ nonstructural:
     description: "rear panels, engine hatch, rear bumper"
   underframe_equipment:
     regions: [underframe]
-    total_kg: 500.0
+    total_kg: 380.0
     description: "luggage-bay floor and hatches, air tanks, wiring, piping"
   passengers:
     regions: [floor]

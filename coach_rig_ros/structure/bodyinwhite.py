@@ -30,9 +30,10 @@ Topology (all dimensions from :class:`GeometryConfig`):
   shear stiffness of the bonded floor boards and roof skin (``floor_diagonal``,
   ``roof_diagonal``).
 * **Attachment points** (suspension, anti-roll bar, steering, powertrain mounts): one node each,
-  connected by stiff, massless bracket beams (``brackets``) to the ``bracket_nodes`` nearest
-  underframe nodes (merged with a node closer than 1 mm). Bracket mass belongs to the tuned
-  non-structural mass.
+  connected by steel bracket beams (``brackets``, with their mass: without it the interface
+  rotations would be massless and the orthonormalised boundary modes would reach ~60 kHz instead
+  of ~5 kHz) to the ``bracket_nodes`` nearest underframe nodes (merged with a node closer than
+  1 mm).
 
 Derived region tags: ``underframe``, ``side_walls``, ``front_overhang`` (element midpoint ahead
 of the front wheel arch), ``rear_overhang`` (behind the rear wheel arch), ``between_axles``.
@@ -724,7 +725,7 @@ def _beamset(cfg: BodyConfig, xyz: np.ndarray, conn: np.ndarray, kinds: np.ndarr
     scale = np.ones(conn.shape[0])
     for r, fct in cfg.stiffness_scale.items():
         scale[_region_mask(r, region, xyz, conn, cfg.geometry)] *= fct
-    rho = np.where(kinds == SECTION_NAMES.index("bracket"), 0.0, mat.rho)
+    rho = np.full(conn.shape[0], mat.rho)
     return BeamSet(conn=conn, orient=orient, E=mat.E * scale, G=mat.G * scale,
                    rho=rho, A=props[:, 0], Iy=props[:, 1], Iz=props[:, 2],
                    J=props[:, 3], Asy=props[:, 4], Asz=props[:, 5], nsm=nsm)

@@ -219,7 +219,7 @@ def orthonormalise(K_cb: np.ndarray, M_cb: np.ndarray, boundary: np.ndarray, xyz
     """Adams-style orthonormalisation: returns ``N``, eigenvalues ω², rigid count, dropped.
 
     Numerics: the CB coordinates are first equilibrated by ``D = diag(M_cb)^{-1/2}`` (interface
-    rotations and massless brackets make ``M_cb`` badly scaled); after the rigid-body subspace is
+    rotations with little inertia make ``M_cb`` badly scaled); after the rigid-body subspace is
     replaced, the flexible modes are projected M-orthogonal to it and refined by one
     Rayleigh-Ritz step (Löwdin orthonormalisation + ``eigh`` of the projected stiffness) so that
     ``Nᵀ M_cb N = I`` holds to round-off.
