@@ -20,6 +20,7 @@ NODES = {
     "replay": "coach_rig_ros.nodes.replay",
     "recorder": "coach_rig_ros.nodes.recorder",
     "analyzer": "coach_rig_ros.nodes.analyzer",
+    "rig": "coach_rig_ros.nodes.rig",
 }
 
 HERE = Path(__file__).resolve().parent

@@ -38,6 +38,7 @@ NODE_MODULES = {
     "replay": "coach_rig_ros.nodes.replay",
     "recorder": "coach_rig_ros.nodes.recorder",
     "analyzer": "coach_rig_ros.nodes.analyzer",
+    "rig": "coach_rig_ros.nodes.rig",
 }
 SOURCE_ROOT = Path(__file__).resolve().parent.parent
 READY_PREFIX = "READY "  # printed by nodes.common.node_main once a node's endpoints exist

@@ -89,3 +89,13 @@ class ActuatorChain:
         limited = self.limiter.process(d[:, self.displacement_index])
         achieved = self.servo.process(limited.signal)
         return ChainBlock(limited.signal, achieved, d[:, self.force_index], limited.report)
+
+    def actuated(self, drive: np.ndarray) -> tuple[np.ndarray, LimitReport]:
+        """One block as samples x layout channels, in layout order: achieved displacement [m]
+        of the displacement channels, force command [N] of the force channels (what the rig
+        hands to the vehicle), and the block's limit report."""
+        out = self.process(drive)
+        y = np.empty((out.achieved.shape[0], self.layout.n_channels))
+        y[:, self.displacement_index] = out.achieved
+        y[:, self.force_index] = out.force_command
+        return y, out.report

@@ -1,0 +1,42 @@
+"""The rig node over real DDS equals the offline actuator chain."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coach_rig_ros.bags import read_bag, write_bag
+from coach_rig_ros.graph import Graph, NodeSpec
+from coach_rig_ros.rig.chain import ActuatorChain
+from coach_rig_ros.rig.layout import load_layout
+from coach_rig_ros.timehistory import TimeHistory
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.mark.parametrize("mode", ["displacement", "pairwise"])
+def test_rig_node_equals_offline_chain(tmp_path: Path, mode: str) -> None:
+    layout = load_layout("10ch")
+    rng = np.random.default_rng(3)
+    n = 512 * 6
+    t = np.arange(n) / 512.0
+    drive = 0.01 * np.sin(2 * np.pi * 1.3 * t)[:, None] * rng.uniform(0.5, 1.5, 10)
+    drive += 0.002 * rng.standard_normal((n, 10))
+    drive[1000:1010, 0] = 0.2  # beyond the Z stroke: clipped and reported, never silent
+    units = layout.drive_units(mode)
+    drive[:, [i for i, u in enumerate(units) if u == "N"]] *= 1e5  # force commands [N]
+    th = TimeHistory(layout.names, units, 512.0, drive)
+    bag = write_bag(tmp_path / "drive", {"/rig/drive": th}, block_size=100)
+    specs = [NodeSpec("recorder", ("--topics", "/rig/spindle", "--out", str(tmp_path / "out"))),
+             NodeSpec("rig", ("--control", mode)),
+             NodeSpec("replay", ("--bag", str(bag), "--rate", "0"))]
+    with Graph(specs, echo=False) as g:
+        codes = g.wait(nodes=["recorder", "replay"], timeout=120)
+    assert codes == {"recorder": 0, "replay": 0}
+    online = read_bag(tmp_path / "out")
+    expected, report = ActuatorChain(layout, mode, 512.0).actuated(drive)
+    assert not report.ok and report.violations[0].channel == "FL_Z"
+    assert online.names == layout.names and online.units == units
+    np.testing.assert_array_equal(online.data, expected)
