@@ -14,7 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from coach_rig_ros.structure.bodyinwhite import BodyModel, build_body, load_body_config
+from coach_rig_ros.structure.bodyinwhite import (
+    PRIMARY_REGIONS,
+    BodyModel,
+    build_body,
+    load_body_config,
+)
 from coach_rig_ros.structure.craig_bampton import CBOptions, flex_body
 from coach_rig_ros.structure.flexbody import FlexBody
 from coach_rig_ros.structure.modeshapes import ModeShapeError, classify_modes, free_modes
@@ -81,9 +86,23 @@ class ModelInfo:
         return "\n".join(lines)
 
 
+def _dominant_region(model: BodyModel, node_mass: np.ndarray, shape: np.ndarray) -> str:
+    """Primary region whose nodes carry the largest share of the mode's kinetic energy."""
+    u = shape.reshape(-1, 6)[:, :3]
+    ke = node_mass * np.einsum("ij,ij->i", u, u)
+    best, share = "", -1.0
+    for r in PRIMARY_REGIONS:
+        nodes = np.unique(model.beams.conn[model.region_mask(r)].ravel())
+        e = float(ke[nodes].sum()) if nodes.size else 0.0
+        if e > share:
+            best, share = r, e
+    return best
+
+
 def model_info(model: BodyModel, flex: FlexBody | None = None, n_modes: int = 26) -> ModelInfo:
     """Free-free modes of ``model`` (the first ``n_modes``, rigid-body modes included) with type
-    labels, mass properties against the tuning target and (optionally) CB frequencies."""
+    labels (``local`` modes name the region with the most kinetic energy), mass properties
+    against the tuning target and (optionally) CB frequencies."""
     modes = free_modes(model.K, model.M, n_modes)
     labels = classify_modes(model.xyz, model.M, modes)
     f = modes.frequencies_hz
@@ -94,10 +113,15 @@ def model_info(model: BodyModel, flex: FlexBody | None = None, n_modes: int = 26
         except ModeShapeError:
             return float("nan")
 
+    label_list = list(labels.labels)
+    node_mass = np.asarray(model.M.diagonal()).reshape(-1, 6)[:, :3].mean(axis=1)
+    for i, lab in enumerate(label_list):
+        if lab == "local":
+            label_list[i] = f"local ({_dominant_region(model, node_mass, modes.shapes[:, i])})"
     cbf = flex.frequencies_hz if flex is not None else np.zeros(0)
     rows = tuple(ModeRow(number=i + 1, frequency_hz=float(fi), label=lab,
                          cb_frequency_hz=float(cbf[i]) if i < cbf.size else float("nan"))
-                 for i, (fi, lab) in enumerate(zip(f, labels.labels, strict=True)))
+                 for i, (fi, lab) in enumerate(zip(f, label_list, strict=True)))
     tun = model.config.tuning
     return ModelInfo(
         n_nodes=model.n_nodes, n_elements=model.n_elements, n_dof=model.n_dof,

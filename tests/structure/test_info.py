@@ -28,6 +28,7 @@ def test_model_info_table(tmp_path: object) -> None:
     text = info.format()
     assert f"dof {body.n_dof}" in text
     assert "torsion 1" in text
+    assert "local (" in text
     assert "vertical bending 1" in text
     assert "TCX03_HB" in text
     assert np.isfinite(info.first_torsion_hz)
