@@ -100,6 +100,7 @@ def run_simulator(body: FlexBody, seconds: float) -> tuple[float, float, np.ndar
         best_cpu = min(best_cpu, time.process_time() - c0)
         out = np.concatenate(outs)
     print(f"  dof {a.n_dof}, element rows {a.n_rows}, substeps {sim.config.substeps}, "
+          f"quasi-static modes {sim.n_quasi_static}, "
           f"Newton iterations/step {sim.newton_iterations / (n * sim.config.substeps):.2f}, "
           f"non-converged {sim.newton_failures}, channels {len(sensors.names)}")
     return seconds / best_wall, seconds / best_cpu, out, (st, sensors, d)

@@ -56,7 +56,7 @@ import numpy as np
 
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.vehicle.assembly import Assembly, StaticSolution, static_equilibrium
-from coach_rig_ros.vehicle.force_elements import KIND_DAMPER, eval_law
+from coach_rig_ros.vehicle.force_elements import eval_law
 
 
 class IntegratorError(CoachRigError):
@@ -73,7 +73,7 @@ class IntegratorConfig:
     alpha: float = -0.02
     newton_tol: float = 1e-6
     newton_max_iter: int = 30
-    newton_refresh_after: int = 8
+    quasi_static_above_hz: float | None = 200.0
 
     def __post_init__(self) -> None:
         if not self.sample_rate > 0:
@@ -82,6 +82,8 @@ class IntegratorConfig:
             raise IntegratorError(f"substeps must be >= 1, got {self.substeps}")
         if not -1.0 / 3.0 <= self.alpha <= 0.0:
             raise IntegratorError(f"alpha must lie in [-1/3, 0], got {self.alpha}")
+        if self.quasi_static_above_hz is not None and not self.quasi_static_above_hz > 0:
+            raise IntegratorError("quasi_static_above_hz must be > 0 or None")
 
 
 @dataclass(frozen=True)
@@ -101,6 +103,35 @@ class RawBlock:
     wheel_forces: np.ndarray | None = None
 
 
+@numba.njit(cache=True)
+def _solve_small(J: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
+    """x = J⁻¹ b by Gaussian elimination with partial pivoting (J, b overwritten; tiny n)."""
+    n = b.shape[0]
+    for k in range(n):
+        piv = k
+        big = abs(J[k, k])
+        for i in range(k + 1, n):
+            if abs(J[i, k]) > big:
+                big = abs(J[i, k])
+                piv = i
+        if piv != k:
+            for j in range(n):
+                J[k, j], J[piv, j] = J[piv, j], J[k, j]
+            b[k], b[piv] = b[piv], b[k]
+        inv = 1.0 / J[k, k]
+        for i in range(k + 1, n):
+            f = J[i, k] * inv
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    J[i, j] -= f * J[k, j]
+                b[i] -= f * b[k]
+    for k in range(n - 1, -1, -1):
+        acc = b[k]
+        for j in range(k + 1, n):
+            acc -= J[k, j] * x[j]
+        x[k] = acc / J[k, k]
+
+
 @numba.njit(cache=True, fastmath=True)
 def _matvec(A: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
     for i in range(A.shape[0]):
@@ -116,14 +147,15 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
          Bd: np.ndarray, BdT: np.ndarray, W: np.ndarray, li: np.ndarray, ni: np.ndarray,
          kL: np.ndarray, cL: np.ndarray, f0L: np.ndarray, inpL: np.ndarray, A: np.ndarray,
          P: np.ndarray, Q: np.ndarray,
-         Wt: np.ndarray, J0inv: np.ndarray, kindN: np.ndarray, parN: np.ndarray,
+         Wt: np.ndarray, kindN: np.ndarray, parN: np.ndarray,
          tx: np.ndarray, ty: np.ndarray, tm: np.ndarray, tol: float, max_iter: int,
-         refresh_after: int,
          x: np.ndarray, v: np.ndarray, a: np.ndarray, s: np.ndarray, sd: np.ndarray,
          sdd: np.ndarray, F: np.ndarray, Fold: np.ndarray, WF: np.ndarray,
          dprev: np.ndarray, ddprev: np.ndarray, WM: np.ndarray, MinvBT: np.ndarray,
+         Ws: np.ndarray, sg: np.ndarray, ss: np.ndarray, ssd: np.ndarray, ssdd: np.ndarray,
+         WFs: np.ndarray,
          rec_x: np.ndarray, rec_v: np.ndarray, rec_a: np.ndarray, rec_s: np.ndarray,
-         rec_f: np.ndarray) -> tuple[int, int, int]:
+         rec_f: np.ndarray) -> tuple[int, int]:
     n = x.shape[0]
     m = s.shape[0]
     mL = li.shape[0]
@@ -136,7 +168,11 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
     gp = (1.0 + alpha) * gamma * h
     fails = 0
     iters = 0
-    refreshes = 0
+    has_qs = Ws.shape[0] == m
+    es = np.zeros(m)
+    sst = np.zeros(m)
+    ssdt = np.zeros(m)
+    WFns = np.zeros(m)
     kap = np.empty(mN)
     Jm = np.empty((mN, mN))
     r0 = np.empty(n)
@@ -179,6 +215,9 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
                     for i in range(m):
                         WF[i] += W[i, r] * dF_r
                         sdd[i] -= WM[i, r] * dF_r
+                    if has_qs:
+                        for i in range(m):
+                            WFs[i] += Ws[i, r] * dF_r
                     for i in range(n):
                         a[i] -= MinvBT[i, r] * dF_r
         for c in range(nin):
@@ -197,12 +236,19 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
                 x[i] = xt
                 v[i] = vt
             _matvec(Bd, y, e)
+            if has_qs:
+                # quasi-static modes (massless, undamped limit of the same scheme), in the
+                # element space: e_s = (s_g + α s_s - (1+α) s̃_s) / ((1+α) β h²)
+                for r in range(m):
+                    sst[r] = ss[r] + h * ssd[r] + (0.5 - beta) * h * h * ssdd[r]
+                    ssdt[r] = ssd[r] + (1.0 - gamma) * h * ssdd[r]
+                    es[r] = (sg[r] + alpha * ss[r] - (1.0 + alpha) * sst[r]) / bp
             for r in range(m):
                 st[r] = s[r] + h * sd[r] + (0.5 - beta) * h * h * sdd[r]
                 sdt[r] = sd[r] + (1.0 - gamma) * h * sdd[r]
-                g = e[r] + alpha * WF[r]
-                sbar[r] = st[r] + beta * h * h * g
-                sdbar[r] = sdt[r] + gamma * h * g
+                g = e[r] + es[r] + alpha * (WF[r] + WFs[r])
+                sbar[r] = st[r] + sst[r] + beta * h * h * g
+                sdbar[r] = sdt[r] + ssdt[r] + gamma * h * g
             # linear rows: exact elimination
             for q in range(mL):
                 r = li[q]
@@ -219,9 +265,10 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
                 sdh[q] = sdbar[r] - gp * Pb[q]
                 # predictor: linear extrapolation of the force history
                 FN[q] = 2.0 * F[r] - Fold[r]
-            # nonlinear rows: modified Newton
+            # nonlinear rows: Newton with the exact Jacobian J = I + diag(κ) W̃ (small, dense,
+            # factorised in place each iteration), κ = β' k_t + γ' c_t
             conv = mN == 0
-            for it in range(max_iter):
+            for _it in range(max_iter):
                 iters += 1
                 _matvec(Wt, FN, WtF)
                 scale = 1.0
@@ -232,19 +279,11 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
                     kap[q] = bp * ktq + gp * ctq
                     if abs(fq) > scale:
                         scale = abs(fq)
-                if it == refresh_after:
-                    # slow contraction: refresh the iteration matrix with the current tangents
-                    # (kept for the following steps; part of the carried state)
-                    for q in range(mN):
-                        for p in range(mN):
-                            Jm[q, p] = kap[q] * Wt[q, p]
-                        Jm[q, q] += 1.0
-                    Jnew = np.linalg.inv(Jm)
-                    for q in range(mN):
-                        for p in range(mN):
-                            J0inv[q, p] = Jnew[q, p]
-                    refreshes += 1
-                _matvec(J0inv, G, dF)
+                for q in range(mN):
+                    for p in range(mN):
+                        Jm[q, p] = kap[q] * Wt[q, p]
+                    Jm[q, q] += 1.0
+                _solve_small(Jm, G, dF)
                 big = 0.0
                 for q in range(mN):
                     FN[q] -= dF[q]
@@ -263,6 +302,14 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
             for q in range(mN):
                 F[ni[q]] = FN[q]
             _matvec(W, F, WFn)
+            if has_qs:
+                _matvec(Ws, F, WFns)
+                for r in range(m):
+                    ssdd_r = es[r] - ((1.0 + alpha) * WFns[r] - alpha * WFs[r])
+                    ss[r] = sst[r] + beta * h * h * ssdd_r
+                    ssd[r] = ssdt[r] + gamma * h * ssdd_r
+                    ssdd[r] = ssdd_r
+                    WFs[r] = WFns[r]
             for r in range(m):
                 Fh[r] = (1.0 + alpha) * F[r] - alpha * Fold[r]
                 sdd_r = e[r] - ((1.0 + alpha) * WFn[r] - alpha * WF[r])
@@ -283,9 +330,9 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
             rec_v[k, i] = v[i]
             rec_a[k, i] = a[i]
         for r in range(m):
-            rec_s[k, r] = s[r]
+            rec_s[k, r] = s[r] + ss[r]
             rec_f[k, r] = F[r]
-    return fails, iters, refreshes
+    return fails, iters
 
 
 @dataclass(frozen=True)
@@ -339,10 +386,25 @@ class Simulator:
         al = cfg.alpha
         beta = 0.25 * (1.0 - al) ** 2
         gamma = 0.5 - al
-        sd = a.mass + (1.0 + al) * (gamma * h * a.damping + beta * h * h * a.stiffness)
+        body = a.body
+        omega = 2.0 * np.pi * np.asarray(body.frequencies_hz, dtype=float)
+        qs = np.zeros(a.n_dof, dtype=bool)
+        if cfg.quasi_static_above_hz is not None:
+            qs[body.n_rigid:a.n_q] = omega[body.n_rigid:] >= 2.0 * np.pi * cfg.quasi_static_above_hz
+        self._dyn = np.flatnonzero(~qs)
+        self._qs = np.flatnonzero(qs)
+        dyn, qsi = self._dyn, self._qs
+        Bfull = a.B.toarray()
+        Bd = Bfull[:, dyn]
+        Bs = Bfull[:, qsi]
+        sd = (a.mass + (1.0 + al) * (gamma * h * a.damping + beta * h * h * a.stiffness))[dyn]
         self._sinv = 1.0 / sd
-        Bd = a.B.toarray()
         W = (Bd * self._sinv) @ Bd.T
+        bp = (1.0 + al) * beta * h * h
+        w2s = a.stiffness[qsi]
+        Ws = (Bs / w2s) @ Bs.T / bp if qsi.size else np.zeros((0, 0))
+        sg = Bs @ (a.gravity_force[qsi] / w2s) if qsi.size else np.zeros(a.n_rows)
+        Wtot = W + Ws if qsi.size else W
         kind = a.laws.kind
         lin = a.laws.is_linear()
         li = np.flatnonzero(lin)
@@ -350,46 +412,43 @@ class Simulator:
         par = a.laws.par
         kL, cL, f0L = par[li, 0].copy(), par[li, 1].copy(), par[li, 2].copy()
         KL = (1.0 + al) * (beta * h * h * kL + gamma * h * cL)
-        A = np.linalg.inv(np.eye(li.size) + KL[:, None] * W[np.ix_(li, li)])
-        P = W[np.ix_(ni, li)] @ A
-        Q = A @ (KL[:, None] * W[np.ix_(li, ni)])
-        Wt = W[np.ix_(ni, ni)] - W[np.ix_(ni, li)] @ Q
-        _, kt, ct = a.row_forces(self.static.z, np.zeros(a.n_dof))
-        # iteration matrix: tangents at the static state, except dampers, whose slope varies
-        # most (digressive: steep at low speed): the mid-range slope minimises the worst-case
-        # contraction factor of the modified Newton iteration
-        for r in np.flatnonzero(kind == KIND_DAMPER):
-            off, ln = int(par[r, 0]), int(par[r, 1])
-            sl = a.laws.tab_m[off:off + ln]
-            ct[r] = 0.5 * (float(sl.max()) + float(sl.min()))
-        K0 = (1.0 + al) * (beta * h * h * kt[ni] + gamma * h * ct[ni])
-        J0inv = np.linalg.inv(np.eye(ni.size) + K0[:, None] * Wt)
-        self._J0inv = J0inv
+        A = np.linalg.inv(np.eye(li.size) + KL[:, None] * Wtot[np.ix_(li, li)])
+        P = Wtot[np.ix_(ni, li)] @ A
+        Q = A @ (KL[:, None] * Wtot[np.ix_(li, ni)])
+        Wt = Wtot[np.ix_(ni, ni)] - Wtot[np.ix_(ni, li)] @ Q
         c = np.ascontiguousarray
+        mass = a.mass[dyn]
         self._k = {
-            "fg": c(a.gravity_force), "dc": c(a.damping), "dk": c(a.stiffness),
+            "fg": c(a.gravity_force[dyn]), "dc": c(a.damping[dyn]), "dk": c(a.stiffness[dyn]),
             "sinv": c(self._sinv), "Bd": c(Bd), "BdT": c(Bd.T), "W": c(W),
-            "WM": c((Bd / a.mass) @ Bd.T), "MinvBT": c(Bd.T / a.mass[:, None]),
+            "WM": c((Bd / mass) @ Bd.T), "MinvBT": c(Bd.T / mass[:, None]),
             "li": c(li.astype(np.int64)),
             "ni": c(ni.astype(np.int64)), "kL": c(kL), "cL": c(cL), "f0L": c(f0L),
             "inpL": c(a.input_index[li].astype(np.int64)), "A": c(A), "P": c(P), "Q": c(Q),
-            "Wt": c(Wt), "J0inv": c(J0inv), "kindN": c(kind[ni].astype(np.int64)),
+            "Wt": c(Wt), "kindN": c(kind[ni].astype(np.int64)),
             "parN": c(par[ni]), "tx": c(a.laws.tab_x), "ty": c(a.laws.tab_y),
-            "tm": c(a.laws.tab_m)}
+            "tm": c(a.laws.tab_m), "Ws": c(Ws), "sg": c(sg)}
         self._W = W
         self._Bd = Bd
-        self._wheel_ops = np.stack([a.wheel_operator(w.name) for w in a.wheels]) \
+        self._Bs = Bs
+        self._w2s = w2s
+        wheel_ops = np.stack([a.wheel_operator(w.name) for w in a.wheels]) \
             if a.wheels else np.zeros((0, 3, a.n_dof))
+        self._wheel_ops = wheel_ops
+        self._wheel_ops_dyn = c(wheel_ops[:, :, dyn])
         self._steer_dof = np.array([a.part_dofs(w.part).start + 5 if w.steered else -1
                                     for w in a.wheels], dtype=np.int64)
+
+    @property
+    def n_quasi_static(self) -> int:
+        """Body modes above ``quasi_static_above_hz`` handled quasi-statically."""
+        return int(self._qs.size)
 
     def reset(self) -> None:
         """Back to the static equilibrium at t = 0 with zero input."""
         self.newton_failures = 0
         self.newton_iterations = 0
-        self.jacobian_refreshes = 0
         self.n_samples = 0
-        self._k["J0inv"] = self._J0inv.copy()
         f_ext = None
         if self.mode == "road":
             # the tyres carry the static wheel loads the rods carried
@@ -400,20 +459,29 @@ class Simulator:
 
     def set_state(self, z: np.ndarray, zd: np.ndarray, d: np.ndarray | None = None,
                   f_ext: np.ndarray | None = None) -> None:
-        """Start from state (z, ż) with input d (default 0); z̈ from the equations of motion."""
+        """Start from state (z, ż) with input d (default 0); z̈ from the equations of motion
+        (quasi-static modes: their displacement enters through their element-space image)."""
         a = self.assembly
         nin = len(a.input_names)
         dd = np.zeros(nin) if d is None else np.asarray(d, dtype=float).copy()
-        self._x = np.array(z, dtype=float)
-        self._v = np.array(zd, dtype=float)
-        f, _, _ = a.row_forces(self._x, self._v, dd, np.zeros(nin))
-        self._a = a.acceleration(self._x, self._v, dd, np.zeros(nin), f_ext)
+        z = np.array(z, dtype=float)
+        zd = np.array(zd, dtype=float)
+        f, _, _ = a.row_forces(z, zd, dd, np.zeros(nin))
+        acc = a.acceleration(z, zd, dd, np.zeros(nin), f_ext)
+        dyn, qsi = self._dyn, self._qs
+        self._x = z[dyn].copy()
+        self._v = zd[dyn].copy()
+        self._a = acc[dyn].copy()
         self._s = self._Bd @ self._x
         self._sd = self._Bd @ self._v
         self._sdd = self._Bd @ self._a
+        self._ss = self._Bs @ z[qsi] if qsi.size else np.zeros(a.n_rows)
+        self._ssd = self._Bs @ zd[qsi] if qsi.size else np.zeros(a.n_rows)
+        self._ssdd = np.zeros(a.n_rows)
         self._F = f
         self._Fold = f.copy()
         self._WF = self._W @ f
+        self._WFs = self._k["Ws"] @ f if qsi.size else np.zeros(a.n_rows)
         self._dprev = dd
         self._ddprev = np.zeros(nin)
 
@@ -422,34 +490,51 @@ class Simulator:
         """Time of the last output sample [s] (0 = static state)."""
         return self.n_samples / self.config.sample_rate
 
+    def _full(self, xd: np.ndarray, forces: np.ndarray, quasi_static: bool) -> np.ndarray:
+        """Full-size (samples x n) array from the dynamic part; quasi-static modes from
+        q_s = Ω_s⁻² (g_s − B_sᵀ F) (``quasi_static``) or 0 (their rates)."""
+        out = np.zeros((xd.shape[0], self.assembly.n_dof))
+        out[:, self._dyn] = xd
+        if quasi_static and self._qs.size:
+            g = self.assembly.gravity_force[self._qs]
+            out[:, self._qs] = (g[None, :] - forces @ self._Bs) / self._w2s[None, :]
+        return out
+
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Copies of (z, ż, z̈) now."""
-        return self._x.copy(), self._v.copy(), self._a.copy()
+        """Copies of (z, ż, z̈) now (quasi-static modes: displacement only)."""
+        f = self._F[None, :]
+        return (self._full(self._x[None, :], f, True)[0],
+                self._full(self._v[None, :], f, False)[0],
+                self._full(self._a[None, :], f, False)[0])
 
     # -------------------------------------------------------------- stepping
     def _advance(self, inputs: np.ndarray, fext: np.ndarray) -> RawBlock:
         a, cfg, k = self.assembly, self.config, self._k
         ns = inputs.shape[0]
-        rec_x = np.empty((ns, a.n_dof))
-        rec_v = np.empty((ns, a.n_dof))
-        rec_a = np.empty((ns, a.n_dof))
+        nd = self._dyn.size
+        rec_x = np.empty((ns, nd))
+        rec_v = np.empty((ns, nd))
+        rec_a = np.empty((ns, nd))
         rec_s = np.empty((ns, a.n_rows))
         rec_f = np.empty((ns, a.n_rows))
-        fails, iters, refreshes = _run(
-            np.ascontiguousarray(inputs, dtype=np.float64),
-            np.ascontiguousarray(fext, dtype=np.float64), cfg.substeps, cfg.sample_rate,
+        fext_d = np.ascontiguousarray(np.asarray(fext, dtype=np.float64)[:, self._dyn])
+        fails, iters = _run(
+            np.ascontiguousarray(inputs, dtype=np.float64), fext_d, cfg.substeps,
+            cfg.sample_rate,
             cfg.alpha, k["fg"], k["dc"], k["dk"], k["sinv"], k["Bd"], k["BdT"], k["W"], k["li"],
             k["ni"], k["kL"], k["cL"], k["f0L"], k["inpL"], k["A"], k["P"], k["Q"], k["Wt"],
-            k["J0inv"], k["kindN"], k["parN"], k["tx"], k["ty"], k["tm"], cfg.newton_tol,
-            cfg.newton_max_iter, cfg.newton_refresh_after, self._x, self._v, self._a, self._s,
+            k["kindN"], k["parN"], k["tx"], k["ty"], k["tm"], cfg.newton_tol,
+            cfg.newton_max_iter, self._x, self._v, self._a, self._s,
             self._sd, self._sdd, self._F, self._Fold, self._WF, self._dprev, self._ddprev,
-            k["WM"], k["MinvBT"], rec_x, rec_v, rec_a, rec_s, rec_f)
+            k["WM"], k["MinvBT"], k["Ws"], k["sg"], self._ss, self._ssd, self._ssdd,
+            self._WFs, rec_x, rec_v, rec_a, rec_s, rec_f)
         self.newton_failures += int(fails)
         self.newton_iterations += int(iters)
-        self.jacobian_refreshes += int(refreshes)
         self.n_samples += ns
-        return RawBlock(rec_x, rec_v, rec_a, rec_s, rec_f, np.array(inputs, dtype=float))
+        return RawBlock(self._full(rec_x, rec_f, True), self._full(rec_v, rec_f, False),
+                        self._full(rec_a, rec_f, False), rec_s, rec_f,
+                        np.array(inputs, dtype=float))
 
     def step_raw(self, spindle_motion: np.ndarray) -> RawBlock:
         """Advance by ``len(spindle_motion)`` samples (rig mode); recorded states."""
@@ -472,9 +557,10 @@ class Simulator:
 
     def wheel_states(self) -> WheelStates:
         """Current wheel-centre states (road hook input)."""
-        pos = self._wheel_ops @ self._x
-        vel = self._wheel_ops @ self._v
-        steer = np.array([self._x[i] if i >= 0 else 0.0 for i in self._steer_dof])
+        pos = self._wheel_ops_dyn @ self._x
+        vel = self._wheel_ops_dyn @ self._v
+        xf = self.state[0]
+        steer = np.array([xf[i] if i >= 0 else 0.0 for i in self._steer_dof])
         return WheelStates(tuple(w.name for w in self.assembly.wheels), pos, vel, steer)
 
     def step_road(self, n_samples: int, wheel_force_fn: WheelForceFn) -> RawBlock:

@@ -279,3 +279,37 @@ def test_road_mode_tyre_hook_holds_static_and_responds() -> None:
     ws = sim.wheel_states()
     assert ws.position[0, 2] - p0[0, 2] > 0.005          # front-left wheel pushed up
     assert raw.wheel_forces.shape == (100, 4, 3)
+
+
+def test_quasi_static_high_modes_match_the_full_model() -> None:
+    """Body modes above ``quasi_static_above_hz`` handled quasi-statically (massless limit of
+    the same scheme) change the outputs by far less than 1 %."""
+    from coach_rig_ros.channels import load_catalog
+    from coach_rig_ros.vehicle.sensors import SensorSet
+
+    t = required_body_mass_properties(CFG)
+    body = synthetic_flexbody(mass=t.body_mass, cog=(t.body_cog_x, 0.0, 1.3), n_flex=30,
+                              frequencies_hz=np.r_[np.linspace(5, 40, 20),
+                                                   np.geomspace(250, 3000, 10)])
+    a = build_coach(body, CFG)
+    st = static_equilibrium(a)
+    sensors = SensorSet(st, load_catalog().channels)
+    d = _spindle_noise(int(FS), len(a.input_names), amp=0.01, f_hi=25.0, seed=5)
+    full = Simulator(a, IntegratorConfig(quasi_static_above_hz=None), sensors=sensors,
+                     static=st)
+    qs = Simulator(a, IntegratorConfig(quasi_static_above_hz=200.0), sensors=sensors,
+                   static=st)
+    assert (full.n_quasi_static, qs.n_quasi_static) == (0, 10)
+    held = qs.step_raw(np.zeros((20, len(a.input_names))))
+    assert np.max(np.abs(held.z - st.z)) < 1e-12
+    qs.reset()
+    y_full = full.step_block(d)
+    y_qs = np.concatenate([qs.step_block(d[:300]), qs.step_block(d[300:])])
+    ref = y_full - y_full.mean(axis=0)
+    err = np.sqrt(np.mean((y_qs - y_full) ** 2, axis=0)) / np.maximum(
+        np.sqrt(np.mean(ref ** 2, axis=0)), 1e-300)
+    quantities = [c.quantity for c in load_catalog().channels]
+    live = np.std(y_full, axis=0) > 0
+    acc = np.array([q == "acceleration" for q in quantities]) & live
+    assert np.max(err[acc]) < 0.01
+    assert np.max(err[~acc & live]) < 1e-3
