@@ -209,3 +209,13 @@ def test_truncated_flex_body_keeps_rigid_and_low_modes(flex_and_dir: tuple) -> N
     np.testing.assert_array_equal(low.point_modes, flex.point_modes[:, :, :low.n_modes])
     with pytest.raises(ValueError, match="rigid-body modes must be kept"):
         flex.select_modes([3, 4, 5, 6])
+
+
+def test_default_cache_dir_honours_environment(monkeypatch: pytest.MonkeyPatch,
+                                               tmp_path: Path) -> None:
+    from coach_rig_ros.structure.craig_bampton import default_cache_dir
+
+    monkeypatch.setenv("COACH_RIG_CACHE", str(tmp_path / "c"))
+    assert default_cache_dir() == tmp_path / "c"
+    monkeypatch.delenv("COACH_RIG_CACHE")
+    assert default_cache_dir() == Path.home() / ".cache" / "coach_rig_ros"
