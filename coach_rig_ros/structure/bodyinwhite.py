@@ -1,7 +1,7 @@
 """Procedural body-in-white beam model of the coach, from ``config/body.yaml``.
 
 Vehicle axes: x rearwards, y rightwards, z upwards; origin on the ground below the front-axle
-centre (see /tmp/geometry.md of the project). The body is a space frame of thin-walled
+centre (the project's agreed coach geometry). The body is a space frame of thin-walled
 rectangular steel tubes (:mod:`coach_rig_ros.structure.sections`) discretised with 3-D
 Timoshenko beam elements (:mod:`coach_rig_ros.structure.beam`).
 
@@ -49,11 +49,11 @@ distribution to the measured mass and CoG, section 3.1): the scale factors ``s_g
 .. math:: \\sum_g s_g m_g = m^* - m_f, \\qquad \\sum_g s_g m_g c_g = m^* c^* - m_f c_f
 
 (``min Σ m_g (s_g - 1)²``: heavy items absorb most of the change; ``m_f, c_f`` mass and
-CoG of structure, fixed items and lumped masses),
-so mass and CoG of the body *without payload* hit the target exactly (payload items —
-passengers, luggage — are added on top, so a payload change moves the total mass and CoG as it
-physically would); a scale outside ``tuning.scale_bounds`` is an error
-that names the item (the targets are then not reachable with plausible masses).
+CoG of structure, fixed items and non-payload lumped masses), so mass and CoG of the body
+*without payload* hit the target exactly (payload items — passengers, luggage — are added on
+top, so a payload change moves the total mass and CoG as it physically would); a scale outside
+``tuning.scale_bounds`` is an error that names the item (the targets are then not reachable
+with plausible masses).
 
 **Joint stiffness model extension.** ``stiffness_scale: {region: factor}`` multiplies E and G of
 the region's elements (mass unchanged); :func:`scale_region_stiffness` does the same on a built
