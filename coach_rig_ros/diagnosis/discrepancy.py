@@ -1,0 +1,539 @@
+r"""What the simulation gets wrong: a structured discrepancy picture from a correlation result.
+
+Input: a :class:`~coach_rig_ros.signals.correlation.CorrelationResult` (per channel and band the
+measured and simulated band energies :math:`E_m, E_s` [unit^2]) and the channel catalog.
+
+**Log band-energy ratio** per channel :math:`c` and band :math:`b` (0 = same energy, +ln 2 =
+simulation has twice the measured energy; symmetric in over/under-prediction):
+
+.. math:: \rho_{cb} = \ln\frac{E_{s,cb} + \varepsilon_c}{E_{m,cb} + \varepsilon_c}, \qquad
+          \varepsilon_c = f_{floor} \sum_b E_{m,cb}
+
+Cells whose measured energy is below :math:`f_{floor}` of the channel's total (empty bands,
+noise floor) or not finite are left out; :math:`\varepsilon_c` keeps :math:`\rho` finite when a
+simulated band is empty. The mask depends on measured data only, so a hypothesis fit sees the
+same residual cells at every evaluation.
+
+**Groups** (:func:`channel_groups`, from the catalog and the thesis's accelerometer labels
+``AC{F,D,B}{N,O}{H,V}{X,Y,Z}``): accelerations by direction (``acc Z``), level (``acc upper``),
+section (``acc F`` front axle, ``acc D`` drive axle, ``acc B`` back section), direction x level
+(``acc Z upper``), direction x level x section (``acc Z upper F``); all accelerations; damper
+strokes; spindle forces, also by direction (``forces Z``); strains. Groups overlap; each has a
+``facet`` saying which partition it belongs to.
+
+**Bands**: a band whose upper edge is at most ``rigid_body_hz`` (3 Hz) is the *rigid-body* band,
+the others *structural* (design.md: 0-3 rigid body, 3-8, 8-12, 12-20, 20-45).
+
+**Cell statistics** per group and band: number of channels, mean and spread (sample std) of
+:math:`\rho`, min/max, fraction of channels with the sign of the mean. Verdict ``over``
+(``under``) when :math:`|\bar\rho| \ge \ln(\text{ratio\_threshold})` with the sign of the mean
+and at least ``consistency`` of the channels sharing that sign; else ``ok``.
+
+**Findings**: over/under cells, most explanatory first (largest :math:`|\bar\rho|`), with the
+cells that a broader group already explains (same band, same verdict, superset of channels)
+dropped -- so "vertical accelerations, 8-12 Hz, 2x" is reported once, not once per sub-group.
+
+**Targets vs non-targets**: iteration targets (default the recorded accelerations, the thesis's
+32) and the others (strains, damper strokes, spindle forces): per band mean :math:`\rho` and mean
+:math:`|\rho|`, mean TDDI and median :math:`|\ln D_{rel}|`.
+
+**Residual vector** (:func:`band_residuals`): :math:`\rho_{cb}` over the unmasked cells,
+channel-major (channels in result order, bands in order), times :math:`\sqrt{w_{cb}}`, so that a
+hypothesis fit minimising :math:`\sum w \rho^2` matches the band energies. Weights
+``band_dof`` (default): :math:`w_{cb} = B_b T / 2` with band width :math:`B_b` [Hz] and duration
+:math:`T` [s] -- the inverse variance of the difference of two log band-energy estimates of
+Gaussian signals (:math:`\operatorname{var}\ln \hat E \approx 1/(B T)` each), which makes the
+residuals of a correct model roughly unit-variance and comparable across bands (the premise of
+:mod:`.selection`); ``quantity``: every quantity (accelerations, strokes, forces, strains) weighs
+the same in total, channels equally within it; ``equal``: all 1. Optional per-channel factors
+multiply either.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from coach_rig_ros.channels import Channel, ChannelCatalog, load_catalog
+from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.signals.bands import band_label
+from coach_rig_ros.signals.correlation import CorrelationResult
+
+Verdict = Literal["over", "under", "ok"]
+Weighting = Literal["band_dof", "quantity", "equal"]
+_ACC = re.compile(r"^AC([FDB])([NO])([HV])([XYZ])$")
+SECTIONS = {"F": "front axle", "D": "drive axle", "B": "back section"}
+LEVELS = {"N": "lower", "O": "upper"}
+
+
+class DiscrepancyError(CoachRigError, ValueError):
+    """Channels missing from the catalog, bad config, empty residual vector."""
+
+
+@dataclass(frozen=True)
+class DiscrepancyConfig:
+    """Settings (``discrepancy`` section of ``config/diagnosis.yaml``).
+
+    Attributes:
+        ratio_threshold: energy ratio (> 1) beyond which a cell is over (its inverse: under).
+        consistency: fraction of a group's channels that must share the sign of the mean.
+        energy_floor: cells with measured energy below this fraction of the channel total are
+            left out; also the :math:`\\varepsilon` regulariser.
+        rigid_body_hz: bands ending at or below this frequency [Hz] are the rigid-body band.
+        n_worst: number of worst channels listed.
+        weighting: residual weights ``band_dof`` | ``quantity`` | ``equal`` (module docstring).
+        targets: iteration-target channels; empty = the recorded accelerations.
+    """
+
+    ratio_threshold: float = 1.5
+    consistency: float = 0.75
+    energy_floor: float = 1e-6
+    rigid_body_hz: float = 3.0
+    n_worst: int = 5
+    weighting: Weighting = "band_dof"
+    targets: tuple[str, ...] = ()
+
+    def validate(self) -> None:
+        if not (math.isfinite(self.ratio_threshold) and self.ratio_threshold > 1.0):
+            raise ValueError(f"discrepancy.ratio_threshold must be > 1, "
+                             f"got {self.ratio_threshold}")
+        if not 0.5 <= self.consistency <= 1.0:
+            raise ValueError(f"discrepancy.consistency must be in [0.5, 1], "
+                             f"got {self.consistency}")
+        if not 0.0 < self.energy_floor < 1.0:
+            raise ValueError(f"discrepancy.energy_floor must be in (0, 1), "
+                             f"got {self.energy_floor}")
+        if not self.rigid_body_hz >= 0.0:
+            raise ValueError(f"discrepancy.rigid_body_hz must be >= 0, got {self.rigid_body_hz}")
+        if self.n_worst < 1:
+            raise ValueError(f"discrepancy.n_worst must be >= 1, got {self.n_worst}")
+        if self.weighting not in ("band_dof", "quantity", "equal"):
+            raise ValueError(f"discrepancy.weighting must be band_dof, quantity or equal, "
+                             f"got {self.weighting!r}")
+
+    def __post_init__(self) -> None:
+        try:
+            self.validate()
+        except ValueError as exc:
+            raise DiscrepancyError(str(exc)) from exc
+        object.__setattr__(self, "targets", tuple(self.targets))
+
+
+@dataclass(frozen=True)
+class Group:
+    """A channel group: ``name`` (``acc Z upper``), ``facet`` (``acc_direction_level``) and its
+    channels (result order)."""
+
+    name: str
+    facet: str
+    channels: tuple[str, ...]
+
+
+def _acc_parts(ch: Channel) -> tuple[str, str, str] | None:
+    """(direction X/Y/Z, level lower/upper, section F/D/B) of a thesis-labelled accelerometer."""
+    m = _ACC.match(ch.name)
+    if ch.quantity != "acceleration" or m is None:
+        return None
+    return ch.direction.upper(), LEVELS[m.group(2)], m.group(1)
+
+
+def channel_groups(names: Sequence[str], catalog: ChannelCatalog | None = None
+                   ) -> tuple[Group, ...]:
+    """The report groups (module docstring) of ``names``; empty groups are omitted.
+
+    Raises :class:`DiscrepancyError` naming every channel missing from the catalog.
+    """
+    cat = catalog or load_catalog()
+    missing = [n for n in names if n not in cat]
+    if missing:
+        raise DiscrepancyError(f"discrepancy: channels {missing} are not in the catalog "
+                               f"{cat.source or ''}".rstrip())
+    groups: dict[tuple[str, str], list[str]] = {}
+
+    def add(facet: str, name: str, ch: str) -> None:
+        groups.setdefault((facet, name), []).append(ch)
+
+    for n in names:
+        ch = cat[n]
+        if ch.quantity == "acceleration":
+            add("accelerations", "accelerations", n)
+            parts = _acc_parts(ch)
+            d = ch.direction.upper()
+            add("acc_direction", f"acc {d}", n)
+            if parts is not None:
+                _, level, sec = parts
+                add("acc_level", f"acc {level}", n)
+                add("acc_section", f"acc {sec}", n)
+                add("acc_direction_level", f"acc {d} {level}", n)
+                add("acc_direction_level_section", f"acc {d} {level} {sec}", n)
+        elif ch.quantity == "stroke":
+            add("strokes", "damper strokes", n)
+        elif ch.quantity == "force":
+            add("forces", "spindle forces", n)
+            add("forces_direction", f"forces {ch.direction.upper()}", n)
+        elif ch.quantity == "strain":
+            add("strains", "strains", n)
+    return tuple(Group(name, facet, tuple(chs)) for (facet, name), chs in groups.items())
+
+
+@dataclass(frozen=True)
+class Cell:
+    """Statistics of :math:`\\rho` of one group in one band (module docstring)."""
+
+    group: str
+    facet: str
+    band: str
+    band_kind: Literal["rigid", "structural"]
+    n: int
+    mean: float
+    spread: float
+    min: float
+    max: float
+    sign_fraction: float
+    verdict: Verdict
+
+    @property
+    def ratio(self) -> float:
+        """Geometric-mean energy ratio :math:`e^{\\bar\\rho}` (sim/meas)."""
+        return math.exp(self.mean) if math.isfinite(self.mean) else math.nan
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {k: _num(v) for k, v in vars(self).items()}
+        d["ratio"] = _num(self.ratio)
+        return d
+
+
+@dataclass(frozen=True)
+class WorstChannel:
+    """A channel's largest :math:`|\\rho|`: band, ratio, and its TDDI / D_rel."""
+
+    name: str
+    group: str
+    band: str
+    log_ratio: float
+    tddi: float
+    drel: float
+    target: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {k: _num(v) for k, v in vars(self).items()}
+        d["ratio"] = _num(math.exp(self.log_ratio))
+        return d
+
+
+@dataclass(frozen=True)
+class SetSummary:
+    """Targets or non-targets: per band mean :math:`\\rho` and mean :math:`|\\rho|`, mean TDDI,
+    median :math:`|\\ln D_{rel}|` (over channels with :math:`D_{rel} > 0`)."""
+
+    channels: tuple[str, ...]
+    mean_log_ratio: tuple[float, ...]
+    mean_abs_log_ratio: tuple[float, ...]
+    mean_tddi: float
+    median_abs_log_drel: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"n_channels": len(self.channels), "channels": list(self.channels),
+                "mean_log_ratio": [_num(v) for v in self.mean_log_ratio],
+                "mean_abs_log_ratio": [_num(v) for v in self.mean_abs_log_ratio],
+                "mean_tddi": _num(self.mean_tddi),
+                "median_abs_log_drel": _num(self.median_abs_log_drel)}
+
+
+def _num(v: Any) -> Any:
+    if isinstance(v, float | np.floating):
+        return float(v) if math.isfinite(v) else None
+    return v
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==
+class DiscrepancyPicture:
+    """The structured discrepancy summary (module docstring).
+
+    Attributes:
+        channels: channel names (result order); bands: band labels.
+        band_kinds: rigid | structural per band.
+        log_ratio: ``(n_channels, n_bands)`` :math:`\\rho` (``nan`` = masked cell).
+        groups: the groups; cells: one per group and band (group-major).
+        findings: over/under cells not explained by a broader finding, largest first.
+        targets, non_targets: :class:`SetSummary` of each set.
+        worst: the worst channels.
+        kind_mean_abs: mean :math:`|\\rho|` per band kind over all channels.
+        threshold: ``ratio_threshold`` used.
+    """
+
+    channels: tuple[str, ...]
+    bands: tuple[str, ...]
+    band_kinds: tuple[Literal["rigid", "structural"], ...]
+    log_ratio: np.ndarray
+    groups: tuple[Group, ...]
+    cells: tuple[Cell, ...]
+    findings: tuple[Cell, ...]
+    targets: SetSummary
+    non_targets: SetSummary
+    worst: tuple[WorstChannel, ...]
+    kind_mean_abs: dict[str, float]
+    threshold: float
+
+    def cell(self, group: str, band: str) -> Cell:
+        for c in self.cells:
+            if c.group == group and c.band == band:
+                return c
+        raise DiscrepancyError(f"discrepancy: no cell for group {group!r}, band {band!r}")
+
+    @property
+    def dominant(self) -> Cell | None:
+        """The first finding, or None when nothing is over/under."""
+        return self.findings[0] if self.findings else None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "threshold_ratio": self.threshold,
+            "bands": list(self.bands), "band_kinds": list(self.band_kinds),
+            "channels": list(self.channels),
+            "log_ratio": [[_num(float(v)) for v in row] for row in self.log_ratio],
+            "groups": [{"name": g.name, "facet": g.facet, "channels": list(g.channels)}
+                       for g in self.groups],
+            "cells": [c.to_dict() for c in self.cells],
+            "findings": [c.to_dict() for c in self.findings],
+            "targets": self.targets.to_dict(), "non_targets": self.non_targets.to_dict(),
+            "worst_channels": [w.to_dict() for w in self.worst],
+            "band_kind_mean_abs_log_ratio": {k: _num(v) for k, v in self.kind_mean_abs.items()},
+        }
+
+    def summary_text(self, max_findings: int = 5) -> str:
+        """A few lines for a human: findings, rigid vs structural, targets vs non-targets,
+        worst channels."""
+        lines = [f"Band-energy discrepancy (sim/meas, threshold {self.threshold:g}x):"]
+        if not self.findings:
+            lines.append("  no channel group is over or under in any band")
+        for c in self.findings[:max_findings]:
+            lines.append(f"  {c.group}, {c.band} ({c.band_kind}): {c.verdict} "
+                         f"{c.ratio:.2f}x (n={c.n}, spread {c.spread:.2f} in ln, "
+                         f"{100 * c.sign_fraction:.0f}% same sign)")
+        if len(self.findings) > max_findings:
+            lines.append(f"  ... {len(self.findings) - max_findings} more")
+        kinds = ", ".join(f"{k} {v:.2f}" for k, v in self.kind_mean_abs.items())
+        lines.append(f"  mean |ln ratio| by band kind: {kinds}")
+        for label, s in (("targets", self.targets), ("non-targets", self.non_targets)):
+            if s.channels:
+                m = np.nanmean(np.asarray(s.mean_abs_log_ratio, dtype=np.float64))
+                lines.append(f"  {label} ({len(s.channels)}): mean |ln ratio| {m:.2f}, "
+                             f"mean TDDI {s.mean_tddi:.2f}, "
+                             f"median |ln Drel| {s.median_abs_log_drel:.2f}")
+        if self.worst:
+            w = ", ".join(f"{x.name} {x.band} {math.exp(x.log_ratio):.2f}x" for x in self.worst)
+            lines.append(f"  worst channels: {w}")
+        return "\n".join(lines)
+
+
+def _log_ratio(result: CorrelationResult, floor: float) -> np.ndarray:
+    """:math:`\\rho` ``(n_channels, n_bands)`` with masked cells ``nan``."""
+    em = np.array([c.energy_meas for c in result.channels], dtype=np.float64)
+    es = np.array([c.energy_sim for c in result.channels], dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        tot = np.nansum(np.where(np.isfinite(em), em, 0.0), axis=1, keepdims=True)
+        eps = floor * tot
+        ok = np.isfinite(em) & np.isfinite(es) & (em > eps) & (es >= 0) & (tot > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rho = np.log((es + eps) / (em + eps))
+    return np.where(ok, rho, np.nan)
+
+
+def _band_kinds(result: CorrelationResult, rigid_hz: float
+                ) -> tuple[Literal["rigid", "structural"], ...]:
+    return tuple("rigid" if b[1] <= rigid_hz else "structural" for b in result.bands)
+
+
+def _cell(g: Group, rows: np.ndarray, band: str, kind: Literal["rigid", "structural"],
+          cfg: DiscrepancyConfig) -> Cell:
+    v = rows[np.isfinite(rows)]
+    if v.size == 0:
+        return Cell(g.name, g.facet, band, kind, 0, math.nan, math.nan, math.nan, math.nan,
+                    math.nan, "ok")
+    mean = float(v.mean())
+    spread = float(v.std(ddof=1)) if v.size > 1 else 0.0
+    sign = 1.0 if mean >= 0 else -1.0
+    frac = float(np.mean(np.sign(v) == sign)) if mean != 0 else 0.0
+    thr = math.log(cfg.ratio_threshold)
+    verdict: Verdict = "ok"
+    if abs(mean) >= thr and frac >= cfg.consistency:
+        verdict = "over" if mean > 0 else "under"
+    return Cell(g.name, g.facet, band, kind, int(v.size), mean, spread, float(v.min()),
+                float(v.max()), frac, verdict)
+
+
+def _set_summary(names: list[str], result: CorrelationResult, rho: np.ndarray) -> SetSummary:
+    idx = [result.names.index(n) for n in names]
+    sub = rho[idx] if idx else np.full((0, rho.shape[1]), np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean = tuple(float(np.nanmean(sub[:, b])) if np.isfinite(sub[:, b]).any() else math.nan
+                     for b in range(rho.shape[1]))
+        mabs = tuple(float(np.nanmean(np.abs(sub[:, b]))) if np.isfinite(sub[:, b]).any()
+                     else math.nan for b in range(rho.shape[1]))
+    tddi = np.array([result.channel(n).tddi for n in names], dtype=np.float64)
+    drel = np.array([result.channel(n).drel for n in names], dtype=np.float64)
+    pos = drel[np.isfinite(drel) & (drel > 0)]
+    return SetSummary(tuple(names), mean, mabs,
+                      float(np.mean(tddi[np.isfinite(tddi)])) if np.isfinite(tddi).any()
+                      else math.nan,
+                      float(np.median(np.abs(np.log(pos)))) if pos.size else math.nan)
+
+
+def default_targets(names: Sequence[str], catalog: ChannelCatalog) -> tuple[str, ...]:
+    """Recorded accelerations among ``names`` (the thesis's iteration targets)."""
+    return tuple(n for n in names if n in catalog and catalog[n].quantity == "acceleration"
+                 and catalog[n].recorded)
+
+
+def discrepancy_picture(result: CorrelationResult, catalog: ChannelCatalog | None = None,
+                        config: DiscrepancyConfig | None = None) -> DiscrepancyPicture:
+    """Build the :class:`DiscrepancyPicture` of ``result`` (module docstring)."""
+    cfg = config or DiscrepancyConfig()
+    cat = catalog or load_catalog()
+    names = result.names
+    groups = channel_groups(names, cat)
+    rho = _log_ratio(result, cfg.energy_floor)
+    labels = tuple(band_label(b) for b in result.bands)
+    kinds = _band_kinds(result, cfg.rigid_body_hz)
+    pos = {n: i for i, n in enumerate(names)}
+    cells = []
+    for g in groups:
+        rows = rho[[pos[n] for n in g.channels]]
+        cells.extend(_cell(g, rows[:, b], labels[b], kinds[b], cfg) for b in range(len(labels)))
+    findings = _findings(cells, {g.name: set(g.channels) for g in groups})
+    targets = list(cfg.targets) if cfg.targets else list(default_targets(names, cat))
+    unknown = [t for t in targets if t not in pos]
+    if unknown and cfg.targets:
+        raise DiscrepancyError(f"discrepancy.targets: channels {unknown} are not in the "
+                               "correlation result")
+    tset = set(targets)
+    non = [n for n in names if n not in tset]
+    group_of = {n: cat[n].group for n in names}
+    worst = []
+    for i, n in enumerate(names):
+        row = rho[i]
+        if not np.isfinite(row).any():
+            continue
+        b = int(np.nanargmax(np.abs(row)))
+        c = result.channel(n)
+        worst.append(WorstChannel(n, group_of[n], labels[b], float(row[b]), c.tddi, c.drel,
+                                  n in tset))
+    worst.sort(key=lambda w: -abs(w.log_ratio))
+    kind_mean: dict[str, float] = {}
+    for kind in ("rigid", "structural"):
+        cols = [b for b, k in enumerate(kinds) if k == kind]
+        vals = np.abs(rho[:, cols]).ravel() if cols else np.array([])
+        vals = vals[np.isfinite(vals)]
+        if vals.size:
+            kind_mean[kind] = float(vals.mean())
+    return DiscrepancyPicture(names, labels, kinds, rho, groups, tuple(cells), findings,
+                              _set_summary([n for n in names if n in tset], result, rho),
+                              _set_summary(non, result, rho), tuple(worst[:cfg.n_worst]),
+                              kind_mean, cfg.ratio_threshold)
+
+
+def _findings(cells: list[Cell], members: Mapping[str, set[str]]) -> tuple[Cell, ...]:
+    """Over/under cells, minus those a broader finding (superset, same band, same verdict)
+    explains; sorted by :math:`|\\bar\\rho|` descending, then by group size descending."""
+    hits = [c for c in cells if c.verdict != "ok"]
+    kept = [c for c in hits
+            if not any(o is not c and o.band == c.band and o.verdict == c.verdict
+                       and members[o.group] > members[c.group] for o in hits)]
+    kept.sort(key=lambda c: (-abs(c.mean), -c.n, c.group))
+    return tuple(kept)
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==
+class ResidualVector:
+    """Weighted log band-energy ratios for fitting (module docstring).
+
+    Attributes:
+        values: ``(n,)`` :math:`\\sqrt{w}\\,\\rho` -- what a fit minimises the squares of.
+        log_ratio: ``(n,)`` :math:`\\rho`; weights: ``(n,)`` :math:`w`.
+        labels: ``(channel, band label)`` of each entry.
+    """
+
+    values: np.ndarray
+    log_ratio: np.ndarray
+    weights: np.ndarray
+    labels: tuple[tuple[str, str], ...]
+
+    @property
+    def n(self) -> int:
+        return int(self.values.size)
+
+    @property
+    def rss(self) -> float:
+        return float(self.values @ self.values)
+
+
+def band_residuals(result: CorrelationResult, catalog: ChannelCatalog | None = None,
+                   config: DiscrepancyConfig | None = None,
+                   channels: Sequence[str] | None = None,
+                   channel_weights: Mapping[str, float] | None = None,
+                   reference: CorrelationResult | None = None) -> ResidualVector:
+    """The residual vector of ``result`` (module docstring).
+
+    Args:
+        channels: subset of channels (default all of ``result``, in its order).
+        channel_weights: extra factor per channel (default 1).
+        reference: take the cell mask from this result (e.g. the nominal run's), so that
+            every evaluation of a hypothesis yields residuals on the same cells; its measured
+            energies must be those of ``result``.
+    """
+    cfg = config or DiscrepancyConfig()
+    cat = catalog or load_catalog()
+    names = tuple(channels) if channels is not None else result.names
+    missing = [n for n in names if n not in result.names]
+    if missing:
+        raise DiscrepancyError(f"band residuals: channels {missing} not in the correlation "
+                               "result")
+    cw = dict(channel_weights or {})
+    bad = sorted(set(cw) - set(names))
+    if bad:
+        raise DiscrepancyError(f"band residuals: weights for channels {bad} not selected")
+    rho_all = _log_ratio(result, cfg.energy_floor)
+    mask_src = _log_ratio(reference, cfg.energy_floor) if reference is not None else rho_all
+    if reference is not None and reference.names != result.names:
+        raise DiscrepancyError("band residuals: reference result has different channels")
+    idx = [result.names.index(n) for n in names]
+    qcount: dict[str, int] = {}
+    for n in names:
+        q = cat[n].quantity if n in cat else "other"
+        qcount[q] = qcount.get(q, 0) + 1
+    duration = result.n_samples / result.sample_rate
+    labels = tuple(band_label(b) for b in result.bands)
+    vals, rhos, ws, labs = [], [], [], []
+    for i, n in zip(idx, names, strict=True):
+        if cfg.weighting == "quantity":
+            base = 1.0 / qcount[cat[n].quantity if n in cat else "other"]
+        else:
+            base = 1.0
+        for b, band in enumerate(result.bands):
+            if not np.isfinite(mask_src[i, b]):
+                continue
+            if cfg.weighting == "band_dof":
+                w = 0.5 * (band[1] - band[0]) * duration
+            else:
+                w = base
+            w *= float(cw.get(n, 1.0))
+            r = float(rho_all[i, b])
+            if not math.isfinite(r):
+                raise DiscrepancyError(f"band residuals: {n} {labels[b]} has no finite energy "
+                                       "ratio but the reference mask keeps it")
+            rhos.append(r)
+            ws.append(w)
+            vals.append(math.sqrt(w) * r)
+            labs.append((n, labels[b]))
+    if not vals:
+        raise DiscrepancyError("band residuals: no usable channel/band cell")
+    return ResidualVector(np.array(vals), np.array(rhos), np.array(ws), tuple(labs))
+

@@ -1,0 +1,456 @@
+r"""Fitting a model extension to a residual vector: sensitivities (LM) or CCF + response surface.
+
+A **hypothesis** (:class:`Hypothesis`) is a parameterised model extension -- a hidden-effect
+family such as ``damping`` -- with named parameters, their physical ranges and coding scales
+(:class:`~coach_rig_ros.diagnosis.doe.Factor`), optionally the parameter values that reproduce
+the nominal model (then the nominal model is nested in the extension), and
+``residuals(theta) -> r`` for physical parameters ``theta``. The residual vector is weighted
+so its entries are comparable (:mod:`.discrepancy` builds log band-energy ratios); in the
+project it is evaluated by an :data:`Evaluator`: a simulator (+ rig) run with the extension,
+correlated against the measured data.
+
+:func:`fit` minimises :math:`\mathrm{RSS}(\theta) = \|r(\theta)\|^2` by one of two routes:
+
+* ``method="lsq"`` -- :func:`levenberg_marquardt` in coded parameters :math:`c \in [-1, 1]^k`
+  with a forward finite-difference Jacobian (:func:`fd_jacobian`, the sensitivities);
+* ``method="ccf"`` -- the thesis's route (3.4): a CCF design (:func:`~.doe.ccf`), one evaluation
+  per run, a quadratic response surface of every residual component
+  (:func:`~.response_surface.fit_response_surface`), minimisation of the weighted sum of squared
+  predicted residuals (:func:`~.response_surface.optimize_surface`), and one confirming
+  evaluation at the optimum (the reported RSS is the true one, not the surface's).
+
+Levenberg-Marquardt step (Marquardt's scaling :math:`D = \operatorname{diag} J^T J`):
+
+.. math:: (J^T J + \lambda D)\,\delta = -J^T r, \qquad c \leftarrow \Pi_{[-1,1]}(c + \delta)
+
+accepted when RSS decreases (:math:`\lambda \leftarrow \lambda/3`), otherwise rejected
+(:math:`\lambda \leftarrow 4\lambda`); stop on relative RSS change < ``ftol``, step < ``xtol``
+or ``max_iter``. Coordinates on a bound whose gradient points outward are frozen for the step.
+
+**Uncertainty** (both routes): Gauss-Newton covariance at the optimum
+
+.. math:: \operatorname{Cov}\hat c = s^2 (J^T J)^{-1}, \qquad s^2 = \mathrm{RSS}/(n - k)
+
+(the CCF route takes :math:`J` from the surfaces), mapped to physical standard deviations to
+first order. Parameters on a bound are reported with ``at_bound`` (their covariance rows are
+those of the free problem; the bound value is not a least-squares estimate).
+
+**Parallel evaluation.** All evaluations of a step -- the :math:`k` Jacobian columns, or the
+:math:`N` design runs -- go through ``map_fn(fn, points)`` (default builtin ``map``) in a
+fixed order, and results are consumed in that order, so a worker pool
+(``ThreadPoolExecutor.map``, a DDS pool of simulator nodes) gives results identical to serial.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal, Protocol, runtime_checkable
+
+import numpy as np
+
+from coach_rig_ros.diagnosis.doe import Factor, ccf, to_coded, to_physical
+from coach_rig_ros.diagnosis.response_surface import (
+    WeightedSumOfSquares,
+    fit_response_surface,
+    optimize_surface,
+)
+from coach_rig_ros.diagnosis.selection import Candidate
+from coach_rig_ros.errors import CoachRigError
+
+MapFn = Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]]
+"""``map``-like: applies a function to every item, yields results in item order."""
+
+Evaluator = Callable[[Mapping[str, float]], np.ndarray]
+"""Physical parameters ``{name: value}`` -> weighted residual vector (simulate, correlate)."""
+
+Method = Literal["ccf", "lsq"]
+
+
+class SensitivityError(CoachRigError, ValueError):
+    """Bad hypothesis definition, non-finite residuals, failed fit."""
+
+
+@dataclass(frozen=True)
+class LSQConfig:
+    """Settings of the least-squares route (``lsq`` section of ``config/diagnosis.yaml``).
+
+    Attributes:
+        step: finite-difference step in coded units (relative to the half-range).
+        max_iter: maximum LM iterations.
+        ftol: stop when the relative RSS decrease of an accepted step is below this.
+        xtol: stop when the coded step norm is below this.
+        lambda0: initial damping :math:`\\lambda`.
+    """
+
+    step: float = 1e-3
+    max_iter: int = 50
+    ftol: float = 1e-10
+    xtol: float = 1e-8
+    lambda0: float = 1e-3
+
+    def validate(self) -> None:
+        if not 0.0 < self.step < 0.5:
+            raise ValueError(f"lsq.step must be in (0, 0.5), got {self.step}")
+        if self.max_iter < 1:
+            raise ValueError(f"lsq.max_iter must be >= 1, got {self.max_iter}")
+        for key in ("ftol", "xtol", "lambda0"):
+            if not getattr(self, key) > 0.0:
+                raise ValueError(f"lsq.{key} must be > 0, got {getattr(self, key)}")
+
+    def __post_init__(self) -> None:
+        try:
+            self.validate()
+        except ValueError as exc:
+            raise SensitivityError(str(exc)) from exc
+
+
+@dataclass(frozen=True)
+class CCFConfig:
+    """Settings of the CCF route (``ccf`` section): centre runs and corner fraction."""
+
+    n_center: int = 1
+    fraction: Literal["full", "resv"] = "full"
+
+    def validate(self) -> None:
+        if self.n_center < 1:
+            raise ValueError(f"ccf.n_center must be >= 1, got {self.n_center}")
+        if self.fraction not in ("full", "resv"):
+            raise ValueError(f"ccf.fraction must be 'full' or 'resv', got {self.fraction!r}")
+
+    def __post_init__(self) -> None:
+        try:
+            self.validate()
+        except ValueError as exc:
+            raise SensitivityError(str(exc)) from exc
+
+
+@runtime_checkable
+class Hypothesis(Protocol):
+    """A parameterised model extension (module docstring)."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def factors(self) -> tuple[Factor, ...]: ...
+
+    @property
+    def nominal(self) -> tuple[float, ...] | None:
+        """Physical parameters reproducing the nominal model (nested), or None."""
+        ...
+
+    def residuals(self, theta: np.ndarray) -> np.ndarray:
+        """Weighted residual vector at physical parameters ``theta`` (``(k,)``)."""
+        ...
+
+
+@dataclass(frozen=True)
+class EvaluatedHypothesis:
+    """A :class:`Hypothesis` whose residuals come from an :data:`Evaluator`.
+
+    Attributes:
+        name: family name, e.g. ``"damping"`` or ``"joint:door_portals"``.
+        factors: parameters with physical ranges and scales.
+        evaluator: ``{name: value} -> residual vector``.
+        nominal: physical parameters of the nominal model (None: not nested).
+    """
+
+    name: str
+    factors: tuple[Factor, ...]
+    evaluator: Evaluator = field(compare=False)
+    nominal: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if not self.factors:
+            raise SensitivityError(f"hypothesis {self.name!r}: needs at least one parameter")
+        if self.nominal is not None:
+            nom = tuple(float(v) for v in self.nominal)
+            if len(nom) != len(self.factors):
+                raise SensitivityError(f"hypothesis {self.name!r}: {len(nom)} nominal values "
+                                       f"for {len(self.factors)} parameters")
+            object.__setattr__(self, "nominal", nom)
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.factors)
+
+    def residuals(self, theta: np.ndarray) -> np.ndarray:
+        t = np.asarray(theta, dtype=np.float64).ravel()
+        return np.asarray(self.evaluator(dict(zip(self.parameter_names, map(float, t),
+                                                  strict=True))), dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==
+class LSQResult:
+    """Result of :func:`levenberg_marquardt` (coded units).
+
+    Attributes:
+        coded: ``(k,)`` optimum; residuals: ``(n,)`` at the optimum; rss: their sum of squares.
+        jacobian: ``(n, k)`` at the optimum; cov_coded: :math:`s^2 (J^T J)^{-1}`.
+        n_iter: iterations; n_eval: residual evaluations; converged: a tolerance was met;
+        message: why it stopped.
+    """
+
+    coded: np.ndarray
+    residuals: np.ndarray
+    rss: float
+    jacobian: np.ndarray
+    cov_coded: np.ndarray
+    n_iter: int
+    n_eval: int
+    converged: bool
+    message: str
+
+
+class _Counter:
+    """Wraps a residual function of coded parameters, checks shape/finiteness, counts calls."""
+
+    def __init__(self, fn: Callable[[np.ndarray], np.ndarray], what: str) -> None:
+        self.fn, self.what, self.count, self.n = fn, what, 0, -1
+        self._lock = threading.Lock()  # map_fn may call from worker threads
+
+    def __call__(self, c: np.ndarray) -> np.ndarray:
+        r = np.asarray(self.fn(np.asarray(c, dtype=np.float64)), dtype=np.float64).ravel()
+        with self._lock:
+            self.count += 1
+            if self.n < 0:
+                self.n = r.size
+            n = self.n
+        if not np.all(np.isfinite(r)):
+            raise SensitivityError(f"{self.what}: non-finite residuals at coded {c.tolist()}")
+        if r.size != n:
+            raise SensitivityError(f"{self.what}: residual length changed from {n} to "
+                                   f"{r.size} at coded {c.tolist()}")
+        return r
+
+
+def _run(map_fn: MapFn, fn: Callable[[np.ndarray], np.ndarray],
+         points: Sequence[np.ndarray]) -> list[np.ndarray]:
+    out = list(map_fn(fn, list(points)))
+    if len(out) != len(points):
+        raise SensitivityError(f"map_fn returned {len(out)} results for {len(points)} points")
+    return out
+
+
+def fd_jacobian(fn: Callable[[np.ndarray], np.ndarray], c: np.ndarray, r0: np.ndarray,
+                step: float = 1e-3, map_fn: MapFn = map) -> np.ndarray:
+    """Forward-difference Jacobian :math:`J_{:,i} = (r(c + h e_i) - r(c))/h` in coded units,
+    stepping inward (:math:`-h`) where :math:`c_i + h > 1`. Columns are evaluated through
+    ``map_fn`` in parameter order."""
+    c = np.asarray(c, dtype=np.float64)
+    hs = np.where(c + step > 1.0, -step, step)
+    pts = []
+    for i in range(c.size):
+        p = c.copy()
+        p[i] += hs[i]
+        pts.append(p)
+    cols = _run(map_fn, fn, pts)
+    return np.column_stack([(ri - r0) / hs[i] for i, ri in enumerate(cols)])
+
+
+def gauss_newton_cov(J: np.ndarray, rss: float) -> np.ndarray:
+    """:math:`s^2 (J^T J)^{-1}` with :math:`s^2 = RSS/(n-k)` (pseudo-inverse if singular;
+    ``nan`` when ``n <= k``)."""
+    n, k = J.shape
+    if n <= k:
+        return np.full((k, k), np.nan)
+    return rss / (n - k) * np.linalg.pinv(J.T @ J)
+
+
+def levenberg_marquardt(fn: Callable[[np.ndarray], np.ndarray], c0: np.ndarray,
+                        config: LSQConfig | None = None, map_fn: MapFn = map,
+                        what: str = "lsq") -> LSQResult:
+    """Minimise :math:`\\|r(c)\\|^2` over :math:`c \\in [-1, 1]^k` (module docstring).
+
+    Args:
+        fn: residual function of coded parameters.
+        c0: ``(k,)`` coded start (clipped into the box).
+        map_fn: used for the Jacobian columns.
+        what: name for error messages.
+    """
+    cfg = config or LSQConfig()
+    f = _Counter(fn, what)
+    c = np.clip(np.asarray(c0, dtype=np.float64).ravel(), -1.0, 1.0)
+    r = f(c)
+    rss = float(r @ r)
+    lam = cfg.lambda0
+    J = fd_jacobian(f, c, r, cfg.step, map_fn)
+    converged, message, it = False, "max_iter reached", 0
+    for it in range(1, cfg.max_iter + 1):  # noqa: B007 (it is reported)
+        g = J.T @ r
+        A = J.T @ J
+        free = ~(((c >= 1.0) & (g < 0)) | ((c <= -1.0) & (g > 0)))
+        if not free.any():
+            converged, message = True, "all parameters on bounds"
+            break
+        if float(np.max(np.abs(g[free]))) <= 1e-15 * max(rss, 1e-300):
+            converged, message = True, "gradient zero"
+            break
+        accepted = False
+        while lam < 1e12:
+            Af = A[np.ix_(free, free)]
+            D = np.diag(np.maximum(np.diag(Af), 1e-12 * max(1.0, float(np.max(np.diag(A))))))
+            try:
+                step = np.linalg.solve(Af + lam * D, -g[free])
+            except np.linalg.LinAlgError:
+                lam *= 4.0
+                continue
+            trial = c.copy()
+            trial[free] += step
+            trial = np.clip(trial, -1.0, 1.0)
+            r_t = f(trial)
+            rss_t = float(r_t @ r_t)
+            if rss_t < rss:
+                dx = float(np.linalg.norm(trial - c))
+                drel = (rss - rss_t) / max(rss, 1e-300)
+                c, r, rss = trial, r_t, rss_t
+                lam = max(lam / 3.0, 1e-12)
+                accepted = True
+                break
+            lam *= 4.0
+        if not accepted:
+            converged, message = True, "no further decrease (lambda limit)"
+            break
+        J = fd_jacobian(f, c, r, cfg.step, map_fn)
+        if drel < cfg.ftol:
+            converged, message = True, f"relative RSS change < ftol={cfg.ftol:g}"
+            break
+        if dx < cfg.xtol:
+            converged, message = True, f"step < xtol={cfg.xtol:g}"
+            break
+    return LSQResult(c, r, rss, J, gauss_newton_cov(J, rss), it, f.count, converged, message)
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==
+class FitResult:
+    """A fitted hypothesis (:func:`fit`).
+
+    Attributes:
+        name: hypothesis name; method: ``"ccf"`` or ``"lsq"``.
+        parameter_names: one per parameter.
+        theta: ``(k,)`` fitted physical parameters; coded: the same in coded units.
+        uncertainty: ``(k,)`` physical standard deviations (first order, module docstring).
+        cov_coded: ``(k, k)`` covariance in coded units.
+        at_bound: parameter on a bound of its range.
+        rss: residual sum of squares at ``theta`` (a real evaluation); n: residual count;
+        k: number of fitted parameters.
+        residuals: ``(n,)`` at ``theta``.
+        evaluations: residual evaluations spent.
+        converged: LM tolerance met (always True for ``ccf``); nested: nominal model is nested.
+        details: route-specific numbers (surface R² statistics, LM message, ...).
+    """
+
+    name: str
+    method: Method
+    parameter_names: tuple[str, ...]
+    theta: np.ndarray
+    coded: np.ndarray
+    uncertainty: np.ndarray
+    cov_coded: np.ndarray
+    at_bound: tuple[bool, ...]
+    rss: float
+    n: int
+    k: int
+    residuals: np.ndarray
+    evaluations: int
+    converged: bool
+    nested: bool
+    details: dict[str, Any] = field(default_factory=dict)
+
+    def candidate(self, n_eff: int | None = None) -> Candidate:
+        """The :class:`~.selection.Candidate` of this fit (``n_eff``: effective n)."""
+        return Candidate(self.name, self.k, self.n if n_eff is None else n_eff, self.rss,
+                         nested=self.nested)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "method": self.method,
+                "parameters": {n: {"value": float(self.theta[i]),
+                                   "std": _f(self.uncertainty[i]),
+                                   "coded": float(self.coded[i]),
+                                   "at_bound": self.at_bound[i]}
+                               for i, n in enumerate(self.parameter_names)},
+                "rss": self.rss, "n": self.n, "k": self.k, "evaluations": self.evaluations,
+                "converged": self.converged, "nested": self.nested, "details": self.details}
+
+
+def _f(v: float) -> float | None:
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _coded_fn(h: Hypothesis) -> Callable[[np.ndarray], np.ndarray]:
+    fs = h.factors
+
+    def fn(c: np.ndarray) -> np.ndarray:
+        return np.asarray(h.residuals(to_physical(fs, np.asarray(c))), dtype=np.float64)
+    return fn
+
+
+def _physical_std(factors: Sequence[Factor], c: np.ndarray, cov: np.ndarray) -> np.ndarray:
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0)) if np.all(np.isfinite(cov)) \
+        else np.full(len(factors), np.nan)
+    return sd * np.abs(np.array([f.dphysical_dcoded(c[i]) for i, f in enumerate(factors)]))
+
+
+def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
+        lsq: LSQConfig | None = None, ccf_config: CCFConfig | None = None,
+        start: Sequence[float] | None = None) -> FitResult:
+    """Fit ``hypothesis`` to its residuals by the ``lsq`` or ``ccf`` route (module docstring).
+
+    Args:
+        hypothesis: the model extension.
+        method: ``"lsq"`` (Levenberg-Marquardt) or ``"ccf"`` (design + response surface).
+        map_fn: ``map``-like evaluator of independent runs (thread pool, DDS worker pool).
+        start: physical start for ``lsq``; default the nominal parameters, else the centre.
+    """
+    fs = tuple(hypothesis.factors)
+    names = tuple(f.name for f in fs)
+    if not fs:
+        raise SensitivityError(f"hypothesis {hypothesis.name!r}: needs at least one parameter")
+    nested = hypothesis.nominal is not None
+    fn = _Counter(_coded_fn(hypothesis), f"hypothesis {hypothesis.name!r}")
+    if method == "lsq":
+        if start is not None:
+            c0 = to_coded(fs, np.asarray(start, dtype=np.float64))
+        elif hypothesis.nominal is not None:
+            c0 = to_coded(fs, np.asarray(hypothesis.nominal, dtype=np.float64))
+        else:
+            c0 = np.zeros(len(fs))
+        res = levenberg_marquardt(fn, c0, lsq, map_fn, what=f"hypothesis {hypothesis.name!r}")
+        c, r, rss, cov = res.coded, res.residuals, res.rss, res.cov_coded
+        converged = res.converged
+        details: dict[str, Any] = {"iterations": res.n_iter, "message": res.message}
+    elif method == "ccf":
+        cc = ccf_config or CCFConfig()
+        design = ccf(fs, cc.n_center, cc.fraction if len(fs) >= 5 else "full")
+        R = np.vstack(_run(map_fn, fn, list(design.coded)))
+        surf = fit_response_surface(design, R)
+        opt = optimize_surface(surf, WeightedSumOfSquares.of(surf.m))
+        c = opt.coded
+        r = fn(c)
+        rss = float(r @ r)
+        cov = gauss_newton_cov(surf.gradient(c).T, rss)
+        converged = True
+        details = {"design_runs": design.n_runs, "design_kind": design.kind,
+                   "surface_rss_predicted": float(opt.value),
+                   "surface_r2_min": _f(np.nanmin(surf.r2)) if surf.m else None,
+                   "surface_r2_pred_median": _f(np.nanmedian(surf.r2_pred)) if surf.m else None}
+    else:
+        raise SensitivityError(f"fit: method must be 'ccf' or 'lsq', got {method!r}")
+    at_bound = tuple(bool(abs(v) > 1.0 - 1e-7) for v in c)
+    return FitResult(hypothesis.name, method, names, to_physical(fs, c), c,
+                     _physical_std(fs, c, cov), cov, at_bound, rss, int(r.size), len(fs), r,
+                     fn.count, converged, nested, details)
+
+
+def nominal_candidate(hypothesis: Hypothesis, name: str = "none") -> Candidate:
+    """The nominal model as a :class:`~.selection.Candidate` (k = 0), evaluated at the
+    hypothesis's nominal parameters."""
+    if hypothesis.nominal is None:
+        raise SensitivityError(f"hypothesis {hypothesis.name!r} has no nominal parameters")
+    r = np.asarray(hypothesis.residuals(np.asarray(hypothesis.nominal)), dtype=np.float64)
+    return Candidate(name, 0, int(r.size), float(r @ r), nested=True)
+
