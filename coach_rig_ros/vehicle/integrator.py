@@ -24,26 +24,40 @@ mounts and the stiff actuator rods, :math:`F_L = k(s-d) + c(\dot s - \dot d) + F
 eliminated exactly with a precomputed factorisation :math:`A = (I + K_L W_{LL})^{-1}`; what is
 left is a small system in the nonlinear rows (air springs, dampers, bump stops),
 :math:`F_N = f(\hat s_N - \beta' \tilde W F_N, \hat{\dot s}_N - \gamma' \tilde W F_N)` with
-the Schur complement :math:`\tilde W = W_{NN} - W_{NL} A K_L W_{LN}`, solved by a modified
-Newton iteration whose matrix :math:`I + K_N^0 \tilde W` (tangents at static equilibrium) is
-factorised once. Per step this costs two sparse products with ``B`` (O(m n_q)) and a few
-O(m²) products — the n x n system is never formed.
+the Schur complement :math:`\tilde W = W_{NN} - W_{NL} A K_L W_{LN}`, solved by Newton's
+method with the exact Jacobian :math:`I + \mathrm{diag}(\beta' k_t + \gamma' c_t)\tilde W`
+(12 x 12 for the coach, eliminated in place each iteration; quadratic convergence, 2–3
+iterations per step, predictor = linear extrapolation of the force history; steps that miss
+the tolerance are counted in :attr:`Simulator.newton_failures`). Per step this costs two dense
+products with ``B`` (O(m n)) and a few O(m²) products — the n x n system is never formed.
 
 Stability: for the linear part HHT-α is unconditionally stable (A-stable, second-order
-accurate; α < 0 damps modes with ωh ≫ 1 — rod/link modes at hundreds of Hz — and barely
-touches the 0–45 Hz band), so the 1e8 N/m rods are no step-size limit. The nonlinear rows are
-implicit too; the modified Newton converges when the spectral radius of
-:math:`(I + K^0\tilde W)^{-1}(K_t - K^0)\tilde W` is below 1. With
-:math:`K = (1+\alpha)(\beta h^2 k_t + \gamma h c_t)` and effective inverse masses
-:math:`\tilde W_{ii} \sim 10^{-3}` kg⁻¹ this is ~0.05 for damper slope changes of 30 kN s/m
-and ~0.01 for a bump stop at 5e6 N/m (h ≈ 1 ms), i.e. a few iterations; non-converged steps are
-counted in :attr:`Simulator.newton_failures`. The energy test (α = 0, trapezoidal rule:
-energy-conserving for linear undamped systems) verifies the scheme.
+accurate; α < 0 damps modes with ωh ≫ 1 — rod/link modes at hundreds of Hz — spectral radius
+(1+α)/(1−α) at infinity, and barely touches the 0–45 Hz band), so the 1e8 N/m rods are no
+step-size limit. The nonlinear rows are implicit too (no explicit force lag), so stiff bump
+stops and steep damper slopes do not limit the step either; only accuracy does. Default: 3
+sub-steps per 512 Hz sample (h = 0.65 ms), α = −0.02, which stays within 1 % rms of a Radau
+reference (tests). The energy test (α = 0, trapezoidal rule: energy-conserving for linear
+undamped systems) verifies the scheme.
+
+Quasi-static high modes: body modes above ``quasi_static_above_hz`` (default 200 Hz, 4.4x the
+45 Hz evaluation band: dynamic amplification by 0–45 Hz forces < 5.3 %, and ωh ≥ 0.8 where
+the trapezoidal rule is inaccurate anyway) are the massless, undamped limit of the same scheme,
+:math:`S_{D,ii} = (1+\alpha)\beta h^2\omega_i^2`. Their contributions then live entirely in
+the element space — compliance :math:`W_s = R/\beta'` with the residual flexibility
+:math:`R = B_s \Omega_s^{-2} B_s^T`, gravity image :math:`s_g = B_s\Omega_s^{-2} g_s` and
+:math:`e_s = (s_g + \alpha s_s - (1+\alpha)\tilde s_s)/\beta'` — so they cost O(m²), not
+O(m n). Their displacement is reported as :math:`q_s = \Omega_s^{-2}(g_s - B_s^T F)`
+(strains, strokes keep their local flexibility); their velocity and acceleration (inertia) are
+neglected.
 
 Sub-steps: ``substeps`` steps per output sample; the prescribed spindle motion is interpolated
-linearly between samples (constant ḋ over a sample interval). Input row ``k`` is the motion at
-``t_k``; the state before the first row is the static equilibrium at ``d = 0``. The result does
-not depend on how the samples are split into blocks (state carried bit-identically).
+linearly between samples (constant ḋ over a sample interval). At each sample instant the rod
+damping forces and accelerations are moved to their right limits for the new ḋ, so that the
+kink of the input does not degrade the trapezoidal rule to first order. Input row ``k`` is the
+motion at ``t_k``; the state before the first row is the static equilibrium at ``d = 0``. The
+result does not depend on how the samples are split into blocks (state carried
+bit-identically).
 """
 
 from __future__ import annotations
@@ -65,8 +79,9 @@ class IntegratorError(CoachRigError):
 
 @dataclass(frozen=True)
 class IntegratorConfig:
-    """Output sample rate [Hz], sub-steps per sample, HHT α ∈ [-1/3, 0], modified-Newton
-    relative force tolerance and iteration limit."""
+    """Output sample rate [Hz], sub-steps per sample, HHT α ∈ [-1/3, 0], Newton relative force
+    tolerance and iteration limit, and the frequency [Hz] above which body modes are handled
+    quasi-statically (None: all modes dynamic)."""
 
     sample_rate: float = 512.0
     substeps: int = 3

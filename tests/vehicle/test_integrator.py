@@ -220,8 +220,15 @@ def test_energy_dissipated_equals_damper_work() -> None:
     assert e0 - e_end == pytest.approx(work, rel=0.01)
 
 
-def test_results_identical_whatever_the_block_size() -> None:
-    a = build_coach(_body(4), CFG)
+@pytest.mark.parametrize("high_modes", [False, True])
+def test_results_identical_whatever_the_block_size(high_modes: bool) -> None:
+    if high_modes:   # includes quasi-static modes (> 200 Hz)
+        t = required_body_mass_properties(CFG)
+        body = synthetic_flexbody(mass=t.body_mass, cog=(t.body_cog_x, 0.0, 1.3), n_flex=8,
+                                  frequencies_hz=np.r_[np.linspace(6, 30, 5), 300, 900, 2e3])
+    else:
+        body = _body(4)
+    a = build_coach(body, CFG)
     st = static_equilibrium(a)
     d = _spindle_noise(240, len(a.input_names), amp=0.02, f_hi=25.0, seed=3)
     cfg = IntegratorConfig(sample_rate=FS)
