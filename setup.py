@@ -21,6 +21,7 @@ NODES = {
     "recorder": "coach_rig_ros.nodes.recorder",
     "analyzer": "coach_rig_ros.nodes.analyzer",
     "rig": "coach_rig_ros.nodes.rig",
+    "iteration": "coach_rig_ros.nodes.iteration",
 }
 
 HERE = Path(__file__).resolve().parent

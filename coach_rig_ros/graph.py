@@ -39,6 +39,7 @@ NODE_MODULES = {
     "recorder": "coach_rig_ros.nodes.recorder",
     "analyzer": "coach_rig_ros.nodes.analyzer",
     "rig": "coach_rig_ros.nodes.rig",
+    "iteration": "coach_rig_ros.nodes.iteration",
 }
 SOURCE_ROOT = Path(__file__).resolve().parent.parent
 READY_PREFIX = "READY "  # printed by nodes.common.node_main once a node's endpoints exist

@@ -1,0 +1,155 @@
+"""An iteration run as a job with files: shared by ``coach-rig iterate`` and the iteration node.
+
+:func:`run_job` drives :class:`~coach_rig_ros.iteration.rpc.RPCIteration` on any plant (the
+offline core, or the rig + simulator nodes over DDS), checkpoints after the identification and
+after every iteration (atomically; a killed run resumes from ``<out>/checkpoint`` with no
+completed iteration lost) and writes, in ``out_dir``:
+
+* ``drive/``     -- bag of the best drive signal (topic ``/rig/drive``, layout channels),
+* ``response/``  -- bag of the plant's response to it (topic ``/coach/sensors``),
+* ``iteration.json`` -- config, status and per-iteration history (TDDI, Drel, rms error, gain),
+* ``convergence.png`` -- mean and max TDDI per iteration with the target line.
+
+Because both modes call the same function with the same target and config, graph mode and
+offline mode give the same drive signal (the DDS transport is bit-exact).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from coach_rig_ros.bags import write_bag
+from coach_rig_ros.channels import config_dir
+from coach_rig_ros.config import ConfigError, build, load_yaml
+from coach_rig_ros.formats.atomic import atomic_write
+from coach_rig_ros.iteration.checkpoint import load_checkpoint, save_checkpoint
+from coach_rig_ros.iteration.rpc import (
+    IterationConfig,
+    IterationResult,
+    Plant,
+    ProgressCallback,
+    RPCIteration,
+)
+from coach_rig_ros.timehistory import TimeHistory
+
+DRIVE_TOPIC = "/rig/drive"
+RESPONSE_TOPIC = "/coach/sensors"
+
+
+def deep_update(base: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``overrides`` merged in, nested mappings key by key (copies)."""
+    out = copy.deepcopy(base)
+    for k, v in overrides.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), dict):
+            out[k] = deep_update(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def load_iteration_config(path: str | Path | None = None,
+                          overrides: Mapping[str, Any] | None = None) -> IterationConfig:
+    """``iteration:`` section of a YAML file (default bundled), with nested ``overrides``."""
+    p = Path(path) if path else config_dir() / "iteration.yaml"
+    raw = load_yaml(p)
+    if not isinstance(raw, dict) or "iteration" not in raw:
+        raise ConfigError(f"{p}: missing top-level key 'iteration'")
+    section = deep_update(dict(raw["iteration"] or {}), overrides or {})
+    return build(IterationConfig, section, source=str(p), key="iteration")
+
+
+@dataclass(frozen=True)
+class JobResult:
+    result: IterationResult
+    out_dir: Path
+    resumed_from: int  # iterations already done when the job started (0 = fresh)
+
+
+def run_job(plant: Plant, target: TimeHistory, config: IterationConfig, out_dir: str | Path,
+            drive_names: tuple[str, ...], drive_units: tuple[str, ...], *,
+            resume: bool = True, callback: ProgressCallback | None = None,
+            after_step: Callable[[RPCIteration], None] | None = None) -> JobResult:
+    """Run (or resume) an iteration against ``target`` and write the job's files."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ck_dir = out / "checkpoint"
+    if abs(target.sample_rate - config.sample_rate) > 1e-9 * config.sample_rate:
+        raise ConfigError(f"iteration.sample_rate {config.sample_rate} Hz differs from the "
+                          f"target's {target.sample_rate} Hz ({target.source})")
+    if len(drive_names) != config.n_drives:
+        raise ConfigError(f"iteration.n_drives {config.n_drives} but the rig layout has "
+                          f"{len(drive_names)} drives")
+    done_before = 0
+    if resume and (ck_dir / "checkpoint.json").is_file():
+        ck = load_checkpoint(ck_dir)
+        it = RPCIteration(plant, target.data, ck.config, state=ck.state, callback=callback,
+                          channels=target.names)
+        done_before = ck.state.next_iteration
+    else:
+        it = RPCIteration(plant, target.data, config, callback=callback, channels=target.names)
+    if it.state.frf is None:
+        it.identify()
+        save_checkpoint(ck_dir, it.config, it.state)
+    while not it.done:
+        it.step()
+        save_checkpoint(ck_dir, it.config, it.state)
+        _write_history(out / "iteration.json", it)
+        if after_step is not None:
+            after_step(it)
+    res = it.result()
+    _write_history(out / "iteration.json", it)
+    start = target.start_time_ns
+    write_bag(out / "drive", {DRIVE_TOPIC: TimeHistory(drive_names, drive_units,
+                                                       target.sample_rate, res.drive, start)},
+              overwrite=True, run_id="drive")
+    write_bag(out / "response", {RESPONSE_TOPIC: TimeHistory(
+        target.names, target.units, target.sample_rate, res.response, start)},
+        overwrite=True, run_id="response")
+    plot_convergence(it, out / "convergence.png")
+    return JobResult(res, out, done_before)
+
+
+def _write_history(path: Path, it: RPCIteration) -> None:
+    doc = {"status": it.state.status, "gain": it.state.gain,
+           "best_mean_tddi": (it.state.best_mean_tddi
+                              if math.isfinite(it.state.best_mean_tddi) else None),
+           "config": it.config.to_dict(), "history": it.state.history.to_dict()}
+    with atomic_write(path, "w", encoding="utf-8") as f:
+        f.write(json.dumps(doc, indent=1, allow_nan=False))
+
+
+def plot_convergence(it: RPCIteration, path: Path) -> None:
+    """Mean and max TDDI per iteration, target and the thesis's 0.3 line (log y)."""
+    from matplotlib.figure import Figure
+
+    recs = it.state.history.records
+    if not recs:
+        return
+    i = np.array([r.iteration for r in recs])
+    mean = np.array([r.mean_tddi for r in recs])
+    mx = np.array([r.max_tddi for r in recs])
+    acc = np.array([r.accepted for r in recs])
+    fig = Figure(figsize=(7, 4), dpi=110)
+    ax = fig.add_subplot()
+    ax.semilogy(i, mean, "o-", label="mean TDDI")
+    ax.semilogy(i, mx, "s--", label="max TDDI")
+    if (~acc).any():
+        ax.semilogy(i[~acc], mean[~acc], "rx", ms=10, label="reverted (divergence guard)")
+    ax.axhline(it.config.target_tddi, color="g", lw=1, label=f"target {it.config.target_tddi:g}")
+    ax.axhline(0.3, color="k", lw=0.8, ls=":", label="0.3 (thesis limit)")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("TDDI [-]")
+    ax.set_title(f"Drive iteration: {it.state.status}")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    with atomic_write(path, "wb") as f:
+        fig.savefig(f, format="png")
