@@ -350,6 +350,20 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
     return fails, iters
 
 
+@numba.njit(cache=True)
+def rowwise_affine(X: np.ndarray, C: np.ndarray, offset: np.ndarray, scale: np.ndarray,
+                   out: np.ndarray) -> None:
+    """out[k, c] = (offset[c] + Σ_j X[k, j] C[c, j]) * scale[c], row by row in a fixed order,
+    so that a sample's result does not depend on how many samples are processed together
+    (BLAS may block differently by batch size)."""
+    for k in range(X.shape[0]):
+        for c in range(C.shape[0]):
+            acc = 0.0
+            for j in range(C.shape[1]):
+                acc += X[k, j] * C[c, j]
+            out[k, c] = (offset[c] + acc) * scale[c]
+
+
 @dataclass(frozen=True)
 class WheelStates:
     """Wheel-centre states handed to a road/tyre force function: displacement from the design
@@ -512,7 +526,10 @@ class Simulator:
         out[:, self._dyn] = xd
         if quasi_static and self._qs.size:
             g = self.assembly.gravity_force[self._qs]
-            out[:, self._qs] = (g[None, :] - forces @ self._Bs) / self._w2s[None, :]
+            qs = np.empty((xd.shape[0], self._qs.size))
+            rowwise_affine(np.ascontiguousarray(forces), np.ascontiguousarray(-self._Bs.T), g,
+                           1.0 / self._w2s, qs)
+            out[:, self._qs] = qs
         return out
 
     @property

@@ -40,6 +40,7 @@ import numpy as np
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.vehicle.assembly import AXES, Assembly, StaticSolution
 from coach_rig_ros.vehicle.force_elements import KIND_DAMPER
+from coach_rig_ros.vehicle.integrator import rowwise_affine
 
 UNIT_SCALE: dict[str, dict[str, float]] = {
     "acceleration": {"g": 1.0, "m/s^2": 1.0},   # "g": divided by the assembly's gravity
@@ -217,14 +218,20 @@ class SensorSet:
         """Outputs (samples x channels) of a recorded block (``raw.wheel_forces`` or the rod
         forces give the spindle forces)."""
         st = self.static
-        y = np.zeros((raw.z.shape[0], len(self.specs)))
+        ns = raw.z.shape[0]
+        y = np.zeros((ns, len(self.specs)))
         for C, data, ref in ((self.Ca, raw.zdd, None), (self.Cx, raw.z, st.z),
                              (self.Cs, raw.s, st.strokes)):
             rows = np.flatnonzero(np.any(C != 0.0, axis=1))
             if rows.size:
                 cols = np.flatnonzero(np.any(C[rows] != 0.0, axis=0))
-                x = data[:, cols] if ref is None else data[:, cols] - ref[cols]
-                y[:, rows] += x @ C[np.ix_(rows, cols)].T
+                Cr = np.ascontiguousarray(C[np.ix_(rows, cols)])
+                off = np.zeros(rows.size) if ref is None else -(Cr @ ref[cols])
+                part = np.empty((ns, rows.size))
+                # row by row: a sample's output does not depend on the block size
+                rowwise_affine(np.ascontiguousarray(data[:, cols]), Cr, off,
+                               np.ones(rows.size), part)
+                y[:, rows] += part
         if self.force_ch:
             wf = wheel_forces if wheel_forces is not None else getattr(raw, "wheel_forces",
                                                                        None)

@@ -11,6 +11,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.signal import butter, sosfiltfilt
 
+from coach_rig_ros.channels import load_catalog
 from coach_rig_ros.structure.flexbody import FlexBody
 from coach_rig_ros.vehicle.assembly import (
     build_assembly,
@@ -21,6 +22,7 @@ from coach_rig_ros.vehicle.assembly import (
 )
 from coach_rig_ros.vehicle.force_elements import KIND_DAMPER, DamperCurve, LinearLaw
 from coach_rig_ros.vehicle.integrator import IntegratorConfig, IntegratorError, Simulator
+from coach_rig_ros.vehicle.sensors import SensorSet
 from coach_rig_ros.vehicle.synthetic_body import synthetic_flexbody
 from coach_rig_ros.vehicle.topology import BODY, GROUND, Attachment, Strut, Subsystem
 
@@ -232,7 +234,10 @@ def test_results_identical_whatever_the_block_size(high_modes: bool) -> None:
     st = static_equilibrium(a)
     d = _spindle_noise(240, len(a.input_names), amp=0.02, f_hi=25.0, seed=3)
     cfg = IntegratorConfig(sample_rate=FS)
-    one = Simulator(a, cfg, static=st).step_raw(d)
+    sensors = SensorSet(st, load_catalog().channels)
+    sim1 = Simulator(a, cfg, static=st)
+    one = sim1.step_raw(d)
+    y_one = sensors.evaluate(one)
     for sizes in ([1] * 240, [7] * 34 + [2], [100, 100, 40]):
         sim = Simulator(a, cfg, static=st)
         parts, i = [], 0
@@ -242,6 +247,8 @@ def test_results_identical_whatever_the_block_size(high_modes: bool) -> None:
         for name in ("z", "zd", "zdd", "s", "forces"):
             got = np.concatenate([getattr(p, name) for p in parts])
             assert np.array_equal(got, getattr(one, name)), (sizes[0], name)
+        y = np.concatenate([sensors.evaluate(p) for p in parts])
+        assert np.array_equal(y, y_one), sizes[0]
     # reset returns to the same trajectory
     sim.reset()
     assert np.array_equal(sim.step_raw(d).z, one.z)
@@ -291,9 +298,6 @@ def test_road_mode_tyre_hook_holds_static_and_responds() -> None:
 def test_quasi_static_high_modes_match_the_full_model() -> None:
     """Body modes above ``quasi_static_above_hz`` handled quasi-statically (massless limit of
     the same scheme) change the outputs by far less than 1 %."""
-    from coach_rig_ros.channels import load_catalog
-    from coach_rig_ros.vehicle.sensors import SensorSet
-
     t = required_body_mass_properties(CFG)
     body = synthetic_flexbody(mass=t.body_mass, cog=(t.body_cog_x, 0.0, 1.3), n_flex=30,
                               frequencies_hz=np.r_[np.linspace(5, 40, 20),
