@@ -115,6 +115,14 @@ def _cmd_analyze(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_model_info(a: argparse.Namespace) -> int:
+    from coach_rig_ros.structure.info import model_info_text
+
+    print(model_info_text(a.body, a.element_length, a.cb_modes or None, a.cache_dir,
+                          n_modes=a.modes))
+    return 0
+
+
 def _node_specs(items: Sequence[str], namespace: str) -> list:
     from coach_rig_ros.graph import NodeSpec
 
@@ -226,6 +234,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--measured-topic", default="")
     s.add_argument("--simulated-topic", default="")
     s.set_defaults(func=_cmd_analyze)
+
+    model = sub.add_parser("model", help="the coach model").add_subparsers(dest="model_verb",
+                                                                          required=True)
+    s = model.add_parser("info", help="mass, CoG, dof count, mode table (torsion/bending) of "
+                                      "the body")
+    s.add_argument("--body", default=None, help="body YAML (default: bundled config/body.yaml)")
+    s.add_argument("--element-length", type=float, default=None, help="mesh size [m]")
+    s.add_argument("--cb-modes", type=int, default=0,
+                   help="also reduce with this many fixed-interface modes (Craig-Bampton)")
+    s.add_argument("--modes", type=int, default=26, help="rows of the mode table")
+    s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
+    s.set_defaults(func=_cmd_model_info)
 
     s = sub.add_parser("up", help="start a set of nodes without ros2 launch")
     s.add_argument("--node", action="append", required=True,
