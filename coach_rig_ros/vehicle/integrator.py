@@ -350,12 +350,13 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
     return fails, iters
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=True)
 def rowwise_affine(X: np.ndarray, C: np.ndarray, offset: np.ndarray, scale: np.ndarray,
                    out: np.ndarray) -> None:
     """out[k, c] = (offset[c] + Σ_j X[k, j] C[c, j]) * scale[c], row by row in a fixed order,
     so that a sample's result does not depend on how many samples are processed together
-    (BLAS may block differently by batch size)."""
+    (BLAS may block differently by batch size; the vectorised reduction order here depends on
+    the row length only)."""
     for k in range(X.shape[0]):
         for c in range(C.shape[0]):
             acc = 0.0
@@ -406,6 +407,8 @@ class Simulator:
         self.mode = mode
         self.sensors = sensors
         self._precompute()
+        if sensors is not None and self._qs.size and hasattr(sensors, "with_zero_rates"):
+            self.sensors = sensors.with_zero_rates(self._qs)
         self.reset()
 
     # ----------------------------------------------------------------- set-up

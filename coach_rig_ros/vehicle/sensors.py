@@ -31,6 +31,7 @@ Quantities, units and sign conventions (``sign`` multiplies the value along ``+d
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -168,6 +169,15 @@ class SensorSet:
                                       f"(wheels {wheels})")
                 self.force_ch.append((c, wheels.index(sp.wheel), ax,
                                       1 if sp.frame == "wheel" else 0, sp.sign * scale))
+
+    def with_zero_rates(self, dofs: np.ndarray) -> SensorSet:
+        """A copy for a simulator whose state dofs ``dofs`` have identically zero rates (its
+        quasi-static modes): their acceleration columns drop out of the output products (same
+        values, less work). The original is unchanged."""
+        out = copy.copy(self)
+        out.Ca = self.Ca.copy()
+        out.Ca[:, np.asarray(dofs, dtype=np.int64)] = 0.0
+        return out
 
     @property
     def names(self) -> tuple[str, ...]:
