@@ -71,12 +71,17 @@ def _cmd_import(a: argparse.Namespace) -> int:
     from coach_rig_ros.channels import load_catalog
     from coach_rig_ros.formats.importer import read_many
     from coach_rig_ros.formats.mapping import apply_mapping, load_mapping
+    from coach_rig_ros.rig.layout import load_layout
 
     cat = load_catalog()
     th = read_many(a.files, rate=a.rate)
     required = cat.resolve(a.require) if a.require else ()
-    result = apply_mapping(th, load_mapping(a.map) if a.map else None,
-                           {c.name: c.unit for c in cat.channels}, required=required)
+    # known channels: the catalog's sensors and the rig's actuators (drive / displacement files)
+    known = {c.name: c.unit for c in cat.channels}
+    for layout in ("10ch", "11ch"):
+        known.update(dict.fromkeys(load_layout(layout).names, "m"))
+    result = apply_mapping(th, load_mapping(a.map) if a.map else None, known,
+                           required=required)
     if result.unmapped:
         print(f"unmapped source channels (not imported): {', '.join(result.unmapped)}")
     out = result.history
@@ -120,6 +125,80 @@ def _cmd_model_info(a: argparse.Namespace) -> int:
 
     print(model_info_text(a.body, a.element_length, a.cb_modes or None, a.cache_dir,
                           n_modes=a.modes))
+    return 0
+
+
+def _cmd_iterate(a: argparse.Namespace) -> int:
+    import json as _json
+
+    from coach_rig_ros.analysis import analyze
+    from coach_rig_ros.bags import read_bag
+    from coach_rig_ros.formats.importer import export
+    from coach_rig_ros.iteration.job import load_iteration_config, run_job
+    from coach_rig_ros.iteration.plants import PlantError, rig_plant
+    from coach_rig_ros.rig.layout import load_layout
+
+    if a.plant != "rig":
+        raise PlantError("plant 'vehicle' needs the coach simulator, which is not built yet "
+                         "(use --plant rig)")
+    layout = load_layout(a.rig)
+    measured = read_bag(a.measured, topic=a.topic or None)
+    names = [t.strip() for t in a.targets.split(",") if t.strip()] or list(layout.names)
+    missing = [n for n in names if n not in measured.names]
+    if missing:
+        raise PlantError(f"{a.measured}: target channels {missing} not in the bag")
+    target = measured.select(names)
+    overrides: dict = _json.loads(a.config_overrides) if a.config_overrides else {}
+    overrides.setdefault("n_drives", layout.n_channels)
+    if a.max_iterations is not None:
+        overrides["max_iterations"] = a.max_iterations
+    if a.target_tddi is not None:
+        overrides["target_tddi"] = a.target_tddi
+    cfg = load_iteration_config(a.config, overrides)
+    out = Path(a.out)
+    units = layout.drive_units(a.control)
+    if a.graph:
+        from coach_rig_ros.bags import write_bag
+        from coach_rig_ros.graph import Graph, NodeSpec
+
+        out.mkdir(parents=True, exist_ok=True)
+        tbag = write_bag(out / "target", {"/measured/sensors": target}, overwrite=True)
+        specs = [NodeSpec("rig", ("--layout", a.rig, "--control", a.control)),
+                 NodeSpec("iteration", ("--out-dir", str(out), "--response-topic",
+                                        "/rig/spindle", "--layout", a.rig, "--control",
+                                        a.control, "--config-overrides", _json.dumps(overrides),
+                                        "--lockstep-ack", "true",
+                                        *(["--config", a.config] if a.config else []))),
+                 NodeSpec("replay", ("--bag", str(tbag), "--rate", "0", "--lockstep", "true"))]
+        with Graph(specs, echo=True) as g:
+            codes = g.wait(nodes=["iteration", "replay"])
+        if any(codes.values()):
+            raise CoachRigError(f"iterate: nodes failed: {codes}")
+        status = _json.loads((out / "iteration.json").read_text())["status"]
+    else:
+        from tqdm import tqdm
+
+        bar = tqdm(total=cfg.max_iterations + 1, desc="identification", unit="it")
+
+        def progress(phase: str, i: int, m: dict) -> None:
+            bar.set_description(phase)
+            if "mean_tddi" in m:
+                bar.set_postfix(mean_tddi=f"{m['mean_tddi']:.4f}")
+
+        job = run_job(rig_plant(layout, a.control, target.sample_rate, target.names), target,
+                      cfg, out, layout.names, units, callback=progress,
+                      after_step=lambda it: bar.update(1))
+        bar.close()
+        status = job.result.status
+    drive = read_bag(out / "drive")
+    export(drive, out / "drive.drv")
+    res = analyze(target, read_bag(out / "response").select(list(target.names)), None, None,
+                  out / "report")
+    s = res.result.summary
+    print(f"{status}: mean TDDI {s.mean_tddi:.4f} (max {s.max_tddi:.4f} {s.max_tddi_channel}), "
+          f"mean Drel {s.mean_drel:.3f}")
+    print(f"drive: {out / 'drive'} and {out / 'drive.drv'}; history: {out / 'iteration.json'}; "
+          f"report: {res.report_html}")
     return 0
 
 
@@ -234,6 +313,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--measured-topic", default="")
     s.add_argument("--simulated-topic", default="")
     s.set_defaults(func=_cmd_analyze)
+
+    s = sub.add_parser("iterate", help="RPC-style drive-signal iteration against a measured bag")
+    s.add_argument("--measured", required=True, help="bag with the target responses")
+    s.add_argument("--out", required=True, help="job directory (resumes from its checkpoint)")
+    s.add_argument("--plant", choices=("rig", "vehicle"), default="rig",
+                   help="rig: actuator chain (targets = actuator displacements); vehicle: rig "
+                        "+ coach simulator")
+    s.add_argument("--targets", default="", help="target channels (default per plant)")
+    s.add_argument("--rig", default="10ch", help="10ch | 11ch")
+    s.add_argument("--control", choices=("displacement", "pairwise"), default="displacement")
+    s.add_argument("--max-iterations", type=int, default=None)
+    s.add_argument("--target-tddi", type=float, default=None)
+    s.add_argument("--config", default=None, help="iteration YAML (default: bundled)")
+    s.add_argument("--config-overrides", default="", help="JSON merged into the config")
+    s.add_argument("--topic", default="", help="target topic in the bag")
+    g = s.add_mutually_exclusive_group()
+    g.add_argument("--graph", action="store_true", help="run through the ROS graph's nodes")
+    g.add_argument("--offline", action="store_true", help="run the cores in-process (default)")
+    s.set_defaults(func=_cmd_iterate)
 
     model = sub.add_parser("model", help="the coach model").add_subparsers(dest="model_verb",
                                                                           required=True)

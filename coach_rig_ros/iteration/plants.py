@@ -1,0 +1,40 @@
+"""Plants the iteration can drive offline (the same cores the graph's nodes run).
+
+* ``rig``: the actuator chain alone (limits + servo): responses are the actuated actuator
+  displacements [m] (layout channel names). Iterating against it is the servo-compensation
+  iteration a lab runs on actuator feedback.
+* ``vehicle``: rig + flexible-body coach simulator (responses: sensor channels) -- available once
+  the simulator core is installed (``coach_rig_ros.vehicle.assembly``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.rig.chain import ActuatorChain
+from coach_rig_ros.rig.layout import RigLayout
+
+PlantFunction = Callable[[np.ndarray], np.ndarray]
+
+
+class PlantError(CoachRigError):
+    """Unknown plant or a plant that cannot give the requested responses."""
+
+
+def rig_plant(layout: RigLayout, mode: str, sample_rate: float,
+              responses: tuple[str, ...]) -> PlantFunction:
+    """Actuated displacement of ``responses`` (layout channels) for a drive; actuators start at
+    rest for every run, as the rig node does at ``seq`` 0."""
+    missing = [r for r in responses if r not in layout.names]
+    if missing:
+        raise PlantError(f"plant 'rig' has responses {layout.names}; not {missing}")
+    cols = [layout.names.index(r) for r in responses]
+
+    def plant(drive: np.ndarray) -> np.ndarray:
+        y, _report = ActuatorChain(layout, mode, sample_rate).actuated(drive)  # type: ignore[arg-type]
+        return y[:, cols]
+
+    return plant
