@@ -83,6 +83,10 @@ class LSQConfig:
         ftol: stop when the relative RSS decrease of an accepted step is below this.
         xtol: stop when the coded step norm is below this.
         lambda0: initial damping :math:`\\lambda`.
+        n_starts: LM starts: the nominal point (or the centre) and, if > 1, the
+            ``n_starts - 1`` CCF design points with the lowest RSS (their evaluations run
+            through ``map_fn`` as one batch); the lowest final RSS wins. Guards against local
+            minima of multimodal families (a frequency, a location).
     """
 
     step: float = 1e-3
@@ -90,12 +94,15 @@ class LSQConfig:
     ftol: float = 1e-10
     xtol: float = 1e-8
     lambda0: float = 1e-3
+    n_starts: int = 1
 
     def validate(self) -> None:
         if not 0.0 < self.step < 0.5:
             raise ValueError(f"lsq.step must be in (0, 0.5), got {self.step}")
         if self.max_iter < 1:
             raise ValueError(f"lsq.max_iter must be >= 1, got {self.max_iter}")
+        if self.n_starts < 1:
+            raise ValueError(f"lsq.n_starts must be >= 1, got {self.n_starts}")
         for key in ("ftol", "xtol", "lambda0"):
             if not getattr(self, key) > 0.0:
                 raise ValueError(f"lsq.{key} must be > 0, got {getattr(self, key)}")
@@ -109,16 +116,31 @@ class LSQConfig:
 
 @dataclass(frozen=True)
 class CCFConfig:
-    """Settings of the CCF route (``ccf`` section): centre runs and corner fraction."""
+    """Settings of the CCF route (``ccf`` section of ``config/diagnosis.yaml``).
+
+    Attributes:
+        n_center: centre runs per design (1 for a deterministic simulator).
+        fraction: ``full`` corners, or ``resv`` (resolution-V fraction, used for k >= 5).
+        refinements: sequential stages after the first: each centres a new CCF on the previous
+            optimum with its half-width multiplied by ``shrink`` (kept inside the box). 0 = the
+            thesis's single design.
+        shrink: half-width factor per refinement, in (0, 1).
+    """
 
     n_center: int = 1
     fraction: Literal["full", "resv"] = "full"
+    refinements: int = 0
+    shrink: float = 0.5
 
     def validate(self) -> None:
         if self.n_center < 1:
             raise ValueError(f"ccf.n_center must be >= 1, got {self.n_center}")
         if self.fraction not in ("full", "resv"):
             raise ValueError(f"ccf.fraction must be 'full' or 'resv', got {self.fraction!r}")
+        if self.refinements < 0:
+            raise ValueError(f"ccf.refinements must be >= 0, got {self.refinements}")
+        if not 0.0 < self.shrink < 1.0:
+            raise ValueError(f"ccf.shrink must be in (0, 1), got {self.shrink}")
 
     def __post_init__(self) -> None:
         try:
@@ -233,6 +255,42 @@ def _run(map_fn: MapFn, fn: Callable[[np.ndarray], np.ndarray],
     if len(out) != len(points):
         raise SensitivityError(f"map_fn returned {len(out)} results for {len(points)} points")
     return out
+
+
+class _Cached:
+    """Memoises a residual function on exact coded points (a simulator run is not repeated);
+    :meth:`batch` sends the points not yet known through ``map_fn`` in order."""
+
+    def __init__(self, inner: _Counter) -> None:
+        self.inner = inner
+        self._memo: dict[bytes, np.ndarray] = {}
+        self._lock = threading.Lock()
+
+    @staticmethod
+    def _key(c: np.ndarray) -> bytes:
+        return np.ascontiguousarray(c, dtype=np.float64).tobytes()
+
+    def __call__(self, c: np.ndarray) -> np.ndarray:
+        key = self._key(c)
+        with self._lock:
+            hit = self._memo.get(key)
+        if hit is not None:
+            return hit
+        r = self.inner(c)
+        with self._lock:
+            self._memo[key] = r
+        return r
+
+    def batch(self, points: Sequence[np.ndarray], map_fn: MapFn) -> list[np.ndarray]:
+        todo, seen = [], set()
+        for p in points:
+            key = self._key(p)
+            if key not in self._memo and key not in seen:
+                todo.append(p)
+                seen.add(key)
+        for p, r in zip(todo, _run(map_fn, self.inner, todo), strict=True):
+            self._memo[self._key(p)] = r
+        return [self._memo[self._key(p)] for p in points]
 
 
 def fd_jacobian(fn: Callable[[np.ndarray], np.ndarray], c: np.ndarray, r0: np.ndarray,
@@ -395,6 +453,53 @@ def _physical_std(factors: Sequence[Factor], c: np.ndarray, cov: np.ndarray) -> 
     return sd * np.abs(np.array([f.dphysical_dcoded(c[i]) for i, f in enumerate(factors)]))
 
 
+def _design_coded(k: int, cc: CCFConfig) -> np.ndarray:
+    return ccf(k, cc.n_center, cc.fraction if k >= 5 else "full").coded
+
+
+def _fit_lsq(fs: tuple[Factor, ...], fn: _Cached, c0: np.ndarray, cfg: LSQConfig,
+             cc: CCFConfig, map_fn: MapFn, what: str) -> tuple[LSQResult, dict[str, Any]]:
+    starts = [np.clip(c0, -1.0, 1.0)]
+    if cfg.n_starts > 1:
+        pts = [p for p in _design_coded(len(fs), cc) if not np.array_equal(p, starts[0])]
+        R = fn.batch(pts, map_fn)
+        order = np.argsort([float(r @ r) for r in R], kind="stable")
+        starts += [pts[i] for i in order[:cfg.n_starts - 1]]
+    best: LSQResult | None = None
+    for c in starts:
+        res = levenberg_marquardt(fn, c, cfg, map_fn, what=what)
+        if best is None or res.rss < best.rss:
+            best = res
+    assert best is not None
+    return best, {"iterations": best.n_iter, "message": best.message, "starts": len(starts)}
+
+
+def _fit_ccf(fs: tuple[Factor, ...], fn: _Cached, cc: CCFConfig, map_fn: MapFn
+             ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, dict[str, Any]]:
+    k = len(fs)
+    u_design = _design_coded(k, cc)
+    centre, half = np.zeros(k), 1.0
+    stages = []
+    c = centre
+    for _stage in range(cc.refinements + 1):
+        centre = np.clip(centre, -1.0 + half, 1.0 - half)   # keep the local box inside
+        pts = [centre + half * u for u in u_design]
+        R = np.vstack(fn.batch(pts, map_fn))
+        surf = fit_response_surface(u_design, R)
+        opt = optimize_surface(surf, WeightedSumOfSquares.of(surf.m))
+        c = np.clip(centre + half * opt.coded, -1.0, 1.0)
+        J = surf.gradient(opt.coded).T / half                # d r / d c (global coding)
+        stages.append({"half_width": half, "surface_rss_predicted": float(opt.value),
+                       "surface_r2_min": _f(np.nanmin(surf.r2)),
+                       "surface_r2_pred_median": _f(np.nanmedian(surf.r2_pred))})
+        centre, half = c, half * cc.shrink
+    r = fn(c)
+    rss = float(r @ r)
+    details = {"design_runs": len(u_design), "stages": stages,
+               "design_kind": "ccf-resv" if cc.fraction == "resv" and k >= 5 else "ccf"}
+    return c, r, rss, gauss_newton_cov(J, rss), details
+
+
 def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
         lsq: LSQConfig | None = None, ccf_config: CCFConfig | None = None,
         start: Sequence[float] | None = None) -> FitResult:
@@ -402,16 +507,23 @@ def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
 
     Args:
         hypothesis: the model extension.
-        method: ``"lsq"`` (Levenberg-Marquardt) or ``"ccf"`` (design + response surface).
+        method: ``"lsq"`` (Levenberg-Marquardt) or ``"ccf"`` (design + response surface,
+            optionally refined sequentially, :class:`CCFConfig`).
         map_fn: ``map``-like evaluator of independent runs (thread pool, DDS worker pool).
+        lsq, ccf_config: route settings (defaults: :class:`LSQConfig`, :class:`CCFConfig`).
         start: physical start for ``lsq``; default the nominal parameters, else the centre.
+
+    Points already evaluated are not evaluated again (exact coded match), so the evaluation
+    count is what a simulator pool would run.
     """
     fs = tuple(hypothesis.factors)
     names = tuple(f.name for f in fs)
     if not fs:
         raise SensitivityError(f"hypothesis {hypothesis.name!r}: needs at least one parameter")
+    what = f"hypothesis {hypothesis.name!r}"
     nested = hypothesis.nominal is not None
-    fn = _Counter(_coded_fn(hypothesis), f"hypothesis {hypothesis.name!r}")
+    fn = _Cached(_Counter(_coded_fn(hypothesis), what))
+    cc = ccf_config or CCFConfig()
     if method == "lsq":
         if start is not None:
             c0 = to_coded(fs, np.asarray(start, dtype=np.float64))
@@ -419,31 +531,18 @@ def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
             c0 = to_coded(fs, np.asarray(hypothesis.nominal, dtype=np.float64))
         else:
             c0 = np.zeros(len(fs))
-        res = levenberg_marquardt(fn, c0, lsq, map_fn, what=f"hypothesis {hypothesis.name!r}")
-        c, r, rss, cov = res.coded, res.residuals, res.rss, res.cov_coded
-        converged = res.converged
-        details: dict[str, Any] = {"iterations": res.n_iter, "message": res.message}
+        res, details = _fit_lsq(fs, fn, c0, lsq or LSQConfig(), cc, map_fn, what)
+        c, r, rss, cov, converged = res.coded, res.residuals, res.rss, res.cov_coded, \
+            res.converged
     elif method == "ccf":
-        cc = ccf_config or CCFConfig()
-        design = ccf(fs, cc.n_center, cc.fraction if len(fs) >= 5 else "full")
-        R = np.vstack(_run(map_fn, fn, list(design.coded)))
-        surf = fit_response_surface(design, R)
-        opt = optimize_surface(surf, WeightedSumOfSquares.of(surf.m))
-        c = opt.coded
-        r = fn(c)
-        rss = float(r @ r)
-        cov = gauss_newton_cov(surf.gradient(c).T, rss)
+        c, r, rss, cov, details = _fit_ccf(fs, fn, cc, map_fn)
         converged = True
-        details = {"design_runs": design.n_runs, "design_kind": design.kind,
-                   "surface_rss_predicted": float(opt.value),
-                   "surface_r2_min": _f(np.nanmin(surf.r2)) if surf.m else None,
-                   "surface_r2_pred_median": _f(np.nanmedian(surf.r2_pred)) if surf.m else None}
     else:
         raise SensitivityError(f"fit: method must be 'ccf' or 'lsq', got {method!r}")
     at_bound = tuple(bool(abs(v) > 1.0 - 1e-7) for v in c)
     return FitResult(hypothesis.name, method, names, to_physical(fs, c), c,
                      _physical_std(fs, c, cov), cov, at_bound, rss, int(r.size), len(fs), r,
-                     fn.count, converged, nested, details)
+                     fn.inner.count, converged, nested, details)
 
 
 def nominal_candidate(hypothesis: Hypothesis, name: str = "none") -> Candidate:

@@ -1,0 +1,1 @@
+"""Tests of coach_rig_ros.diagnosis."""

@@ -1,0 +1,82 @@
+"""Analytic test models for the diagnosis core: a damped oscillator's band energies and a set
+of synthetic "discrepancy" families with different functional forms."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+from coach_rig_ros.diagnosis.doe import Factor
+from coach_rig_ros.diagnosis.sensitivity import EvaluatedHypothesis
+
+BANDS = ((0.0, 3.0), (3.0, 8.0), (8.0, 12.0), (12.0, 20.0), (20.0, 45.0))
+F0_HZ = 10.0
+_F = np.linspace(0.0, 45.0, 9001)
+
+
+def oscillator_band_energies(zeta: float, stiffness_scale: float) -> np.ndarray:
+    r"""Band energies of displacement [m^2] and acceleration [(m/s^2)^2] of a unit-mass SDOF
+    oscillator under unit white force PSD: :math:`|H|^2 = 1/((\omega_n^2-\omega^2)^2 +
+    (2\zeta\omega_n\omega)^2)`, :math:`f_n = f_0\sqrt{s}`; shape ``(2, n_bands)``."""
+    wn = 2 * np.pi * F0_HZ * np.sqrt(stiffness_scale)
+    w = 2 * np.pi * _F
+    h2 = 1.0 / ((wn ** 2 - w ** 2) ** 2 + (2 * zeta * wn * w) ** 2)
+    out = np.empty((2, len(BANDS)))
+    for b, (lo, hi) in enumerate(BANDS):
+        m = (_F >= lo) & (_F <= hi)
+        out[0, b] = np.trapezoid(h2[m], _F[m])
+        out[1, b] = np.trapezoid(w[m] ** 4 * h2[m], _F[m])
+    return out
+
+
+OSC_FACTORS = (Factor("zeta", 0.01, 0.2, "log"), Factor("stiffness_scale", 0.5, 2.0, "log"))
+
+
+def oscillator_hypothesis(measured: np.ndarray) -> EvaluatedHypothesis:
+    """Residuals: log band-energy ratios sim/meas of both outputs (10 values)."""
+    def evaluate(p: Mapping[str, float]) -> np.ndarray:
+        e = oscillator_band_energies(p["zeta"], p["stiffness_scale"])
+        return np.log(e / measured).ravel()
+    return EvaluatedHypothesis("oscillator", OSC_FACTORS, evaluate, nominal=(0.03, 1.0))
+
+
+T = np.linspace(0.0, 1.0, 120)
+Shape = Callable[[np.ndarray], np.ndarray]
+
+# family -> (factors, nominal, discrepancy(theta)); every family is 0 at its nominal: a step,
+# a Gaussian bump of free location, a fixed-frequency wave of free phase, an exponential decay
+# of free time constant
+FAMILIES: dict[str, tuple[tuple[Factor, ...], tuple[float, ...], Shape]] = {
+    "step": ((Factor("a", -1.0, 1.0),), (0.0,),
+             lambda th: th[0] * (T >= 0.5)),
+    "bump": ((Factor("a", -1.0, 1.0), Factor("mu", 0.1, 0.9)), (0.0, 0.5),
+             lambda th: th[0] * np.exp(-((T - th[1]) / 0.12) ** 2)),
+    "wave": ((Factor("a", -1.0, 1.0), Factor("b", -1.0, 1.0)), (0.0, 0.0),
+             lambda th: th[0] * np.sin(6 * np.pi * T) + th[1] * np.cos(6 * np.pi * T)),
+    "decay": ((Factor("a", -1.0, 1.0), Factor("tau", 0.05, 1.0, "log")), (0.0, 0.2236),
+              lambda th: th[0] * np.exp(-T / th[1])),
+}
+
+
+def family_hypothesis(name: str, observed: np.ndarray) -> EvaluatedHypothesis:
+    """Residual = observed discrepancy minus the family's model of it."""
+    factors, nominal, shape = FAMILIES[name]
+
+    def evaluate(p: Mapping[str, float]) -> np.ndarray:
+        th = np.array([p[f.name] for f in factors])
+        return observed - shape(th)
+    return EvaluatedHypothesis(name, factors, evaluate, nominal=nominal)
+
+
+def pair_hypothesis(a: str, b: str, observed: np.ndarray) -> EvaluatedHypothesis:
+    """Two families at once (parameters prefixed by the family name)."""
+    fa, na, sa = FAMILIES[a]
+    fb, nb, sb = FAMILIES[b]
+    factors = tuple(Factor(f"{a}.{f.name}", f.low, f.high, f.scale) for f in fa) + tuple(
+        Factor(f"{b}.{f.name}", f.low, f.high, f.scale) for f in fb)
+
+    def evaluate(p: Mapping[str, float]) -> np.ndarray:
+        th = np.array([p[f.name] for f in factors])
+        return observed - sa(th[:len(fa)]) - sb(th[len(fa):])
+    return EvaluatedHypothesis(f"{a}+{b}", factors, evaluate, nominal=na + nb)
