@@ -75,10 +75,15 @@ def synthetic_body() -> FlexBody:
 
 
 def spindle_noise(n: int, inputs: tuple[str, ...], seed: int = 1) -> np.ndarray:
+    """Road-like spindle motion: displacement PSD ∝ 1/f² (white velocity, as ISO 8608 roads
+    at constant speed) band-limited to 0.5–30 Hz; 4 mm rms vertical, 1 mm rms horizontal."""
     rng = np.random.default_rng(seed)
-    sos = signal.butter(4, 30.0, fs=FS, output="sos")
-    d = signal.sosfilt(sos, rng.standard_normal((n, len(inputs))), axis=0)
-    amp = np.array([0.006 if i.endswith("_z") else 0.002 for i in inputs])
+    sos = signal.butter(2, (0.5, 30.0), btype="bandpass", fs=FS, output="sos")
+    v = signal.sosfilt(sos, rng.standard_normal((n + 2048, len(inputs))), axis=0)
+    d = np.cumsum(v, axis=0) / FS
+    d = signal.sosfilt(signal.butter(2, 0.5, btype="highpass", fs=FS, output="sos"), d,
+                       axis=0)[2048:]
+    amp = np.array([0.004 if i.endswith("_z") else 0.001 for i in inputs])
     return d * amp / np.std(d, axis=0)
 
 

@@ -99,6 +99,8 @@ class IntegratorConfig:
             raise IntegratorError(f"alpha must lie in [-1/3, 0], got {self.alpha}")
         if self.quasi_static_above_hz is not None and not self.quasi_static_above_hz > 0:
             raise IntegratorError("quasi_static_above_hz must be > 0 or None")
+        if not self.newton_tol > 0 or self.newton_max_iter < 1:
+            raise IntegratorError("newton_tol must be > 0 and newton_max_iter >= 1")
 
 
 @dataclass(frozen=True)
@@ -470,6 +472,9 @@ class Simulator:
         self._wheel_ops_dyn = c(wheel_ops[:, :, dyn])
         self._steer_dof = np.array([a.part_dofs(w.part).start + 5 if w.steered else -1
                                     for w in a.wheels], dtype=np.int64)
+        pos_in_dyn = {int(j): i for i, j in enumerate(dyn)}
+        self._steer_dyn = np.array([pos_in_dyn[int(i)] if i >= 0 else -1
+                                    for i in self._steer_dof], dtype=np.int64)
 
     @property
     def n_quasi_static(self) -> int:
@@ -594,8 +599,7 @@ class Simulator:
         """Current wheel-centre states (road hook input)."""
         pos = self._wheel_ops_dyn @ self._x
         vel = self._wheel_ops_dyn @ self._v
-        xf = self.state[0]
-        steer = np.array([xf[i] if i >= 0 else 0.0 for i in self._steer_dof])
+        steer = np.array([self._x[i] if i >= 0 else 0.0 for i in self._steer_dyn])
         return WheelStates(tuple(w.name for w in self.assembly.wheels), pos, vel, steer)
 
     def step_road(self, n_samples: int, wheel_force_fn: WheelForceFn) -> RawBlock:
