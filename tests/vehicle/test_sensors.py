@@ -151,3 +151,20 @@ def test_unresolvable_channels_are_named(rig) -> None:
     c = dataclasses.replace(load_catalog()["FFAVX"])
     with pytest.raises(SensorError, match="unknown wheel"):
         SensorSet(st, [dataclasses.replace(channel_specs([c])[0], wheel="XX")])
+
+
+def test_coach_simulator_factory_builds_the_catalog_outputs() -> None:
+    from coach_rig_ros.vehicle.coach import coach_simulator
+
+    t = required_body_mass_properties(CFG)
+    body = synthetic_flexbody(mass=t.body_mass, cog=(t.body_cog_x, 0.0, 1.3), n_flex=4)
+    sim = coach_simulator(body, damping="adams_default", check_axle_loads=True)
+    assert np.allclose(sim.assembly.zeta[6:], 0.01)
+    y = sim.step_block(np.zeros((4, len(sim.assembly.input_names))))
+    assert y.shape == (4, len(load_catalog()))
+    assert sim.sensors.names == load_catalog().names
+    heavy = synthetic_flexbody(mass=1.1 * t.body_mass, cog=(t.body_cog_x, 0.0, 1.3), n_flex=0)
+    from coach_rig_ros.vehicle.assembly import AssemblyError
+
+    with pytest.raises(AssemblyError, match="miss targets"):
+        coach_simulator(heavy, check_axle_loads=True)
