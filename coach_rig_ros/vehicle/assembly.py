@@ -24,8 +24,12 @@ Static equilibrium (:func:`static_equilibrium`): spindles held at their design p
 (``d = 0``), the nonlinear problem ``D_K z + Bᵀ F(B z) = f_g`` is solved by Newton together
 with the air-spring levelling: one unknown static gauge pressure per levelling circuit and the
 constraint "mean stroke of the circuit's bags = 0" (the levelling valves restore design ride
-height). Axle loads are the rod reactions; they follow from statics, i.e. from the masses and
-CoGs of body and parts, and are checked against the configured targets.
+height). The longitudinal/lateral rods beyond a statically determinate set are zeroed, as a rig
+zeroes its horizontal actuators on the vehicle at rest. Axle loads are the rod reactions; they
+follow from statics, i.e. from the masses and CoGs of body and parts, and are checked against
+the configured targets (:func:`required_body_mass_properties` gives the body mass and CoG the
+structure model must be tuned to). :func:`system_modes` linearises about the static state
+(sprung-mass bounce/pitch/roll, powertrain mount modes); :func:`vehicle_summary` prints both.
 """
 
 from __future__ import annotations
@@ -640,10 +644,36 @@ def system_modes(st: StaticSolution) -> SystemModes:
     return SystemModes(f, V, E, tuple(groups))
 
 
+def vehicle_summary(st: StaticSolution, targets: TargetsConfig | None = None) -> str:
+    """Human-readable static and modal summary (``coach-rig model info``, vehicle part)."""
+    a = st.assembly
+    lines = [f"vehicle mass {st.total_mass:9.1f} kg   CoG ({st.cog[0]:.3f}, {st.cog[1]:.3f}, "
+             f"{st.cog[2]:.3f}) m   body {a.body.mass:.1f} kg + parts "
+             f"{sum(p.mass for p in a.parts):.1f} kg",
+             f"axle loads front {st.axle_loads[0]:8.1f} kg   rear {st.axle_loads[1]:8.1f} kg"]
+    if targets is not None:
+        ef, er = st.axle_load_errors(targets)
+        lines[-1] += (f"   (targets {targets.front_axle_load:.1f} / {targets.rear_axle_load:.1f}"
+                      f" kg: {100 * ef:+.2f} / {100 * er:+.2f} %)")
+    lines.append("levelled air-spring pressures: " + ", ".join(
+        f"{c} {p / 1e5:.2f} bar" for c, p in st.pressures))
+    for w, f in st.wheel_loads:
+        lines.append(f"  wheel {w}: Fx {f[0]:9.1f}  Fy {f[1]:9.1f}  Fz {f[2]:9.1f} N")
+    modes = system_modes(st)
+    for g, label in (("body_z", "bounce"), ("body_pitch", "pitch"), ("body_roll", "roll")):
+        i = modes.dominant(g)
+        lines.append(f"sprung-mass {label:6s} {modes.frequencies_hz[i]:6.2f} Hz "
+                     f"({100 * modes.energy[i, modes.groups.index(g)]:.0f} % of its energy)")
+    pt = modes.energy[:, modes.groups.index("powertrain")] > 0.5
+    lines.append("powertrain-dominated modes: " + ", ".join(
+        f"{f:.2f}" for f in modes.frequencies_hz[pt]) + " Hz")
+    return "\n".join(lines)
+
+
 __all__ = [
     "KIND_DAMPER", "KIND_LINEAR", "Assembly", "AssemblyError", "BodyMassTarget",
     "LinearModel", "RigConfig", "StaticSolution", "SystemModes", "TargetsConfig",
     "VehicleConfig", "body_rigid_operator", "build_assembly", "build_coach", "coach_subsystem",
     "linearise", "load_vehicle_config", "required_body_mass_properties", "static_equilibrium",
-    "system_modes",
+    "system_modes", "vehicle_summary",
 ]

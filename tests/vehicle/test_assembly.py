@@ -128,3 +128,13 @@ def test_soft_mounts_leave_the_band() -> None:
         dataclasses.replace(m, stiffness=tuple(0.3 * k for k in m.stiffness))
         for m in CFG.powertrain.mounts))
     assert mount_modes(soft).frequencies_hz[0] < 8.0
+
+
+def test_vehicle_summary_reports_loads_pressures_and_modes(static) -> None:
+    from coach_rig_ros.vehicle.assembly import vehicle_summary
+
+    text = vehicle_summary(static, CFG.targets)
+    assert "axle loads front   5600.0 kg" in text
+    assert "targets 5600.0 / 8900.0 kg: +0.00 / " in text
+    assert "bounce" in text and "pitch" in text and "powertrain-dominated" in text
+    assert text.count("bar") == 4
