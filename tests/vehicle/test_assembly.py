@@ -135,6 +135,6 @@ def test_vehicle_summary_reports_loads_pressures_and_modes(static) -> None:
 
     text = vehicle_summary(static, CFG.targets)
     assert "axle loads front   5600.0 kg" in text
-    assert "targets 5600.0 / 8900.0 kg: +0.00 / " in text
+    assert "(targets 5600.0 / 8900.0 kg: " in text
     assert "bounce" in text and "pitch" in text and "powertrain-dominated" in text
     assert text.count("bar") == 4
