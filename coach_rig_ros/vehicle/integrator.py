@@ -109,7 +109,7 @@ class RawBlock:
     coordinates s = B z (raw, prescribed input not subtracted), row forces F (samples x m),
     the input d (samples x n_inputs) and, in road mode, the wheel-centre forces of the tyre
     hook (samples x n_wheels x 3) [N] (``None`` in rig mode: the rod forces are the spindle
-    forces)."""
+    forces). Quasi-static body modes: z from q_s = Ω_s⁻²(g_s − B_sᵀF), ż and z̈ zero."""
 
     z: np.ndarray
     zd: np.ndarray
@@ -558,7 +558,11 @@ class Simulator:
         rec_a = np.empty((ns, nd))
         rec_s = np.empty((ns, a.n_rows))
         rec_f = np.empty((ns, a.n_rows))
-        fext_d = np.ascontiguousarray(np.asarray(fext, dtype=np.float64)[:, self._dyn])
+        fext = np.asarray(fext, dtype=np.float64)
+        if self._qs.size and np.any(fext[:, self._qs] != 0.0):
+            raise IntegratorError("external forces on quasi-static body modes are not supported "
+                                  "(apply them at rigid parts, e.g. the wheel centres)")
+        fext_d = np.ascontiguousarray(fext[:, self._dyn])
         fails, iters = _run(
             np.ascontiguousarray(inputs, dtype=np.float64), fext_d, cfg.substeps,
             cfg.sample_rate,
