@@ -13,23 +13,21 @@ import json
 from typing import Any
 
 import numpy as np
-from coach_rig_msgs.msg import BlockAck, ChannelBlock, CorrelationReport
+from coach_rig_msgs.msg import CorrelationReport
 from coach_rig_msgs.srv import Command
 from rclpy.parameter import Parameter
 
 from coach_rig_ros.analysis import Analysis, analyze, load_correlation_config
-from coach_rig_ros.blocks import BlockAssembler, BlockError
+from coach_rig_ros.blocks import BlockError
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.nodes.common import (
-    BLOCK_QOS,
-    CONTROL_QOS,
+    INBOX_PARAMS,
     STATUS_QOS,
     Param,
+    RunInbox,
     ShellNode,
-    StreamWatch,
     declare,
     node_main,
-    ros_to_block,
 )
 
 PARAMS = (
@@ -39,10 +37,8 @@ PARAMS = (
     Param("out_dir", "", "directory for report.json / report.html / PNGs (empty = none)"),
     Param("config", "", "correlation YAML (empty = bundled config/correlation.yaml)"),
     Param("channels", "", "catalog selection to correlate (empty = common channels)"),
-    Param("lockstep_ack", False, "acknowledge every block on ack_topic (lock-step replay)"),
-    Param("ack_topic", "/replay/ack", "topic of BlockAck messages"),
     Param("exit_on_report", True, "exit after the report of a complete run"),
-    Param("stall_timeout", 60.0, "fail when a started run gets no block for this long [s]"),
+    *INBOX_PARAMS,
 )
 
 
@@ -74,58 +70,31 @@ class AnalyzerNode(ShellNode):
         self.corr_config = load_correlation_config(self.cfg["config"] or None)
         self.topics = {"measured": self.cfg["measured_topic"],
                        "simulated": self.cfg["simulated_topic"]}
-        self._reset()
         self.report_pub = self.create_publisher(CorrelationReport, self.cfg["report_topic"],
                                                 STATUS_QOS)
-        self.ack_pub = (self.create_publisher(BlockAck, self.cfg["ack_topic"], CONTROL_QOS)
-                        if self.cfg["lockstep_ack"] else None)
-        for role, topic in self.topics.items():
-            self.create_subscription(ChannelBlock, topic,
-                                     lambda m, r=role: self._on_block(r, m), BLOCK_QOS)
+        self.inbox = RunInbox(self, list(self.topics.values()), self.cfg, self._on_complete)
         self.create_service(Command, "~/command", self._on_command)
 
-    def _reset(self) -> None:
-        self.asm = {role: BlockAssembler(f"topic {t}") for role, t in self.topics.items()}
-        by_topic = {self.topics[r]: a for r, a in self.asm.items()}
-        if hasattr(self, "watch"):
-            self.watch.assemblers = by_topic
-        else:
-            self.watch = StreamWatch(self, by_topic, float(self.cfg["stall_timeout"]))
-
-    def _on_block(self, role: str, msg: ChannelBlock) -> None:
-        if self.done.is_set():
-            return
-        topic = self.topics[role]
-        self.watch.arrived(topic)
+    def _on_complete(self) -> None:
         try:
-            self.asm[role].add(ros_to_block(msg, f"topic {topic}"))
-        except BlockError as exc:
-            self.finish(3, f"analyzer: {exc}")
+            self._report()
+        except CoachRigError as exc:
+            self.finish(4, f"analyzer: {exc}")
             return
-        if self.ack_pub is not None:
-            ack = BlockAck(topic=topic, run_id=msg.run_id, seq=msg.seq, consumer=self.get_name())
-            ack.header.stamp = msg.header.stamp
-            self.ack_pub.publish(ack)
-        if all(a.finished for a in self.asm.values()):
-            try:
-                self._report()
-            except CoachRigError as exc:
-                self.finish(4, f"analyzer: {exc}")
-                return
-            if self.cfg["exit_on_report"]:
-                self.finish(0, "analyzer: report published")
-            else:
-                self._reset()
+        if self.cfg["exit_on_report"]:
+            self.finish(0, "analyzer: report published")
+        else:
+            self.inbox.reset()
 
     def _report(self, partial: bool = False) -> Analysis:
-        measured = self.asm["measured"].result()
-        simulated = self.asm["simulated"].result()
+        measured = self.inbox.result(self.topics["measured"])
+        simulated = self.inbox.result(self.topics["simulated"])
         if partial:  # on request mid-run: the common prefix of both runs
             n = min(measured.n_samples, simulated.n_samples)
             measured, simulated = measured.slice_samples(0, n), simulated.slice_samples(0, n)
         analysis = analyze(measured, simulated, self.corr_config, self.cfg["channels"] or None,
                            self.cfg["out_dir"] or None)
-        msg = report_message(analysis, self.asm["simulated"].run_id)
+        msg = report_message(analysis, self.inbox.assemblers[self.topics["simulated"]].run_id)
         msg.header.stamp = self.get_clock().now().to_msg()
         self.report_pub.publish(msg)
         s = analysis.result.summary

@@ -21,12 +21,12 @@ from typing import Any
 import numpy as np
 
 from coach_rig_ros import ros_env
-from coach_rig_ros.blocks import Block, BlockError
+from coach_rig_ros.blocks import Block, BlockAssembler, BlockError
 
 ros_env.apply_defaults()
 
 import rclpy  # noqa: E402
-from coach_rig_msgs.msg import ChannelBlock  # noqa: E402
+from coach_rig_msgs.msg import BlockAck, ChannelBlock  # noqa: E402
 from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
@@ -177,6 +177,73 @@ class StreamWatch:
                                     f"{idle:.0f} s after seq {last} (stall timeout "
                                     f"{self.stall_timeout:g} s)")
                 return
+
+
+#: Parameters of every node that receives runs through a :class:`RunInbox`.
+INBOX_PARAMS = (
+    Param("lockstep_ack", False, "acknowledge every received block on ack_topic (lock-step "
+                                 "replay)"),
+    Param("ack_topic", "/replay/ack", "topic of BlockAck messages"),
+    Param("stall_timeout", 60.0, "fail when a started run gets no block for this long [s]"),
+    Param("allow_nonfinite", False, "accept NaN/Inf samples (reported) instead of failing"),
+)
+
+
+class RunInbox:
+    """Receives one complete run on each of ``topics`` for ``node``.
+
+    Subscribes, checks every block on arrival (:class:`~coach_rig_ros.blocks.BlockAssembler`:
+    seq / first_sample continuity, channel set, rate, NaN/Inf), watches liveliness
+    (:class:`StreamWatch`), acknowledges each checked block when ``cfg['lockstep_ack']``, and
+    calls ``on_complete()`` once every topic has delivered its ``end_of_run`` block. A fault
+    stops the node (``finish(3, ...)``) naming topic, seq and channel. ``cfg`` holds the
+    :data:`INBOX_PARAMS` values.
+    """
+
+    def __init__(self, node: ShellNode, topics: Sequence[str], cfg: dict[str, Any],
+                 on_complete: Callable[[], None]) -> None:
+        self.node = node
+        self.topics = tuple(topics)
+        self.cfg = cfg
+        self.on_complete = on_complete
+        self.ack_pub = (node.create_publisher(BlockAck, cfg["ack_topic"], CONTROL_QOS)
+                        if cfg["lockstep_ack"] else None)
+        self.assemblers: dict[str, BlockAssembler] = {}
+        self.watch = StreamWatch(node, self.assemblers, float(cfg["stall_timeout"]))
+        self.reset()
+        for t in self.topics:
+            node.create_subscription(ChannelBlock, t, lambda m, t=t: self._on_block(t, m),
+                                     BLOCK_QOS)
+
+    def reset(self) -> None:
+        """Forget the received runs; the next blocks start new runs (seq 0)."""
+        self.assemblers.clear()
+        self.assemblers.update({t: BlockAssembler(f"topic {t}", self.cfg["allow_nonfinite"])
+                                for t in self.topics})
+
+    @property
+    def complete(self) -> bool:
+        return all(a.finished for a in self.assemblers.values())
+
+    def result(self, topic: str) -> Any:
+        return self.assemblers[topic].result()
+
+    def _on_block(self, topic: str, msg: ChannelBlock) -> None:
+        if self.node.done.is_set() or self.assemblers[topic].finished:
+            return
+        self.watch.arrived(topic)
+        try:
+            self.assemblers[topic].add(ros_to_block(msg, f"topic {topic}"))
+        except BlockError as exc:
+            self.node.finish(3, f"{self.node.get_name()}: {exc}")
+            return
+        if self.ack_pub is not None:
+            ack = BlockAck(topic=topic, run_id=msg.run_id, seq=msg.seq,
+                                 consumer=self.node.get_name())
+            ack.header.stamp = msg.header.stamp
+            self.ack_pub.publish(ack)
+        if self.complete:
+            self.on_complete()
 
 
 def node_main(factory: Callable[[dict[str, Any]], ShellNode], prog: str, description: str,

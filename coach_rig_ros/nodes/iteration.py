@@ -21,7 +21,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from coach_rig_msgs.msg import BlockAck, ChannelBlock, IterationStatus
+from coach_rig_msgs.msg import ChannelBlock, IterationStatus
 from rclpy.parameter import Parameter
 
 from coach_rig_ros.blocks import BlockAssembler, BlockError, split
@@ -29,11 +29,11 @@ from coach_rig_ros.channels import load_catalog
 from coach_rig_ros.iteration.job import load_iteration_config, run_job
 from coach_rig_ros.nodes.common import (
     BLOCK_QOS,
-    CONTROL_QOS,
+    INBOX_PARAMS,
     STATUS_QOS,
     Param,
+    RunInbox,
     ShellNode,
-    StreamWatch,
     block_to_ros,
     declare,
     node_main,
@@ -57,9 +57,7 @@ PARAMS = (
     Param("block_size", 128, "samples per drive block"),
     Param("window", 8, "drive blocks in flight before waiting for responses"),
     Param("response_timeout", 60.0, "fail when the plant does not answer for this long [s]"),
-    Param("lockstep_ack", False, "acknowledge target blocks (lock-step replay)"),
-    Param("ack_topic", "/replay/ack", "topic of BlockAck messages"),
-    Param("stall_timeout", 60.0, "fail when the target run stalls for this long [s]"),
+    *INBOX_PARAMS,
 )
 
 
@@ -124,36 +122,17 @@ class IterationNode(ShellNode):
         self.drive_units = self.layout.drive_units(self.cfg["control"])
         ov.setdefault("n_drives", self.layout.n_channels)
         self.it_config = load_iteration_config(self.cfg["config"] or None, ov)
-        self.target_asm = BlockAssembler(f"topic {self.cfg['target_topic']}")
         self.last_response = 0.0
         self.plant: GraphPlant | None = None
         self.drive_pub = self.create_publisher(ChannelBlock, self.cfg["drive_topic"], BLOCK_QOS)
         self.status_pub = self.create_publisher(IterationStatus, self.cfg["status_topic"],
                                                 STATUS_QOS)
-        self.ack_pub = (self.create_publisher(BlockAck, self.cfg["ack_topic"], CONTROL_QOS)
-                        if self.cfg["lockstep_ack"] else None)
-        self.create_subscription(ChannelBlock, self.cfg["target_topic"], self._on_target,
-                                 BLOCK_QOS)
+        self.inbox = RunInbox(self, [self.cfg["target_topic"]], self.cfg, lambda: None)
         self.create_subscription(ChannelBlock, self.cfg["response_topic"], self._on_response,
                                  BLOCK_QOS)
-        self.watch = StreamWatch(self, {self.cfg["target_topic"]: self.target_asm},
-                                 float(self.cfg["stall_timeout"]))
         self._status("idle", 0, {}, "waiting for the target run")
 
     # -- callbacks -----------------------------------------------------------------------
-    def _on_target(self, msg: ChannelBlock) -> None:
-        if self.target_asm.finished or self.done.is_set():
-            return
-        self.watch.arrived(self.cfg["target_topic"])
-        try:
-            self.target_asm.add(ros_to_block(msg, f"topic {self.cfg['target_topic']}"))
-        except BlockError as exc:
-            self.finish(3, f"iteration: {exc}")
-            return
-        if self.ack_pub is not None:
-            self.ack_pub.publish(BlockAck(topic=self.cfg["target_topic"], run_id=msg.run_id,
-                                          seq=msg.seq, consumer=self.get_name()))
-
     def _on_response(self, msg: ChannelBlock) -> None:
         if self.plant is not None:
             try:
@@ -197,11 +176,11 @@ class IterationNode(ShellNode):
 
     # -- main ----------------------------------------------------------------------------
     def run(self) -> None:
-        while not self.target_asm.finished:
+        while not self.inbox.complete:
             if self.done.is_set():
                 return
             self.spin_once(0.1)
-        target = self.target_asm.result()
+        target = self.inbox.result(self.cfg["target_topic"])
         names = (load_catalog().resolve(self.cfg["targets"]) if self.cfg["targets"]
                  else target.names)
         missing = [n for n in names if n not in target.names]
