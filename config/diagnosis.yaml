@@ -6,6 +6,8 @@ diagnosis:
   method: lsq
   ccf:
     n_center: 1        # one centre run: the simulator is deterministic
+    refinements: 0     # sequential CCF stages around the optimum (0 = the thesis's single design)
+    shrink: 0.5        # half-width factor per refinement
     fraction: full     # full | resv (resolution-V corner fraction, k >= 5 factors)
   lsq:
     step: 1.0e-3       # finite-difference step, coded units (fraction of the half-range)
@@ -13,6 +15,7 @@ diagnosis:
     ftol: 1.0e-10      # relative RSS decrease
     xtol: 1.0e-8       # coded step norm
     lambda0: 1.0e-3
+    n_starts: 1        # LM starts: nominal + (n_starts - 1) best CCF design points
   selection:
     criterion: aicc    # aicc (default: predictive, small-sample corrected) | bic
     alpha: 0.05        # family-wise level of the nested F-test, Bonferroni over candidates

@@ -292,6 +292,9 @@ def ccf_run_count(k: int, n_center: int = 1, fraction: Literal["full", "resv"] =
     """:math:`2^{k-p} + 2k + n_c` (k = 1: the corners are the axial points, so 2 + n_c)."""
     if k == 1:
         return 2 + n_center
+    if fraction == "resv" and k not in RESV_GENERATORS:
+        raise DOEError(f"resolution-V fraction defined for k in {sorted(RESV_GENERATORS)}, "
+                       f"got k={k}")
     corners = 2 ** (k - len(RESV_GENERATORS[k])) if fraction == "resv" else 2 ** k
     return corners + 2 * k + n_center
 

@@ -13,8 +13,9 @@ with :math:`p = (k+1)(k+2)/2` terms in the order intercept, linear, two-factor i
 (i < l, lexicographic), pure quadratics (:func:`quadratic_terms`).
 
 **Fit** (:func:`fit_response_surface`): :math:`\hat\beta = \arg\min \|X\beta - y\|^2` by
-``numpy.linalg.lstsq`` (:math:`X_{ri} = \varphi_i(c_r)`, :math:`n` runs); the design must
-estimate all terms (rank :math:`p`). Per response:
+``numpy.linalg.lstsq`` (:math:`X_{ri} = \varphi_i(c_r)`, :math:`n` runs; single-threaded BLAS:
+the matrices are tiny and a multi-threaded pool on a loaded machine is ~10x slower); the design
+must estimate all terms (rank :math:`p`). Per response:
 
 * residual variance :math:`s^2 = \mathrm{RSS}/(n - p)`, residual std :math:`s`;
 * :math:`R^2 = 1 - \mathrm{RSS}/\mathrm{SST}`, :math:`R^2_{adj} = 1 - \frac{\mathrm{RSS}/(n-p)}
@@ -62,6 +63,7 @@ import scipy.stats
 
 from coach_rig_ros.diagnosis.doe import Design, Factor, to_coded, to_physical
 from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.structure.threads import blas_threads
 
 BOUND_TOL = 1e-7
 """A coded coordinate within this distance of ±1 counts as on the bound."""
@@ -224,6 +226,7 @@ def _f(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
+@blas_threads()
 def fit_response_surface(design: Design | np.ndarray, responses: np.ndarray,
                          response_names: Sequence[str] | None = None,
                          factors: Sequence[Factor] | None = None) -> ResponseSurface:
@@ -423,6 +426,7 @@ def _unique_rows(c: np.ndarray) -> np.ndarray:
     return np.array(seen, dtype=np.float64)
 
 
+@blas_threads()
 def optimize_surface(surface: ResponseSurface, objective: Objective | None = None,
                      starts: np.ndarray | None = None) -> SurfaceOptimum:
     """Minimise :math:`g(\\hat y(c))` over :math:`c \\in [-1, 1]^k` (module docstring).

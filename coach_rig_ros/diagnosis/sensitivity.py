@@ -59,6 +59,7 @@ from coach_rig_ros.diagnosis.response_surface import (
 )
 from coach_rig_ros.diagnosis.selection import Candidate
 from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.structure.threads import blas_threads
 
 MapFn = Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]]
 """``map``-like: applies a function to every item, yields results in item order."""
@@ -318,6 +319,7 @@ def gauss_newton_cov(J: np.ndarray, rss: float) -> np.ndarray:
     return rss / (n - k) * np.linalg.pinv(J.T @ J)
 
 
+@blas_threads()
 def levenberg_marquardt(fn: Callable[[np.ndarray], np.ndarray], c0: np.ndarray,
                         config: LSQConfig | None = None, map_fn: MapFn = map,
                         what: str = "lsq") -> LSQResult:
@@ -439,6 +441,12 @@ def _f(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def _finite_stat(stat: Callable[[np.ndarray], Any], v: np.ndarray) -> float | None:
+    """``stat`` over the finite values of ``v`` (None if there are none)."""
+    fin = v[np.isfinite(v)]
+    return float(stat(fin)) if fin.size else None
+
+
 def _coded_fn(h: Hypothesis) -> Callable[[np.ndarray], np.ndarray]:
     fs = h.factors
 
@@ -490,8 +498,8 @@ def _fit_ccf(fs: tuple[Factor, ...], fn: _Cached, cc: CCFConfig, map_fn: MapFn
         c = np.clip(centre + half * opt.coded, -1.0, 1.0)
         J = surf.gradient(opt.coded).T / half                # d r / d c (global coding)
         stages.append({"half_width": half, "surface_rss_predicted": float(opt.value),
-                       "surface_r2_min": _f(np.nanmin(surf.r2)),
-                       "surface_r2_pred_median": _f(np.nanmedian(surf.r2_pred))})
+                       "surface_r2_min": _finite_stat(np.min, surf.r2),
+                       "surface_r2_pred_median": _finite_stat(np.median, surf.r2_pred)})
         centre, half = c, half * cc.shrink
     r = fn(c)
     rss = float(r @ r)

@@ -12,7 +12,7 @@ from coach_rig_ros.diagnosis.sensitivity import EvaluatedHypothesis
 
 BANDS = ((0.0, 3.0), (3.0, 8.0), (8.0, 12.0), (12.0, 20.0), (20.0, 45.0))
 F0_HZ = 10.0
-_F = np.linspace(0.0, 45.0, 9001)
+_freq = np.linspace(0.0, 45.0, 9001)
 
 
 def oscillator_band_energies(zeta: float, stiffness_scale: float) -> np.ndarray:
@@ -20,13 +20,13 @@ def oscillator_band_energies(zeta: float, stiffness_scale: float) -> np.ndarray:
     oscillator under unit white force PSD: :math:`|H|^2 = 1/((\omega_n^2-\omega^2)^2 +
     (2\zeta\omega_n\omega)^2)`, :math:`f_n = f_0\sqrt{s}`; shape ``(2, n_bands)``."""
     wn = 2 * np.pi * F0_HZ * np.sqrt(stiffness_scale)
-    w = 2 * np.pi * _F
+    w = 2 * np.pi * _freq
     h2 = 1.0 / ((wn ** 2 - w ** 2) ** 2 + (2 * zeta * wn * w) ** 2)
     out = np.empty((2, len(BANDS)))
     for b, (lo, hi) in enumerate(BANDS):
-        m = (_F >= lo) & (_F <= hi)
-        out[0, b] = np.trapezoid(h2[m], _F[m])
-        out[1, b] = np.trapezoid(w[m] ** 4 * h2[m], _F[m])
+        m = (_freq >= lo) & (_freq <= hi)
+        out[0, b] = np.trapezoid(h2[m], _freq[m])
+        out[1, b] = np.trapezoid(w[m] ** 4 * h2[m], _freq[m])
     return out
 
 

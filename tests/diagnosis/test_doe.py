@@ -114,9 +114,9 @@ def test_latin_hypercube_stratified_and_seeded() -> None:
 
 
 def test_bad_factors_are_rejected() -> None:
-    with pytest.raises(DOEError, match="'z'.*low < high"):
+    with pytest.raises(DOEError, match=r"'z'.*low < high"):
         Factor("z", 1.0, 1.0)
-    with pytest.raises(DOEError, match="'z'.*log scale needs low > 0"):
+    with pytest.raises(DOEError, match=r"'z'.*log scale needs low > 0"):
         Factor("z", 0.0, 1.0, "log")
     with pytest.raises(DOEError, match="duplicate factor names"):
         ccf([Factor("a", 0, 1), Factor("a", 0, 2)])

@@ -96,7 +96,7 @@ def test_noisy_quadratic_intervals_cover_truth_at_nominal_rate() -> None:
         y = X @ BETA + 0.05 * rng.standard_normal(d.n_runs)
         s = fit_response_surface(d, y)
         lo, hi = s.coef_interval(0.95)
-        hits += int(np.sum((lo[:, 0] <= BETA) & (BETA <= hi[:, 0])))
+        hits += int(np.sum((lo[:, 0] <= BETA) & (hi[:, 0] >= BETA)))
         total += BETA.size
         if i < 50:    # optimum uncertainty: ~95 % of 2-sigma boxes per coordinate
             opt = optimize_surface(s, WeightedSum.of(1))

@@ -145,7 +145,7 @@ def test_bad_candidates() -> None:
     with pytest.raises(SelectionError, match="duplicate candidate names"):
         select(Candidate(NONE, 0, 10, 1.0), [Candidate("a", 1, 10, 0.5),
                                              Candidate("a", 2, 10, 0.4)])
-    with pytest.raises(SelectionError, match="selection.alpha"):
+    with pytest.raises(SelectionError, match=r"selection\.alpha"):
         SelectionConfig(alpha=1.5)
     d = select(Candidate(NONE, 0, 10, 1.0), []).to_dict()
     assert d["cause"] == NONE and d["candidates"][0]["p_value"] is None

@@ -19,7 +19,6 @@ from coach_rig_ros.diagnosis.sensitivity import (
     nominal_candidate,
 )
 from tests.diagnosis.synthetic import (
-    FAMILIES,
     T,
     family_hypothesis,
     oscillator_band_energies,
@@ -137,7 +136,7 @@ def test_lm_on_raw_function_and_errors() -> None:
                                lambda p: np.zeros(1 if p["a"] < 0.6 else 2))
     with pytest.raises(SensitivityError, match="'grow': residual length changed"):
         fit(grow, "ccf")
-    with pytest.raises(SensitivityError, match="lsq.n_starts"):
+    with pytest.raises(SensitivityError, match=r"lsq\.n_starts"):
         LSQConfig(n_starts=0)
 
 

@@ -1,0 +1,128 @@
+"""Discrepancy picture from a real correlation of synthetic histories."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+
+from coach_rig_ros.channels import load_catalog
+from coach_rig_ros.diagnosis.discrepancy import (
+    DiscrepancyConfig,
+    DiscrepancyError,
+    band_residuals,
+    channel_groups,
+    discrepancy_picture,
+)
+from coach_rig_ros.signals.correlation import CorrelationResult, correlate
+from coach_rig_ros.timehistory import TimeHistory
+
+FS = 512.0
+N = 32 * 512
+
+
+def _band_split(x: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """(part inside [lo, hi] Hz, rest) of each column, by FFT masking."""
+    X = np.fft.rfft(x, axis=0)
+    f = np.fft.rfftfreq(x.shape[0], 1.0 / FS)
+    m = ((f >= lo) & (f < hi))[:, None]
+    inside = np.fft.irfft(np.where(m, X, 0.0), n=x.shape[0], axis=0)
+    return inside, x - inside
+
+
+@pytest.fixture(scope="module")
+def result() -> CorrelationResult:
+    """Measured: coloured noise on all recorded channels. Simulated: the same, but vertical
+    accelerations carry 2x the energy in 8-12 Hz and strains 0.6x in 0-3 Hz."""
+    cat = load_catalog()
+    names = cat.recorded_names()
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((N, len(names))) * np.array(
+        [{"g": 0.05, "mm": 3.0, "N": 2e3, "um/m": 40.0}[cat[n].unit] for n in names])
+    sim = x.copy()
+    zacc = [i for i, n in enumerate(names)
+            if cat[n].quantity == "acceleration" and cat[n].direction == "z"]
+    strains = [i for i, n in enumerate(names) if cat[n].quantity == "strain"]
+    inside, rest = _band_split(x[:, zacc], 8.0, 12.0)
+    sim[:, zacc] = rest + math.sqrt(2.0) * inside
+    inside, rest = _band_split(x[:, strains], 0.0, 3.0)
+    sim[:, strains] = rest + math.sqrt(0.6) * inside
+    units = cat.units_of(names)
+    return correlate(TimeHistory(names, units, FS, x, source="measured"),
+                     TimeHistory(names, units, FS, sim, source="simulated"))
+
+
+def test_groups_from_catalog() -> None:
+    cat = load_catalog()
+    g = {x.name: x for x in channel_groups(cat.recorded_names(), cat)}
+    assert len(g["acc Z"].channels) == 10          # 12 vertical, ACBNHZ and ACBOHZ unrecorded
+    assert g["acc Z upper F"].channels == ("ACFOHZ", "ACFOVZ")
+    assert g["acc B"].facet == "acc_section"
+    assert len(g["damper strokes"].channels) == 6
+    assert len(g["forces Z"].channels) == 4 and len(g["strains"].channels) == 4
+    with pytest.raises(DiscrepancyError, match=r"\['NOPE'\] are not in the catalog"):
+        channel_groups(["ACFNHZ", "NOPE"], cat)
+
+
+def test_picture_names_vertical_accelerations_8_12_hz(result: CorrelationResult) -> None:
+    pic = discrepancy_picture(result)
+    top = pic.dominant
+    assert top is not None
+    assert (top.group, top.band, top.verdict) == ("acc Z", "8-12 Hz", "over")
+    assert top.ratio == pytest.approx(2.0, rel=0.1)
+    assert top.n == 10 and top.sign_fraction == 1.0
+    # the sub-groups of acc Z are explained by it, not repeated
+    assert not any(f.group.startswith("acc Z ") and f.band == "8-12 Hz" for f in pic.findings)
+    second = pic.findings[1]
+    assert (second.group, second.band, second.verdict, second.band_kind) == (
+        "strains", "0-3 Hz", "under", "rigid")
+    assert len(pic.findings) == 2
+    # mixed groups stay below the threshold: all accelerations, 8-12 Hz
+    assert pic.cell("accelerations", "8-12 Hz").verdict == "ok"
+    assert pic.cell("acc X", "8-12 Hz").ratio == pytest.approx(1.0, abs=0.05)
+    # targets (recorded accelerations) vs non-targets
+    b = pic.bands.index("8-12 Hz")
+    assert pic.targets.mean_log_ratio[b] == pytest.approx(10 / 32 * math.log(2), rel=0.15)
+    assert abs(pic.non_targets.mean_log_ratio[b]) < 0.05
+    assert len(pic.targets.channels) == 32 and len(pic.non_targets.channels) == 22
+    assert all(w.group in ("acceleration Z lower", "acceleration Z upper") or
+               w.group == "strains" for w in pic.worst)
+    assert pic.worst[0].band == "8-12 Hz" and pic.worst[0].target
+    assert set(pic.kind_mean_abs) == {"rigid", "structural"}
+    text = pic.summary_text()
+    assert re.search(r"acc Z, 8-12 Hz \(structural\): over (1\.9\d|2\.0\d)x \(n=10", text), text
+    assert "strains, 0-3 Hz (rigid): under" in text
+    d = json.loads(json.dumps(pic.to_dict(), allow_nan=False))
+    assert d["findings"][0]["group"] == "acc Z"
+
+
+def test_threshold_config(result: CorrelationResult) -> None:
+    pic = discrepancy_picture(result, config=DiscrepancyConfig(ratio_threshold=2.5))
+    assert pic.findings == ()
+    assert "no channel group is over or under" in pic.summary_text()
+    with pytest.raises(DiscrepancyError, match="ratio_threshold must be > 1"):
+        DiscrepancyConfig(ratio_threshold=0.9)
+
+
+def test_band_residuals(result: CorrelationResult) -> None:
+    res = band_residuals(result)
+    assert res.n == len(result.channels) * 5
+    T = result.n_samples / result.sample_rate
+    i = res.labels.index(("ACFOHZ", "8-12 Hz"))
+    assert res.weights[i] == pytest.approx(0.5 * 4.0 * T)
+    assert res.log_ratio[i] == pytest.approx(math.log(2.0), rel=0.1)
+    assert res.values[i] == pytest.approx(math.sqrt(res.weights[i]) * res.log_ratio[i])
+    j = res.labels.index(("ACFOHX", "8-12 Hz"))
+    assert abs(res.log_ratio[j]) < 0.05
+    q = band_residuals(result, config=DiscrepancyConfig(weighting="quantity"),
+                       channels=["ACFOHZ", "ACFOVZ", "TCX09_BAK"],
+                       channel_weights={"TCX09_BAK": 2.0})
+    assert q.n == 15
+    assert q.weights.tolist() == [0.5] * 10 + [2.0] * 5
+    # the mask of a reference result fixes the cells
+    assert band_residuals(result, reference=result).labels == res.labels
+    with pytest.raises(DiscrepancyError, match="weights for channels \\['X'\\]"):
+        band_residuals(result, channel_weights={"X": 1.0})
