@@ -170,7 +170,8 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
          sdd: np.ndarray, F: np.ndarray, Fold: np.ndarray, WF: np.ndarray,
          dprev: np.ndarray, ddprev: np.ndarray, WM: np.ndarray, MinvBT: np.ndarray,
          Ws: np.ndarray, sg: np.ndarray, ss: np.ndarray, ssd: np.ndarray, ssdd: np.ndarray,
-         WFs: np.ndarray,
+         WFs: np.ndarray, rows_m: np.ndarray, rows_p: np.ndarray, Bm: np.ndarray,
+         BmT: np.ndarray, Bp: np.ndarray, BpT: np.ndarray,
          rec_x: np.ndarray, rec_v: np.ndarray, rec_a: np.ndarray, rec_s: np.ndarray,
          rec_f: np.ndarray) -> tuple[int, int]:
     n = x.shape[0]
@@ -215,6 +216,12 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
     d = np.empty(nin)
     dd = np.empty(nin)
     one_ext = fext.shape[0] == 1
+    c0 = n - Bp.shape[1]
+    em = np.empty(rows_m.shape[0])
+    ep = np.empty(rows_p.shape[0])
+    fm = np.empty(rows_m.shape[0])
+    fpp = np.empty(rows_p.shape[0])
+    btp = np.empty(n - c0)
     for k in range(inputs.shape[0]):
         fe = fext[0] if one_ext else fext[k]
         for c in range(nin):
@@ -252,7 +259,13 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
                 y[i] = r0[i] * sinv[i]
                 x[i] = xt
                 v[i] = vt
-            _matvec(Bd, y, e)
+            # e = B y: body-coupled rows over all dofs, part-only rows over the part dofs
+            _matvec(Bm, y, em)
+            _matvec(Bp, y[c0:], ep)
+            for q in range(rows_m.shape[0]):
+                e[rows_m[q]] = em[q]
+            for q in range(rows_p.shape[0]):
+                e[rows_p[q]] = ep[q]
             if has_qs:
                 # quasi-static modes (massless, undamped limit of the same scheme), in the
                 # element space: e_s = (s_g + α s_s - (1+α) s̃_s) / ((1+α) β h²)
@@ -333,7 +346,14 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
                 s[r] = st[r] + beta * h * h * sdd_r
                 sd[r] = sdt[r] + gamma * h * sdd_r
                 sdd[r] = sdd_r
-            _matvec(BdT, Fh, bt)
+            for q in range(rows_m.shape[0]):
+                fm[q] = Fh[rows_m[q]]
+            for q in range(rows_p.shape[0]):
+                fpp[q] = Fh[rows_p[q]]
+            _matvec(BmT, fm, bt)
+            _matvec(BpT, fpp, btp)
+            for i in range(n - c0):
+                bt[c0 + i] += btp[i]
             for i in range(n):
                 a[i] = y[i] - sinv[i] * bt[i]
                 x[i] += beta * h * h * a[i]
@@ -462,6 +482,14 @@ class Simulator:
             "Wt": c(Wt), "kindN": c(kind[ni].astype(np.int64)),
             "parN": c(par[ni]), "tx": c(a.laws.tab_x), "ty": c(a.laws.tab_y),
             "tm": c(a.laws.tab_m), "Ws": c(Ws), "sg": c(sg)}
+        # rows touching only rigid parts (actuator rods, track rod) use the part columns only
+        c0 = int(np.sum(dyn < a.n_q))
+        part_only = ~np.any(Bd[:, :c0] != 0.0, axis=1)
+        rows_m, rows_p = np.flatnonzero(~part_only), np.flatnonzero(part_only)
+        self._k.update({
+            "rows_m": c(rows_m.astype(np.int64)), "rows_p": c(rows_p.astype(np.int64)),
+            "Bm": c(Bd[rows_m]), "BmT": c(Bd[rows_m].T), "Bp": c(Bd[np.ix_(rows_p, np.arange(
+                c0, dyn.size))]), "BpT": c(Bd[np.ix_(rows_p, np.arange(c0, dyn.size))].T)})
         self._W = W
         self._Bd = Bd
         self._Bs = Bs
@@ -572,7 +600,8 @@ class Simulator:
             cfg.newton_max_iter, self._x, self._v, self._a, self._s,
             self._sd, self._sdd, self._F, self._Fold, self._WF, self._dprev, self._ddprev,
             k["WM"], k["MinvBT"], k["Ws"], k["sg"], self._ss, self._ssd, self._ssdd,
-            self._WFs, rec_x, rec_v, rec_a, rec_s, rec_f)
+            self._WFs, k["rows_m"], k["rows_p"], k["Bm"], k["BmT"], k["Bp"], k["BpT"], rec_x,
+            rec_v, rec_a, rec_s, rec_f)
         self.newton_failures += int(fails)
         self.newton_iterations += int(iters)
         self.n_samples += ns
