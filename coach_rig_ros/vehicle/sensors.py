@@ -169,6 +169,23 @@ class SensorSet:
                                       f"(wheels {wheels})")
                 self.force_ch.append((c, wheels.index(sp.wheel), ax,
                                       1 if sp.frame == "wheel" else 0, sp.sign * scale))
+        fc = np.array(self.force_ch, dtype=float).reshape(-1, 5)
+        self._force_index = (fc[:, 0].astype(np.int64), fc[:, 1].astype(np.int64),
+                             fc[:, 2].astype(np.int64), fc[:, 3] > 0, fc[:, 4])
+        self._prepare()
+
+    def _prepare(self) -> None:
+        """Non-zero blocks of the output operators with their static offsets."""
+        st = self.static
+        self._blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]] = []
+        for which, (C, ref) in enumerate(((self.Ca, None), (self.Cx, st.z),
+                                          (self.Cs, st.strokes))):
+            rows = np.flatnonzero(np.any(C != 0.0, axis=1))
+            if rows.size:
+                cols = np.flatnonzero(np.any(C[rows] != 0.0, axis=0))
+                Cr = np.ascontiguousarray(C[np.ix_(rows, cols)])
+                off = np.zeros(rows.size) if ref is None else -(Cr @ ref[cols])
+                self._blocks.append((Cr, rows, cols, off, which))
 
     def with_zero_rates(self, dofs: np.ndarray) -> SensorSet:
         """A copy for a simulator whose state dofs ``dofs`` have identically zero rates (its
@@ -177,6 +194,7 @@ class SensorSet:
         out = copy.copy(self)
         out.Ca = self.Ca.copy()
         out.Ca[:, np.asarray(dofs, dtype=np.int64)] = 0.0
+        out._prepare()
         return out
 
     @property
@@ -227,33 +245,27 @@ class SensorSet:
     def evaluate(self, raw: Any, wheel_forces: np.ndarray | None = None) -> np.ndarray:
         """Outputs (samples x channels) of a recorded block (``raw.wheel_forces`` or the rod
         forces give the spindle forces)."""
-        st = self.static
         ns = raw.z.shape[0]
         y = np.zeros((ns, len(self.specs)))
-        for C, data, ref in ((self.Ca, raw.zdd, None), (self.Cx, raw.z, st.z),
-                             (self.Cs, raw.s, st.strokes)):
-            rows = np.flatnonzero(np.any(C != 0.0, axis=1))
-            if rows.size:
-                cols = np.flatnonzero(np.any(C[rows] != 0.0, axis=0))
-                Cr = np.ascontiguousarray(C[np.ix_(rows, cols)])
-                off = np.zeros(rows.size) if ref is None else -(Cr @ ref[cols])
-                part = np.empty((ns, rows.size))
-                # row by row: a sample's output does not depend on the block size
-                rowwise_affine(np.ascontiguousarray(data[:, cols]), Cr, off,
-                               np.ones(rows.size), part)
-                y[:, rows] += part
+        for Cr, rows, cols, off, which in self._blocks:
+            data = (raw.zdd, raw.z, raw.s)[which]
+            part = np.empty((ns, rows.size))
+            # row by row: a sample's output does not depend on the block size
+            rowwise_affine(np.ascontiguousarray(data[:, cols]), Cr, off, np.ones(rows.size),
+                           part)
+            y[:, rows] += part
         if self.force_ch:
             wf = wheel_forces if wheel_forces is not None else getattr(raw, "wheel_forces",
                                                                        None)
             if wf is None:
                 wf = self.wheel_forces(raw.forces)
-            for c, wi, ax, wheel_frame, f in self.force_ch:
-                fx, fy = wf[:, wi, 0], wf[:, wi, 1]
-                if wheel_frame and self._steer[wi] >= 0 and ax < 2:
-                    dl = raw.z[:, self._steer[wi]]
-                    cs, sn = np.cos(dl), np.sin(dl)
-                    val = fx * cs + fy * sn if ax == 0 else -fx * sn + fy * cs
-                else:
-                    val = wf[:, wi, ax]
-                y[:, c] = f * val
+            steered = self._steer >= 0
+            dl = np.zeros((ns, wf.shape[1]))
+            dl[:, steered] = raw.z[:, self._steer[steered]]
+            cs, sn = np.cos(dl), np.sin(dl)
+            fx, fy = wf[:, :, 0], wf[:, :, 1]
+            wheel = np.stack([fx * cs + fy * sn, -fx * sn + fy * cs, wf[:, :, 2]], axis=2)
+            cols, wi, ax, frame, fac = self._force_index
+            vals = np.where(frame[None, :], wheel[:, wi, ax], wf[:, wi, ax])
+            y[:, cols] = fac[None, :] * vals
         return y
