@@ -54,7 +54,7 @@ from __future__ import annotations
 import math
 import re
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -282,6 +282,7 @@ class DiscrepancyPicture:
     threshold: float
 
     def cell(self, group: str, band: str) -> Cell:
+        """The cell of ``group`` in ``band`` (label such as ``"8-12 Hz"``)."""
         for c in self.cells:
             if c.group == group and c.band == band:
                 return c
@@ -537,3 +538,43 @@ def band_residuals(result: CorrelationResult, catalog: ChannelCatalog | None = N
         raise DiscrepancyError("band residuals: no usable channel/band cell")
     return ResidualVector(np.array(vals), np.array(rhos), np.array(ws), tuple(labs))
 
+
+
+@dataclass(frozen=True, eq=False)
+class BandResidualEvaluator:
+    """An :data:`~coach_rig_ros.diagnosis.sensitivity.Evaluator` built on a correlation:
+    ``params -> band_residuals(simulate(params), mask of reference).values``.
+
+    Attributes:
+        simulate: physical parameters ``{name: value}`` -> correlation of the extended model's
+            response against the measured data (the simulator + rig + :func:`correlate`).
+        reference: the nominal model's correlation; fixes the residual cells and the measured
+            energies every evaluation must share.
+        catalog, config, channels, channel_weights: as in :func:`band_residuals`.
+    """
+
+    simulate: Callable[[Mapping[str, float]], CorrelationResult]
+    reference: CorrelationResult
+    catalog: ChannelCatalog | None = None
+    config: DiscrepancyConfig | None = None
+    channels: tuple[str, ...] | None = None
+    channel_weights: Mapping[str, float] | None = None
+
+    def residual_vector(self, result: CorrelationResult) -> ResidualVector:
+        """Residuals of ``result`` on the reference cells (checks the measured side)."""
+        em_ref = np.array([c.energy_meas for c in self.reference.channels])
+        em = np.array([c.energy_meas for c in result.channels])
+        if em.shape != em_ref.shape or not np.allclose(em, em_ref, rtol=1e-9, equal_nan=True):
+            raise DiscrepancyError(
+                f"band residual evaluator: {result.simulated_source or 'simulation'} was "
+                f"correlated against other measured data than the reference "
+                f"({self.reference.measured_source or 'measured'})")
+        return band_residuals(result, self.catalog, self.config, self.channels,
+                              self.channel_weights, reference=self.reference)
+
+    def nominal(self) -> ResidualVector:
+        """The nominal model's residual vector (the ``"none"`` candidate)."""
+        return self.residual_vector(self.reference)
+
+    def __call__(self, params: Mapping[str, float]) -> np.ndarray:
+        return self.residual_vector(self.simulate(params)).values

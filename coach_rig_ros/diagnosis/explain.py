@@ -55,6 +55,7 @@ class Explanation:
         return self.selection.cause
 
     def fit_of(self, name: str) -> FitResult:
+        """The fit of hypothesis ``name``."""
         for f in self.fits:
             if f.name == name:
                 return f

@@ -321,9 +321,11 @@ class WeightedSumOfSquares:
         return float(np.sum(self.weights * d * d))
 
     def gradient(self, y: np.ndarray) -> np.ndarray:
+        """:math:`2 w_j (y_j - t_j)`."""
         return 2.0 * self.weights * (y - self.targets)
 
     def hessian(self, y: np.ndarray) -> np.ndarray:
+        """:math:`2\\operatorname{diag}(w)`."""
         return np.diag(2.0 * self.weights)
 
 
@@ -342,9 +344,11 @@ class WeightedSum:
         return float(np.dot(self.weights, y))
 
     def gradient(self, y: np.ndarray) -> np.ndarray:
+        """:math:`w`."""
         return self.weights.copy()
 
     def hessian(self, y: np.ndarray) -> np.ndarray:
+        """Zero."""
         return np.zeros((y.size, y.size))
 
 

@@ -205,6 +205,7 @@ def lr_test(loglik0: float, k0: int, loglik1: float, k1: int) -> float:
 
 
 def score(c: Candidate, criterion: Criterion) -> float:
+    """AICc or BIC of a candidate (lower is better)."""
     ll = c.log_likelihood
     return aicc(ll, c.k, c.n) if criterion == "aicc" else bic(ll, c.k, c.n)
 
@@ -263,6 +264,7 @@ class SelectionResult:
     reason: str
 
     def score_of(self, name: str) -> CandidateScore:
+        """The score of candidate ``name``."""
         for s in self.scores:
             if s.name == name:
                 return s

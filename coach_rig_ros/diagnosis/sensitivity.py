@@ -17,7 +17,9 @@ correlated against the measured data.
   per run, a quadratic response surface of every residual component
   (:func:`~.response_surface.fit_response_surface`), minimisation of the weighted sum of squared
   predicted residuals (:func:`~.response_surface.optimize_surface`), and one confirming
-  evaluation at the optimum (the reported RSS is the true one, not the surface's).
+  evaluation at the optimum (the reported RSS is the true one, not the surface's). Optionally
+  (``CCFConfig.refinements``) sequential stages re-centre a smaller CCF on the optimum -- one
+  CCF over a wide box is only as good as a quadratic is over that box.
 
 Levenberg-Marquardt step (Marquardt's scaling :math:`D = \operatorname{diag} J^T J`):
 
@@ -39,6 +41,10 @@ those of the free problem; the bound value is not a least-squares estimate).
 :math:`N` design runs -- go through ``map_fn(fn, points)`` (default builtin ``map``) in a
 fixed order, and results are consumed in that order, so a worker pool
 (``ThreadPoolExecutor.map``, a DDS pool of simulator nodes) gives results identical to serial.
+The function handed to ``map_fn`` is an in-process closure: a DDS pool plugs in as a map that
+calls it concurrently (e.g. one thread per free worker), with an :data:`Evaluator` that sends
+each parameter set to a worker and blocks for its residuals. Points already evaluated are
+memoised (exact coded match) and not sent again.
 """
 
 from __future__ import annotations
@@ -155,10 +161,14 @@ class Hypothesis(Protocol):
     """A parameterised model extension (module docstring)."""
 
     @property
-    def name(self) -> str: ...
+    def name(self) -> str:
+        """Family name, e.g. ``"damping"`` or ``"joint:door_portals"``."""
+        ...
 
     @property
-    def factors(self) -> tuple[Factor, ...]: ...
+    def factors(self) -> tuple[Factor, ...]:
+        """Parameters: names, physical ranges, coding scales."""
+        ...
 
     @property
     def nominal(self) -> tuple[float, ...] | None:
@@ -201,6 +211,7 @@ class EvaluatedHypothesis:
         return tuple(f.name for f in self.factors)
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
+        """The evaluator's residual vector at physical parameters ``theta``."""
         t = np.asarray(theta, dtype=np.float64).ravel()
         return np.asarray(self.evaluator(dict(zip(self.parameter_names, map(float, t),
                                                   strict=True))), dtype=np.float64)

@@ -11,12 +11,16 @@ import pytest
 
 from coach_rig_ros.channels import load_catalog
 from coach_rig_ros.diagnosis.discrepancy import (
+    BandResidualEvaluator,
     DiscrepancyConfig,
     DiscrepancyError,
     band_residuals,
     channel_groups,
     discrepancy_picture,
 )
+from coach_rig_ros.diagnosis.doe import Factor
+from coach_rig_ros.diagnosis.explain import explain
+from coach_rig_ros.diagnosis.sensitivity import EvaluatedHypothesis
 from coach_rig_ros.signals.correlation import CorrelationResult, correlate
 from coach_rig_ros.timehistory import TimeHistory
 
@@ -126,3 +130,44 @@ def test_band_residuals(result: CorrelationResult) -> None:
     assert band_residuals(result, reference=result).labels == res.labels
     with pytest.raises(DiscrepancyError, match="weights for channels \\['X'\\]"):
         band_residuals(result, channel_weights={"X": 1.0})
+
+
+def test_evaluator_fits_band_gain_end_to_end() -> None:
+    """Correlation -> residual vector -> hypothesis -> fit -> selection, on real correlations:
+    the simulation has 2x energy in 8-12 Hz on vertical accelerations; a 'Z band gain'
+    extension (amplitude factor g on that band) is fitted to g = 1/sqrt(2) and named, an
+    'X band gain' extension is not."""
+    cat = load_catalog()
+    names = tuple(n for n in cat.recorded_names()
+                  if cat[n].quantity == "acceleration" and cat[n].direction in "xz")
+    rng = np.random.default_rng(1)
+    n = 16 * 512
+    x = 0.05 * rng.standard_normal((n, len(names)))
+    z = [i for i, c in enumerate(names) if cat[c].direction == "z"]
+    xs = [i for i, c in enumerate(names) if cat[c].direction == "x"]
+    units = cat.units_of(names)
+    meas = TimeHistory(names, units, FS, x, source="measured")
+    inside_z, _ = _band_split(x[:, z], 8.0, 12.0)
+    inside_x, _ = _band_split(x[:, xs], 8.0, 12.0)
+    base = x.copy()
+    base[:, z] += (math.sqrt(2.0) - 1.0) * inside_z           # the nominal model's error
+
+    def simulate(zg: float, xg: float) -> CorrelationResult:
+        s = base.copy()
+        s[:, z] += (zg - 1.0) * math.sqrt(2.0) * inside_z
+        s[:, xs] += (xg - 1.0) * inside_x
+        return correlate(meas, TimeHistory(names, units, FS, s, source="sim"))
+
+    nominal = simulate(1.0, 1.0)
+    ev_z = BandResidualEvaluator(lambda p: simulate(p["g"], 1.0), nominal)
+    ev_x = BandResidualEvaluator(lambda p: simulate(1.0, p["g"]), nominal)
+    gain = (Factor("g", 0.25, 4.0, "log"),)
+    hyps = [EvaluatedHypothesis("z_band_gain", gain, ev_z, nominal=(1.0,)),
+            EvaluatedHypothesis("x_band_gain", gain, ev_x, nominal=(1.0,))]
+    ex = explain(ev_z.nominal().values, hyps)
+    assert ex.cause == "z_band_gain", ex.selection.reason
+    assert ex.fit_of("z_band_gain").theta[0] == pytest.approx(1 / math.sqrt(2.0), rel=0.02)
+    assert ex.fit_of("z_band_gain").rss < 1e-3 * ex.nominal.rss
+    other = correlate(TimeHistory(names, units, FS, 2 * x), meas.select(names))
+    with pytest.raises(DiscrepancyError, match="other measured data"):
+        ev_z.residual_vector(other)
