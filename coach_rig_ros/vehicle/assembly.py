@@ -475,17 +475,28 @@ def _rod_loads(a: Assembly, forces: np.ndarray) -> dict[str, np.ndarray]:
 
 def _released_rods(a: Assembly) -> list[int]:
     """Horizontal rods released in the static solve: all x/y rods except a statically
-    determinate set (first x rod; two y rods, or one y rod and a second x rod) that holds
-    fore-aft, lateral and yaw."""
+    determinate set holding fore-aft, lateral and yaw: the first x rod plus two y rods at
+    different x (e.g. one per axle), else one y rod plus a second x rod at a different y."""
     rods = [int(i) for i in np.flatnonzero(a.input_index >= 0)]
-    axis = {i: a.input_names[a.input_index[i]].partition("_")[2] for i in rods}
-    xs = [i for i in rods if axis[i] == "x"]
-    ys = [i for i in rods if axis[i] == "y"]
-    keep = set(xs[:1])
-    if len(ys) >= 2:
-        keep |= set(ys[:2])
+    centre = {w.name: np.asarray(w.centre, dtype=float) for w in a.wheels}
+    info = {}
+    for i in rods:
+        wheel, _, axis = a.input_names[a.input_index[i]].partition("_")
+        info[i] = (axis, centre[wheel])
+    xs = [i for i in rods if info[i][0] == "x"]
+    ys = [i for i in rods if info[i][0] == "y"]
+    keep: set[int] = set(xs[:1])
+    pair = next(((p, q) for k, p in enumerate(ys) for q in ys[k + 1:]
+                 if abs(info[p][1][0] - info[q][1][0]) > 1e-6), None)
+    if pair is not None:
+        keep |= set(pair)
     else:
-        keep |= set(ys[:1]) | set(xs[1:2])
+        keep |= set(ys[:1])
+        if xs:
+            second = next((q for q in xs[1:]
+                           if abs(info[q][1][1] - info[xs[0]][1][1]) > 1e-6), None)
+            if second is not None:
+                keep.add(second)
     return [i for i in xs + ys if i not in keep]
 
 
@@ -541,7 +552,8 @@ def static_equilibrium(a: Assembly, levelling: bool = True, tol: float = 1e-9,
                                 "held by its elements)") from exc
         z += dx[:n]
         p += dx[n:]
-        if np.max(np.abs(R[:n])) < tol * scale and np.max(np.abs(dx[:n])) < 1e-12:
+        if np.max(np.abs(R[:n])) < tol * scale and np.max(np.abs(dx[:n])) < 1e-9 * (
+                1.0 + np.max(np.abs(z))):
             break
     else:
         raise AssemblyError(f"static equilibrium did not converge in {max_iter} iterations "

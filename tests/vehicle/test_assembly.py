@@ -138,3 +138,17 @@ def test_vehicle_summary_reports_loads_pressures_and_modes(static) -> None:
     assert "(targets 5600.0 / 8900.0 kg: " in text
     assert "bounce" in text and "pitch" in text and "powertrain-dominated" in text
     assert text.count("bar") == 4
+
+
+@pytest.mark.parametrize("inputs", [
+    None,   # config default: 10-channel rig
+    ["FL_x", "FL_y", "FL_z", "FR_x", "FR_y", "FR_z", "RL_x", "RL_z", "RR_x", "RR_y", "RR_z"],
+    [f"{w}_{ax}" for w in ("FL", "FR", "RL", "RR") for ax in "xyz"],
+])
+def test_rig_layouts_hold_the_coach_with_zeroed_horizontal_rods(inputs) -> None:
+    cfg = load_vehicle_config(overrides={"rig": {"inputs": inputs}} if inputs else None)
+    st = static_equilibrium(build_coach(_body(n_flex=0), cfg))
+    st.check(cfg.targets)
+    for _, f in st.wheel_loads:
+        assert abs(f[0]) < 1e-6 and abs(f[1]) < 1e-6      # rig zeroed its x/y actuators
+        assert 2.0e4 < f[2] < 5.0e4
