@@ -22,6 +22,7 @@ NODES = {
     "analyzer": "coach_rig_ros.nodes.analyzer",
     "rig": "coach_rig_ros.nodes.rig",
     "iteration": "coach_rig_ros.nodes.iteration",
+    "simulator": "coach_rig_ros.nodes.simulator",
 }
 
 HERE = Path(__file__).resolve().parent

@@ -120,6 +120,21 @@ def _cmd_analyze(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_simulate(a: argparse.Namespace) -> int:
+    from coach_rig_ros.bags import read_bag, write_bag
+    from coach_rig_ros.simulation import ModelSpec, build_simulator, parse_damping, simulate
+
+    spindle = read_bag(a.spindle, topic=a.topic or None)
+    spec = ModelSpec(body_config=a.body, element_length=a.element_length,
+                     cb_modes=a.cb_modes, damping=parse_damping(a.damping),
+                     vehicle_config=a.vehicle)
+    out = simulate(build_simulator(spec), spindle, a.block_size)
+    write_bag(a.out, {"/coach/sensors": out}, overwrite=a.overwrite)
+    print(f"wrote {a.out}: {len(out.names)} channels x {out.n_samples} samples "
+          f"({out.duration:.1f} s at {out.sample_rate:g} Hz)")
+    return 0
+
+
 def _cmd_model_info(a: argparse.Namespace) -> int:
     from coach_rig_ros.structure.info import model_info_text
 
@@ -332,6 +347,20 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--graph", action="store_true", help="run through the ROS graph's nodes")
     g.add_argument("--offline", action="store_true", help="run the cores in-process (default)")
     s.set_defaults(func=_cmd_iterate)
+
+    s = sub.add_parser("simulate", help="drive the coach simulator with a spindle-motion bag")
+    s.add_argument("--spindle", required=True, help="bag of rig actuator displacements [m]")
+    s.add_argument("--out", required=True, help="bag to write (topic /coach/sensors)")
+    s.add_argument("--body", default=None, help="body YAML (default: bundled)")
+    s.add_argument("--element-length", type=float, default=None, help="mesh size [m]")
+    s.add_argument("--cb-modes", type=int, default=170)
+    s.add_argument("--damping", default="adams_default",
+                   help="adams_default | thesis_step | thesis_nested_if | a constant ratio")
+    s.add_argument("--vehicle", default=None, help="vehicle YAML (default: bundled)")
+    s.add_argument("--block-size", type=int, default=128)
+    s.add_argument("--topic", default="")
+    s.add_argument("--overwrite", action="store_true")
+    s.set_defaults(func=_cmd_simulate)
 
     model = sub.add_parser("model", help="the coach model").add_subparsers(dest="model_verb",
                                                                           required=True)

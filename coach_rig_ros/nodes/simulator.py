@@ -1,0 +1,142 @@
+"""``simulator`` node: the flexible-body coach driven at its spindles by the rig.
+
+Subscribes to actuated spindle motion (``/rig/spindle``, rig actuator channels [m]), integrates
+block by block (HHT-alpha with sub-steps, state carried between blocks, reset at the start of
+every run) and publishes every sensor channel of the catalog on ``/coach/sensors`` (one block
+out per block in, same ``seq``/``first_sample``/``run_id``) and ``/clock`` (simulation time).
+The model is built by :func:`coach_rig_ros.simulation.build_simulator` from the same spec as
+``coach-rig simulate``, so both give identical numbers. ``~/command``: ``reset`` (rebuild with
+``{"damping": ..., "cb_modes": ...}`` changes between runs) and ``info``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from typing import Any
+
+from coach_rig_msgs.msg import ChannelBlock
+from coach_rig_msgs.srv import Command
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from coach_rig_ros.blocks import Block, BlockError
+from coach_rig_ros.channels import load_catalog
+from coach_rig_ros.nodes.common import (
+    BLOCK_QOS,
+    CONTROL_QOS,
+    Param,
+    ShellNode,
+    block_to_ros,
+    declare,
+    node_main,
+    ros_to_block,
+)
+from coach_rig_ros.simulation import ModelSpec, build_simulator, parse_damping, rig_to_spindle
+from coach_rig_ros.timehistory import TimeHistory
+
+PARAMS = (
+    Param("body_config", "", "body YAML (empty = bundled config/body.yaml)"),
+    Param("element_length", 0.0, "mesh size [m] (0 = the body config's)"),
+    Param("cb_modes", 170, "fixed-interface normal modes of the Craig-Bampton body"),
+    Param("damping", "adams_default", "body damping law: adams_default | thesis_step | "
+                                      "thesis_nested_if | a constant ratio"),
+    Param("vehicle_config", "", "vehicle YAML (empty = bundled config/vehicle.yaml)"),
+    Param("cache_dir", "", "reduction cache directory (empty = user cache)"),
+    Param("spindle_topic", "/rig/spindle", "input: actuated spindle motion"),
+    Param("sensors_topic", "/coach/sensors", "output: every sensor channel"),
+    Param("publish_clock", True, "publish /clock with the simulation time"),
+)
+
+
+def spec_from(cfg: dict[str, Any]) -> ModelSpec:
+    return ModelSpec(body_config=cfg["body_config"] or None,
+                     element_length=cfg["element_length"] or None,
+                     cb_modes=int(cfg["cb_modes"]), damping=parse_damping(cfg["damping"]),
+                     vehicle_config=cfg["vehicle_config"] or None,
+                     cache_dir=cfg["cache_dir"] or None)
+
+
+class SimulatorNode(ShellNode):
+    def __init__(self, overrides: dict[str, Any], **node_kwargs: Any) -> None:
+        super().__init__("simulator", parameter_overrides=[
+            Parameter(k, value=v) for k, v in overrides.items()], **node_kwargs)
+        self.cfg = declare(self, PARAMS)
+        self.spec = spec_from(self.cfg)
+        self._build()
+        self.expected = (0, "")
+        self.pub = self.create_publisher(ChannelBlock, self.cfg["sensors_topic"], BLOCK_QOS)
+        self.clock_pub = (self.create_publisher(Clock, "/clock", CONTROL_QOS)
+                          if self.cfg["publish_clock"] else None)
+        self.create_subscription(ChannelBlock, self.cfg["spindle_topic"], self._on_spindle,
+                                 BLOCK_QOS)
+        self.create_service(Command, "~/command", self._on_command)
+
+    def _build(self) -> None:
+        self.sim: Any = build_simulator(self.spec)
+        self.names = tuple(self.sim.sensors.names)
+        cat = load_catalog()
+        self.units = tuple(cat[n].unit for n in self.names)
+        self.get_logger().info(f"simulator: {self.sim.assembly.n_dof} dof, inputs "
+                               f"{', '.join(self.sim.assembly.input_names)}, "
+                               f"{len(self.names)} channels")
+
+    def _on_spindle(self, msg: ChannelBlock) -> None:
+        where = f"topic {self.cfg['spindle_topic']}"
+        try:
+            block = ros_to_block(msg, where)
+            if block.seq == 0:
+                self.sim.reset()
+                self.expected = (0, block.run_id)
+            if (block.seq, block.run_id) != self.expected:
+                raise BlockError(f"{where} seq {block.seq} run {block.run_id!r}: expected seq "
+                                 f"{self.expected[0]} of run {self.expected[1]!r}")
+            th = TimeHistory(block.names, block.units, block.sample_rate, block.data,
+                             source=where)
+            y = self.sim.step_block(rig_to_spindle(th, tuple(self.sim.assembly.input_names)))
+        except Exception as exc:
+            self.finish(3, f"simulator: {exc}")
+            return
+        self.expected = (block.seq + 1, block.run_id)
+        self.pub.publish(block_to_ros(Block(block.seq, block.first_sample, block.sample_rate,
+                                            self.names, self.units, y, block.stamp_ns,
+                                            block.run_id, block.end_of_run)))
+        if self.clock_pub is not None:
+            c = Clock()
+            t_ns = round((block.first_sample + block.samples) / block.sample_rate * 1e9)
+            c.clock.sec, c.clock.nanosec = divmod(t_ns, 1_000_000_000)
+            self.clock_pub.publish(c)
+
+    def _on_command(self, req: Command.Request, resp: Command.Response) -> Command.Response:
+        try:
+            if req.command == "reset":
+                changes = json.loads(req.argument_json) if req.argument_json else {}
+                self.spec = dataclasses.replace(self.spec, **changes)
+                self._build()
+                self.expected = (0, "")
+                resp.message = f"rebuilt: {self.spec}"
+            elif req.command == "info":
+                resp.result_json = json.dumps({"spec": dataclasses.asdict(self.spec),
+                                               "dof": int(self.sim.assembly.n_dof),
+                                               "channels": list(self.names)})
+                resp.message = "ok"
+            else:
+                resp.success, resp.message = False, (f"unknown command {req.command!r} "
+                                                     "(known: reset, info)")
+                return resp
+        except (TypeError, ValueError, KeyError) as exc:
+            resp.success, resp.message = False, f"{req.command}: {exc}"
+            return resp
+        resp.success = True
+        return resp
+
+
+NODE_CLASS = SimulatorNode
+
+
+def main(argv: list[str] | None = None) -> int:
+    return node_main(SimulatorNode, "simulator", __doc__.split("\n\n")[0], PARAMS, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
