@@ -12,7 +12,7 @@ diagnosis:
   lsq:
     step: 1.0e-3       # finite-difference step, coded units (fraction of the half-range)
     max_iter: 50
-    ftol: 1.0e-10      # relative RSS decrease
+    ftol: 1.0e-6       # relative RSS decrease per step (n ln(1 + ftol) is negligible in AICc)
     xtol: 1.0e-8       # coded step norm
     lambda0: 1.0e-3
     n_starts: 1        # LM starts: nominal + (n_starts - 1) best CCF design points

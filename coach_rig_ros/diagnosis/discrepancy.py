@@ -68,6 +68,10 @@ from coach_rig_ros.signals.correlation import CorrelationResult
 Verdict = Literal["over", "under", "ok"]
 Weighting = Literal["band_dof", "quantity", "equal"]
 _ACC = re.compile(r"^AC([FDB])([NO])([HV])([XYZ])$")
+FACETS = ("accelerations", "acc_direction", "acc_level", "acc_section", "acc_direction_level",
+          "acc_direction_level_section", "strokes", "forces", "forces_direction", "strains")
+"""Group facets, broadest first (order of groups in the picture; among groups with the same
+channels the broader facet explains the narrower)."""
 SECTIONS = {"F": "front axle", "D": "drive axle", "B": "back section"}
 LEVELS = {"N": "lower", "O": "upper"}
 
@@ -179,7 +183,8 @@ def channel_groups(names: Sequence[str], catalog: ChannelCatalog | None = None
             add("forces_direction", f"forces {ch.direction.upper()}", n)
         elif ch.quantity == "strain":
             add("strains", "strains", n)
-    return tuple(Group(name, facet, tuple(chs)) for (facet, name), chs in groups.items())
+    order = sorted(groups, key=lambda fk: FACETS.index(fk[0]))   # stable: first-seen within
+    return tuple(Group(name, facet, tuple(groups[(facet, name)])) for facet, name in order)
 
 
 @dataclass(frozen=True)
@@ -442,12 +447,18 @@ def discrepancy_picture(result: CorrelationResult, catalog: ChannelCatalog | Non
 
 
 def _findings(cells: list[Cell], members: Mapping[str, set[str]]) -> tuple[Cell, ...]:
-    """Over/under cells, minus those a broader finding (superset, same band, same verdict)
-    explains; sorted by :math:`|\\bar\\rho|` descending, then by group size descending."""
+    """Over/under cells, minus those a broader finding (same band, same verdict, a strict
+    superset of channels, or the same channels in a broader facet) explains; sorted by
+    :math:`|\\bar\\rho|` descending, then by group size descending."""
     hits = [c for c in cells if c.verdict != "ok"]
+
+    def broader(o: Cell, c: Cell) -> bool:
+        mo, mc = members[o.group], members[c.group]
+        return mo > mc or (mo == mc and FACETS.index(o.facet) < FACETS.index(c.facet))
+
     kept = [c for c in hits
             if not any(o is not c and o.band == c.band and o.verdict == c.verdict
-                       and members[o.group] > members[c.group] for o in hits)]
+                       and broader(o, c) for o in hits)]
     kept.sort(key=lambda c: (-abs(c.mean), -c.n, c.group))
     return tuple(kept)
 

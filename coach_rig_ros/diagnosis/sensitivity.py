@@ -27,7 +27,9 @@ Levenberg-Marquardt step (Marquardt's scaling :math:`D = \operatorname{diag} J^T
 
 accepted when RSS decreases (:math:`\lambda \leftarrow \lambda/3`), otherwise rejected
 (:math:`\lambda \leftarrow 4\lambda`); stop on relative RSS change < ``ftol``, step < ``xtol``
-or ``max_iter``. Coordinates on a bound whose gradient points outward are frozen for the step.
+or ``max_iter``, or when the linearised decrease :math:`-(2 g^T\delta + \delta^T J^T J \delta)`
+of the next step is below ``ftol`` RSS (no run is spent on a step that cannot help).
+Coordinates on a bound whose gradient points outward are frozen for the step.
 
 **Uncertainty** (both routes): Gauss-Newton covariance at the optimum
 
@@ -98,7 +100,7 @@ class LSQConfig:
 
     step: float = 1e-3
     max_iter: int = 50
-    ftol: float = 1e-10
+    ftol: float = 1e-6
     xtol: float = 1e-8
     lambda0: float = 1e-3
     n_starts: int = 1
@@ -369,6 +371,10 @@ def levenberg_marquardt(fn: Callable[[np.ndarray], np.ndarray], c0: np.ndarray,
             except np.linalg.LinAlgError:
                 lam *= 4.0
                 continue
+            # linearised decrease 2 g.d + d.A.d < 0; negligible -> converged, no run spent
+            pred = -(2.0 * float(g[free] @ step) + float(step @ Af @ step))
+            if pred <= cfg.ftol * rss:
+                break
             trial = c.copy()
             trial[free] += step
             trial = np.clip(trial, -1.0, 1.0)
@@ -383,7 +389,7 @@ def levenberg_marquardt(fn: Callable[[np.ndarray], np.ndarray], c0: np.ndarray,
                 break
             lam *= 4.0
         if not accepted:
-            converged, message = True, "no further decrease (lambda limit)"
+            converged, message = True, "no further decrease predicted or found"
             break
         J = fd_jacobian(f, c, r, cfg.step, map_fn)
         if drel < cfg.ftol:

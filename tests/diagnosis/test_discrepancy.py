@@ -171,3 +171,15 @@ def test_evaluator_fits_band_gain_end_to_end() -> None:
     other = correlate(TimeHistory(names, units, FS, 2 * x), meas.select(names))
     with pytest.raises(DiscrepancyError, match="other measured data"):
         ev_z.residual_vector(other)
+
+
+def test_identical_groups_reported_once(result: CorrelationResult) -> None:
+    """Only vertical accelerations selected: 'accelerations' and 'acc Z' hold the same channels;
+    the finding is reported once, under the broader facet."""
+    cat = load_catalog()
+    z = [n for n in result.names if cat[n].quantity == "acceleration" and cat[n].direction == "z"]
+    sub = CorrelationResult(tuple(result.channel(n) for n in z), result.summary, result.bands,
+                            result.sample_rate, result.n_samples, result.config)
+    pic = discrepancy_picture(sub)
+    assert [(f.group, f.band) for f in pic.findings] == [("accelerations", "8-12 Hz")]
+    assert [g.facet for g in pic.groups][:2] == ["accelerations", "acc_direction"]
