@@ -147,18 +147,20 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
     import json as _json
 
     from coach_rig_ros.analysis import analyze
-    from coach_rig_ros.bags import read_bag
+    from coach_rig_ros.bags import read_bag, write_bag
+    from coach_rig_ros.channels import load_catalog
     from coach_rig_ros.formats.importer import export
     from coach_rig_ros.iteration.job import load_iteration_config, run_job
-    from coach_rig_ros.iteration.plants import PlantError, rig_plant
+    from coach_rig_ros.iteration.plants import PlantError, rig_plant, vehicle_plant
     from coach_rig_ros.rig.layout import load_layout
+    from coach_rig_ros.simulation import ModelSpec, build_simulator, parse_damping
 
-    if a.plant != "rig":
-        raise PlantError("plant 'vehicle' needs the coach simulator, which is not built yet "
-                         "(use --plant rig)")
     layout = load_layout(a.rig)
     measured = read_bag(a.measured, topic=a.topic or None)
-    names = [t.strip() for t in a.targets.split(",") if t.strip()] or list(layout.names)
+    if a.plant == "rig":
+        names = [t.strip() for t in a.targets.split(",") if t.strip()] or list(layout.names)
+    else:
+        names = list(load_catalog().resolve(a.targets or "accelerations"))
     missing = [n for n in names if n not in measured.names]
     if missing:
         raise PlantError(f"{a.measured}: target channels {missing} not in the bag")
@@ -172,20 +174,26 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
     cfg = load_iteration_config(a.config, overrides)
     out = Path(a.out)
     units = layout.drive_units(a.control)
+    spec = ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes,
+                     damping=parse_damping(a.damping))
     if a.graph:
-        from coach_rig_ros.bags import write_bag
         from coach_rig_ros.graph import Graph, NodeSpec
 
         out.mkdir(parents=True, exist_ok=True)
         tbag = write_bag(out / "target", {"/measured/sensors": target}, overwrite=True)
-        specs = [NodeSpec("rig", ("--layout", a.rig, "--control", a.control)),
-                 NodeSpec("iteration", ("--out-dir", str(out), "--response-topic",
-                                        "/rig/spindle", "--layout", a.rig, "--control",
-                                        a.control, "--config-overrides", _json.dumps(overrides),
-                                        "--lockstep-ack", "true",
-                                        *(["--config", a.config] if a.config else []))),
-                 NodeSpec("replay", ("--bag", str(tbag), "--rate", "0", "--lockstep", "true"))]
-        with Graph(specs, echo=True) as g:
+        rig = ("--layout", a.rig, "--control", a.control)
+        specs = [NodeSpec("rig", rig)]
+        if a.plant == "vehicle":
+            specs.append(NodeSpec("simulator", (
+                "--cb-modes", str(a.cb_modes), "--damping", str(a.damping),
+                *(["--element-length", str(a.element_length)] if a.element_length else []))))
+        specs += [NodeSpec("iteration", (
+            "--out-dir", str(out), "--response-topic",
+            "/rig/spindle" if a.plant == "rig" else "/coach/sensors", *rig,
+            "--config-overrides", _json.dumps(overrides), "--lockstep-ack", "true",
+            *(["--config", a.config] if a.config else []))),
+            NodeSpec("replay", ("--bag", str(tbag), "--rate", "0", "--lockstep", "true"))]
+        with Graph(specs, echo=True, startup_timeout=600) as g:
             codes = g.wait(nodes=["iteration", "replay"])
         if any(codes.values()):
             raise CoachRigError(f"iterate: nodes failed: {codes}")
@@ -193,6 +201,9 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
     else:
         from tqdm import tqdm
 
+        fs = target.sample_rate
+        plant = (rig_plant(layout, a.control, fs, target.names) if a.plant == "rig" else
+                 vehicle_plant(layout, a.control, fs, build_simulator(spec), target.names))
         bar = tqdm(total=cfg.max_iterations + 1, desc="identification", unit="it")
 
         def progress(phase: str, i: int, m: dict) -> None:
@@ -200,8 +211,7 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
             if "mean_tddi" in m:
                 bar.set_postfix(mean_tddi=f"{m['mean_tddi']:.4f}")
 
-        job = run_job(rig_plant(layout, a.control, target.sample_rate, target.names), target,
-                      cfg, out, layout.names, units, callback=progress,
+        job = run_job(plant, target, cfg, out, layout.names, units, callback=progress,
                       after_step=lambda it: bar.update(1))
         bar.close()
         status = job.result.status
@@ -332,10 +342,15 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("iterate", help="RPC-style drive-signal iteration against a measured bag")
     s.add_argument("--measured", required=True, help="bag with the target responses")
     s.add_argument("--out", required=True, help="job directory (resumes from its checkpoint)")
-    s.add_argument("--plant", choices=("rig", "vehicle"), default="rig",
-                   help="rig: actuator chain (targets = actuator displacements); vehicle: rig "
-                        "+ coach simulator")
-    s.add_argument("--targets", default="", help="target channels (default per plant)")
+    s.add_argument("--plant", choices=("vehicle", "rig"), default="vehicle",
+                   help="vehicle: rig + coach simulator (targets: sensor channels); rig: the "
+                        "actuator chain alone (targets: actuator displacements)")
+    s.add_argument("--targets", default="",
+                   help="target channels (default: accelerations for vehicle, the actuators "
+                        "for rig)")
+    s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
+    s.add_argument("--cb-modes", type=int, default=170)
+    s.add_argument("--damping", default="adams_default", help="body damping law or ratio")
     s.add_argument("--rig", default="10ch", help="10ch | 11ch")
     s.add_argument("--control", choices=("displacement", "pairwise"), default="displacement")
     s.add_argument("--max-iterations", type=int, default=None)

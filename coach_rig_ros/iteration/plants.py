@@ -3,8 +3,8 @@
 * ``rig``: the actuator chain alone (limits + servo): responses are the actuated actuator
   displacements [m] (layout channel names). Iterating against it is the servo-compensation
   iteration a lab runs on actuator feedback.
-* ``vehicle``: rig + flexible-body coach simulator (responses: sensor channels) -- available once
-  the simulator core is installed (``coach_rig_ros.vehicle.assembly``).
+* ``vehicle``: rig + flexible-body coach simulator (responses: sensor channels, catalog
+  units), as the rig and simulator nodes chain them in the graph.
 """
 
 from __future__ import annotations
@@ -36,5 +36,27 @@ def rig_plant(layout: RigLayout, mode: str, sample_rate: float,
     def plant(drive: np.ndarray) -> np.ndarray:
         y, _report = ActuatorChain(layout, mode, sample_rate).actuated(drive)  # type: ignore[arg-type]
         return y[:, cols]
+
+    return plant
+
+
+def vehicle_plant(layout: RigLayout, mode: str, sample_rate: float, sim: object,
+                  responses: tuple[str, ...], block_size: int = 128) -> PlantFunction:
+    """Sensor channels ``responses`` of the coach for a drive: actuator chain, then the
+    simulator from its static equilibrium (both reset per run, as the nodes do at seq 0)."""
+    from coach_rig_ros.simulation import simulate
+    from coach_rig_ros.timehistory import TimeHistory
+
+    names = tuple(sim.sensors.names)  # type: ignore[attr-defined]
+    missing = [r for r in responses if r not in names]
+    if missing:
+        raise PlantError(f"plant 'vehicle' has no channels {missing}")
+    cols = [names.index(r) for r in responses]
+    units = layout.drive_units(mode)
+
+    def plant(drive: np.ndarray) -> np.ndarray:
+        y, _report = ActuatorChain(layout, mode, sample_rate).actuated(drive)  # type: ignore[arg-type]
+        out = simulate(sim, TimeHistory(layout.names, units, sample_rate, y), block_size)
+        return out.data[:, cols]
 
     return plant

@@ -28,7 +28,8 @@ def _targets(seconds: float = 16.0) -> TimeHistory:
 
 
 def _iterate(bag: Path, out: Path, *extra: str) -> int:
-    return main(["iterate", "--measured", str(bag), "--out", str(out), "--max-iterations", "2",
+    return main(["iterate", "--plant", "rig", "--measured", str(bag), "--out", str(out),
+                 "--max-iterations", "2",
                  "--target-tddi", "1e-4", "--config-overrides", FAST, *extra])
 
 
