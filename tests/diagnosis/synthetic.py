@@ -80,3 +80,41 @@ def pair_hypothesis(a: str, b: str, observed: np.ndarray) -> EvaluatedHypothesis
         th = np.array([p[f.name] for f in factors])
         return observed - sa(th[:len(fa)]) - sb(th[len(fa):])
     return EvaluatedHypothesis(f"{a}+{b}", factors, evaluate, nominal=na + nb)
+
+
+# --- thesis 3.4 analogue: banded modal damping (nested-IF CRATIO) of a 5-mode, 4-channel model
+MODE_HZ = np.array([6.0, 11.0, 17.0, 26.0, 38.0])
+PARTICIPATION = np.random.default_rng(0).uniform(0.3, 1.0, (4, MODE_HZ.size))
+_f_modal = np.linspace(0.1, 45.0, 4000)
+
+
+def banded_zeta(r1: float, r2: float, r3: float = 0.18, r4: float = 0.24) -> np.ndarray:
+    """Thesis damping expression #2: DAMP_RATIO_1 below 10 Hz, _2 10-20, _3 20-40, _4 40-200."""
+    return np.select([MODE_HZ < 10, MODE_HZ < 20, MODE_HZ < 40, MODE_HZ < 200],
+                     [r1, r2, r3, r4], 1.0)
+
+
+def modal_frf(r1: float, r2: float) -> np.ndarray:
+    r"""``(n_freq, 4)`` receptances :math:`\sum_m \phi_{jm} / (\omega_m^2 - \omega^2 +
+    2 i \zeta_m \omega_m \omega)`."""
+    z = banded_zeta(r1, r2)
+    w = 2 * np.pi * _f_modal[:, None]
+    wm = 2 * np.pi * MODE_HZ[None, :]
+    return (1.0 / (wm ** 2 - w ** 2 + 2j * z * wm * w)) @ PARTICIPATION.T
+
+
+def modal_band_energies(H: np.ndarray) -> np.ndarray:
+    """``(4, n_bands)`` band energies of :math:`|H|^2` under unit white input."""
+    P = np.abs(H) ** 2
+    out = np.empty((H.shape[1], len(BANDS)))
+    for b, (lo, hi) in enumerate(BANDS):
+        m = (lo <= _f_modal) & (_f_modal <= hi)
+        out[:, b] = np.trapezoid(P[m], _f_modal[m], axis=0)
+    return out
+
+
+def modal_tddi(H_meas: np.ndarray, H_sim: np.ndarray) -> np.ndarray:
+    r"""TDDI per channel for a common white input (Parseval):
+    :math:`\sqrt{\int |H_m - H_s|^2 df / \int |H_m|^2 df}`."""
+    return np.sqrt(np.sum(np.abs(H_meas - H_sim) ** 2, axis=0)
+                   / np.sum(np.abs(H_meas) ** 2, axis=0))
