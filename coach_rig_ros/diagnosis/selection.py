@@ -51,9 +51,9 @@ sampling variance). Correlated residuals (neighbouring channels seeing the same 
 the evidence; pass an effective :math:`n` in :class:`Candidate` then.
 
 **Two families** (:func:`select_combination`): a two-family extension is accepted only if it
-beats the best single family by the same guard (margin + F-test, with the single as the null
-when the single's family is part of the pair) and the best single itself passed the guard against
-the nominal model.
+passes the guard against the nominal model (Bonferroni over the pairs tested) and beats the
+best-ranked single family by the same guard (margin + F-test, with the single as the null when
+the single's family is part of the pair); otherwise the single-family verdict stands.
 """
 
 from __future__ import annotations
@@ -354,33 +354,41 @@ def select(nominal: Candidate, candidates: Sequence[Candidate],
 def select_combination(nominal: Candidate, singles: Sequence[Candidate],
                        pairs: Sequence[Candidate],
                        config: SelectionConfig | None = None) -> SelectionResult:
-    """Single families first (:func:`select`), then accept the best two-family candidate only
-    if it beats the best single by the same guard (module docstring).
+    """Single families first (:func:`select`); the best two-family candidate is accepted only
+    if it passes the guard against the nominal model (Bonferroni over the pairs) **and**
+    beats the best-ranked single family by the same guard (module docstring).
 
-    The pair is nested in the single when the single's families are a subset of the pair's
-    (then the F-test of pair vs single applies); Bonferroni counts the pairs tested.
+    Against the single the pair is nested when the single's families are a subset of the
+    pair's (then the F-test of pair vs single applies), else only the margin counts. Scores
+    list every candidate (singles, then pairs) against the nominal model, Bonferroni over all.
     """
     cfg = config or SelectionConfig()
     first = select(nominal, singles, cfg)
     all_scores = select(nominal, [*singles, *pairs], cfg, n_tests=len(singles) + len(pairs))
-    if first.cause == NONE or not pairs:
+    if not pairs:
         return SelectionResult(first.cause, first.best, all_scores.scores, cfg.criterion,
                                cfg.alpha, first.alpha_each, cfg.delta_min, first.reason)
-    single = next(c for c in singles if c.name == first.cause)
     crit_pairs = [score(p, cfg.criterion) for p in pairs]
     bp = pairs[int(np.argmin(crit_pairs))]
-    alt = Candidate(bp.name, bp.k, bp.n, bp.rss, bp.loglik,
-                    nested=set(single.families) <= set(bp.families), families=bp.families)
-    ok, p, why = _guard(single, alt, score(single, cfg.criterion), min(crit_pairs),
-                        cfg.alpha / len(pairs), cfg.delta_min)
+    crit_bp = min(crit_pairs)
+    alpha_pairs = cfg.alpha / len(pairs)
+    ok, p, why = _guard(nominal, bp, score(nominal, cfg.criterion), crit_bp, alpha_pairs,
+                        cfg.delta_min)
+    single = next((c for c in singles if c.name == first.best), None)
+    crit_single = score(single, cfg.criterion) if single is not None else math.inf
+    if ok and single is not None:
+        alt = Candidate(bp.name, bp.k, bp.n, bp.rss, bp.loglik,
+                        nested=set(single.families) <= set(bp.families), families=bp.families)
+        ok, p, why = _guard(single, alt, crit_single, crit_bp, alpha_pairs, cfg.delta_min)
     if ok:
-        reason = (f"{bp.name} beats the best single family {single.name} by "
-                  f"{score(single, cfg.criterion) - min(crit_pairs):.1f} >= {cfg.delta_min:g}"
-                  + (f" (p = {p:.2g})" if alt.nested else ""))
+        vs = single.name if single is not None else nominal.name
+        reason = (f"{bp.name} beats the best single family {vs} by "
+                  f"{crit_single - crit_bp:.1f} >= {cfg.delta_min:g}"
+                  + (f" (p = {p:.2g})" if math.isfinite(p) else ""))
         cause = bp.name
     else:
         reason = f"{first.reason}; two families not accepted: {why}"
-        cause = single.name
-    best = bp.name if min(crit_pairs) < score(single, cfg.criterion) else single.name
+        cause = first.cause
+    best = bp.name if crit_bp < crit_single else first.best
     return SelectionResult(cause, best, all_scores.scores, cfg.criterion, cfg.alpha,
                            first.alpha_each, cfg.delta_min, reason)

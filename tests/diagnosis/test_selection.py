@@ -133,8 +133,15 @@ def test_two_family_extension_named_only_when_it_wins_clearly() -> None:
     res1 = select_combination(_nominal(one), _singles(one), _pairs(one))
     assert res1.cause == "bump", res1.reason
     assert "two families not accepted" in res1.reason
-    noise = _observed(None, 77)
-    assert select_combination(_nominal(noise), _singles(noise), _pairs(noise)).cause == NONE
+
+
+def test_pairs_on_pure_noise_stay_none() -> None:
+    """60 seeds of noise with 4 singles and 6 pairs: fewer than 5 % name anything."""
+    causes = []
+    for s in range(60):
+        o = _observed(None, 2000 + s)
+        causes.append(select_combination(_nominal(o), _singles(o), _pairs(o)).cause)
+    assert sum(c != NONE for c in causes) / len(causes) < 0.05, causes
 
 
 def test_bad_candidates() -> None:
