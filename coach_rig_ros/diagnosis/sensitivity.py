@@ -417,6 +417,7 @@ class FitResult:
         residuals: ``(n,)`` at ``theta``.
         evaluations: residual evaluations spent.
         converged: LM tolerance met (always True for ``ccf``); nested: nominal model is nested.
+        dxdc: ``(k,)`` derivative of physical w.r.t. coded parameters at the optimum.
         details: route-specific numbers (surface R² statistics, LM message, ...).
     """
 
@@ -435,7 +436,14 @@ class FitResult:
     evaluations: int
     converged: bool
     nested: bool
+    dxdc: np.ndarray
     details: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def cov_physical(self) -> np.ndarray:
+        """``(k, k)`` first-order covariance in physical units, :math:`D\\,C\\,D` with
+        :math:`D = \\operatorname{diag}(dx/dc)` at the optimum."""
+        return self.dxdc[:, None] * self.cov_coded * self.dxdc[None, :]
 
     def candidate(self, n_eff: int | None = None) -> Candidate:
         """The :class:`~.selection.Candidate` of this fit (``n_eff``: effective n)."""
@@ -472,10 +480,14 @@ def _coded_fn(h: Hypothesis) -> Callable[[np.ndarray], np.ndarray]:
     return fn
 
 
+def _dxdc(factors: Sequence[Factor], c: np.ndarray) -> np.ndarray:
+    return np.array([float(f.dphysical_dcoded(c[i])) for i, f in enumerate(factors)])
+
+
 def _physical_std(factors: Sequence[Factor], c: np.ndarray, cov: np.ndarray) -> np.ndarray:
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0)) if np.all(np.isfinite(cov)) \
         else np.full(len(factors), np.nan)
-    return sd * np.abs(np.array([f.dphysical_dcoded(c[i]) for i, f in enumerate(factors)]))
+    return sd * np.abs(_dxdc(factors, c))
 
 
 def _design_coded(k: int, cc: CCFConfig) -> np.ndarray:
@@ -567,7 +579,7 @@ def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
     at_bound = tuple(bool(abs(v) > 1.0 - 1e-7) for v in c)
     return FitResult(hypothesis.name, method, names, to_physical(fs, c), c,
                      _physical_std(fs, c, cov), cov, at_bound, rss, int(r.size), len(fs), r,
-                     fn.inner.count, converged, nested, details)
+                     fn.inner.count, converged, nested, _dxdc(fs, c), details)
 
 
 def nominal_candidate(hypothesis: Hypothesis, name: str = "none") -> Candidate:

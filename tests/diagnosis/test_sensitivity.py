@@ -52,6 +52,7 @@ def test_lm_recovers_oscillator_with_noise_within_uncertainty() -> None:
         assert np.all(np.abs(r.theta - TRUE) <= 4 * r.uncertainty), (seed, r.theta)
         est.append(r.theta)
         sd.append(r.uncertainty)
+    assert np.allclose(np.sqrt(np.diag(r.cov_physical)), r.uncertainty)
     scatter = np.std(np.array(est), axis=0)
     assert np.allclose(np.median(np.array(sd), axis=0), scatter, rtol=0.35)
     assert np.allclose(np.mean(np.array(est), axis=0), TRUE, rtol=0.02)
