@@ -135,6 +135,22 @@ def _cmd_simulate(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_study_modes(a: argparse.Namespace) -> int:
+    from coach_rig_ros.simulation import ModelSpec, parse_damping
+    from coach_rig_ros.studies.modes import run_modes_study, write_modes_study
+
+    counts = [int(x) for x in a.modes.split(",") if x.strip()]
+    spec = ModelSpec(element_length=a.element_length, damping=parse_damping(a.damping))
+    study = run_modes_study(counts, spec, duration_s=a.duration, seed=a.seed)
+    png = write_modes_study(study, a.out, n_plot=a.plot)
+    for v in study.variants:
+        print(f"{v.n_fixed_modes:4d} fixed-interface modes (to {v.cutoff_hz:5.1f} Hz): "
+              f"{v.n_body_modes} body modes")
+    print(f"most affected channels: {', '.join(study.ranked[:a.plot])}")
+    print(f"figure: {png}")
+    return 0
+
+
 def _cmd_model_info(a: argparse.Namespace) -> int:
     from coach_rig_ros.structure.info import model_info_text
 
@@ -376,6 +392,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--topic", default="")
     s.add_argument("--overwrite", action="store_true")
     s.set_defaults(func=_cmd_simulate)
+
+    study = sub.add_parser("study", help="model studies").add_subparsers(dest="study_verb",
+                                                                        required=True)
+    s = study.add_parser("modes", help="mode truncation: PSDs of the responses that differ "
+                                       "most between body mode counts (thesis 3.3)")
+    s.add_argument("--modes", default="100,170,290", help="fixed-interface mode counts")
+    s.add_argument("--out", required=True)
+    s.add_argument("--duration", type=float, default=60.0, help="[s] of coloured noise")
+    s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
+    s.add_argument("--damping", default="adams_default")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--plot", type=int, default=4, help="channels to plot")
+    s.set_defaults(func=_cmd_study_modes)
 
     model = sub.add_parser("model", help="the coach model").add_subparsers(dest="model_verb",
                                                                           required=True)

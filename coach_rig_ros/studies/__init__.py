@@ -1,0 +1,1 @@
+"""Studies: parameter sweeps over the model (mode truncation, ...)."""
