@@ -80,8 +80,10 @@ def _cmd_import(a: argparse.Namespace) -> int:
     known = {c.name: c.unit for c in cat.channels}
     for layout in ("10ch", "11ch"):
         known.update(dict.fromkeys(load_layout(layout).names, "m"))
+    directions = {c.name: "stroke" if c.quantity == "stroke" else c.direction
+                  for c in cat.channels}
     result = apply_mapping(th, load_mapping(a.map) if a.map else None, known,
-                           required=required)
+                           required=required, catalog_directions=directions)
     if result.unmapped:
         print(f"unmapped source channels (not imported): {', '.join(result.unmapped)}")
     out = result.history

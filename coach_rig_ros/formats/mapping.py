@@ -13,8 +13,16 @@ Mapping file (YAML)::
 
 Per channel: ``to`` (catalog name, required), ``scale`` (finite, non-zero, default 1),
 ``sign`` (+1 or -1, default +1), ``unit`` (the source channel's true unit, overriding the
-file's unit string — for files with missing or wrong units). Unknown keys anywhere are rejected
+file's unit string — for files with missing or wrong units), ``positive`` (the lab's positive
+direction of the channel: ``rearwards``/``forwards``, ``rightwards``/``leftwards``,
+``upwards``/``downwards``, ``rebound``/``compression``). Unknown keys anywhere are rejected
 with :class:`MappingError` naming the key.
+
+``positive`` is checked against the catalog (:func:`apply_mapping` with
+``catalog_directions``): its axis must be the catalog channel's axis (``forwards`` on a
+vertical channel is an error naming both), and the opposite sense flips the sign, so a lab's
+forwards-positive longitudinal force becomes the catalog's rearwards-positive one. Giving both
+``positive`` and ``sign: -1`` would flip twice and is rejected.
 
 Applied to a source channel :math:`x` in source unit :math:`u` (file unit or ``unit``):
 
@@ -41,7 +49,11 @@ from coach_rig_ros.formats.units import UnitError, canonical_unit, conversion_fa
 from coach_rig_ros.timehistory import TimeHistory
 
 _TOP_KEYS = ("schema_version", "passthrough", "channels")
-_CHANNEL_KEYS = ("to", "scale", "sign", "unit")
+_CHANNEL_KEYS = ("to", "scale", "sign", "unit", "positive")
+#: positive direction -> (catalog axis or quantity, sense relative to the catalog convention)
+POSITIVE_DIRECTIONS = {"rearwards": ("x", 1), "forwards": ("x", -1), "rightwards": ("y", 1),
+                       "leftwards": ("y", -1), "upwards": ("z", 1), "downwards": ("z", -1),
+                       "rebound": ("stroke", 1), "compression": ("stroke", -1)}
 
 
 class MappingError(CoachRigError):
@@ -57,6 +69,7 @@ class ChannelMap:
     scale: float = 1.0
     sign: int = 1
     unit: str | None = None
+    positive: str | None = None
 
 
 @dataclass(frozen=True)
@@ -118,7 +131,16 @@ class ChannelMapping:
                     canonical_unit(unit, str(src_name))
                 except UnitError as exc:
                     raise MappingError(f"{where}: key '{key}.unit': {exc}") from None
-            out.append(ChannelMap(str(src_name), target, float(scale), int(sign), unit))
+            positive = entry.get("positive")
+            if positive is not None:
+                if positive not in POSITIVE_DIRECTIONS:
+                    raise MappingError(f"{where}: key '{key}.positive' must be one of "
+                                       f"{', '.join(POSITIVE_DIRECTIONS)}, got {positive!r}")
+                if sign != 1:
+                    raise MappingError(f"{where}: key '{key}': give either 'positive' or "
+                                       "'sign', not both (the sign follows from 'positive')")
+            out.append(ChannelMap(str(src_name), target, float(scale), int(sign), unit,
+                                  positive))
         targets = [c.target for c in out]
         dup = sorted({t for t in targets if targets.count(t) > 1})
         if dup:
@@ -157,7 +179,8 @@ class MappingResult:
 
 def apply_mapping(th: TimeHistory, mapping: ChannelMapping | None,
                   catalog_units: Mapping[str, str],
-                  required: list[str] | tuple[str, ...] = ()) -> MappingResult:
+                  required: list[str] | tuple[str, ...] = (),
+                  catalog_directions: Mapping[str, str] | None = None) -> MappingResult:
     """Rename, scale, sign-flip and unit-convert ``th`` into catalog channels.
 
     Args:
@@ -165,6 +188,8 @@ def apply_mapping(th: TimeHistory, mapping: ChannelMapping | None,
         mapping: the mapping; ``None`` = passthrough only.
         catalog_units: catalog name -> catalog unit for every catalog channel.
         required: catalog names that must be present afterwards.
+        catalog_directions: catalog name -> ``x``/``y``/``z`` (or ``stroke`` for damper
+            strokes) to check each entry's ``positive`` against (module docstring).
 
     Returns:
         :class:`MappingResult` with the mapped history (channels in source order) and the
@@ -203,9 +228,21 @@ def apply_mapping(th: TimeHistory, mapping: ChannelMapping | None,
                                        f"{src_name} -> {entry.target}")
         except UnitError as exc:
             raise MappingError(f"{where}: {exc}") from None
+        sign = entry.sign
+        if entry.positive is not None:
+            axis, sense = POSITIVE_DIRECTIONS[entry.positive]
+            expected = (catalog_directions or {}).get(entry.target)
+            if expected is None:
+                raise MappingError(f"{where}: channel {src_name!r}: 'positive' needs the "
+                                   f"catalog direction of {entry.target!r}")
+            if axis != expected:
+                raise MappingError(f"{where}: channel {src_name!r} is {entry.positive} "
+                                   f"positive, but catalog channel {entry.target!r} measures "
+                                   f"along {expected} (sign convention mismatch)")
+            sign = sense
         names.append(entry.target)
         units.append(catalog_units[entry.target])
-        cols.append(entry.sign * entry.scale * factor * th.data[:, i])
+        cols.append(sign * entry.scale * factor * th.data[:, i])
     missing = [r for r in required if r not in names]
     if missing:
         hint = f"; mapping entries without data: {absent}" if absent else ""

@@ -35,6 +35,25 @@ def test_rpc3_import_with_mapping_and_export(tmp_path: Path, capsys: pytest.Capt
     assert out.read_text().splitlines()[0].startswith("time")
 
 
+def test_sign_conventions_checked_against_the_catalog(tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]) -> None:
+    src = random_channels(1.0, 512.0, ("FFAVX", "DFAVZ"), seed=3)
+    lab = TimeHistory(("Fx_FL", "Stroke_FL"), ("kN", "mm"), 512.0,
+                      np.column_stack([-src.data[:, 0] / 1000.0, -src.data[:, 1]]))
+    rsp = write_rpc3(lab, tmp_path / "lab.rsp", data_type="FLOATING_POINT")
+    mapping = tmp_path / "map.yaml"
+    mapping.write_text("channels:\n  Fx_FL: {to: FFAVX, positive: forwards}\n"
+                       "  Stroke_FL: {to: DFAVZ, positive: compression}\n")
+    assert main(["import", str(rsp), "--out", str(tmp_path / "b"), "--map", str(mapping)]) == 0
+    th = read_bag(tmp_path / "b")
+    np.testing.assert_allclose(th.data, src.data, rtol=1e-6, atol=1e-6)  # flipped to catalog
+    mapping.write_text("channels:\n  Fx_FL: {to: FFAVX, positive: upwards}\n")
+    assert main(["import", str(rsp), "--out", str(tmp_path / "c"), "--map", str(mapping)]) == 2
+    err = capsys.readouterr().err
+    assert "'Fx_FL' is upwards positive, but catalog channel 'FFAVX' measures along x" in err
+    assert not (tmp_path / "c").exists()
+
+
 def test_bad_import_writes_no_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     src = random_channels(1.0, 512.0, ("ACFNHZ",), seed=1)
     rsp = write_rpc3(src, tmp_path / "a.rsp")
