@@ -138,7 +138,7 @@ def write_modes_study(study: ModesStudy, out_dir: str | Path, n_plot: int = 4,
         unit = cat[name].unit if name in cat else ""
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("frequency [Hz]")
-        ax.set_ylabel(f"PSD [{unit}²/Hz]")
+        ax.set_ylabel(f"PSD [({unit})²/Hz]" if "/" in unit else f"PSD [{unit}²/Hz]")
         ax.grid(True, which="both", alpha=0.3)
         if k == 0:
             ax.legend(fontsize=7)
