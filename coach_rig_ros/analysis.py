@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from coach_rig_ros.channels import config_dir, load_catalog
-from coach_rig_ros.config import ConfigError, load_yaml
+from coach_rig_ros.config import ConfigError, load_section
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.report.html import write_report
 from coach_rig_ros.signals.correlation import CorrelationConfig, CorrelationResult, correlate
@@ -24,11 +24,9 @@ class AnalysisError(CoachRigError):
 def load_correlation_config(path: str | Path | None = None) -> CorrelationConfig:
     """``correlation:`` section of a YAML file (default ``config/correlation.yaml``)."""
     p = Path(path) if path else config_dir() / "correlation.yaml"
-    raw = load_yaml(p)
-    if not isinstance(raw, dict) or "correlation" not in raw:
-        raise ConfigError(f"{p}: missing top-level key 'correlation'")
+    section = load_section(p, "correlation")
     try:
-        return CorrelationConfig.from_dict(raw["correlation"] or {})
+        return CorrelationConfig.from_dict(section)
     except CoachRigError as exc:
         raise ConfigError(f"{p}: {exc}") from None
 

@@ -46,13 +46,27 @@ def load_yaml(path: str | Path) -> Any:
         raise ConfigError(f"{p}:{where} invalid YAML: {getattr(exc, 'problem', exc)}") from None
 
 
+def load_section(path: str | Path, section: str) -> dict[str, Any]:
+    """The mapping under top-level key ``section`` of a YAML file. The file may hold only that
+    key (and ``schema_version``); anything else is rejected naming the key."""
+    data = load_yaml(path)
+    if not isinstance(data, dict) or section not in data:
+        raise ConfigError(f"{path}: missing top-level key {section!r}")
+    unknown = [k for k in data if k not in (section, "schema_version")]
+    if unknown:
+        raise ConfigError(f"{path}: unknown key {unknown[0]}; allowed keys: {section}, "
+                          "schema_version")
+    body = data[section]
+    if body is None:
+        return {}
+    if not isinstance(body, dict):
+        raise ConfigError(f"{path}: {section} expected a mapping, got {type(body).__name__}")
+    return body
+
+
 def load(cls: type[T], path: str | Path, section: str | None = None) -> T:
     """Load ``path`` (optionally its top-level ``section``) into dataclass ``cls``."""
-    data = load_yaml(path)
-    if section is not None:
-        if not isinstance(data, dict) or section not in data:
-            raise ConfigError(f"{path}: missing top-level key {section!r}")
-        data = data[section]
+    data = load_yaml(path) if section is None else load_section(path, section)
     return build(cls, data, source=str(path), key=section or "")
 
 

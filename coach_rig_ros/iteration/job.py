@@ -28,7 +28,7 @@ import numpy as np
 
 from coach_rig_ros.bags import write_bag
 from coach_rig_ros.channels import config_dir
-from coach_rig_ros.config import ConfigError, build, load_yaml
+from coach_rig_ros.config import ConfigError, build, load_section
 from coach_rig_ros.formats.atomic import atomic_write
 from coach_rig_ros.iteration.checkpoint import load_checkpoint, save_checkpoint
 from coach_rig_ros.iteration.rpc import (
@@ -59,10 +59,7 @@ def load_iteration_config(path: str | Path | None = None,
                           overrides: Mapping[str, Any] | None = None) -> IterationConfig:
     """``iteration:`` section of a YAML file (default bundled), with nested ``overrides``."""
     p = Path(path) if path else config_dir() / "iteration.yaml"
-    raw = load_yaml(p)
-    if not isinstance(raw, dict) or "iteration" not in raw:
-        raise ConfigError(f"{p}: missing top-level key 'iteration'")
-    section = deep_update(dict(raw["iteration"] or {}), overrides or {})
+    section = deep_update(load_section(p, "iteration"), overrides or {})
     return build(IterationConfig, section, source=str(p), key="iteration")
 
 
