@@ -46,3 +46,15 @@ def test_cli_help() -> None:
     res = subprocess.run([str(PREFIX / "bin" / "coach-rig"), "--help"], capture_output=True,
                          text=True, env=_env(), timeout=60)
     assert res.returncode == 0 and "demo" in res.stdout
+
+
+@pytest.mark.parametrize("node", sorted(NODE_MODULES))
+def test_every_node_parameter_is_declared_with_a_description(node: str) -> None:
+    import importlib
+
+    mod = importlib.import_module(NODE_MODULES[node])
+    names = [p.name for p in mod.PARAMS]
+    assert len(names) == len(set(names)), f"{node}: duplicate parameters"
+    for p in mod.PARAMS:
+        assert len(p.description) > 10, f"{node}.{p.name}: no real description"
+    assert mod.__doc__ and len(mod.__doc__) > 200, f"{node}: module docstring missing"
