@@ -23,6 +23,7 @@ NODES = {
     "rig": "coach_rig_ros.nodes.rig",
     "iteration": "coach_rig_ros.nodes.iteration",
     "simulator": "coach_rig_ros.nodes.simulator",
+    "worker": "coach_rig_ros.nodes.worker",
 }
 
 HERE = Path(__file__).resolve().parent

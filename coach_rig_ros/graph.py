@@ -41,6 +41,7 @@ NODE_MODULES = {
     "rig": "coach_rig_ros.nodes.rig",
     "iteration": "coach_rig_ros.nodes.iteration",
     "simulator": "coach_rig_ros.nodes.simulator",
+    "worker": "coach_rig_ros.nodes.worker",
 }
 SOURCE_ROOT = Path(__file__).resolve().parent.parent
 READY_PREFIX = "READY "  # printed by nodes.common.node_main once a node's endpoints exist

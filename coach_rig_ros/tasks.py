@@ -1,0 +1,57 @@
+"""Independent evaluations a worker pool can run (DOE runs, sensitivities), by name.
+
+A task is a plain function ``args (JSON-able dict) -> result (JSON-able dict)`` of the core
+(no ROS); the worker node looks it up by name and runs it, the in-process path calls the same
+function, so serial and pooled runs give identical numbers. Arrays travel as nested lists of
+float64 (exact through JSON's repr round trip).
+
+Tasks:
+
+* ``simulate_band_energies``: drive the rig-mode coach (``ModelSpec`` fields in ``args["model"]``)
+  with the spindle motion in bag ``args["spindle_bag"]``; returns the band energies
+  [unit^2] of every sensor channel (bands x channels) and the channel names.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from coach_rig_ros.errors import CoachRigError
+
+Task = Callable[[dict[str, Any]], dict[str, Any]]
+
+
+class TaskError(CoachRigError):
+    """Unknown task or invalid task arguments."""
+
+
+def simulate_band_energies(args: dict[str, Any]) -> dict[str, Any]:
+    from coach_rig_ros.bags import read_bag
+    from coach_rig_ros.signals.bands import DEFAULT_BANDS, band_energies
+    from coach_rig_ros.signals.psd import PSDConfig, welch_psd
+    from coach_rig_ros.simulation import ModelSpec, build_simulator, simulate
+
+    try:
+        spec = ModelSpec(**args.get("model", {}))
+        spindle = read_bag(args["spindle_bag"])
+    except (TypeError, KeyError) as exc:
+        raise TaskError(f"simulate_band_energies: bad arguments ({exc})") from None
+    out = simulate(build_simulator(spec), spindle)
+    bands = tuple(tuple(b) for b in args.get("bands", DEFAULT_BANDS))
+    psd = welch_psd(out.data, out.sample_rate, PSDConfig(segment_s=float(args.get(
+        "segment_s", 4.0))))
+    return {"names": list(out.names), "bands": [list(b) for b in bands],
+            "energies": band_energies(psd, bands).tolist()}  # type: ignore[arg-type]
+
+
+TASKS: dict[str, Task] = {"simulate_band_energies": simulate_band_energies}
+
+
+def run_task(name: str, args: dict[str, Any]) -> dict[str, Any]:
+    """Run task ``name`` in this process."""
+    try:
+        task = TASKS[name]
+    except KeyError:
+        raise TaskError(f"unknown task {name!r}; tasks: {', '.join(sorted(TASKS))}") from None
+    return task(args)
