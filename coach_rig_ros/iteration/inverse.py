@@ -26,17 +26,26 @@ With ``epsilon = 0``, ``n = m`` and ``W = I`` this is :math:`H^{-1}` (eq. 52); w
 least-squares pseudo-inverse (eq. 54, written there with a transpose for real matrices).
 Outside the band, :math:`J = 0`: the drive gets no content there.
 
-Applying a frequency-domain matrix :math:`M(f_k)` (``nf x out x in`` on the Welch grid of
-``nfft = 2 (nf - 1)`` points) to a time signal (:func:`apply_frequency_matrix`) is done by
-**overlap-add FFT convolution with its impulse response**:
-:math:`h = \mathrm{IFFT}_{nfft}\{M\}` is circular; it is rotated by ``nfft/2`` so that the
-non-causal half (an inverse of a lagging system leads) sits before :math:`t=0`, tapered at its
-two ends by a Tukey window (10 %) against wrap-around, convolved with the input by overlap-add
-(blocks of ``2 nfft`` samples, one batched matrix product per frequency line per block), and the
-``nfft/2`` shift removed again. The output has as many samples as the input and is the linear
-(not circular) convolution; frequency interpolation from the Welch grid to the signal happens
-implicitly through the finite impulse response, which is the standard practice of rig control
-software.
+Two ways of applying a frequency-domain matrix :math:`M(f_k)` given on the Welch grid
+(``nf x out x in`` on ``rfftfreq(nfft, 1/fs)``, ``nfft = 2 (nf - 1)``) to a time signal:
+
+* :func:`apply_frequency_matrix` — **FIR on the Welch grid**, for a *forward* FRF such as
+  ``H``: :math:`h = \mathrm{IFFT}_{nfft}\{M\}` is rotated by ``nfft/2`` so the non-causal half
+  sits before :math:`t=0`, tapered at its two ends (Tukey, 10 %), and convolved by overlap-add.
+  Exact when the impulse response of ``M`` fits into ``nfft/2`` samples either side of 0.
+* :class:`InverseFilter` — **the inverse on the record's own grid**, for ``J``. The impulse
+  response of an inverse is *not* short: the zeros and weak singular directions of ``H``
+  become lightly damped poles of ``J`` (Tikhonov only bounds their gain), so
+  ``IFFT_{nfft}{J}`` is time-aliased and the rotated/tapered FIR above is a poor,
+  phase-wrong approximation of ``J`` (measured on the coarse coach, 10 drives x 32
+  accelerations, ``nperseg`` 2048: the FIR ``u0 = J w`` differs from the exact one by a TDDI of
+  0.5-0.9 per drive, its response is 2-4x worse than a zero drive, and every correction
+  ``J (w - y)`` diverges). Instead ``H`` is interpolated linearly (real and imaginary parts)
+  from the Welch grid onto the fine grid ``rfftfreq(N, 1/fs)`` of the zero-padded record
+  (:func:`filter_length`: ``N >= n + pad``), ``J`` is computed line by line there by
+  :func:`inverse_frf`, and applied by one FFT per channel, a batched matrix product per line
+  and one inverse FFT, cropped to the record. The padding takes up the non-causal lead of the
+  drive before :math:`t = 0` and the tail after the end, so there is no wrap-around.
 """
 
 from __future__ import annotations
@@ -173,3 +182,81 @@ def band_limit(x: np.ndarray, sample_rate: float, band: tuple[float, float]) -> 
     f = np.fft.rfftfreq(n, 1.0 / sample_rate)
     spec[(f < band[0]) | (f > band[1])] = 0.0
     return scipy.fft.irfft(spec, n=n, axis=0)
+
+
+def filter_length(n_samples: int, nperseg: int) -> int:
+    """FFT length ``N`` of whole-record filtering: ``n_samples`` plus ``2 nperseg`` of zero
+    padding (lead and tail of the filter's impulse response), rounded up to a multiple of
+    ``nperseg`` so that every Welch line is also a line of the fine grid (the interpolated
+    ``H`` passes through the estimate)."""
+    if n_samples < 1 or nperseg < 2:
+        raise InverseError(f"filter_length: need n_samples >= 1 and nperseg >= 2, got "
+                           f"{n_samples}, {nperseg}")
+    return int(nperseg * -(-(n_samples + 2 * nperseg) // nperseg))
+
+
+def interpolate_lines(M: np.ndarray, freq: np.ndarray, freq_out: np.ndarray) -> np.ndarray:
+    """Linear interpolation of a frequency matrix (``nf x out x in``) from ``freq`` onto
+    ``freq_out`` [Hz], real and imaginary parts separately (held constant beyond the ends).
+
+    Linear interpolation is local: a line only depends on its two neighbours on the Welch grid,
+    so a resonance sharper than the resolution is smoothed but never turned into ringing over
+    the whole band (as trigonometric interpolation of a time-aliased impulse response would).
+    """
+    m = np.asarray(M)
+    f = np.asarray(freq, dtype=np.float64)
+    fo = np.asarray(freq_out, dtype=np.float64)
+    if m.ndim != 3 or f.shape != (m.shape[0],) or f.size < 2 or np.any(np.diff(f) <= 0):
+        raise InverseError(f"interpolate_lines: M {m.shape} needs (nf, out, in) with an "
+                           f"increasing freq of nf >= 2 lines, got freq {f.shape}")
+    x = np.clip(fo, f[0], f[-1])
+    k = np.clip(np.searchsorted(f, x, side="right") - 1, 0, f.size - 2)
+    t = ((x - f[k]) / (f[k + 1] - f[k]))[:, None, None]
+    return (1.0 - t) * m[k] + t * m[k + 1]
+
+
+def apply_on_grid(M: np.ndarray, x: np.ndarray, n_fft: int) -> np.ndarray:
+    """``y = IFFT{M(f) FFT{x}}`` on the zero-padded grid ``rfftfreq(n_fft)``, cropped to
+    ``x``'s length. ``M``: ``n_fft // 2 + 1`` lines x out x in; ``x``: samples x in."""
+    m = np.asarray(M)
+    xa = np.asarray(x, dtype=np.float64)
+    if (m.ndim != 3 or xa.ndim != 2 or m.shape[2] != xa.shape[1]
+            or m.shape[0] != n_fft // 2 + 1 or xa.shape[0] > n_fft):
+        raise InverseError(f"apply_on_grid: M {m.shape} (n_fft//2+1, out, in) does not fit "
+                           f"signal {xa.shape} (samples, in) with n_fft {n_fft}")
+    spec = scipy.fft.rfft(xa, n=n_fft, axis=0)
+    out = np.matmul(m, spec[:, :, None])[:, :, 0]
+    return scipy.fft.irfft(out, n=n_fft, axis=0)[:xa.shape[0]]
+
+
+class InverseFilter:
+    """The regularised inverse ``J`` of an FRF on the fine grid of one record length, as a
+    filter ``x (samples x n responses) -> J x (samples x m drives)`` (module docstring).
+
+    Args:
+        H: FRF on the Welch grid, ``nf x n x m``.
+        freq: ``(nf,)`` [Hz], ``rfftfreq(2 (nf - 1), 1 / sample_rate)``.
+        n_samples: record length the filter is applied to.
+        sample_rate: [Hz].
+        config: method, epsilon and band of :func:`inverse_frf`.
+        weights: response weights (default all 1).
+    """
+
+    def __init__(self, H: np.ndarray, freq: np.ndarray, n_samples: int, sample_rate: float,
+                 config: InverseConfig | None = None,
+                 weights: np.ndarray | None = None) -> None:
+        h = np.asarray(H)
+        if h.ndim != 3:
+            raise InverseError(f"InverseFilter: H must be (nf, n, m), got {h.shape}")
+        self.n_samples = int(n_samples)
+        self.n_fft = filter_length(self.n_samples, 2 * (h.shape[0] - 1))
+        self.freq = np.fft.rfftfreq(self.n_fft, 1.0 / sample_rate)
+        self.J = inverse_frf(interpolate_lines(h, freq, self.freq), self.freq, config, weights)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """``J x`` for a record of ``n_samples`` (samples x n in, samples x m out)."""
+        xa = np.asarray(x, dtype=np.float64)
+        if xa.ndim != 2 or xa.shape[0] != self.n_samples:
+            raise InverseError(f"InverseFilter: built for {self.n_samples} samples, got a "
+                               f"signal of shape {xa.shape}")
+        return apply_on_grid(self.J, xa, self.n_fft)

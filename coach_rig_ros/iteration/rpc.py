@@ -65,7 +65,7 @@ from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.iteration.frf import FRFResult, WelchConfig, cross_spectra, estimate_frf, h1
 from coach_rig_ros.iteration.inverse import (
     InverseConfig,
-    apply_frequency_matrix,
+    InverseFilter,
     band_limit,
     inverse_frf,
 )
@@ -495,6 +495,7 @@ class RPCIteration:
                                  "the state was computed for (digest mismatch)")
         self._state = state
         self._J: np.ndarray | None = None
+        self._inverse: InverseFilter | None = None
 
     # -- state ---------------------------------------------------------------------------
     @property
@@ -516,6 +517,17 @@ class RPCIteration:
             self._J = inverse_frf(self._state.frf.H, self._state.frf.freq, self.config.inverse,
                                   self._weights)
         return self._J
+
+    @property
+    def inverse(self) -> InverseFilter:
+        """Current inverse as a filter on the target's record grid (applies ``J``)."""
+        if self._state.frf is None:
+            raise IterationError("no FRF yet: run identify() or step() first")
+        if self._inverse is None:
+            self._inverse = InverseFilter(self._state.frf.H, self._state.frf.freq,
+                                          self.target.shape[0], self.config.sample_rate,
+                                          self.config.inverse, self._weights)
+        return self._inverse
 
     def _with_frf(self, state: IterationState, frf: FRFResult) -> IterationState:
         if frf.n_drives != self.config.n_drives or frf.n_responses != self.target.shape[1]:
@@ -549,6 +561,7 @@ class RPCIteration:
                                      f"{self.target.shape[1]} channels")
             self._state = self._with_frf(self._state, frf)
             self._J = None
+            self._inverse = None
             coh = self._state.history.mean_coherence
             self._notify("identification", -1,
                          {"mean_coherence": math.nan if coh is None else float(coh)})
@@ -573,12 +586,12 @@ class RPCIteration:
         cfg = self.config
         i = st.next_iteration
         if i == 0:
-            drive = apply_frequency_matrix(self.J, self.target)
+            drive = self.inverse(self.target)
             gain_used: float | None = None
         else:
             assert st.drive is not None
             assert st.response is not None
-            corr = apply_frequency_matrix(self.J, self.target - st.response)
+            corr = self.inverse(self.target - st.response)
             drive = st.drive + st.gain * self._gains[None, :] * corr
             gain_used = st.gain
         t0 = time.perf_counter()
@@ -612,6 +625,7 @@ class RPCIteration:
                     cross_spectra(drive, y, cfg.sample_rate, cfg.welch), cfg.frf_forgetting)
                 new = dataclasses.replace(new, frf=h1(spectra))
                 self._J = None
+                self._inverse = None
                 frf_updated = True
             gain = st.gain
         else:

@@ -81,3 +81,21 @@ def test_inverse_input_errors(plant: ModalPlant) -> None:
         apply_frequency_matrix(np.zeros((33, 3, 6)), np.zeros((100, 3)))
     with pytest.raises(InverseError, match="method"):
         InverseConfig(method="lsqr")  # type: ignore[arg-type]
+
+
+def test_inverse_filter_recovers_drive_on_record_grid(plant: ModalPlant) -> None:
+    """Exact H on a coarse Welch grid, inverse on the record grid: J (H u) = u in the band."""
+    from coach_rig_ros.iteration.inverse import InverseFilter
+
+    u = true_drive(duration=30.0)
+    freq = np.fft.rfftfreq(512, 1 / FS)
+    inv = InverseFilter(plant.frf(freq), freq, u.shape[0], FS,
+                        InverseConfig(epsilon=0.0, band=(0.5, 40.0)))
+    assert inv.n_fft % 512 == 0 and inv.n_fft >= u.shape[0] + 1024
+    u_rec = inv(plant(u))
+    core = slice(256, -256)
+    ref = band_limit(u, FS, (0.5, 40.0))
+    rel = np.linalg.norm(u_rec[core] - ref[core]) / np.linalg.norm(ref[core])
+    assert rel < 0.02
+    with pytest.raises(InverseError, match="built for"):
+        inv(plant(u)[:100])
