@@ -28,6 +28,7 @@ iteration:
     duration: 300.0            # s (73 Welch averages with 8 s segments, 50 % overlap)
     band: [0.25, 50.0]         # Hz, must contain inverse.band
     spectrum: pink             # white | pink
-    rms: [0.002]               # one value for all drives or one per drive
+    rms: [0.00125]             # m; one value for all drives or one per drive. 2 mm pink noise
+                               # exceeds the 150 m/s^2 X/Y acceleration limit (clipped: biased H)
     seed: 0
     fade: 2.0                  # s half-cosine fade-in/out

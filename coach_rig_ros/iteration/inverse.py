@@ -96,14 +96,23 @@ class InverseConfig:
 
 
 def inverse_frf(H: np.ndarray, freq: np.ndarray, config: InverseConfig | None = None,
-                weights: np.ndarray | None = None) -> np.ndarray:
-    """Regularised weighted inverse ``J`` (``nf x m x n``) of ``H`` (``nf x n x m``).
+                weights: np.ndarray | None = None,
+                drive_scale: np.ndarray | None = None) -> np.ndarray:
+    r"""Regularised weighted inverse ``J`` (``nf x m x n``) of ``H`` (``nf x n x m``).
+
+    Drive scaling: with :math:`S = \mathrm{diag}(s_1..s_m)` (``drive_scale``, a typical
+    amplitude of each drive in its own unit, e.g. the identification noise RMS) the inverse is
+    :math:`J = S\,(W^{1/2} H S)^{+}_{reg} W^{1/2}`: the regularisation acts on dimensionless
+    drives, so drives in different units (m and N in pairwise control, where the columns of
+    ``H`` differ by ~1e7) are regularised alike instead of the small-unit columns being
+    suppressed as "weak directions". A common factor on all ``s`` changes nothing.
 
     Args:
         H: FRF per line, responses x drives.
         freq: ``(nf,)`` [Hz].
         config: method, epsilon and band.
         weights: ``(n,)`` response weights ``>= 0`` (default all 1).
+        drive_scale: ``(m,)`` drive scales ``> 0`` (default all 1).
     """
     config = config or InverseConfig()
     h = np.asarray(H)
@@ -115,8 +124,14 @@ def inverse_frf(H: np.ndarray, freq: np.ndarray, config: InverseConfig | None = 
     if w.shape != (n,) or not np.isfinite(w).all() or (w < 0).any() or not (w > 0).any():
         raise InverseError(f"inverse_frf: need {n} finite response weights >= 0, not all 0; "
                            f"got {w.tolist()}")
+    m_d = h.shape[2]
+    sc = np.ones(m_d) if drive_scale is None else np.asarray(drive_scale, dtype=np.float64)
+    if sc.shape != (m_d,) or not np.isfinite(sc).all() or not (sc > 0).all():
+        raise InverseError(f"inverse_frf: need {m_d} finite drive scales > 0, got "
+                           f"{np.ravel(sc).tolist()}")
     sw = np.sqrt(w)
-    u, s, vh = np.linalg.svd(sw[None, :, None] * h, full_matrices=False)  # (nf,n,k),(nf,k),...
+    u, s, vh = np.linalg.svd(sw[None, :, None] * h * sc[None, None, :],
+                             full_matrices=False)  # (nf,n,k),(nf,k),(nf,k,m)
     smax = s[:, :1]
     if config.method == "tikhonov":
         lam = config.epsilon * smax**2
@@ -126,7 +141,7 @@ def inverse_frf(H: np.ndarray, freq: np.ndarray, config: InverseConfig | None = 
         inv_s = np.where((s > config.epsilon * smax) & (s > 0), 1.0 / np.where(s > 0, s, 1.0),
                          0.0)
     j = np.matmul(vh.conj().transpose(0, 2, 1) * inv_s[:, None, :],
-                  u.conj().transpose(0, 2, 1)) * sw[None, None, :]
+                  u.conj().transpose(0, 2, 1)) * sw[None, None, :] * sc[None, :, None]
     f = np.asarray(freq)
     j[(f < config.band[0]) | (f > config.band[1])] = 0.0
     return j
@@ -240,18 +255,20 @@ class InverseFilter:
         sample_rate: [Hz].
         config: method, epsilon and band of :func:`inverse_frf`.
         weights: response weights (default all 1).
+        drive_scale: drive scales of :func:`inverse_frf` (default all 1).
     """
 
     def __init__(self, H: np.ndarray, freq: np.ndarray, n_samples: int, sample_rate: float,
-                 config: InverseConfig | None = None,
-                 weights: np.ndarray | None = None) -> None:
+                 config: InverseConfig | None = None, weights: np.ndarray | None = None,
+                 drive_scale: np.ndarray | None = None) -> None:
         h = np.asarray(H)
         if h.ndim != 3:
             raise InverseError(f"InverseFilter: H must be (nf, n, m), got {h.shape}")
         self.n_samples = int(n_samples)
         self.n_fft = filter_length(self.n_samples, 2 * (h.shape[0] - 1))
         self.freq = np.fft.rfftfreq(self.n_fft, 1.0 / sample_rate)
-        self.J = inverse_frf(interpolate_lines(h, freq, self.freq), self.freq, config, weights)
+        self.J = inverse_frf(interpolate_lines(h, freq, self.freq), self.freq, config, weights,
+                             drive_scale)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """``J x`` for a record of ``n_samples`` (samples x n in, samples x m out)."""

@@ -7,7 +7,11 @@ responses (samples x n, response units) — the rig + coach simulation, or a tes
    :math:`u_{si}` of :mod:`~coach_rig_ros.iteration.noise`, record :math:`y_{si}`, estimate
    :math:`H = S_{yu}S_{uu}^{-1}` (eq. 49-51, :mod:`~coach_rig_ros.iteration.frf`).
 2. **Inverse** :math:`J = (H^H W H + \lambda I)^{-1} H^H W` (eq. 52-54 regularised,
-   :mod:`~coach_rig_ros.iteration.inverse`).
+   :mod:`~coach_rig_ros.iteration.inverse`), with the drives scaled by their identification
+   noise RMS for the regularisation (drives in m and N alike), computed on the target's own
+   record grid and applied as a whole-record filter
+   (:class:`~coach_rig_ros.iteration.inverse.InverseFilter`; a short FIR of ``J`` is
+   time-aliased and made the coach iteration diverge).
 3. **Initial drive** (iteration 0): :math:`u_0 = J\,w` (eq. 53), ``w`` the target responses.
 4. **Iteration** ``i >= 1``: :math:`u_i = u_b + \alpha\,\mathrm{diag}(g)\,J\,(w - y_b)`, with
    :math:`(u_b, y_b)` the last accepted drive and its response, :math:`\alpha` the global gain
@@ -52,6 +56,7 @@ import hashlib
 import json
 import math
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -425,6 +430,13 @@ def identify(plant: Plant, config: IterationConfig) -> FRFResult:
     """System identification: play the noise drive, estimate H1 (thesis eq. 49-51)."""
     u = noise_drive(config.noise, config.n_drives, config.sample_rate)
     y = _run_plant(plant, u, None, "identification noise")
+    report = getattr(plant, "limit_report", None)
+    if report is not None and not report.ok:
+        worst = max(report.max_correction) * 1e3
+        warnings.warn(f"identification noise clipped by the actuator limits "
+                      f"({len(report.violations)} violations; max correction {worst:.3g} mm): "
+                      f"H is biased; lower noise.rms. {report.summary(3)}", RuntimeWarning,
+                      stacklevel=2)
     if not np.isfinite(y).all():
         raise IterationError("plant returned non-finite responses to the identification noise")
     if y.shape[1] < config.n_drives:
@@ -496,6 +508,9 @@ class RPCIteration:
         self._state = state
         self._J: np.ndarray | None = None
         self._inverse: InverseFilter | None = None
+        # drives are regularised relative to their identification noise RMS (units m and N)
+        self._drive_scale = np.broadcast_to(np.asarray(config.noise.rms, dtype=np.float64),
+                                            (config.n_drives,)).copy()
 
     # -- state ---------------------------------------------------------------------------
     @property
@@ -515,7 +530,7 @@ class RPCIteration:
             raise IterationError("no FRF yet: run identify() or step() first")
         if self._J is None:
             self._J = inverse_frf(self._state.frf.H, self._state.frf.freq, self.config.inverse,
-                                  self._weights)
+                                  self._weights, self._drive_scale)
         return self._J
 
     @property
@@ -526,7 +541,8 @@ class RPCIteration:
         if self._inverse is None:
             self._inverse = InverseFilter(self._state.frf.H, self._state.frf.freq,
                                           self.target.shape[0], self.config.sample_rate,
-                                          self.config.inverse, self._weights)
+                                          self.config.inverse, self._weights,
+                                          self._drive_scale)
         return self._inverse
 
     def _with_frf(self, state: IterationState, frf: FRFResult) -> IterationState:

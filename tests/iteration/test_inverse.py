@@ -99,3 +99,20 @@ def test_inverse_filter_recovers_drive_on_record_grid(plant: ModalPlant) -> None
     assert rel < 0.02
     with pytest.raises(InverseError, match="built for"):
         inv(plant(u)[:100])
+
+
+def test_drive_scale_makes_the_inverse_unit_invariant(plant: ModalPlant) -> None:
+    """A drive expressed in a 1e7 times smaller unit (N vs m) gets the same physical inverse
+    when its scale is given; without it, Tikhonov treats it as a weak direction."""
+    freq = np.fft.rfftfreq(256, 1 / FS)
+    h = plant.frf(freq)
+    cfg = InverseConfig(epsilon=1e-2, band=(0.5, 40.0))
+    j = inverse_frf(h, freq, cfg)
+    c = np.array([1.0, 1e7, 1.0])  # drive 1 in a unit whose numbers are 1e7 times larger
+    h_c = h / c[None, None, :]
+    j_c = inverse_frf(h_c, freq, cfg, drive_scale=c)
+    np.testing.assert_allclose(j_c / c[None, :, None], j, atol=1e-9 * np.abs(j).max())
+    j_bad = inverse_frf(h_c, freq, cfg)
+    assert np.abs(j_bad[:, 1] / c[1] - j[:, 1]).max() > 0.1 * np.abs(j[:, 1]).max()
+    with pytest.raises(InverseError, match="drive scales"):
+        inverse_frf(h, freq, cfg, drive_scale=np.array([1.0, 0.0, 1.0]))
