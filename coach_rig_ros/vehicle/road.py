@@ -794,7 +794,7 @@ def tracks_from_dict(data: Any, source: str = "<config>") -> TracksFile:
     return TracksFile(tracks=tracks, default=default, source=source)
 
 
-_OTHER_TOP_KEYS: tuple[str, ...] = ("driver", "schema_version")
+_OTHER_TOP_KEYS: tuple[str, ...] = ("driver", "schema_version", "vpg")
 
 
 def load_tracks(path: str | Path = DEFAULT_TRACKS_FILE) -> TracksFile:

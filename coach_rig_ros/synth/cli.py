@@ -1,0 +1,64 @@
+"""``coach-rig synthesize``: the measured-data synthesizer verb (registered by the main CLI).
+
+::
+
+    coach-rig synthesize --out BAG [--track NAME] [--speed KMH] [--duration S] [--seed N]
+                         [--effect FAMILY[:PARAM=VALUE,...]]... [--list-effects]
+                         [--element-length M] [--cb-modes N]
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def _cmd_synthesize(a: argparse.Namespace) -> int:
+    from coach_rig_ros.synth.effects import list_effects_text, parse_effect
+    from coach_rig_ros.synth.synthesize import SynthError, synthesize, truth_path
+
+    if a.list_effects:
+        print(list_effects_text(), end="")
+        return 0
+    if not a.out:
+        raise SynthError("synthesize: --out BAG is required (or --list-effects)")
+    from coach_rig_ros.simulation import ModelSpec, parse_damping
+
+    effects = [parse_effect(t) for t in a.effect or []]
+    spec = ModelSpec(body_config=a.body, element_length=a.element_length, cb_modes=a.cb_modes,
+                     damping=parse_damping(a.damping), vehicle_config=a.vehicle)
+    out = synthesize(a.out, track=a.track, speed_kmh=a.speed, duration_s=a.duration,
+                     seed=a.seed, effects=effects, model_spec=spec, overwrite=a.overwrite)
+    print(f"wrote {out} (topic /measured/sensors) and {truth_path(out)}; "
+          f"{len(effects)} hidden effect(s)")
+    return 0
+
+
+def register(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``synthesize`` verb to the main CLI's subparsers; returns its parser."""
+    s = subparsers.add_parser(
+        "synthesize", help="measured proving-ground bag from a truth coach with hidden effects",
+        description="Drive the truth coach (nominal model + hidden effects) over a virtual "
+                    "proving-ground track, add sensor noise, drop the unrecorded channels and "
+                    "write a measured bag (/measured/sensors); the effects go to a sidecar "
+                    "<BAG>.truth.json, not into the bag.")
+    s.add_argument("--out", default=None, help="bag directory to write")
+    s.add_argument("--track", default=None, help="track of config/tracks.yaml (default: "
+                                                 "config/synth.yaml's)")
+    s.add_argument("--speed", type=float, default=None, help="speed [km/h] (default: track's)")
+    s.add_argument("--duration", type=float, default=None, help="recorded duration [s]")
+    s.add_argument("--seed", type=int, default=None, help="sensor-noise seed")
+    s.add_argument("--effect", action="append", default=[], metavar="FAMILY[:PARAM=VALUE,...]",
+                   help="hidden effect (repeatable); see --list-effects")
+    s.add_argument("--list-effects", action="store_true",
+                   help="print the effect families, their parameters and exit")
+    s.add_argument("--element-length", type=float, default=None, help="mesh size [m]")
+    s.add_argument("--cb-modes", type=int, default=170, help="nominal fixed-interface modes")
+    s.add_argument("--damping", default="adams_default",
+                   help="nominal damping: adams_default | thesis_step | thesis_nested_if | a "
+                        "constant ratio")
+    s.add_argument("--body", default=None, help="body YAML (default: bundled)")
+    s.add_argument("--vehicle", default=None, help="vehicle YAML (default: bundled)")
+    s.add_argument("--overwrite", action="store_true", help="replace an existing bag")
+    s.set_defaults(func=_cmd_synthesize)
+    return s

@@ -1,0 +1,194 @@
+"""Measured proving-ground bags from the truth coach: VPG run + sensor noise + recorded channels.
+
+:func:`synthesize` drives the truth model (nominal spec + hidden effects,
+:mod:`~coach_rig_ros.synth.truth`) over a track with the proving ground
+(:class:`~coach_rig_ros.vehicle.vpg.ProvingGround`), adds white Gaussian sensor noise with the
+per-quantity (or per-channel) rms floors of ``config/synth.yaml``, removes the channels the
+measurement did not record (catalog ``recorded: false``: ACBNHZ, ACBOHX, ACBOHY, ACBOHZ) and
+writes the bag (topic ``/measured/sensors``). The bag's metadata records nothing about the
+effects; the sidecar :func:`truth_path` (``<bag>.truth.json`` next to the bag directory)
+records effects, seed, track, speed, duration, model spec and the run's driver activity.
+
+Deterministic: same arguments and seed give bit-identical bags (fixed start stamp, seeded
+noise, a deterministic integrator and block-size-invariant outputs).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from coach_rig_ros import config as cfgmod
+from coach_rig_ros.bags import MEASURED_TOPIC, write_bag
+from coach_rig_ros.channels import config_dir, load_catalog
+from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.simulation import ModelSpec
+from coach_rig_ros.synth.effects import Effect, effect_from_dict, parse_effect
+from coach_rig_ros.synth.truth import TruthModel
+from coach_rig_ros.timehistory import TimeHistory
+
+DEFAULT_SYNTH_FILE = config_dir() / "synth.yaml"
+
+
+class SynthError(CoachRigError):
+    """Invalid synthesizer input or config (message names the key/file)."""
+
+
+@dataclass(frozen=True)
+class SynthDefaults:
+    """Defaults of a synthesis run (``defaults:`` of ``synth.yaml``)."""
+
+    track: str | None = None
+    speed_kmh: float | None = None
+    duration_s: float = 60.0
+    seed: int = 0
+    block_size: int = 128
+    start_time_ns: int = 1_700_000_000_000_000_000
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """White sensor noise rms per quantity (channel units) and per-channel overrides."""
+
+    floors: dict[str, float] = field(default_factory=lambda: {
+        "acceleration": 0.001, "stroke": 0.05, "force": 20.0, "strain": 0.5})
+    channels: dict[str, float] = field(default_factory=dict)
+
+    def validate(self) -> None:
+        for k, v in {**self.floors, **self.channels}.items():
+            if not v >= 0:
+                raise ValueError(f"noise {k} must be >= 0, got {v}")
+        bad = [k for k in self.floors if k not in ("acceleration", "stroke", "force", "strain")]
+        if bad:
+            raise ValueError(f"noise.floors: unknown quantity {bad[0]}")
+
+
+@dataclass(frozen=True)
+class SynthConfig:
+    """``config/synth.yaml``."""
+
+    defaults: SynthDefaults = field(default_factory=SynthDefaults)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    schema_version: int = 1
+
+
+def load_synth_config(path: str | Path | None = None) -> SynthConfig:
+    """Read and validate ``synth.yaml`` (default: the bundled one)."""
+    p = Path(path) if path is not None else DEFAULT_SYNTH_FILE
+    return cfgmod.build(SynthConfig, cfgmod.load_yaml(p), str(p))
+
+
+def truth_path(bag: str | Path) -> Path:
+    """The sidecar of ``bag``: ``<bag>.truth.json`` next to the bag directory (not inside)."""
+    b = Path(bag)
+    return b.with_name(b.name + ".truth.json")
+
+
+@dataclass(frozen=True)
+class Truth:
+    """Contents of a truth sidecar."""
+
+    effects: tuple[Effect, ...]
+    seed: int
+    track: str
+    speed_kmh: float
+    duration_s: float
+    model: dict[str, Any]
+    run: dict[str, Any]
+
+
+def read_truth(bag: str | Path) -> Truth:
+    """Read the truth sidecar of ``bag`` (:class:`SynthError` if missing or invalid)."""
+    p = truth_path(bag)
+    try:
+        d = json.loads(p.read_text())
+        return Truth(tuple(effect_from_dict(e) for e in d["effects"]), int(d["seed"]),
+                     str(d["track"]), float(d["speed_kmh"]), float(d["duration_s"]),
+                     dict(d["model"]), dict(d.get("run", {})))
+    except OSError as exc:
+        raise SynthError(f"{p}: cannot read truth sidecar ({exc})") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise SynthError(f"{p}: invalid truth sidecar ({exc})") from None
+
+
+def add_noise(th: TimeHistory, noise: NoiseConfig, seed: int) -> TimeHistory:
+    """``th`` plus seeded white Gaussian noise of the configured rms per channel."""
+    cat = load_catalog()
+    rms = np.array([noise.channels.get(n, noise.floors.get(cat[n].quantity, 0.0)
+                                       if n in cat else 0.0) for n in th.names])
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x5EED]))
+    data = th.data + rng.standard_normal(th.data.shape) * rms[None, :]
+    return dataclasses.replace(th, data=data)
+
+
+def recorded_only(th: TimeHistory) -> TimeHistory:
+    """The channels the measurement recorded (catalog ``recorded``), in catalog order."""
+    cat = load_catalog()
+    keep = [n for n in cat.recorded_names() if n in th.names]
+    return th.select(keep)
+
+
+def synthesize(out: str | Path, track: str | None = None, speed_kmh: float | None = None,
+               duration_s: float | None = None, seed: int | None = None,
+               effects: Iterable[Effect | str] = (), model_spec: ModelSpec | None = None,
+               overwrite: bool = False, config: SynthConfig | None = None) -> Path:
+    """Write a measured bag of the truth coach to ``out`` and its sidecar; returns ``out``.
+
+    Args:
+        out: bag directory to create.
+        track: track name in ``config/tracks.yaml`` (default: synth config, then the tracks
+            file's default).
+        speed_kmh: driving speed (default: the track's).
+        duration_s: recorded duration [s] (after the proving ground's settling time).
+        seed: sensor-noise seed.
+        effects: hidden effects (:class:`Effect` or ``FAMILY:PARAM=VALUE,...`` text).
+        model_spec: the nominal model (default :class:`ModelSpec()`).
+        overwrite: replace an existing bag.
+        config: synthesizer config (default ``config/synth.yaml``).
+    """
+    from coach_rig_ros.vehicle.vpg import ProvingGround, load_default_track
+
+    cfg = config or load_synth_config()
+    d = cfg.defaults
+    spec = model_spec or ModelSpec()
+    effs = tuple(e if isinstance(e, Effect) else parse_effect(e) for e in effects)
+    track_name = track if track is not None else d.track
+    duration = float(duration_s if duration_s is not None else d.duration_s)
+    seed_v = int(seed if seed is not None else d.seed)
+    if not duration > 0:
+        raise SynthError(f"duration_s must be > 0, got {duration}")
+    out_p = Path(out)
+    if out_p.exists() and not overwrite:
+        raise SynthError(f"{out_p}: already exists (pass overwrite to replace it)")
+    tr = load_default_track(track_name)
+    truth = TruthModel(spec, effs)
+    sim = truth.simulator("road")
+    speed = speed_kmh if speed_kmh is not None else d.speed_kmh
+    vpg = ProvingGround(sim, tr, speed_kmh=speed, tyres=truth.tyres())
+    res = vpg.run(duration, block_size=d.block_size, start_time_ns=d.start_time_ns)
+    th = recorded_only(add_noise(res.history, cfg.noise, seed_v))
+    th = dataclasses.replace(th, source=str(out_p))
+    write_bag(out_p, {MEASURED_TOPIC: th}, block_size=d.block_size, overwrite=overwrite)
+    a = res.activity
+    sidecar = {
+        "effects": [e.as_dict() for e in effs], "seed": seed_v, "track": tr.name,
+        "speed_kmh": res.speed_kmh, "duration_s": duration,
+        "model": dataclasses.asdict(spec),
+        "run": {"rms_lateral_offset_m": a.rms_lateral_offset,
+                "max_lateral_offset_m": a.max_lateral_offset, "rms_steer_rad": a.rms_steer,
+                "rms_steer_rate_rad_s": a.rms_steer_rate,
+                "max_lift_off_fraction": float(np.max(res.lift_off_fraction)),
+                "newton_failures": res.newton_failures},
+    }
+    tp = truth_path(out_p)
+    tmp = tp.with_name(tp.name + ".tmp")
+    tmp.write_text(json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
+    os.replace(tmp, tp)
+    return out_p
