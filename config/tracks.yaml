@@ -103,3 +103,18 @@ driver:
     derivative_tau: 0.2 # s, first-order filter on the derivative
     steer_max: 0.35     # rad
     steer_rate_max: 0.5 # rad/s
+
+# Proving-ground mode (coach_rig_ros.vehicle.vpg.VPGConfig): the coach on its tyres with the driver.
+vpg:
+  start_s: 0.0              # m, front-axle position on the track at t = 0
+  settle_s: 2.0             # s simulated before recording (start transient, tyre states)
+  tyre_substeps: 4          # tyre-state (spin, relaxed slips) sub-steps per 512 Hz sample
+  # Spin inertias: front wheel = tyre ~65 kg + rim ~45 kg at r_gyr ~0.40 m (17.6 kg m^2) + hub
+  # and disc -> 20 kg m^2; drive twin = 2 x 17.6 + drums ~5 + driveline reflected through the
+  # axle ratio (~3 kg m^2 engine/gearbox x (1 x 3.4)^2 ~ 35, half per side) -> 60 kg m^2.
+  spin_inertia_front: 20.0
+  spin_inertia_drive: 60.0
+  front_tyre: front         # config/tyre.yaml positions
+  drive_tyre: drive
+  max_lateral_offset: 1.0   # m: a run beyond this fails (the coach left the track)
+  compliance_steer: false   # see vpg.py: the coarse mesh's steering mode, held in rig mode only
