@@ -7,7 +7,12 @@ plant, so all three build the identical model and give identical numbers:
   assembled, levelled coach (:func:`coach_rig_ros.vehicle.coach.coach_simulator`) with every
   catalog channel as a sensor.
 * :func:`rig_to_spindle`: rig actuator channels (``FL_Z``, ``FR_Y``, ...) -> the simulator's
-  spindle inputs (``FL_z``, ``FR_y``, ...) [m]; unknown or missing channels are named.
+  spindle inputs (``FL_z``, ``FR_y``, ...): displacements [m], and in pairwise control the
+  force commands [N] of the force-holding actuators; unknown or missing channels are named.
+* :func:`configure_force_control`: puts the simulator's force actuators
+  (:class:`~coach_rig_ros.rig.chain.ForceActuators`: force servo and limit report of the
+  force-holding actuators, acting inside the integration) on the channels of a rig stream
+  that are in ``N``; displacement-only streams remove them again.
 * :func:`simulate`: block by block (the integrator is block-size invariant), returning the
   sensor channels in catalog units.
 """
@@ -90,18 +95,70 @@ def build_simulator(spec: ModelSpec, mode: str = "rig") -> object:
                            mode=mode)
 
 
-def rig_to_spindle(rig: TimeHistory, input_names: tuple[str, ...]) -> np.ndarray:
-    """Rig actuator displacements (``<spindle>_<AXIS>`` [m]) as the simulator's spindle input
-    matrix (samples x ``input_names``, ``<spindle>_<axis>``)."""
+def _input_name(channel: str) -> str:
+    spindle, _, axis = channel.partition("_")
+    return f"{spindle}_{axis.lower()}"
+
+
+def layout_for(names: tuple[str, ...]) -> object:
+    """The rig layout of ``config/rig.yaml`` whose actuators are exactly ``names``."""
+    from coach_rig_ros.rig.layout import load_layout, load_rig_file
+
+    for key in load_rig_file().layouts:
+        layout = load_layout(key)
+        if set(layout.names) == set(names):
+            return layout
+    raise SimulationError(f"no rig layout has exactly the actuators {list(names)}")
+
+
+def configure_force_control(sim: object, names: tuple[str, ...], units: tuple[str, ...],
+                            layout: object | None = None) -> tuple[str, ...]:
+    """Match the simulator's force loop to a rig stream (channel ``names`` and ``units``).
+
+    Channels in ``N`` are the force actuators of the layout's ``pairwise`` mode (``layout``
+    default: the one with exactly these actuators). Nothing changes (and nothing is reset)
+    when the simulator already fits; else it is reset. Returns the force-controlled inputs.
+    """
+    from coach_rig_ros.rig.chain import ForceActuators
+
+    s = sim  # Simulator
+    force = tuple(n for n, u in zip(names, units, strict=True) if u == "N")
+    bad = [f"{n} [{u}]" for n, u in zip(names, units, strict=True) if u not in ("m", "N")]
+    if bad:
+        raise SimulationError(f"rig channels {bad}: the simulator takes displacements [m] and "
+                              "(pairwise control) force commands [N]")
+    if not force:
+        if s.force_inputs:  # type: ignore[attr-defined]
+            s.set_force_control((), None)  # type: ignore[attr-defined]
+        return ()
+    lay = layout if layout is not None else layout_for(tuple(names))
+    pairs = lay.force_pairs("pairwise")  # type: ignore[attr-defined]
+    expected = tuple(p.force for p in pairs)
+    if set(force) != set(expected):
+        raise SimulationError(f"force channels {list(force)} [N] are not the force actuators "
+                              f"{list(expected)} of layout {lay.name}'s pairwise mode")  # type: ignore[attr-defined]
+    inputs = tuple(_input_name(c) for c in expected)
+    if s.force_inputs != inputs:  # type: ignore[attr-defined]
+        fs = float(s.config.sample_rate)  # type: ignore[attr-defined]
+        s.set_force_control(inputs, ForceActuators(lay, "pairwise", fs))  # type: ignore[arg-type,attr-defined]
+    return inputs
+
+
+def rig_to_spindle(rig: TimeHistory, input_names: tuple[str, ...],
+                   force_inputs: tuple[str, ...] = ()) -> np.ndarray:
+    """Rig actuator channels (``<spindle>_<AXIS>``) as the simulator's spindle input matrix
+    (samples x ``input_names``, ``<spindle>_<axis>``): displacements [m], force commands [N]
+    on the ``force_inputs`` (the simulator's force-controlled inputs)."""
     by_input = {}
     for j, name in enumerate(rig.names):
-        spindle, _, axis = name.partition("_")
-        if rig.units[j] != "m":
+        inp = _input_name(name)
+        unit = "N" if inp in force_inputs else "m"
+        if rig.units[j] != unit:
             raise SimulationError(f"{rig.source or 'spindle motion'}: channel {name} in "
-                                  f"{rig.units[j]!r}; the rig-mode simulator takes "
-                                  "displacements [m] (pairwise force channels are not "
-                                  "supported by the simulator yet)")
-        by_input[f"{spindle}_{axis.lower()}"] = j
+                                  f"{rig.units[j]!r}, but the simulator takes it in {unit!r} "
+                                  f"(force-controlled inputs: {list(force_inputs) or 'none'}; "
+                                  "see configure_force_control)")
+        by_input[inp] = j
     missing = [i for i in input_names if i not in by_input]
     extra = [rig.names[j] for i, j in by_input.items() if i not in input_names]
     if missing or extra:
@@ -112,13 +169,17 @@ def rig_to_spindle(rig: TimeHistory, input_names: tuple[str, ...]) -> np.ndarray
 
 
 def simulate(sim: object, spindle: TimeHistory, block_size: int = 128) -> TimeHistory:
-    """Run a rig-channel spindle motion through ``sim`` from rest; all sensor channels out."""
+    """Run a rig-channel stream through ``sim`` from rest; all sensor channels out.
+
+    Channels in ``N`` (pairwise control) close the simulator's force loop on those actuators
+    (:func:`configure_force_control`)."""
     s = sim  # Simulator
     fs = float(s.config.sample_rate)  # type: ignore[attr-defined]
     if abs(spindle.sample_rate - fs) > 1e-9 * fs:
         raise SimulationError(f"{spindle.source or 'spindle motion'}: {spindle.sample_rate:g} Hz "
                               f"but the simulator runs at {fs:g} Hz")
-    u = rig_to_spindle(spindle, tuple(s.assembly.input_names))  # type: ignore[attr-defined]
+    force = configure_force_control(s, tuple(spindle.names), tuple(spindle.units))
+    u = rig_to_spindle(spindle, tuple(s.assembly.input_names), force)  # type: ignore[attr-defined]
     s.reset()  # type: ignore[attr-defined]
     out = [s.step_block(u[i:i + block_size])  # type: ignore[attr-defined]
            for i in range(0, u.shape[0], block_size)]

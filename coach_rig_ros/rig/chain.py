@@ -15,6 +15,17 @@ For every block of drive samples (samples x channels in layout order):
    those actuators.
 
 Limiter and servo states carry over between blocks, so any block size gives the same result.
+
+:class:`ForceActuators` is the force side of ``pairwise`` mode, run by the vehicle integrator
+(:meth:`coach_rig_ros.vehicle.integrator.Simulator.set_force_control`): the force commands [N]
+pass each force actuator's servo model (the same transfer function as in displacement, applied
+to the force: the force loop of a servo-hydraulic actuator closes at the valve, at the servo's
+bandwidth) and act on the spindle along the actuator axis; the resulting stroke (spindle
+displacement along the axis) is checked against the actuator's stroke, velocity and
+acceleration limits and violations are reported (not clipped: the specimen sets the stroke of
+a force actuator). The outer PI loop of :mod:`~coach_rig_ros.rig.control` (displacement servo
+behind a stiff rod) is not used by the simulator: with 50 Hz servos and 1e8 N/m rods it cannot
+follow the moving spindle (see :mod:`coach_rig_ros.vehicle.integrator`).
 """
 
 from __future__ import annotations
@@ -99,3 +110,42 @@ class ActuatorChain:
         y[:, self.displacement_index] = out.achieved
         y[:, self.force_index] = out.force_command
         return y, out.report
+
+
+class ForceActuators:
+    """Force actuators of ``mode``'s pairs (module docstring); block by block, state carried.
+
+    Args:
+        layout: the rig layout.
+        mode: control mode with force pairs (``pairwise``).
+        sample_rate: [Hz] (the simulator's output rate).
+        method: servo discretisation.
+    """
+
+    def __init__(self, layout: RigLayout, mode: ControlMode, sample_rate: float,
+                 method: Discretisation = "zoh") -> None:
+        pairs = layout.force_pairs(mode)
+        if not pairs:
+            raise LayoutError(f"layout {layout.name}: control mode {mode!r} has no force pairs")
+        acts = [layout.actuators[layout.index(p.force)] for p in pairs]
+        self.channels = tuple(a.name for a in acts)
+        self.servo = ServoBank([a.servo for a in acts], sample_rate, method)
+        self._check = LimitEnforcer(self.channels, [a.limits for a in acts], sample_rate)
+        self.reset()
+
+    def reset(self) -> None:
+        """Servo at rest (zero dynamic force), limit report emptied."""
+        self.servo.reset()
+        self._check.reset()
+        self.report = LimitReport(self.channels, (), (0.0,) * len(self.channels))
+
+    def force(self, force_command: np.ndarray) -> np.ndarray:
+        """Achieved forces [N] (samples x actuators) for a block of force commands [N]."""
+        return self.servo.process(force_command)
+
+    def observe(self, stroke: np.ndarray) -> None:
+        """Check a block of achieved strokes [m] against the limits (report only)."""
+        res = self._check.process(stroke)
+        if not res.report.ok:
+            self.report = self.report.merge(
+                LimitReport(self.channels, res.report.violations, (0.0,) * len(self.channels)))

@@ -58,12 +58,32 @@ kink of the input does not degrade the trapezoidal rule to first order. Input ro
 motion at ``t_k``; the state before the first row is the static equilibrium at ``d = 0``. The
 result does not depend on how the samples are split into blocks (state carried
 bit-identically).
+
+Force-controlled inputs (pairwise rig control, :meth:`Simulator.set_force_control`): for the
+listed inputs the input column is a *force command* [N] instead of a displacement. Their rods
+are replaced by the actuator force: the rod row keeps only its static force :math:`F_{0}`
+(so the static equilibrium is unchanged), and the achieved dynamic actuator force
+:math:`F_a(t)` of the :class:`ForceActuators` object (force servo of those actuators, e.g.
+:class:`coach_rig_ros.rig.chain.ForceActuators`) acts on the wheel centre along the actuator
+axis, :math:`f_{ext} = T_w^T e\,F_a`, held over each output sample. Why not a displacement
+servo behind the stiff rod with an outer PI force loop: with the rig's 50 Hz servo and
+:math:`10^8` N/m rods the sampled loop cannot follow the moving spindle (measured on the
+coarse coach: 130-170 kN rms force error and tens of mm spindle drift for every gain set,
+pure compliance feed-forward included); a servo-hydraulic actuator in force control closes
+its force loop at the valve at kHz rates, which the force servo model represents. The rod
+row's recorded force is :math:`F_0 - F_a`, so spindle-force sensors see the actuator force,
+``RawBlock.inputs`` records the spindle displacement along the axis (the force actuator's
+stroke), which the actuator object checks against its limits (reported, not clipped: the
+stroke of a force actuator is the specimen's motion). The servo state is carried between
+blocks: block-size invariance holds.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numba
 import numpy as np
@@ -399,6 +419,24 @@ class WheelStates:
     steer: np.ndarray
 
 
+class ForceActuators(Protocol):
+    """Force-controlled actuators as the integrator sees them (module docstring)."""
+
+    def reset(self) -> None:
+        """Servo at rest, limit report emptied."""
+        ...
+
+    def force(self, force_command: np.ndarray) -> np.ndarray:
+        """Achieved dynamic actuator forces on the spindles along their axes [N] for a block
+        of commands (samples x actuators) [N]."""
+        ...
+
+    def observe(self, stroke: np.ndarray) -> None:
+        """The resulting actuator strokes (spindle displacement along the axes, samples x
+        actuators) [m], e.g. for the limit report."""
+        ...
+
+
 WheelForceFn = Callable[[float, WheelStates], np.ndarray]
 """Road/tyre hook: ``f(t, states) -> (n_wheels, 3)`` forces on the wheel centres [N], vehicle
 axes (e.g. tyre contact forces transferred to the wheel centre)."""
@@ -428,6 +466,9 @@ class Simulator:
         self.assembly = a
         self.mode = mode
         self.sensors = sensors
+        self._force_inputs: tuple[str, ...] = ()
+        self._force_loop: ForceActuators | None = None
+        self._rig_assembly = self.assembly
         self._precompute()
         if sensors is not None and self._qs.size and hasattr(sensors, "with_zero_rates"):
             self.sensors = sensors.with_zero_rates(self._qs)
@@ -521,6 +562,58 @@ class Simulator:
             f_ext = sum(self._wheel_ops[i].T @ loads[w.name]
                         for i, w in enumerate(self.assembly.wheels))
         self.set_state(self.static.z, np.zeros(self.assembly.n_dof), f_ext=f_ext)
+        if self._force_loop is not None:
+            self._force_loop.reset()
+
+    # ------------------------------------------------------------ force control
+    @property
+    def force_inputs(self) -> tuple[str, ...]:
+        """Inputs under force control (their input columns are force commands [N])."""
+        return self._force_inputs
+
+    def set_force_control(self, inputs: tuple[str, ...], loop: ForceActuators | None) -> None:
+        """Force-control ``inputs`` (names of ``assembly.input_names``; ``()`` / None for pure
+        displacement input) through ``loop`` and reset to the static state (module
+        docstring)."""
+        if self.mode != "rig":
+            raise IntegratorError("set_force_control needs rig mode")
+        inputs = tuple(inputs)
+        base = self._rig_assembly
+        names = tuple(base.input_names)
+        unknown = [i for i in inputs if i not in names]
+        if unknown:
+            raise IntegratorError(f"set_force_control: unknown inputs {unknown}; inputs "
+                                  f"{list(names)}")
+        if inputs and loop is None:
+            raise IntegratorError("set_force_control: force inputs need a loop")
+        cols = np.array([names.index(i) for i in inputs], dtype=np.int64)
+        rows = []
+        for c, name in zip(cols, inputs, strict=True):
+            r = np.flatnonzero(base.input_index == c)
+            if r.size != 1:
+                raise IntegratorError(f"set_force_control: input {name} has {r.size} rod rows "
+                                      "(need exactly one)")
+            rows.append(int(r[0]))
+        rows_a = np.array(rows, dtype=np.int64)
+        par = base.laws.par.copy()
+        f0 = self.static.forces[rows_a].copy()
+        par[rows_a, :3] = 0.0
+        par[rows_a, 2] = f0  # the row keeps its static force; the actuator adds F_a
+        self.assembly = base.with_laws(dataclasses.replace(base.laws, par=par)) if inputs \
+            else base
+        self._precompute()
+        ops = []
+        for c in cols:
+            wheel, _, axis = names[c].partition("_")
+            ops.append(self.assembly.wheel_operator(wheel)["xyz".index(axis)])
+        self._force_ops = np.array(ops).reshape(len(ops), self.assembly.n_dof)
+        self._force_inputs = inputs
+        self._force_cols = cols
+        self._force_rows = rows_a
+        self._force_f0 = f0
+        self._force_s0 = self.static.strokes[rows_a].copy()
+        self._force_loop = loop if inputs else None
+        self.reset()
 
     def set_state(self, z: np.ndarray, zd: np.ndarray, d: np.ndarray | None = None,
                   f_ext: np.ndarray | None = None) -> None:
@@ -578,7 +671,7 @@ class Simulator:
 
     # -------------------------------------------------------------- stepping
     def _advance(self, inputs: np.ndarray, fext: np.ndarray) -> RawBlock:
-        a, cfg, k = self.assembly, self.config, self._k
+        a = self.assembly
         ns = inputs.shape[0]
         nd = self._dyn.size
         rec_x = np.empty((ns, nd))
@@ -591,7 +684,33 @@ class Simulator:
             raise IntegratorError("external forces on quasi-static body modes are not supported "
                                   "(apply them at rigid parts, e.g. the wheel centres)")
         fext_d = np.ascontiguousarray(fext[:, self._dyn])
-        fails, iters = _run(
+        inputs = np.array(inputs, dtype=np.float64)
+        loop = self._force_loop
+        if loop is not None:
+            cols = self._force_cols
+            fa = np.asarray(loop.force(inputs[:, cols]), dtype=np.float64)
+            fext = fext + fa @ self._force_ops
+            if self._qs.size and np.any(fext[:, self._qs] != 0.0):
+                raise IntegratorError("force actuators act on quasi-static body modes")
+            fext_d = np.ascontiguousarray(fext[:, self._dyn])
+            inputs[:, cols] = 0.0
+        fails, iters = self._kernel(inputs, fext_d, rec_x, rec_v, rec_a, rec_s, rec_f)
+        if loop is not None:
+            rows = self._force_rows
+            rec_f[:, rows] = self._force_f0 - fa
+            inputs[:, cols] = rec_s[:, rows] - self._force_s0
+            loop.observe(inputs[:, cols])
+        self.newton_failures += int(fails)
+        self.newton_iterations += int(iters)
+        self.n_samples += ns
+        return RawBlock(self._full(rec_x, rec_f, True), self._full(rec_v, rec_f, False),
+                        self._full(rec_a, rec_f, False), rec_s, rec_f, inputs)
+
+    def _kernel(self, inputs: np.ndarray, fext_d: np.ndarray, rec_x: np.ndarray,
+                rec_v: np.ndarray, rec_a: np.ndarray, rec_s: np.ndarray,
+                rec_f: np.ndarray) -> tuple[int, int]:
+        cfg, k = self.config, self._k
+        return _run(
             np.ascontiguousarray(inputs, dtype=np.float64), fext_d, cfg.substeps,
             cfg.sample_rate,
             cfg.alpha, k["fg"], k["dc"], k["dk"], k["sinv"], k["Bd"], k["BdT"], k["W"], k["li"],
@@ -602,12 +721,6 @@ class Simulator:
             k["WM"], k["MinvBT"], k["Ws"], k["sg"], self._ss, self._ssd, self._ssdd,
             self._WFs, k["rows_m"], k["rows_p"], k["Bm"], k["BmT"], k["Bp"], k["BpT"], rec_x,
             rec_v, rec_a, rec_s, rec_f)
-        self.newton_failures += int(fails)
-        self.newton_iterations += int(iters)
-        self.n_samples += ns
-        return RawBlock(self._full(rec_x, rec_f, True), self._full(rec_v, rec_f, False),
-                        self._full(rec_a, rec_f, False), rec_s, rec_f,
-                        np.array(inputs, dtype=float))
 
     def step_raw(self, spindle_motion: np.ndarray) -> RawBlock:
         """Advance by ``len(spindle_motion)`` samples (rig mode); recorded states."""
