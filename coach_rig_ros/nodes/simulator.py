@@ -1,6 +1,8 @@
 """``simulator`` node: the flexible-body coach driven at its spindles by the rig.
 
-Subscribes to actuated spindle motion (``/rig/spindle``, rig actuator channels [m]), integrates
+Subscribes to actuated spindle motion (``/rig/spindle``, rig actuator channels [m]; in pairwise
+control the force actuators' channels are force commands [N], closed inside the integration by
+:func:`coach_rig_ros.simulation.configure_force_control` at the start of each run), integrates
 block by block (HHT-alpha with sub-steps, state carried between blocks, reset at the start of
 every run) and publishes every sensor channel of the catalog on ``/coach/sensors`` (one block
 out per block in, same ``seq``/``first_sample``/``run_id``) and ``/clock`` (simulation time).
@@ -32,7 +34,13 @@ from coach_rig_ros.nodes.common import (
     node_main,
     ros_to_block,
 )
-from coach_rig_ros.simulation import ModelSpec, build_simulator, parse_damping, rig_to_spindle
+from coach_rig_ros.simulation import (
+    ModelSpec,
+    build_simulator,
+    configure_force_control,
+    parse_damping,
+    rig_to_spindle,
+)
 from coach_rig_ros.timehistory import TimeHistory
 
 PARAMS = (
@@ -86,6 +94,7 @@ class SimulatorNode(ShellNode):
         try:
             block = ros_to_block(msg, where)
             if block.seq == 0:
+                configure_force_control(self.sim, tuple(block.names), tuple(block.units))
                 self.sim.reset()
                 self.expected = (0, block.run_id)
             if (block.seq, block.run_id) != self.expected:
@@ -93,7 +102,8 @@ class SimulatorNode(ShellNode):
                                  f"{self.expected[0]} of run {self.expected[1]!r}")
             th = TimeHistory(block.names, block.units, block.sample_rate, block.data,
                              source=where)
-            y = self.sim.step_block(rig_to_spindle(th, tuple(self.sim.assembly.input_names)))
+            y = self.sim.step_block(rig_to_spindle(th, tuple(self.sim.assembly.input_names),
+                                                   self.sim.force_inputs))
         except Exception as exc:
             self.finish(3, f"simulator: {exc}")
             return
