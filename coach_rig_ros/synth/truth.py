@@ -199,6 +199,8 @@ class SensorEffects:
         return tuple(self.base.units)
 
     def __getattr__(self, name: str) -> Any:
+        if name.startswith("__") or name == "base":
+            raise AttributeError(name)
         return getattr(self.base, name)
 
     def with_zero_rates(self, dofs: np.ndarray) -> SensorEffects:

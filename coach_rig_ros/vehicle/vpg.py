@@ -324,15 +324,19 @@ def _hook_kernel(t: float, h: float, v0: float, s_start: float, pos: np.ndarray,
 
 
 _GRIDS: dict[tuple[int, TyreParams], Any] = {}
+_GRIDS_MAX = 8
 
 
 def contact_grid(track: Track, tyre: TyreParams) -> Any:
     """The tyre's :class:`~coach_rig_ros.vehicle.tyre.ContactGrid` of ``track`` (cached per
-    process: the enveloping filter runs once per track and tyre type)."""
+    process for the last few track/tyre pairs: the enveloping filter runs once per track and
+    tyre type)."""
     key = (id(track.grid.z), tyre)
     hit = _GRIDS.get(key)
     if hit is None or hit[0] is not track.grid.z:
         hit = (track.grid.z, envelop(track.grid, tyre))
+        while len(_GRIDS) >= _GRIDS_MAX:
+            _GRIDS.pop(next(iter(_GRIDS)))
         _GRIDS[key] = hit
     return hit[1]
 

@@ -101,3 +101,29 @@ def test_apply_effects_builds_extended_simulators() -> None:
     assert np.allclose(zeta[f < 10.0], 0.05)
     # rear payload moves load to the rear axle
     assert sim.static.axle_loads[1] - nom.static.axle_loads[1] > 1000.0
+
+
+def test_misplaced_accelerometer_reads_alpha_cross_d() -> None:
+    """A vertical offset d = (0, 0, dz) adds α × d = (α_y dz, -α_x dz, 0): x and y change, z
+    does not; without rotation or offset the reading is the nominal one."""
+    rng = np.random.default_rng(0)
+    nom = apply_effects(SPEC, (), mode="rig")
+    mis = apply_effects(SPEC, ["sensor:location=ACBOV,rx=0,dz=0.5"], mode="rig")
+    u = 1e-3 * np.cumsum(rng.standard_normal((256, len(nom.assembly.input_names))), axis=0) / 16
+    y0 = nom.step_block(u)
+    y1 = mis.step_block(u)
+    names = nom.sensors.names
+    ix, iy, iz = (names.index(f"ACBOV{a}") for a in "XYZ")
+    np.testing.assert_allclose(y1[:, iz], y0[:, iz], rtol=1e-12, atol=1e-15)
+    assert np.max(np.abs(y1[:, ix] - y0[:, ix])) > 1e-4
+    assert np.max(np.abs(y1[:, iy] - y0[:, iy])) > 1e-4
+    others = [i for i in range(len(names)) if i not in (ix, iy, iz)]
+    np.testing.assert_array_equal(y1[:, others], y0[:, others])
+    # α from the body's rotation modes at the point, independently
+    body = mis.assembly.body
+    ip = body.point_index("ACBOV")
+    mis.reset()
+    raw = mis.step_raw(u)
+    alpha = raw.zdd[:, :body.n_modes] @ body.point_modes[ip, 3:6, :].T
+    np.testing.assert_allclose(y1[:, ix] - y0[:, ix], alpha[:, 1] * 0.5 / 9.81, rtol=1e-9,
+                               atol=1e-12)

@@ -80,3 +80,22 @@ def test_noise_floors_and_errors(tmp_path: Path) -> None:
         synthesize(tmp_path / "y", duration_s=0.0, model_spec=SPEC)
     with pytest.raises(SynthError, match="truth sidecar"):
         read_truth(tmp_path / "nothing")
+
+
+def test_cli_verb_writes_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import argparse
+
+    from coach_rig_ros.synth.cli import register
+
+    p = argparse.ArgumentParser(prog="coach-rig")
+    register(p.add_subparsers(dest="verb"))
+    out = tmp_path / "cli_bag"
+    a = p.parse_args(["synthesize", "--out", str(out), "--duration", "0.5", "--seed", "2",
+                      "--speed", "30", "--effect", "damper:rebound=0.6", "--element-length",
+                      "1.0", "--cb-modes", "60"])
+    assert a.func(a) == 0
+    assert "1 hidden effect" in capsys.readouterr().out
+    truth = read_truth(out)
+    assert truth.speed_kmh == 30.0 and truth.seed == 2
+    assert truth.effects == (make_effect("damper", rebound=0.6),)
+    assert read_bag(out).n_samples == 256
