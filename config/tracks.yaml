@@ -9,12 +9,16 @@ schema_version: 1
 default: proving_ground
 
 tracks:
-  # Default durability loop, 600 m per lap, driven at 40 km/h (11.1 m/s, 54 s per lap):
-  #  * 1-2 Hz (body bounce/pitch): long waves 5.5-11 m -> class D rough road and an 8 m
-  #    undulation (1.4 Hz at 40 km/h);
-  #  * 8-12 Hz (axle hop, powertrain on mounts, body bending): 0.9-1.4 m waves -> class D
+  # Default durability loop, 600 m per lap, driven at 40 km/h (11.1 m/s, 54 s per lap), tuned
+  # so that the vertical body accelerations carry most of their energy in the two bands a coach
+  # shows on a proving ground (thesis 2.x after Eriksson 2002; tests/vehicle/test_vpg.py):
+  #  * 1-2 Hz (body bounce/pitch): long waves 5.5-11 m -> a 7 m long-wave undulation (1.6 Hz)
+  #    on the class D rough section and an 8 m undulation (1.4 Hz at 40 km/h);
+  #  * 8-12 Hz (rear axle hop, powertrain on mounts, body bending): 0.9-1.4 m waves -> class D
   #    content, a 1.1 m washboard (10 Hz), pave and cleat impulses (broadband, wheel hop);
   #  * one-sided bumps and potholes excite roll and body torsion (first torsion 5-9 Hz).
+  # With the small test mesh a lap gives median shares (vertical accelerations, 0.5-45 Hz) of
+  # 19 % in 1-2 Hz and 33 % in 8-12 Hz (27 % in 5-8 Hz: front wheel hop ~7 Hz, torsion).
   proving_ground:
     speed_kmh: 40.0
     loop: true          # closed loop: drive it for any duration, the lap joint is seamless
@@ -27,23 +31,27 @@ tracks:
     coherence: {model: isotropic}
     sections:
       - {name: lead_in, length: 40.0, iso_class: A}
-      - {name: rough_d, length: 150.0, iso_class: D}
+      - name: rough_d
+        length: 150.0
+        iso_class: D
+        obstacles:
+          - {type: washboard, at: 5.0, length: 140.0, wavelength: 7.0, amplitude: 0.020}
       - name: undulation
         length: 60.0
         iso_class: B
         obstacles:
-          - {type: washboard, at: 6.0, length: 48.0, wavelength: 8.0, amplitude: 0.015}
+          - {type: washboard, at: 6.0, length: 48.0, wavelength: 8.0, amplitude: 0.035}
       - name: pave
         length: 120.0
         iso_class: C
         obstacles:
           - {type: pave, at: 2.0, length: 116.0, block_length: 0.20, block_width: 0.15,
-             height_std: 0.008, joint_width: 0.015, joint_depth: 0.010}
+             height_std: 0.005, joint_width: 0.015, joint_depth: 0.010}
       - name: washboard
         length: 50.0
         iso_class: B
         obstacles:
-          - {type: washboard, at: 4.0, length: 41.8, wavelength: 1.1, amplitude: 0.006}
+          - {type: washboard, at: 4.0, length: 41.8, wavelength: 1.1, amplitude: 0.010}
       - name: cleats
         length: 80.0
         iso_class: B

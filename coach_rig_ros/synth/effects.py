@@ -113,8 +113,9 @@ FAMILIES: tuple[EffectFamily, ...] = (
         "damper", "vehicle",
         "damper characteristic: rebound (v > 0) and compression (v < 0) forces of the "
         "digressive force-velocity table scaled separately (asymmetry/wear)",
-        "damper strokes (0-3 and 8-20 Hz) and spindle forces (wheel hop); body "
-        "accelerations within 20 %",
+        "damper strokes and spindle forces (0-3 Hz sprung-mass and 8-20 Hz wheel-hop "
+        "bands), body accelerations 0-3 Hz everywhere; vertical body accelerations above "
+        "20 Hz barely",
         (EffectParam("rebound", "-", 0.5, "rebound force factor", minimum=1e-3),
          EffectParam("compression", "-", 0.7, "compression force factor", minimum=1e-3),
          EffectParam("axle", "-", "both", "which dampers", kind="str",

@@ -7,8 +7,8 @@ channel and band. Documented thresholds:
 
 * expected channels: in at least one band the ratio leaves [1/1.5, 1.5] (a factor
   ``CHANGED`` = 1.5), in the direction given;
-* unrelated channels: every band within [1/1.2, 1.2] (``UNCHANGED`` = 1.2); for ``sensor``
-  every channel except the rotated triad is bit-identical.
+* unrelated channels (or channel bands, ``CH@lo-hi``): within [1/1.2, 1.2] (``UNCHANGED`` =
+  1.2); for ``sensor`` every channel except the rotated triad is bit-identical.
 """
 
 from __future__ import annotations
@@ -33,22 +33,34 @@ UNCHANGED = 1.2
 # family -> (expected channels with the direction of the strongest change: "+" more energy,
 # "-" less, "+-" either), unrelated channels)
 EXPECT: dict[str, tuple[dict[str, str], tuple[str, ...]]] = {
-    "damping": ({"TCX09_BAK": "-", "ACFOHY": "-", "ACFNHZ": "-", "ACBNVY": "-"},
-                ("FDAHZ", "FFAHZ", "FDAHX", "DDAHFZ")),
-    "modes": ({"TCX09_BAK": "+", "ACBOVY": "+", "ACFOVY": "+"},
-              ("FFAVZ", "FDAVZ", "DDAHBZ", "FFAHX")),
+    "damping": ({"TCX09_BAK": "-", "ACFOHY": "-", "ACFOHX": "-", "ACBNVY": "-"},
+                ("FDAHZ", "FFAHZ", "DDAHFZ", "DDAHBZ")),
+    "modes": ({"TCX09_BAK": "+", "ACBOVY": "+", "TCX03_HB": "+"},
+              ("FFAVZ", "FDAVZ", "FFAHX", "FDAHZ")),
     "joint": ({"TCX03_HB": "-", "ACDNHX": "-", "ACBOVX": "-"},
-              ("FDAHZ", "FFAHX", "FFAVZ", "DDAVFZ")),
+              ("FDAHZ", "FFAHX", "DDAVBZ", "FFAHZ")),
     "mounts": ({"ACBNVZ": "+", "ACFNHY": "-", "ACBOVY": "-"},
                ("FFAHX", "DDAVFZ", "DDAVBZ", "FDAVX")),
+    # the dampers act on the sprung-mass modes everywhere; above the wheel hop the body's
+    # vertical accelerations barely see them
     "damper": ({"DDAHBZ": "+", "DFAVZ": "+", "FFAVX": "+"},
-               ("ACFOVX", "ACDOVX", "ACBOVX")),
+               ("ACFNHZ@20-45", "ACDNVZ@20-45", "ACBOVZ@20-45", "FDAHZ@3-8")),
     "payload": ({"ACDNHY": "-", "TCX04_VF": "+", "FDAVY": "+"},
-                ("ACFOHZ", "DFAVZ", "FFAVZ", "DDAHFZ")),
+                ("DDAHFZ", "FFAVZ", "FFAHZ", "DDAHBZ")),
     "tyre_long": ({"FFAHX": "-", "FDAVX": "-", "FDAHX": "+-"},
                   ("FDAHZ", "FDAVZ", "FFAHZ")),
     "sensor": ({"ACDOVZ": "-", "ACDOVY": "-"}, ()),
 }
+"""Per family: expected channels with the direction of their strongest band change, and
+unrelated channels (``CH``: every band; ``CH@lo-hi``: that band only)."""
+
+
+def _unrelated(entry: str) -> tuple[str, list[int]]:
+    ch, _, band = entry.partition("@")
+    if not band:
+        return ch, list(range(len(DEFAULT_BANDS)))
+    lo, hi = (float(x) for x in band.split("-"))
+    return ch, [DEFAULT_BANDS.index((lo, hi))]
 
 
 @cache
@@ -82,9 +94,10 @@ def test_effect_changes_expected_channels_only(name: str) -> None:
             assert strongest > 1.0, (name, ch, r)
         elif direction == "-":
             assert strongest < 1.0, (name, ch, r)
-    for ch in unrelated:
-        r = ratio[:, names.index(ch)]
-        assert np.all((r <= UNCHANGED) & (r >= 1.0 / UNCHANGED)), (name, ch, r)
+    for entry in unrelated:
+        ch, bands = _unrelated(entry)
+        r = ratio[bands, names.index(ch)]
+        assert np.all((r <= UNCHANGED) & (r >= 1.0 / UNCHANGED)), (name, entry, r)
     if name == "sensor":
         loc = str(make_effect("sensor")["location"])
         others = [i for i, n in enumerate(names) if not n.startswith(loc)]

@@ -85,6 +85,8 @@ def test_vertical_body_accelerations_show_the_thesis_bands() -> None:
     assert np.all(dens[3] > dens[2])                                   # 8-12 Hz peak
     assert np.median(dens[3]) > 2.0 * np.median(dens[4])
     assert np.median(share[3]) > 0.25
+    assert np.median(share[1]) > 0.10
+    assert np.median(share[1] + share[3]) > 0.45      # most energy in the two bands
     # spindle forces: content to ~25 Hz, then a much lower density (vertical 20x, the
     # longitudinal ones, with the fore-aft wheel modes and obstacle impacts, 5x)
     f = p.frequencies
