@@ -62,8 +62,10 @@ torque (> 0) split equally over the driven rear wheels (open differential), brak
 
 **Driver** (:mod:`~coach_rig_ros.vehicle.driver`), once per sample: speed
 :math:`v = V_0 - \bar{\dot u}_{x,rear}`, lateral offset :math:`e_y = \bar u_{y,rear}` of the
-rear-axle centre (the reference point of the kinematic single track), heading :math:`\psi_r`,
-path curvature of the grid at the rear axle.
+rear-axle centre (the reference point of the kinematic single track), heading of the axle
+line :math:`\psi_v = (e_y - \bar u_{y,front})/(x_{rear} - x_{front})` (a 6.1 m base: the
+rear axle's own compliance yaw at wheel-hop frequencies would otherwise reach the steering
+through the preview term), path curvature of the grid at the rear axle.
 
 **Outputs**: all sensor channels of the simulator's sensor set, block by block; spindle forces
 wheel-fixed (the forces handed to the sensors are pre-rotated by the driver's steer angle on
@@ -176,7 +178,7 @@ class VPGResult:
         activity: driver activity over the recorded part (steering, lateral offset).
         time: (n,) [s] from the start of the recording; distance: (n,) rear-axle distance
             travelled along the track [m]; speed: (n,) [m/s]; lateral_offset: (n,) e_y [m];
-            yaw: (n,) rear-axle yaw [rad]; steer: (n,) driver steer angle [rad];
+            yaw: (n,) vehicle heading ψ_v [rad]; steer: (n,) driver steer angle [rad];
             torque: (n,) wheel torque request [N m]; wheel_load: (n, 4) tyre loads [N].
         lift_off_fraction: fraction of samples with a tyre off the ground (per wheel).
         wall_time_s: wall-clock time of the run [s]; real_time_factor: simulated / wall time.
@@ -247,13 +249,26 @@ def _hook_kernel(t: float, h: float, v0: float, s_start: float, pos: np.ndarray,
         s_rear = s0 + (s_rear - s0) % period
     ic = min(max(int((s_rear - s0) / ds), 0), curvature.shape[0] - 1)
     dout = np.empty(2)
-    driver_step(dparams, dstate, v, v0, e_y, psi_r, curvature[ic], h, dout)
+    # vehicle heading for the driver: front-to-rear axle line (a long base, insensitive to
+    # the axle's compliance yaw)
+    yf = 0.0
+    xf = 0.0
+    nf = 0
+    for w in range(nw):
+        if steered[w]:
+            yf += pos[w, 1] - p0[w, 1]
+            xf += xdes[w]
+            nf += 1
+    psi_v = psi_r
+    if nf > 0:
+        psi_v = (e_y - yf / nf) / (0.5 * (xdes[il] + xdes[ir]) - xf / nf)
+    driver_step(dparams, dstate, v, v0, e_y, psi_v, curvature[ic], h, dout)
     torque = dout[0]
     delta = dout[1]
     rec[R_DIST] = dist
     rec[R_SPEED] = v
     rec[R_EY] = e_y
-    rec[R_PSI] = psi_r
+    rec[R_PSI] = psi_v
     rec[R_STEER] = delta
     rec[R_TORQUE] = torque
     road = np.empty(3)
