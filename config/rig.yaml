@@ -29,7 +29,9 @@ layouts:
       displacement: []
       # Opposing pairs: the front actuator commands the motion, its partner on the same line
       # holds the force (longitudinal: front/rear on each side; lateral: front/rear on the
-      # right side, the only lateral actuators of this layout).
+      # right side, the only lateral actuators of this layout). The force drive [N] acts at the
+      # spindle through the force actuator's servo (simulator); kp/ki are the outer PI loop of
+      # rig.control for displacement-servo force actuators.
       pairwise:
         - {motion: FL_X, force: RL_X, kp: 0.5, ki: 100.0, integrator_limit: 0.02}
         - {motion: FR_X, force: RR_X, kp: 0.5, ki: 100.0, integrator_limit: 0.02}

@@ -10,9 +10,9 @@ For every block of drive samples (samples x channels in layout order):
    the achieved actuator displacements [m] that the vehicle assembly imposes on the spindles
    through the actuator rods;
 3. force channels of ``pairwise`` mode are force commands [N]; they are passed on unchanged
-   (``force_command``) for the vehicle assembly, which closes the force loop with
-   :meth:`RigLayout.force_controller` at its integration step, including servo and limits of
-   those actuators.
+   (``force_command``) for the vehicle simulator, whose :class:`ForceActuators` (below) apply
+   them at the spindles inside the integration, with servo and limit report of those
+   actuators.
 
 Limiter and servo states carry over between blocks, so any block size gives the same result.
 

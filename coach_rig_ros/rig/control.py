@@ -11,8 +11,12 @@ Control modes (declared per layout in ``config/rig.yaml``):
   specimen (Plummer 2007, the missing piece the thesis names for the lateral/longitudinal
   spindle loads). All other actuators stay displacement-controlled.
 
-The force loop is closed in the vehicle assembly (it needs the rod force of the same time
-step); this module provides the discrete controller kernel it calls.
+The simulator models the force actuators as force servos acting on the spindles
+(:class:`coach_rig_ros.rig.chain.ForceActuators`; a sampled outer PI loop around the 50 Hz
+displacement servo and the 1e8 N/m rod cannot follow the moving spindle, see
+:mod:`coach_rig_ros.vehicle.integrator`). The discrete PI kernel below is the controller of a
+rig whose force actuators are displacement servos with a load cell (outer force loop), e.g. a
+hardware-in-the-loop rig stream; its gains are declared with the pairs in ``rig.yaml``.
 
 **PI force controller** (one per pair, vectorised over pairs). Inputs per sample: force command
 :math:`F^{cmd}` [N], measured rod force :math:`F` [N] (force of the actuator rod on the spindle,

@@ -1,0 +1,162 @@
+"""Benchmark: RPC drive iteration of the coach on the 10-channel rig (design.md section 9).
+
+Measured bag (until the proving-ground synthesizer lands): the coach itself driven by a known
+road-like drive (:mod:`coach_rig_ros.iteration.synthetic`: white velocity 0.5-30 Hz integrated,
+4 mm rms vertical, 1 mm rms longitudinal/lateral), its 54 recorded channels written to a
+rosbag2 bag and read back. Targets: the 32 recorded accelerations. For each control mode
+(``displacement``: all 10 actuators in displacement; ``pairwise``: RL_X, RR_X, RR_Y hold a
+force [N], their partners FL_X, FR_X, FR_Y the motion) the iteration runs from the
+identification to the stop (mean TDDI <= 0.05 or 10 iterations) and the benchmark reports
+
+* iterations needed, final mean / max TDDI and mean Drel of the 32 target accelerations,
+* TDDI of the lateral/longitudinal spindle forces (non-target channels) of the final drive,
+
+beside the thesis (rig iteration: mean TDDI 0.101 after 36 iterations, mean Drel 0.94) and the
+goals (mean TDDI <= 0.05, every channel <= 0.3, <= 10 iterations; Drel 0.9-1.1; spindle-force
+TDDI <= 0.3 with pairwise control). With ``--sysid`` it also prints the system-identification
+timing of ``benchmarks/sysid.py`` (ours vs naive per-pair ``csd``, same run).
+
+Run: ``python benchmarks/iteration.py`` (default coach: config body mesh, 170 CB modes);
+``--element-length 1.0 --cb-modes 60`` for the coarse test model.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from coach_rig_ros.bags import read_bag, write_bag
+from coach_rig_ros.channels import load_catalog
+from coach_rig_ros.iteration.inverse import band_limit
+from coach_rig_ros.iteration.job import load_iteration_config
+from coach_rig_ros.iteration.plants import vehicle_plant
+from coach_rig_ros.iteration.rpc import RPCIteration, relative_damage
+from coach_rig_ros.iteration.synthetic import RoadLikeDrive, known_drive_targets, road_like_drive
+from coach_rig_ros.rig.chain import ActuatorChain
+from coach_rig_ros.rig.layout import load_layout
+from coach_rig_ros.signals.tddi import tddi
+from coach_rig_ros.simulation import ModelSpec, build_simulator, simulate
+from coach_rig_ros.timehistory import TimeHistory
+
+FS = 512.0
+THESIS = {"mean_tddi": 0.101, "iterations": 36, "mean_drel": 0.94}
+SPINDLE_FORCES = ("FFAVX", "FFAHX", "FFAHY", "FDAVX", "FDAHX", "FDAHY")
+"""Lateral/longitudinal spindle forces at the driven spindle directions (the undriven FL/RL
+lateral forces are ~0 in the target and have no meaningful TDDI)."""
+
+
+def run_mode(sim: object, measured: TimeHistory, mode: str, noise_rms: float,
+             force_noise_rms: float, max_iterations: int) -> dict[str, object]:
+    layout = load_layout("10ch")
+    acc = list(load_catalog().resolve("accelerations"))
+    target = measured.select(acc)
+    units = layout.drive_units(mode)
+    rms = [force_noise_rms if u == "N" else noise_rms for u in units]
+    cfg = load_iteration_config(None, {"n_drives": layout.n_channels, "noise": {"rms": rms},
+                                       "max_iterations": max_iterations})
+    plant = vehicle_plant(layout, mode, FS, sim, target.names)
+    t0 = time.perf_counter()
+    it = RPCIteration(plant, target.data, cfg, channels=target.names, drel=relative_damage)
+    res = it.run()
+    wall = time.perf_counter() - t0
+    best = min((r for r in res.history.records if r.accepted), key=lambda r: r.mean_tddi)
+    # all channels of the best drive (spindle forces are not targets)
+    y, report = ActuatorChain(layout, mode, FS).actuated(res.drive)  # type: ignore[arg-type]
+    out = simulate(sim, TimeHistory(layout.names, units, FS, y))
+    cols_m = [measured.names.index(c) for c in SPINDLE_FORCES]
+    cols_s = [out.names.index(c) for c in SPINDLE_FORCES]
+    band = cfg.inverse.band
+    g_force = tddi(band_limit(measured.data[:, cols_m], FS, band),
+                   band_limit(out.data[:, cols_s], FS, band))
+    return {"mode": mode, "status": res.status, "iterations": best.iteration,
+            "runs": len(res.history.records), "mean_tddi": best.mean_tddi,
+            "max_tddi": best.max_tddi,
+            "max_channel": target.names[int(np.nanargmax(best.tddi))],
+            "mean_drel": float(np.mean(best.drel)) if best.drel else math.nan,
+            "coherence": res.history.mean_coherence, "force_tddi": dict(
+                zip(SPINDLE_FORCES, (float(v) for v in g_force), strict=True)),
+            "limit_violations": len(report.violations), "seconds": wall, "_out": out,
+            "history": [(r.iteration, r.mean_tddi, r.accepted) for r in res.history.records]}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--element-length", type=float, default=None, help="mesh size [m]")
+    p.add_argument("--cb-modes", type=int, default=170)
+    p.add_argument("--duration", type=float, default=60.0, help="measured record [s]")
+    p.add_argument("--noise-rms", type=float, default=0.00125,
+                   help="identification noise of the displacement actuators [m]")
+    p.add_argument("--force-noise-rms", type=float, default=4000.0,
+                   help="identification noise of the force actuators (pairwise) [N]")
+    p.add_argument("--measured", choices=("known-drive", "vpg"), default="known-drive",
+                   help="measured bag: the coach on the rig with a known road-like drive, or "
+                        "the nominal coach on the virtual proving ground (synth.synthesize)")
+    p.add_argument("--max-iterations", type=int, default=10)
+    p.add_argument("--modes", default="displacement,pairwise")
+    p.add_argument("--sysid", action="store_true", help="also run benchmarks/sysid.py timing")
+    a = p.parse_args(argv)
+
+    t0 = time.perf_counter()
+    sim = build_simulator(ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes))
+    print(f"model: element length {a.element_length or 'config'}, {a.cb_modes} CB modes, "
+          f"{sim.assembly.n_dof} dof, built in {time.perf_counter() - t0:.1f} s")  # type: ignore[attr-defined]
+    layout = load_layout("10ch")
+    with tempfile.TemporaryDirectory() as tmp:
+        if a.measured == "vpg":
+            from coach_rig_ros.synth.synthesize import synthesize
+
+            bag = synthesize(Path(tmp) / "measured", duration_s=a.duration, model_spec=ModelSpec(
+                element_length=a.element_length, cb_modes=a.cb_modes))
+            what = "nominal coach on the virtual proving ground (default track, tyres, noise)"
+        else:
+            drive = road_like_drive(layout, FS, RoadLikeDrive(duration=a.duration, seed=1))
+            bag = write_bag(Path(tmp) / "measured", {"/measured/sensors": known_drive_targets(
+                sim, layout, drive, FS)})
+            what = "known road-like drive on the rig (4 mm rms vertical, 1 mm horizontal)"
+        measured = read_bag(bag)
+    print(f"measured bag: {len(measured.names)} channels, {a.duration:g} s, {what}")
+    results = [run_mode(sim, measured, m.strip(), a.noise_rms, a.force_noise_rms,
+                        a.max_iterations)
+               for m in a.modes.split(",") if m.strip()]
+
+    print("\n32 target accelerations (best accepted iteration):")
+    print(f"{'':28s} {'iters':>5s} {'mean TDDI':>10s} {'max TDDI':>9s} {'mean Drel':>9s} "
+          f"{'coh':>5s} {'time':>7s}")
+    print(f"{'thesis (Bladh 2012)':28s} {THESIS['iterations']:5d} "
+          f"{THESIS['mean_tddi']:10.3f} {'-':>9s} {THESIS['mean_drel']:9.2f}")
+    print(f"{'goal':28s} {'<=10':>5s} {'<=0.05':>10s} {'<=0.3':>9s} {'0.9-1.1':>9s}")
+    for r in results:
+        print(f"{r['mode'] + ' (' + str(r['status']) + ')':28s} {r['iterations']:5d} "
+              f"{r['mean_tddi']:10.4f} {r['max_tddi']:9.3f} {r['mean_drel']:9.3f} "
+              f"{r['coherence']:5.3f} {r['seconds']:6.0f}s   max at {r['max_channel']}")
+    print("\nlateral/longitudinal spindle forces (not targets), TDDI of the final drive "
+          "(goal <= 0.3 with pairwise control):")
+    print(f"{'':14s}" + "".join(f"{c:>8s}" for c in SPINDLE_FORCES))
+    for r in results:
+        ft = r["force_tddi"]
+        print(f"{r['mode']:14s}" + "".join(f"{ft[c]:8.3f}" for c in SPINDLE_FORCES)  # type: ignore[index]
+              + f"   (mean {np.mean(list(ft.values())):.3f})")  # type: ignore[attr-defined]
+    for r in results:
+        print(f"{r['mode']} history (iteration, mean TDDI, accepted): " + ", ".join(
+            f"{i}:{g:.3f}{'' if ok else ' rev'}" for i, g, ok in r["history"]))  # type: ignore[attr-defined]
+    if a.sysid:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import sysid  # type: ignore[import-not-found]
+
+        print("\nsystem identification (benchmarks/sysid.py):", flush=True)
+        argv_saved, sys.argv = sys.argv, [str(Path(sysid.__file__))]
+        try:
+            sysid.main()
+        finally:
+            sys.argv = argv_saved
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
