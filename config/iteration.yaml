@@ -30,5 +30,6 @@ iteration:
     spectrum: pink             # white | pink
     rms: [0.00125]             # m; one value for all drives or one per drive. 2 mm pink noise
                                # exceeds the 150 m/s^2 X/Y acceleration limit (clipped: biased H)
+    force_rms: 4000.0          # N; force drives (pairwise control) when rms is one value
     seed: 0
     fade: 2.0                  # s half-cosine fade-in/out

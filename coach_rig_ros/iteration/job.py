@@ -17,6 +17,7 @@ offline mode give the same drive signal (the DDS transport is bit-exact).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 from collections.abc import Callable, Mapping
@@ -63,6 +64,16 @@ def load_iteration_config(path: str | Path | None = None,
     return build(IterationConfig, section, source=str(p), key="iteration")
 
 
+def with_drive_units(config: IterationConfig, drive_units: tuple[str, ...]) -> IterationConfig:
+    """``config`` with one noise RMS per drive when ``noise.rms`` is a single value and some
+    drives are forces [N] (pairwise control): those get ``noise.force_rms``."""
+    rms = config.noise.rms
+    if len(rms) != 1 or "N" not in drive_units:
+        return config
+    per = tuple(config.noise.force_rms if u == "N" else rms[0] for u in drive_units)
+    return dataclasses.replace(config, noise=dataclasses.replace(config.noise, rms=per))
+
+
 @dataclass(frozen=True)
 class JobResult:
     result: IterationResult
@@ -84,6 +95,7 @@ def run_job(plant: Plant, target: TimeHistory, config: IterationConfig, out_dir:
     if len(drive_names) != config.n_drives:
         raise ConfigError(f"iteration.n_drives {config.n_drives} but the rig layout has "
                           f"{len(drive_names)} drives")
+    config = with_drive_units(config, drive_units)
     done_before = 0
     if resume and (ck_dir / "checkpoint.json").is_file():
         ck = load_checkpoint(ck_dir)

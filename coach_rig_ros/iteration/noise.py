@@ -54,6 +54,9 @@ class NoiseConfig:
         band: ``(f_lo, f_hi)`` excited band [Hz]; DC is never excited.
         spectrum: ``"white"`` (flat PSD) or ``"pink"`` (PSD proportional to 1/f).
         rms: RMS per drive in drive units (m or N); one value for all drives or one per drive.
+        force_rms: RMS [N] of force drives (pairwise control) when ``rms`` is one value: a job
+            that knows its drive units (:func:`coach_rig_ros.iteration.job.run_job`) expands
+            ``rms`` to one value per drive, ``force_rms`` for drives in N.
         seed: seed of the random phases (``numpy.random.default_rng``).
         fade: length of the half-cosine fade-in and fade-out [s] (0 = none).
     """
@@ -62,6 +65,7 @@ class NoiseConfig:
     band: tuple[float, float] = (0.5, 50.0)
     spectrum: Literal["white", "pink"] = "pink"
     rms: tuple[float, ...] = (1e-3,)
+    force_rms: float = 4000.0
     seed: int = 0
     fade: float = 1.0
 
@@ -74,6 +78,8 @@ class NoiseConfig:
             raise ValueError(f"noise band must satisfy 0 <= f_lo < f_hi, got {self.band}")
         if not self.rms or any(not (r > 0) for r in self.rms):
             raise ValueError(f"noise rms must be one or more values > 0, got {self.rms}")
+        if not (self.force_rms > 0):
+            raise ValueError(f"noise force_rms must be > 0 N, got {self.force_rms}")
         if not (0 <= 2 * self.fade < self.duration):
             raise ValueError(f"noise fade must satisfy 0 <= 2*fade < duration, got {self.fade}")
         if self.spectrum not in ("white", "pink"):
