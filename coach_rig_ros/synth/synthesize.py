@@ -10,7 +10,8 @@ effects; the sidecar :func:`truth_path` (``<bag>.truth.json`` next to the bag di
 records effects, seed, track, speed, duration, model spec and the run's driver activity.
 
 Deterministic: same arguments and seed give bit-identical bags (fixed start stamp, seeded
-noise, a deterministic integrator and block-size-invariant outputs).
+noise, a deterministic integrator and block-size-invariant outputs); the MCAP file inside a
+bag is named after the bag directory, so compare bags of the same name.
 """
 
 from __future__ import annotations

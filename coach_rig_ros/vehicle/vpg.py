@@ -518,11 +518,12 @@ class ProvingGround:
 def load_default_track(name: str | None = None, path: str | Path = DEFAULT_TRACKS_FILE) -> Track:
     """Build a track of the tracks file (cached per process: road generation and the tyre
     envelopes are the expensive part of a short run)."""
-    return _track_cached(name, str(path))
+    tf = load_tracks(path)
+    return _track_cached(tf.get(name).name, str(path))
 
 
 @cache
-def _track_cached(name: str | None, path: str) -> Track:
+def _track_cached(name: str, path: str) -> Track:
     from coach_rig_ros.vehicle.road import build_track
 
     return build_track(load_tracks(path).get(name))
