@@ -96,7 +96,7 @@ FAMILIES: tuple[EffectFamily, ...] = (
         "(structure.bodyinwhite stiffness_scale; weak joints/bonding), mass unchanged",
         "strains in or near the region (TCX03_HB for the right door portals) and the global "
         "torsion/bending modes (3-8 Hz body accelerations)",
-        (EffectParam("region", "-", "right_door_portals", "body region", kind="str",
+        (EffectParam("region", "-", "right_door_portals", "body-in-white region", kind="str",
                      choices=_region_choices()),
          EffectParam("scale", "-", 0.3, "stiffness factor", minimum=1e-3))),
     EffectFamily(
@@ -248,8 +248,7 @@ def list_effects_text() -> str:
         lines.append(f"    changes:  {f.summary}")
         lines.append(f"    shows on: {f.shows_on}")
         for p in f.params:
-            extra = f" (one of: {', '.join(p.choices)})" if p.choices and len(p.choices) < 8 \
-                else (" (a body region)" if p.choices else "")
+            extra = f" (one of: {', '.join(p.choices)})" if p.choices else ""
             lines.append(f"    {p.name:16s} default {p.default!s:20s} [{p.unit}]  "
                          f"{p.description}{extra}")
         lines.append("")
