@@ -23,6 +23,7 @@ Run: ``python benchmarks/iteration.py`` (default coach: config body mesh, 170 CB
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import tempfile
@@ -34,7 +35,7 @@ import numpy as np
 from coach_rig_ros.bags import read_bag, write_bag
 from coach_rig_ros.channels import load_catalog
 from coach_rig_ros.iteration.inverse import band_limit
-from coach_rig_ros.iteration.job import load_iteration_config
+from coach_rig_ros.iteration.job import deep_update, load_iteration_config
 from coach_rig_ros.iteration.plants import vehicle_plant
 from coach_rig_ros.iteration.rpc import RPCIteration, relative_damage
 from coach_rig_ros.iteration.synthetic import RoadLikeDrive, known_drive_targets, road_like_drive
@@ -52,14 +53,16 @@ lateral forces are ~0 in the target and have no meaningful TDDI)."""
 
 
 def run_mode(sim: object, measured: TimeHistory, mode: str, noise_rms: float,
-             force_noise_rms: float, max_iterations: int) -> dict[str, object]:
+             force_noise_rms: float, max_iterations: int,
+             overrides: dict[str, object] | None = None) -> dict[str, object]:
     layout = load_layout("10ch")
     acc = list(load_catalog().resolve("accelerations"))
     target = measured.select(acc)
     units = layout.drive_units(mode)
     rms = [force_noise_rms if u == "N" else noise_rms for u in units]
-    cfg = load_iteration_config(None, {"n_drives": layout.n_channels, "noise": {"rms": rms},
-                                       "max_iterations": max_iterations})
+    cfg = load_iteration_config(None, deep_update(
+        dict(overrides or {}), {"n_drives": layout.n_channels, "noise": {"rms": rms},
+                                "max_iterations": max_iterations}))
     plant = vehicle_plant(layout, mode, FS, sim, target.names)
     t0 = time.perf_counter()
     it = RPCIteration(plant, target.data, cfg, channels=target.names, drel=relative_damage)
@@ -82,6 +85,8 @@ def run_mode(sim: object, measured: TimeHistory, mode: str, noise_rms: float,
             "coherence": res.history.mean_coherence, "force_tddi": dict(
                 zip(SPINDLE_FORCES, (float(v) for v in g_force), strict=True)),
             "limit_violations": len(report.violations), "seconds": wall, "_out": out,
+            "drive_rms": dict(zip(layout.names, (float(v) for v in res.drive.std(axis=0)),
+                                  strict=True)),
             "history": [(r.iteration, r.mean_tddi, r.accepted) for r in res.history.records]}
 
 
@@ -98,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="measured bag: the coach on the rig with a known road-like drive, or "
                         "the nominal coach on the virtual proving ground (synth.synthesize)")
     p.add_argument("--max-iterations", type=int, default=10)
+    p.add_argument("--config-overrides", default="{}",
+                   help="JSON merged into the iteration config (e.g. inverse.epsilon)")
     p.add_argument("--modes", default="displacement,pairwise")
     p.add_argument("--sysid", action="store_true", help="also run benchmarks/sysid.py timing")
     a = p.parse_args(argv)
@@ -122,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         measured = read_bag(bag)
     print(f"measured bag: {len(measured.names)} channels, {a.duration:g} s, {what}")
     results = [run_mode(sim, measured, m.strip(), a.noise_rms, a.force_noise_rms,
-                        a.max_iterations)
+                        a.max_iterations, json.loads(a.config_overrides))
                for m in a.modes.split(",") if m.strip()]
 
     print("\n32 target accelerations (best accepted iteration):")
@@ -142,6 +149,10 @@ def main(argv: list[str] | None = None) -> int:
         ft = r["force_tddi"]
         print(f"{r['mode']:14s}" + "".join(f"{ft[c]:8.3f}" for c in SPINDLE_FORCES)  # type: ignore[index]
               + f"   (mean {np.mean(list(ft.values())):.3f})")  # type: ignore[attr-defined]
+    for r in results:
+        print(f"{r['mode']} drive rms: " + ", ".join(
+            f"{k} {v * 1e3:.2f} mm" if v < 1.0 else f"{k} {v:.0f} N"
+            for k, v in r["drive_rms"].items()))  # type: ignore[attr-defined]
     for r in results:
         print(f"{r['mode']} history (iteration, mean TDDI, accepted): " + ", ".join(
             f"{i}:{g:.3f}{'' if ok else ' rev'}" for i, g, ok in r["history"]))  # type: ignore[attr-defined]
