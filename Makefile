@@ -51,7 +51,7 @@ lint: setup
 	$(VENV)/bin/ruff check coach_rig_ros tests benchmarks
 
 soak: setup
-	$(PY) -m pytest -q -p no:cacheprovider -m soak tests
+	$(PY) -m pytest -q -s -p no:cacheprovider -m soak tests/soak
 
 bench: setup
 	for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -117,10 +117,14 @@ class ShellNode(Node):
         self.exit_code = 0
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self)
+        self.gates: list[GatedPublisher] = []
 
     def spin_once(self, timeout: float = 0.1) -> None:
-        """Process pending callbacks of this node (its own executor, thread-safe per node)."""
+        """Process pending callbacks of this node (its own executor, thread-safe per node),
+        then let held messages of its gated publishers go out."""
         self._executor.spin_once(timeout_sec=timeout)
+        for gate in self.gates:
+            gate.flush()
 
     def destroy_node(self) -> None:
         self._executor.remove_node(self)
@@ -139,6 +143,42 @@ class ShellNode(Node):
             self.spin_once(0.1)
 
 
+class GatedPublisher:
+    """Publisher that holds messages until ``min_subscribers`` subscriptions are matched.
+
+    A volatile reliable writer delivers (and retransmits) what it writes to the readers it has
+    matched -- but discovery is not symmetric in time: a reader that has not yet matched the
+    writer drops what arrives before it does. Nodes in the middle of a chain (rig, simulator)
+    may get input before their downstream peer is up, so their outputs wait here, in order,
+    until the writer sees the subscribers and a settle time (``settle_s``, for the reader side
+    to match too) has passed; then they go out.
+    """
+
+    def __init__(self, node: ShellNode, msg_type: Any, topic: str, qos: QoSProfile,
+                 min_subscribers: int = 1, settle_s: float = 0.5) -> None:
+        self.pub = node.create_publisher(msg_type, topic, qos)
+        self.min_subscribers = min_subscribers
+        self.settle_s = settle_s
+        self.matched_at: float | None = None
+        self.queue: list[Any] = []
+        node.gates.append(self)  # flushed after every spin of the node
+
+    def publish(self, msg: Any) -> None:
+        self.queue.append(msg)
+        self.flush()
+
+    def flush(self) -> None:
+        if self.pub.get_subscription_count() < self.min_subscribers:
+            self.matched_at = None
+            return
+        if self.matched_at is None:
+            self.matched_at = time.monotonic()
+        if self.queue and time.monotonic() - self.matched_at >= self.settle_s:
+            for m in self.queue:
+                self.pub.publish(m)
+            self.queue.clear()
+
+
 class StreamWatch:
     """Liveliness of incoming block streams: a run that stops arriving is an error, not a hang.
 
@@ -154,6 +194,7 @@ class StreamWatch:
         self.assemblers = assemblers  # topic -> BlockAssembler
         self.stall_timeout = stall_timeout
         self.last_arrival: dict[str, float] = {}
+        self.publisher_seen: set[str] = set()
         node.create_timer(1.0, self._check)
 
     def arrived(self, topic: str) -> None:
@@ -167,7 +208,12 @@ class StreamWatch:
             if asm.finished or asm.n_blocks == 0:
                 continue
             last = asm.n_blocks - 1
-            if self.node.count_publishers(topic) == 0:
+            n_pub = self.node.count_publishers(topic)
+            if n_pub > 0:
+                self.publisher_seen.add(topic)
+            # gone = seen in the graph before and no longer there (data can arrive before the
+            # graph cache knows the publisher, so an unseen publisher is not a dead one)
+            if n_pub == 0 and topic in self.publisher_seen:
                 self.node.finish(5, f"{self.node.get_name()}: publisher of {topic} disappeared "
                                     f"after seq {last} (run incomplete, nothing written)")
                 return
@@ -184,6 +230,8 @@ INBOX_PARAMS = (
     Param("lockstep_ack", False, "acknowledge every received block on ack_topic (lock-step "
                                  "replay)"),
     Param("ack_topic", "/replay/ack", "topic of BlockAck messages"),
+    Param("ack_as", "", "acknowledge as this (upstream) topic, for end-to-end lock-step "
+                        "through a chain of nodes (empty = the received topic)"),
     Param("stall_timeout", 60.0, "fail when a started run gets no block for this long [s]"),
     Param("allow_nonfinite", False, "accept NaN/Inf samples (reported) instead of failing"),
 )
@@ -206,7 +254,8 @@ class RunInbox:
         self.topics = tuple(topics)
         self.cfg = cfg
         self.on_complete = on_complete
-        self.ack_pub = (node.create_publisher(BlockAck, cfg["ack_topic"], CONTROL_QOS)
+        # gated: an acknowledgement written before the replay's reader matched would be lost
+        self.ack_pub = (GatedPublisher(node, BlockAck, cfg["ack_topic"], CONTROL_QOS)
                         if cfg["lockstep_ack"] else None)
         self.assemblers: dict[str, BlockAssembler] = {}
         self.watch = StreamWatch(node, self.assemblers, float(cfg["stall_timeout"]))
@@ -238,8 +287,8 @@ class RunInbox:
             self.node.finish(3, f"{self.node.get_name()}: {exc}")
             return
         if self.ack_pub is not None:
-            ack = BlockAck(topic=topic, run_id=msg.run_id, seq=msg.seq,
-                                 consumer=self.node.get_name())
+            ack = BlockAck(topic=self.cfg["ack_as"] or topic, run_id=msg.run_id,
+                           seq=msg.seq, consumer=self.node.get_name())
             ack.header.stamp = msg.header.stamp
             self.ack_pub.publish(ack)
         if self.complete:

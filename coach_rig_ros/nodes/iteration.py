@@ -31,6 +31,7 @@ from coach_rig_ros.nodes.common import (
     BLOCK_QOS,
     INBOX_PARAMS,
     STATUS_QOS,
+    GatedPublisher,
     Param,
     RunInbox,
     ShellNode,
@@ -124,7 +125,7 @@ class IterationNode(ShellNode):
         self.it_config = load_iteration_config(self.cfg["config"] or None, ov)
         self.last_response = 0.0
         self.plant: GraphPlant | None = None
-        self.drive_pub = self.create_publisher(ChannelBlock, self.cfg["drive_topic"], BLOCK_QOS)
+        self.drive_pub = GatedPublisher(self, ChannelBlock, self.cfg["drive_topic"], BLOCK_QOS)
         self.status_pub = self.create_publisher(IterationStatus, self.cfg["status_topic"],
                                                 STATUS_QOS)
         self.inbox = RunInbox(self, [self.cfg["target_topic"]], self.cfg, lambda: None)

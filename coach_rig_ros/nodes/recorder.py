@@ -30,6 +30,8 @@ PARAMS = (
     Param("out", "", "bag directory to write when every topic has ended (empty = do not write)"),
     Param("overwrite", False, "replace an existing bag at 'out'"),
     Param("exit_on_end", True, "exit after the end_of_run block of every topic"),
+    Param("runs", 1, "complete runs to receive before exiting (each checked; the bag holds "
+                     "the last)"),
     Param("block_size", 128, "samples per message in the written bag"),
     *INBOX_PARAMS,
 )
@@ -44,8 +46,14 @@ class RecorderNode(ShellNode):
         if not topics:
             raise ValueError("parameter 'topics' is empty")
         self.inbox = RunInbox(self, topics, self.cfg, self._on_complete)
+        self.completed = 0
 
     def _on_complete(self) -> None:
+        self.completed += 1
+        if self.completed < int(self.cfg["runs"]):
+            self.get_logger().info(f"recorder: run {self.completed} complete")
+            self.inbox.reset()
+            return
         if self.cfg["out"]:
             with BagWriter(self.cfg["out"], overwrite=self.cfg["overwrite"]) as bag:
                 for topic, asm in self.inbox.assemblers.items():

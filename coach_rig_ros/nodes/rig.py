@@ -23,6 +23,7 @@ from rclpy.parameter import Parameter
 from coach_rig_ros.blocks import Block, BlockError
 from coach_rig_ros.nodes.common import (
     BLOCK_QOS,
+    GatedPublisher,
     Param,
     ShellNode,
     block_to_ros,
@@ -35,6 +36,8 @@ from coach_rig_ros.rig.layout import load_layout
 from coach_rig_ros.rig.limits import LimitReport
 
 PARAMS = (
+    Param("min_subscribers", 1, "hold outputs until this many subscribers are matched "
+                                "(no block lost to a late-joining downstream node)"),
     Param("layout", "10ch", "actuator layout from config/rig.yaml: 10ch | 11ch"),
     Param("control", "displacement", "control mode: displacement | pairwise"),
     Param("rig_config", "", "rig YAML (empty = bundled config/rig.yaml)"),
@@ -58,7 +61,8 @@ class RigNode(ShellNode):
         self.chain: ActuatorChain | None = None
         self.report: LimitReport | None = None
         self.expected = (0, "")
-        self.pub = self.create_publisher(ChannelBlock, self.cfg["spindle_topic"], BLOCK_QOS)
+        self.pub = GatedPublisher(self, ChannelBlock, self.cfg["spindle_topic"], BLOCK_QOS,
+                                  int(self.cfg["min_subscribers"]))
         self.create_subscription(ChannelBlock, self.cfg["drive_topic"], self._on_drive,
                                  BLOCK_QOS)
         self.create_service(Command, "~/command", self._on_command)

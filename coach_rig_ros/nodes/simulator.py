@@ -27,6 +27,7 @@ from coach_rig_ros.channels import load_catalog
 from coach_rig_ros.nodes.common import (
     BLOCK_QOS,
     CONTROL_QOS,
+    GatedPublisher,
     Param,
     ShellNode,
     block_to_ros,
@@ -44,6 +45,8 @@ from coach_rig_ros.simulation import (
 from coach_rig_ros.timehistory import TimeHistory
 
 PARAMS = (
+    Param("min_subscribers", 1, "hold outputs until this many subscribers are matched "
+                                "(no block lost to a late-joining downstream node)"),
     Param("body_config", "", "body YAML (empty = bundled config/body.yaml)"),
     Param("element_length", 0.0, "mesh size [m] (0 = the body config's)"),
     Param("cb_modes", 170, "fixed-interface normal modes of the Craig-Bampton body"),
@@ -73,7 +76,8 @@ class SimulatorNode(ShellNode):
         self.spec = spec_from(self.cfg)
         self._build()
         self.expected = (0, "")
-        self.pub = self.create_publisher(ChannelBlock, self.cfg["sensors_topic"], BLOCK_QOS)
+        self.pub = GatedPublisher(self, ChannelBlock, self.cfg["sensors_topic"], BLOCK_QOS,
+                                  int(self.cfg["min_subscribers"]))
         self.clock_pub = (self.create_publisher(Clock, "/clock", CONTROL_QOS)
                           if self.cfg["publish_clock"] else None)
         self.create_subscription(ChannelBlock, self.cfg["spindle_topic"], self._on_spindle,
