@@ -297,7 +297,8 @@ def _cmd_hz(a: argparse.Namespace) -> int:
 def _cmd_demo(a: argparse.Namespace) -> int:
     from coach_rig_ros.demo import run_demo
 
-    return run_demo(Path(a.out), duration=a.duration, domain_id=a.domain)
+    return run_demo(Path(a.out), duration=a.duration, domain_id=a.domain, effect=a.effect,
+                    element_length=a.element_length, cb_modes=a.cb_modes)
 
 
 # ------------------------------------------------------------------------------ parser
@@ -420,6 +421,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
     s.set_defaults(func=_cmd_model_info)
 
+    from coach_rig_ros.synth.cli import register as register_synth
+
+    register_synth(sub)
+
     s = sub.add_parser("up", help="start a set of nodes without ros2 launch")
     s.add_argument("--node", action="append", required=True,
                    help='node and its options, e.g. --node "replay --bag B --lockstep true"')
@@ -447,6 +452,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="out/demo")
     s.add_argument("--duration", type=float, default=60.0, help="[s]")
     s.add_argument("--domain", type=int, default=None)
+    s.add_argument("--effect", default="damping",
+                   help="hidden effect of the truth coach (see synthesize --list-effects)")
+    s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
+    s.add_argument("--cb-modes", type=int, default=170)
     s.set_defaults(func=_cmd_demo)
     return p
 
