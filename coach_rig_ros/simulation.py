@@ -14,7 +14,10 @@ plant, so all three build the identical model and give identical numbers:
   force-holding actuators, acting inside the integration) on the channels of a rig stream
   that are in ``N``; displacement-only streams remove them again.
 * :func:`simulate`: block by block (the integrator is block-size invariant), returning the
-  sensor channels in catalog units.
+  sensor channels in catalog units. A blow-up (NaN/Inf, Newton non-convergence beyond the
+  tolerated share, runaway energy: the integrator's divergence guard) raises
+  :class:`SimulationDivergence` naming the input, block, sample and dof / row / channel; nothing
+  is returned, so nothing is written.
 """
 
 from __future__ import annotations
@@ -28,6 +31,10 @@ from coach_rig_ros.channels import ChannelCatalog, load_catalog
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.structure.flexbody import FlexBody
 from coach_rig_ros.timehistory import TimeHistory
+from coach_rig_ros.vehicle.integrator import SimulationDivergence
+
+__all__ = ["ModelSpec", "SimulationDivergence", "SimulationError", "build_flexbody",
+           "build_simulator", "configure_force_control", "rig_to_spindle", "simulate"]
 
 
 class SimulationError(CoachRigError):
@@ -181,8 +188,11 @@ def simulate(sim: object, spindle: TimeHistory, block_size: int = 128) -> TimeHi
     force = configure_force_control(s, tuple(spindle.names), tuple(spindle.units))
     u = rig_to_spindle(spindle, tuple(s.assembly.input_names), force)  # type: ignore[attr-defined]
     s.reset()  # type: ignore[attr-defined]
-    out = [s.step_block(u[i:i + block_size])  # type: ignore[attr-defined]
-           for i in range(0, u.shape[0], block_size)]
+    try:
+        out = [s.step_block(u[i:i + block_size])  # type: ignore[attr-defined]
+               for i in range(0, u.shape[0], block_size)]
+    except SimulationDivergence as exc:
+        raise SimulationDivergence(f"{spindle.source or 'spindle motion'}: {exc}") from None
     names = tuple(s.sensors.names)  # type: ignore[attr-defined]
     cat = load_catalog()
     units = tuple(cat[n].unit if n in cat else "" for n in names)

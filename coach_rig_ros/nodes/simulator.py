@@ -7,8 +7,11 @@ block by block (HHT-alpha with sub-steps, state carried between blocks, reset at
 every run) and publishes every sensor channel of the catalog on ``/coach/sensors`` (one block
 out per block in, same ``seq``/``first_sample``/``run_id``) and ``/clock`` (simulation time).
 The model is built by :func:`coach_rig_ros.simulation.build_simulator` from the same spec as
-``coach-rig simulate``, so both give identical numbers. ``~/command``: ``reset`` (rebuild with
-``{"damping": ..., "cb_modes": ...}`` changes between runs) and ``info``.
+``coach-rig simulate``, so both give identical numbers. A divergence of the integration
+(:class:`~coach_rig_ros.simulation.SimulationDivergence`: NaN/Inf, Newton non-convergence,
+runaway energy) publishes nothing for that block and stops the node with exit code 4 and a
+message naming topic, seq, block sample and dof / row / channel. ``~/command``: ``reset``
+(rebuild with ``{"damping": ..., "cb_modes": ...}`` changes between runs) and ``info``.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from coach_rig_ros.nodes.common import (
 )
 from coach_rig_ros.simulation import (
     ModelSpec,
+    SimulationDivergence,
     build_simulator,
     configure_force_control,
     parse_damping,
@@ -108,6 +112,10 @@ class SimulatorNode(ShellNode):
                              source=where)
             y = self.sim.step_block(rig_to_spindle(th, tuple(self.sim.assembly.input_names),
                                                    self.sim.force_inputs))
+        except SimulationDivergence as exc:
+            self.finish(4, f"simulator: {where} seq {msg.seq} run {msg.run_id!r}: {exc} "
+                           "(nothing published for this block)")
+            return
         except Exception as exc:
             self.finish(3, f"simulator: {exc}")
             return

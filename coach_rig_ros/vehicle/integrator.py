@@ -97,11 +97,24 @@ class IntegratorError(CoachRigError):
     """Invalid integrator settings or input block (message names the parameter)."""
 
 
+class SimulationDivergence(IntegratorError):  # noqa: N818 (the name the nodes report)
+    """The integration blew up (divergence guard, :class:`Simulator` docstring): NaN/Inf in the
+    state, row forces or sensor outputs, Newton non-convergence beyond the tolerated share, or
+    runaway energy. The message names the block, the sample and the dof / row / channel."""
+
+
 @dataclass(frozen=True)
 class IntegratorConfig:
     """Output sample rate [Hz], sub-steps per sample, HHT α ∈ [-1/3, 0], Newton relative force
     tolerance and iteration limit, and the frequency [Hz] above which body modes are handled
-    quasi-statically (None: all modes dynamic)."""
+    quasi-statically (None: all modes dynamic).
+
+    Divergence guard (:class:`Simulator`): ``newton_miss_fraction`` and ``newton_miss_grace``
+    (sub-steps that missed the Newton tolerance since the last reset may number at most
+    ``grace + fraction x sub-steps``), ``energy_factor`` and ``energy_floor`` [J] (the
+    mechanical energy may reach at most ``factor x (floor + E_0 + W_in)``, with ``E_0`` the
+    energy bound of the start state and ``W_in`` the work the input can have supplied) and
+    ``max_energy`` [J] (absolute bound)."""
 
     sample_rate: float = 512.0
     substeps: int = 3
@@ -109,6 +122,11 @@ class IntegratorConfig:
     newton_tol: float = 1e-6
     newton_max_iter: int = 30
     quasi_static_above_hz: float | None = 200.0
+    newton_miss_fraction: float = 0.01
+    newton_miss_grace: int = 30
+    energy_factor: float = 100.0
+    energy_floor: float = 1.0e4
+    max_energy: float = 1.0e7
 
     def __post_init__(self) -> None:
         if not self.sample_rate > 0:
@@ -121,6 +139,12 @@ class IntegratorConfig:
             raise IntegratorError("quasi_static_above_hz must be > 0 or None")
         if not self.newton_tol > 0 or self.newton_max_iter < 1:
             raise IntegratorError("newton_tol must be > 0 and newton_max_iter >= 1")
+        if not 0.0 <= self.newton_miss_fraction <= 1.0 or self.newton_miss_grace < 0:
+            raise IntegratorError("newton_miss_fraction must lie in [0, 1] and "
+                                  "newton_miss_grace be >= 0")
+        for name in ("energy_factor", "energy_floor", "max_energy"):
+            if not getattr(self, name) > 0:
+                raise IntegratorError(f"{name} must be > 0, got {getattr(self, name)}")
 
 
 @dataclass(frozen=True)
@@ -193,7 +217,7 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
          WFs: np.ndarray, rows_m: np.ndarray, rows_p: np.ndarray, Bm: np.ndarray,
          BmT: np.ndarray, Bp: np.ndarray, BpT: np.ndarray,
          rec_x: np.ndarray, rec_v: np.ndarray, rec_a: np.ndarray, rec_s: np.ndarray,
-         rec_f: np.ndarray) -> tuple[int, int]:
+         rec_f: np.ndarray, rec_nf: np.ndarray, rec_nrow: np.ndarray) -> tuple[int, int]:
     n = x.shape[0]
     m = s.shape[0]
     mL = li.shape[0]
@@ -318,6 +342,7 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
             # nonlinear rows: Newton with the exact Jacobian J = I + diag(κ) W̃ (small, dense,
             # factorised in place each iteration), κ = β' k_t + γ' c_t
             conv = mN == 0
+            worst = -1
             for _it in range(max_iter):
                 iters += 1
                 _matvec(Wt, FN, WtF)
@@ -335,15 +360,22 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
                     Jm[q, q] += 1.0
                 _solve_small(Jm, G, dF)
                 big = 0.0
+                worst = -1
                 for q in range(mN):
                     FN[q] -= dF[q]
-                    if abs(dF[q]) > big:
+                    if abs(dF[q]) > big or worst < 0:
                         big = abs(dF[q])
+                        worst = q
                 if big <= tol * scale:
                     conv = True
                     break
             if not conv:
                 fails += 1
+                # divergence guard: missed sub-steps per sample and the worst nonlinear row
+                # (NaN corrections compare false: the row stays the first one)
+                rec_nf[k] += 1
+                if rec_nrow[k] < 0 and worst >= 0:
+                    rec_nrow[k] = ni[worst]
             for r in range(m):
                 Fold[r] = F[r]
             _matvec(Q, FN, QF)
@@ -451,6 +483,24 @@ class Simulator:
     Road mode (``mode='road'``: rods removed): ``step_road(n, wheel_force_fn)`` applies the
     tyre forces of the hook at the wheel centres, evaluated at the start of each output sample
     and held over it (explicit coupling; tyre modes ≪ 1/h).
+
+    Divergence guard (checked after every block, before anything is returned; a failure
+    raises :class:`SimulationDivergence` naming block, sample and dof / row / channel, and the
+    simulator refuses to step again until :meth:`reset` / :meth:`set_state`):
+
+    * NaN/Inf in z, ż, z̈ (dynamic dofs), row strokes and forces, or (``step_block``) the
+      sensor outputs;
+    * Newton: sub-steps that missed ``newton_tol`` within ``newton_max_iter`` iterations are
+      tolerated up to ``newton_miss_grace + newton_miss_fraction x sub-steps`` since the last
+      reset (isolated misses near a bump-stop contact are harmless, a persistent miss is not);
+    * runaway energy: E = ½ Σ_i m_i ż_i² + ½ Σ_i k_i (z_i − z_st,i)² over the dynamic dofs
+      (kinetic energy of body and parts plus body modal strain energy above the static state)
+      must stay below ``max_energy`` and below ``energy_factor x (energy_floor + E_0 +
+      W_in)``. For a passive specimen E is at most the energy of the start state plus the work
+      of the input, so the bound uses upper estimates: E_0 = E(z_0, ż_0) + Σ_r |F_r − F_st,r|
+      |s_r − s_st,r| (element energy of a displaced start, ≥ ½ k Δs² for linear rows) and
+      W_in = Σ_k Σ_r |F_r,k| |d_c(r),k − d_c(r),k−1| + Σ_k |f_ext,k · ż_k| / f_s (rod rows
+      times input increments; external forces — tyres, force actuators — times velocity).
     """
 
     def __init__(self, assembly: Assembly, config: IntegratorConfig | None = None,
@@ -555,6 +605,7 @@ class Simulator:
         self.newton_failures = 0
         self.newton_iterations = 0
         self.n_samples = 0
+        self.n_blocks = 0
         f_ext = None
         if self.mode == "road":
             # the tyres carry the static wheel loads the rods carried
@@ -642,6 +693,113 @@ class Simulator:
         self._WFs = self._k["Ws"] @ f if qsi.size else np.zeros(a.n_rows)
         self._dprev = dd
         self._ddprev = np.zeros(nin)
+        self._guard_start(z, zd, dd, f)
+
+    # ------------------------------------------------------- divergence guard
+    def _guard_start(self, z: np.ndarray, zd: np.ndarray, d: np.ndarray, f: np.ndarray) -> None:
+        """Energy budget of a start state (class docstring): E_0, W_in = 0."""
+        a, dyn = self.assembly, self._dyn
+        zst = self.static.z
+        f_st, _, _ = a.row_forces(zst, np.zeros(a.n_dof), np.zeros_like(d), np.zeros_like(d))
+        ds = a.row_strokes(z, d) - a.row_strokes(zst, np.zeros_like(d))
+        elem = float(np.sum(np.abs(f - f_st) * np.abs(ds)))
+        self._e_m = a.mass[dyn]
+        self._e_k = a.stiffness[dyn]
+        self._e_zst = zst[dyn]
+        e0 = self._energy(z[dyn][None, :], zd[dyn][None, :])[0]
+        self._e_budget = elem + float(e0) if np.isfinite(e0) and np.isfinite(elem) else 0.0
+        self._w_in = 0.0
+        self._guard_prev_in = np.array(d, dtype=float)
+        self._rod_rows = np.flatnonzero(a.input_index >= 0)
+        self._rod_cols = a.input_index[self._rod_rows]
+        self._substeps_done = 0
+        self._misses = 0
+        self._diverged = ""
+
+    def _energy(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """E per sample [J] of the dynamic dofs (samples x n_dyn states)."""
+        return 0.5 * (v ** 2 @ self._e_m + (x - self._e_zst) ** 2 @ self._e_k)
+
+    def _dof_label(self, j: int) -> str:
+        """Name of dynamic dof ``j`` (body mode or rigid-part dof)."""
+        a = self.assembly
+        i = int(self._dyn[j])
+        if i < a.n_q:
+            return f"body mode {i} ({float(a.body.frequencies_hz[i]):.1f} Hz)"
+        for p in a.parts:
+            sl = a.part_dofs(p.name)
+            if sl.start <= i < sl.stop:
+                return f"part {p.name} dof {i - sl.start}"
+        return f"dof {i}"
+
+    def _diverge(self, k: int, what: str, done: int = 0) -> SimulationDivergence:
+        """The error for sample ``k`` of the current block (``done``: its samples are counted
+        already) and refuse further steps."""
+        i = self.n_samples - done + k
+        block = self.n_blocks - (1 if done else 0)
+        self._diverged = (f"simulation diverged in block {block} at sample {i} "
+                          f"(row {k} of the block, t = {(i + 1) / self.config.sample_rate:.4f} "
+                          f"s): {what}")
+        return SimulationDivergence(self._diverged)
+
+    def _check_block(self, rec_x: np.ndarray, rec_v: np.ndarray, rec_a: np.ndarray,
+                     rec_s: np.ndarray, rec_f: np.ndarray, inputs: np.ndarray,
+                     fext_d: np.ndarray, nf: np.ndarray, nrow: np.ndarray) -> None:
+        """Raise :class:`SimulationDivergence` if this block blew up (class docstring)."""
+        cfg, a = self.config, self.assembly
+        names = a.row_names
+        first: tuple[int, str] | None = None
+        for arr, kind in ((rec_x, "z"), (rec_v, "velocity"), (rec_a, "acceleration"),
+                          (rec_s, "stroke"), (rec_f, "force")):
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                k = int(np.flatnonzero(bad.any(axis=1))[0])
+                if first is None or k < first[0]:
+                    c = int(np.flatnonzero(bad[k])[0])
+                    label = self._dof_label(c) if kind in ("z", "velocity", "acceleration") \
+                        else f"row {names[c]}"
+                    first = (k, f"non-finite {kind} ({arr[k, c]}) of {label}")
+        if first is not None:
+            raise self._diverge(*first)
+        if nf.any():
+            allowed = cfg.newton_miss_grace + cfg.newton_miss_fraction * (
+                self._substeps_done + (np.arange(nf.size) + 1) * cfg.substeps)
+            over = np.flatnonzero(self._misses + np.cumsum(nf) > allowed)
+            if over.size:
+                k = int(over[0])
+                r = int(nrow[k]) if nrow[k] >= 0 else int(nrow[nrow >= 0][0])
+                raise self._diverge(k, f"Newton did not converge to newton_tol "
+                                       f"{cfg.newton_tol:g} in {cfg.newton_max_iter} "
+                                       f"iterations in "
+                                       f"{self._misses + int(nf[:k + 1].sum())} sub-steps "
+                                       f"(tolerated: {cfg.newton_miss_grace} + "
+                                       f"{cfg.newton_miss_fraction:g} x sub-steps), worst row "
+                                       f"{names[r]}")
+        # energy: work of the input up to each sample, then the bounds
+        prev = np.vstack([self._guard_prev_in[None, :], inputs[:-1]])
+        step = np.abs(inputs - prev)[:, self._rod_cols]
+        w = (np.abs(rec_f[:, self._rod_rows]) * step).sum(axis=1)
+        if fext_d.shape[0] == rec_v.shape[0] or fext_d.shape[0] == 1:
+            w = w + np.abs((fext_d * rec_v).sum(axis=1)) / cfg.sample_rate
+        w_in = self._w_in + np.cumsum(w)
+        e = self._energy(rec_x, rec_v)
+        bound = np.minimum(cfg.max_energy, cfg.energy_factor * (
+            cfg.energy_floor + self._e_budget + w_in))
+        over = np.flatnonzero(e > bound)
+        if over.size:
+            k = int(over[0])
+            parts = 0.5 * (self._e_m * rec_v[k] ** 2 + self._e_k * (rec_x[k] - self._e_zst) ** 2)
+            j = int(np.argmax(parts))
+            which = ("max_energy" if e[k] > cfg.max_energy else
+                     f"energy_factor {cfg.energy_factor:g} x (floor {cfg.energy_floor:g} J + "
+                     f"start {self._e_budget:.3g} J + input work {w_in[k]:.3g} J)")
+            raise self._diverge(k, f"runaway energy {e[k]:.4g} J > {bound[k]:.4g} J "
+                                   f"({which}); largest share {parts[j]:.4g} J in "
+                                   f"{self._dof_label(j)}")
+        self._w_in = float(w_in[-1])
+        self._guard_prev_in = inputs[-1].copy()
+        self._substeps_done += nf.size * cfg.substeps
+        self._misses += int(nf.sum())
 
     @property
     def time(self) -> float:
@@ -671,6 +829,8 @@ class Simulator:
 
     # -------------------------------------------------------------- stepping
     def _advance(self, inputs: np.ndarray, fext: np.ndarray) -> RawBlock:
+        if self._diverged:
+            raise SimulationDivergence(f"{self._diverged} (reset the simulator first)")
         a = self.assembly
         ns = inputs.shape[0]
         nd = self._dyn.size
@@ -694,11 +854,15 @@ class Simulator:
                 raise IntegratorError("force actuators act on quasi-static body modes")
             fext_d = np.ascontiguousarray(fext[:, self._dyn])
             inputs[:, cols] = 0.0
-        fails, iters = self._kernel(inputs, fext_d, rec_x, rec_v, rec_a, rec_s, rec_f)
+        nf = np.zeros(ns, dtype=np.int64)
+        nrow = np.full(ns, -1, dtype=np.int64)
+        fails, iters = self._kernel(inputs, fext_d, rec_x, rec_v, rec_a, rec_s, rec_f, nf, nrow)
         if loop is not None:
             rows = self._force_rows
             rec_f[:, rows] = self._force_f0 - fa
             inputs[:, cols] = rec_s[:, rows] - self._force_s0
+        self._check_block(rec_x, rec_v, rec_a, rec_s, rec_f, inputs, fext_d, nf, nrow)
+        if loop is not None:
             loop.observe(inputs[:, cols])
         self.newton_failures += int(fails)
         self.newton_iterations += int(iters)
@@ -708,7 +872,7 @@ class Simulator:
 
     def _kernel(self, inputs: np.ndarray, fext_d: np.ndarray, rec_x: np.ndarray,
                 rec_v: np.ndarray, rec_a: np.ndarray, rec_s: np.ndarray,
-                rec_f: np.ndarray) -> tuple[int, int]:
+                rec_f: np.ndarray, rec_nf: np.ndarray, rec_nrow: np.ndarray) -> tuple[int, int]:
         cfg, k = self.config, self._k
         return _run(
             np.ascontiguousarray(inputs, dtype=np.float64), fext_d, cfg.substeps,
@@ -720,7 +884,7 @@ class Simulator:
             self._sd, self._sdd, self._F, self._Fold, self._WF, self._dprev, self._ddprev,
             k["WM"], k["MinvBT"], k["Ws"], k["sg"], self._ss, self._ssd, self._ssdd,
             self._WFs, k["rows_m"], k["rows_p"], k["Bm"], k["BmT"], k["Bp"], k["BpT"], rec_x,
-            rec_v, rec_a, rec_s, rec_f)
+            rec_v, rec_a, rec_s, rec_f, rec_nf, rec_nrow)
 
     def step_raw(self, spindle_motion: np.ndarray) -> RawBlock:
         """Advance by ``len(spindle_motion)`` samples (rig mode); recorded states."""
@@ -731,15 +895,26 @@ class Simulator:
                 f"spindle_motion: expected (samples x {nin}) for inputs "
                 f"{list(self.assembly.input_names)}, got shape {d.shape}")
         if not np.all(np.isfinite(d)):
-            raise IntegratorError("spindle_motion: contains NaN/inf")
-        return self._advance(d, np.zeros((1, self.assembly.n_dof)))
+            bad = np.argwhere(~np.isfinite(d))[0]
+            raise IntegratorError(f"spindle_motion: contains NaN/inf (first: row {bad[0]}, "
+                                  f"input {self.assembly.input_names[bad[1]]})")
+        raw = self._advance(d, np.zeros((1, self.assembly.n_dof)))
+        self.n_blocks += 1
+        return raw
 
     def step_block(self, spindle_motion: np.ndarray) -> np.ndarray:
         """Advance one block in rig mode and return the sensor outputs (samples x channels)."""
         if self.sensors is None:
             raise IntegratorError("step_block needs a SensorSet (sensors=...); use step_raw")
         raw = self.step_raw(spindle_motion)
-        return self.sensors.evaluate(raw)  # type: ignore[attr-defined]
+        y = np.asarray(self.sensors.evaluate(raw))  # type: ignore[attr-defined]
+        bad = ~np.isfinite(y)
+        if bad.any():
+            k, c = (int(i) for i in np.argwhere(bad)[0])
+            raise self._diverge(k, f"non-finite sensor output ({y[k, c]}) on channel "
+                                   f"{self.sensors.names[c]}",  # type: ignore[attr-defined]
+                                done=y.shape[0])
+        return y
 
     def wheel_states(self) -> WheelStates:
         """Current wheel-centre states (road hook input)."""
@@ -765,6 +940,7 @@ class Simulator:
             fext = np.einsum("wkn,wk->n", self._wheel_ops, fw)[None, :]
             blocks.append(self._advance(zero_in, fext))
             fws.append(fw)
+        self.n_blocks += 1
 
         def cat(name: str) -> np.ndarray:
             return np.concatenate([getattr(b, name) for b in blocks])

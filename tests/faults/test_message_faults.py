@@ -1,0 +1,88 @@
+"""Message faults over a live topic: a publisher in the test process (real rclpy, real DDS) sends
+ChannelBlocks with a seq gap, a duplicate, a reordered pair, a changed channel set, a changed
+sample rate or a NaN to a recorder node process; each makes the recorder exit non-zero with a
+message naming topic, seq and (where one is at fault) channel, and write no bag."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coach_rig_ros.blocks import Block
+from coach_rig_ros.graph import Graph, NodeSpec
+
+pytestmark = pytest.mark.ros
+TOPIC = "/fault/sensors"
+NAMES = ("ACFNHZ", "DFAVZ")
+N = 64  # samples per block
+
+
+def _blocks(case: str) -> list[Block]:
+    rng = np.random.default_rng(1)
+
+    def blk(seq: int, names: tuple[str, ...] = NAMES, rate: float = 512.0,
+            data: np.ndarray | None = None) -> Block:
+        d = rng.standard_normal((N, len(names))) if data is None else data
+        return Block(seq, seq * N, rate, names, ("m/s^2", "m"), d, run_id="r1",
+                     end_of_run=seq == 3)
+
+    nan = rng.standard_normal((N, 2))
+    nan[5, 1] = np.nan
+    return {
+        "gap": [blk(0), blk(1), blk(3)],
+        "duplicate": [blk(0), blk(1), blk(1)],
+        "reordered": [blk(0), blk(2), blk(1)],
+        "channel_set": [blk(0), blk(1), blk(2, names=("ACFNHZ", "DFAVY"))],
+        "sample_rate": [blk(0), blk(1), blk(2, rate=256.0)],
+        "nan": [blk(0), blk(1), blk(2, data=nan)],
+    }[case]
+
+
+EXPECTED = {
+    "gap": f"topic {TOPIC} seq 3: expected seq 2, gap (1 blocks missing)",
+    "duplicate": f"topic {TOPIC} seq 1: expected seq 2, duplicate or reordered",
+    "reordered": f"topic {TOPIC} seq 2: expected seq 1, gap",
+    "channel_set": f"topic {TOPIC} seq 2: channel set changed (new ['DFAVY'], missing "
+                   "['DFAVZ'])",
+    "sample_rate": f"topic {TOPIC} seq 2: sample rate 256.0 Hz differs from 512.0 Hz",
+    "nan": f"topic {TOPIC} seq 2: non-finite values: DFAVZ samples 133 (1 values)",
+}
+
+
+@pytest.mark.parametrize("case", list(EXPECTED))
+def test_message_fault_is_reported(tmp_path: Path, case: str) -> None:
+    out = tmp_path / "rec"
+    g = Graph([NodeSpec("recorder", ("--topics", TOPIC, "--out", str(out),
+                                     "--stall-timeout", "5"))], echo=False)
+    # after Graph(): this process uses the graph's DDS settings (domain, localhost range)
+    import rclpy
+
+    from coach_rig_ros.nodes.common import BLOCK_QOS, ChannelBlock, block_to_ros
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("fault_publisher", context=ctx)
+    try:
+        pub = node.create_publisher(ChannelBlock, TOPIC, BLOCK_QOS)
+        with g:
+            t_end = time.monotonic() + 8.0
+            while pub.get_subscription_count() < 1 and time.monotonic() < t_end:
+                time.sleep(0.05)
+            assert pub.get_subscription_count() >= 1, "recorder never matched"
+            time.sleep(0.5)  # the reader side matches too
+            for b in _blocks(case):
+                pub.publish(block_to_ros(b))
+            t_end = time.monotonic() + 6.0
+            while g.returncodes()["recorder"] is None and time.monotonic() < t_end:
+                time.sleep(0.05)
+            code = g.returncodes()["recorder"]
+            text = "\n".join(g.output("recorder"))
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    assert code not in (None, 0), text
+    assert EXPECTED[case] in text, text
+    assert not out.exists()
