@@ -1,5 +1,6 @@
 """A node killed mid-run (SIGKILL) is detected and reported by its peers; nothing is left
-half-written and no process is orphaned."""
+half-written and no process is orphaned. Victims: recorder, replay, simulator (in the chain
+replay -> rig -> simulator -> recorder) and analyzer (fed by two lock-step replays)."""
 
 from __future__ import annotations
 
@@ -8,11 +9,14 @@ import signal
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from coach_rig_ros.bags import MEASURED_TOPIC, write_bag
 from coach_rig_ros.graph import Graph, NodeSpec
+from coach_rig_ros.rig.layout import load_layout
 from coach_rig_ros.sample_data import random_channels
+from coach_rig_ros.timehistory import TimeHistory
 
 pytestmark = pytest.mark.ros
 
@@ -72,3 +76,64 @@ def test_killed_node_is_reported_by_its_peer(tmp_path: Path, victim: str) -> Non
     assert not out.exists()  # no partial bag
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".recorded")]
     assert _gone(pids)  # no orphan process
+
+
+def test_killed_simulator_is_reported_by_the_recorder(tmp_path: Path) -> None:
+    """replay -> rig -> simulator -> recorder; SIGKILL the simulator mid-run."""
+    layout = load_layout("10ch")
+    t = np.arange(30 * 512)[:, None] / 512.0
+    x = 0.002 * np.sin(2 * np.pi * (1.0 + 0.5 * np.arange(10)) * t) * np.minimum(t, 1.0)
+    dbag = write_bag(tmp_path / "drive", {"/rig/drive": TimeHistory(
+        layout.names, ("m",) * 10, 512.0, x)})
+    out = tmp_path / "recorded"
+    specs = [NodeSpec("recorder", ("--topics", "/coach/sensors", "--out", str(out),
+                                   "--stall-timeout", "3")),
+             NodeSpec("simulator", ("--element-length", "1.0", "--cb-modes", "60")),
+             NodeSpec("rig", ()),
+             NodeSpec("replay", ("--bag", str(dbag), "--rate", "1", "--wait-timeout", "10"))]
+    g = Graph(specs, echo=False, startup_timeout=120)
+    with g:
+        time.sleep(4.0)  # mid-run: 30 s of drive in real time
+        assert g.returncodes()["recorder"] is None, g.output("recorder")
+        os.kill(g.pids()["simulator"], signal.SIGKILL)
+        code = _wait_exit(g, "recorder", 15.0)
+        text = "\n".join(g.output("recorder"))
+        pids = g.pids()
+    assert code != 0
+    assert ("publisher of /coach/sensors disappeared after seq" in text
+            or "no block on /coach/sensors for" in text), text
+    assert "after seq" in text, text
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".recorded")]
+    assert _gone(pids)
+
+
+def test_killed_analyzer_is_reported_by_the_lockstep_replays(tmp_path: Path) -> None:
+    m = random_channels(30.0, 512.0, ("ACFNHZ", "DFAVZ"), seed=8)
+    s = random_channels(30.0, 512.0, ("ACFNHZ", "DFAVZ"), seed=9)
+    mbag = write_bag(tmp_path / "m", {MEASURED_TOPIC: m})
+    sbag = write_bag(tmp_path / "s", {"/coach/sensors": s})
+    specs = [NodeSpec("analyzer", ("--out-dir", str(tmp_path / "report"),
+                                   "--lockstep-ack", "true", "--stall-timeout", "4")),
+             NodeSpec("replay", ("--bag", str(mbag), "--rate", "2", "--lockstep", "true",
+                                 "--publish-clock", "false", "--wait-timeout", "4"),
+                      name="replay_measured"),
+             NodeSpec("replay", ("--bag", str(sbag), "--rate", "2", "--lockstep", "true",
+                                 "--publish-clock", "false", "--wait-timeout", "4",
+                                 "--run-id", "sim"), name="replay_simulated")]
+    g = Graph(specs, echo=False)
+    with g:
+        time.sleep(3.0)  # mid-run: 30 s at 2x real time
+        os.kill(g.pids()["analyzer"], signal.SIGKILL)
+        codes = {r: _wait_exit(g, r, 20.0) for r in ("replay_measured", "replay_simulated")}
+        texts = {r: "\n".join(g.output(r)) for r in codes}
+        pids = g.pids()
+    for r, topic in (("replay_measured", MEASURED_TOPIC),
+                     ("replay_simulated", "/coach/sensors")):
+        assert codes[r] != 0, texts[r]
+        assert (f"consumer of {topic} disappeared while waiting for the acknowledgement of seq"
+                in texts[r]
+                or f"timed out after 4 s waiting for acknowledgement of {topic} seq"
+                in texts[r]), texts[r]
+    assert not (tmp_path / "report" / "report.json").exists()
+    assert _gone(pids)
