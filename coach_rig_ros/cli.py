@@ -129,7 +129,7 @@ def _cmd_simulate(a: argparse.Namespace) -> int:
     spindle = read_bag(a.spindle, topic=a.topic or None)
     spec = ModelSpec(body_config=a.body, element_length=a.element_length,
                      cb_modes=a.cb_modes, damping=parse_damping(a.damping),
-                     vehicle_config=a.vehicle)
+                     vehicle_config=a.vehicle, cache_dir=a.cache_dir)
     out = simulate(build_simulator(spec), spindle, a.block_size)
     write_bag(a.out, {"/coach/sensors": out}, overwrite=a.overwrite)
     print(f"wrote {a.out}: {len(out.names)} channels x {out.n_samples} samples "
@@ -391,6 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--damping", default="adams_default",
                    help="adams_default | thesis_step | thesis_nested_if | a constant ratio")
     s.add_argument("--vehicle", default=None, help="vehicle YAML (default: bundled)")
+    s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
     s.add_argument("--block-size", type=int, default=128)
     s.add_argument("--topic", default="")
     s.add_argument("--overwrite", action="store_true")

@@ -34,6 +34,7 @@ dof, options, points, strain operators, code version), written atomically (tempo
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -313,8 +314,22 @@ def _gauge_operators(model: BodyModel) -> tuple[np.ndarray, np.ndarray]:
     return S, element_dofs(model.beams.conn[el])
 
 
+@functools.cache
+def _code_fingerprint() -> bytes:
+    """Digest of the reduction code itself: a cache entry written by other code (an edit of
+    this package between runs) never matches, even for identical K and M."""
+    h = hashlib.sha256()
+    here = Path(__file__).resolve().parent
+    for name in ("craig_bampton.py", "beam.py", "modeshapes.py", "flexbody.py"):
+        f = here / name
+        if f.is_file():
+            h.update(f.read_bytes())
+    return h.digest()
+
+
 def _digest(parts: list[Any]) -> str:
     h = hashlib.sha256(CACHE_VERSION.encode())
+    h.update(_code_fingerprint())
     for p in parts:
         if isinstance(p, np.ndarray):
             a = np.ascontiguousarray(p)

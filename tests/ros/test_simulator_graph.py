@@ -42,7 +42,8 @@ def test_simulator_node_equals_offline(tmp_path: Path) -> None:
     sbag = write_bag(tmp_path / "spindle", {"/rig/spindle": TimeHistory(
         layout.names, ("m",) * 10, 512.0, actuated)})
     assert main(["simulate", "--spindle", str(sbag), "--out", str(tmp_path / "off"),
-                 "--element-length", MESH, "--cb-modes", "60"]) == 0
+                 "--element-length", MESH, "--cb-modes", "60",
+                 "--cache-dir", str(tmp_path / "c")]) == 0
     offline = read_bag(tmp_path / "off")
     assert online.names == offline.names and online.units == offline.units
     np.testing.assert_array_equal(online.data, offline.data)
