@@ -9,24 +9,16 @@ from __future__ import annotations
 
 import os
 import stat
+import sys
 from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "coach_rig_ros"
-# node executable name -> module with main() (same table as coach_rig_ros.graph.NODE_MODULES;
-# tests/ros/test_install_layout.py checks every one is installed)
-NODES = {
-    "replay": "coach_rig_ros.nodes.replay",
-    "recorder": "coach_rig_ros.nodes.recorder",
-    "analyzer": "coach_rig_ros.nodes.analyzer",
-    "rig": "coach_rig_ros.nodes.rig",
-    "iteration": "coach_rig_ros.nodes.iteration",
-    "simulator": "coach_rig_ros.nodes.simulator",
-    "worker": "coach_rig_ros.nodes.worker",
-}
-
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from coach_rig_ros.graph import NODE_MODULES as NODES  # noqa: E402  (one table of nodes)
+
 WRAPPER_DIR = HERE / "build" / "ros_lib"
 
 
