@@ -79,13 +79,19 @@ class JobResult:
     result: IterationResult
     out_dir: Path
     resumed_from: int  # iterations already done when the job started (0 = fresh)
+    stopped: bool = False  # stopped on request before the iteration finished (resumable)
 
 
 def run_job(plant: Plant, target: TimeHistory, config: IterationConfig, out_dir: str | Path,
             drive_names: tuple[str, ...], drive_units: tuple[str, ...], *,
             resume: bool = True, callback: ProgressCallback | None = None,
-            after_step: Callable[[RPCIteration], None] | None = None) -> JobResult:
-    """Run (or resume) an iteration against ``target`` and write the job's files."""
+            after_step: Callable[[RPCIteration], None] | None = None,
+            should_stop: Callable[[], bool] | None = None) -> JobResult:
+    """Run (or resume) an iteration against ``target`` and write the job's files.
+
+    ``should_stop()`` is asked after every iteration: when true the job ends there, writing the
+    best drive so far; its checkpoint stays, so a later call resumes where it stopped.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ck_dir = out / "checkpoint"
@@ -107,12 +113,16 @@ def run_job(plant: Plant, target: TimeHistory, config: IterationConfig, out_dir:
     if it.state.frf is None:
         it.identify()
         save_checkpoint(ck_dir, it.config, it.state)
+    stopped = False
     while not it.done:
         it.step()
         save_checkpoint(ck_dir, it.config, it.state)
         _write_history(out / "iteration.json", it)
         if after_step is not None:
             after_step(it)
+        if not it.done and should_stop is not None and should_stop():
+            stopped = True
+            break
     res = it.result()
     _write_history(out / "iteration.json", it)
     start = target.start_time_ns
@@ -123,7 +133,7 @@ def run_job(plant: Plant, target: TimeHistory, config: IterationConfig, out_dir:
         target.names, target.units, target.sample_rate, res.response, start)},
         overwrite=True, run_id="response")
     plot_convergence(it, out / "convergence.png")
-    return JobResult(res, out, done_before)
+    return JobResult(res, out, done_before, stopped)
 
 
 def _write_history(path: Path, it: RPCIteration) -> None:

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 from coach_rig_msgs.msg import ChannelBlock, IterationStatus
+from coach_rig_msgs.srv import Command
 from rclpy.parameter import Parameter
 
 from coach_rig_ros.blocks import BlockAssembler, BlockError, split
@@ -131,6 +132,9 @@ class IterationNode(ShellNode):
         self.inbox = RunInbox(self, [self.cfg["target_topic"]], self.cfg, lambda: None)
         self.create_subscription(ChannelBlock, self.cfg["response_topic"], self._on_response,
                                  BLOCK_QOS)
+        self.stop_requested = False
+        self.last_status: dict[str, Any] = {}
+        self.create_service(Command, "~/command", self._on_command)
         self._status("idle", 0, {}, "waiting for the target run")
 
     # -- callbacks -----------------------------------------------------------------------
@@ -155,6 +159,22 @@ class IterationNode(ShellNode):
                        min(1.0, (iteration + 1) / (self.it_config.max_iterations + 1)))
         st.converged = phase == "done" and bool(metrics.get("converged", False))
         self.status_pub.publish(st)
+        self.last_status = {"phase": phase, "iteration": int(st.iteration),
+                            "mean_tddi": float(st.mean_tddi), "message": message}
+
+    def _on_command(self, req: Command.Request, resp: Command.Response) -> Command.Response:
+        """``stop``: end after the current iteration (checkpoint kept, resumable);
+        ``status``: the latest status as JSON."""
+        if req.command == "stop":
+            self.stop_requested = True
+            resp.success, resp.message = True, "stopping after the current iteration"
+        elif req.command == "status":
+            resp.success, resp.message = True, "ok"
+            resp.result_json = json.dumps(self.last_status)
+        else:
+            resp.success, resp.message = False, (f"unknown command {req.command!r} "
+                                                 "(known: stop, status)")
+        return resp
 
     def _publish_record(self, it: Any) -> None:
         rec = it.state.history.records[-1]
@@ -194,8 +214,15 @@ class IterationNode(ShellNode):
         job = run_job(self.plant, target, self.it_config, self.cfg["out_dir"], self.layout.names,
                       self.drive_units, resume=bool(self.cfg["resume"]),
                       callback=lambda ph, i, m: self._status(ph, i, m),
-                      after_step=self._publish_record)
+                      after_step=self._publish_record,
+                      should_stop=lambda: self.stop_requested)
         res = job.result
+        if job.stopped:
+            self._status("stopped", res.history.records[-1].iteration,
+                         {"mean_tddi": res.history.records[-1].mean_tddi},
+                         f"stopped on request; resumable from {job.out_dir / 'checkpoint'}")
+            self.finish(0, "iteration: stopped on request (checkpoint kept)")
+            return
         self._status("done", res.history.records[-1].iteration,
                      {"converged": res.status == "converged",
                       "mean_tddi": res.history.records[-1].mean_tddi},

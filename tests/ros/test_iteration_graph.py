@@ -67,3 +67,44 @@ def test_graph_iteration_equals_offline(tmp_path: Path) -> None:
     assert [r["mean_tddi"] for r in hist["history"]["records"]] == pytest.approx(means,
                                                                                 rel=1e-9)
     assert (tmp_path / "graph" / "convergence.png").stat().st_size > 1000
+
+
+def test_stop_on_request_then_resume(tmp_path: Path) -> None:
+    """``~/command stop`` ends the run after the current iteration with its checkpoint kept;
+    a new iteration node resumes from it and finishes the run."""
+    import rclpy
+    from coach_rig_msgs.srv import Command
+    from rclpy.node import Node
+
+    overrides = {**OVERRIDES, "max_iterations": 5}
+    bag = write_bag(tmp_path / "target", {"/measured/sensors": _target()})
+    out = tmp_path / "job"
+
+    def specs() -> list[NodeSpec]:
+        return [NodeSpec("rig", ()),
+                NodeSpec("iteration", ("--out-dir", str(out), "--response-topic",
+                                       "/rig/spindle", "--config-overrides",
+                                       json.dumps(overrides), "--lockstep-ack", "true")),
+                NodeSpec("replay", ("--bag", str(bag), "--rate", "0", "--lockstep", "true"))]
+
+    with Graph(specs(), echo=False) as g:
+        if not rclpy.ok():
+            rclpy.init()
+        node = Node("stopper")
+        client = node.create_client(Command, "/iteration/command")
+        assert client.wait_for_service(timeout_sec=30)
+        future = client.call_async(Command.Request(command="stop"))
+        rclpy.spin_until_future_complete(node, future, timeout_sec=30)
+        assert future.result().success
+        node.destroy_node()
+        codes = g.wait(nodes=["iteration"], timeout=120)
+        log = "\n".join(g.output("iteration"))
+    assert codes == {"iteration": 0}
+    assert "stopped on request" in log
+    done = len(json.loads((out / "iteration.json").read_text())["history"]["records"])
+    assert 1 <= done < overrides["max_iterations"] + 1
+    with Graph(specs(), echo=False) as g2:
+        assert g2.wait(nodes=["iteration", "replay"], timeout=300) == {"iteration": 0,
+                                                                       "replay": 0}
+    records = json.loads((out / "iteration.json").read_text())["history"]["records"]
+    assert [r["iteration"] for r in records] == list(range(overrides["max_iterations"] + 1))
