@@ -732,20 +732,20 @@ class Simulator:
                 return f"part {p.name} dof {i - sl.start}"
         return f"dof {i}"
 
-    def _diverge(self, k: int, what: str, done: int = 0) -> SimulationDivergence:
-        """The error for sample ``k`` of the current block (``done``: its samples are counted
-        already) and refuse further steps."""
-        i = self.n_samples - done + k
-        block = self.n_blocks - (1 if done else 0)
-        self._diverged = (f"simulation diverged in block {block} at sample {i} "
+    def _diverge(self, k: int, what: str, start: int) -> SimulationDivergence:
+        """The error for row ``k`` of the current block (first sample ``start``); refuse
+        further steps."""
+        i = start + k
+        self._diverged = (f"simulation diverged in block {self.n_blocks} at sample {i} "
                           f"(row {k} of the block, t = {(i + 1) / self.config.sample_rate:.4f} "
                           f"s): {what}")
         return SimulationDivergence(self._diverged)
 
     def _check_block(self, rec_x: np.ndarray, rec_v: np.ndarray, rec_a: np.ndarray,
                      rec_s: np.ndarray, rec_f: np.ndarray, inputs: np.ndarray,
-                     fext_d: np.ndarray, nf: np.ndarray, nrow: np.ndarray) -> None:
-        """Raise :class:`SimulationDivergence` if this block blew up (class docstring)."""
+                     fext_d: np.ndarray, nf: np.ndarray, nrow: np.ndarray, start: int) -> None:
+        """Raise :class:`SimulationDivergence` if this block (first sample ``start``) blew up
+        (class docstring)."""
         cfg, a = self.config, self.assembly
         names = a.row_names
         first: tuple[int, str] | None = None
@@ -760,27 +760,26 @@ class Simulator:
                         else f"row {names[c]}"
                     first = (k, f"non-finite {kind} ({arr[k, c]}) of {label}")
         if first is not None:
-            raise self._diverge(*first)
+            raise self._diverge(*first, start=start)
         if nf.any():
             allowed = cfg.newton_miss_grace + cfg.newton_miss_fraction * (
                 self._substeps_done + (np.arange(nf.size) + 1) * cfg.substeps)
             over = np.flatnonzero(self._misses + np.cumsum(nf) > allowed)
             if over.size:
                 k = int(over[0])
-                r = int(nrow[k]) if nrow[k] >= 0 else int(nrow[nrow >= 0][0])
-                raise self._diverge(k, f"Newton did not converge to newton_tol "
-                                       f"{cfg.newton_tol:g} in {cfg.newton_max_iter} "
-                                       f"iterations in "
-                                       f"{self._misses + int(nf[:k + 1].sum())} sub-steps "
-                                       f"(tolerated: {cfg.newton_miss_grace} + "
-                                       f"{cfg.newton_miss_fraction:g} x sub-steps), worst row "
-                                       f"{names[r]}")
+                r = int(nrow[k])  # nf[k] > 0 where the count crosses the allowance
+                raise self._diverge(
+                    k, start=start,
+                    what=f"Newton did not converge to newton_tol {cfg.newton_tol:g} in "
+                         f"{cfg.newton_max_iter} iterations in "
+                         f"{self._misses + int(nf[:k + 1].sum())} sub-steps (tolerated: "
+                         f"{cfg.newton_miss_grace} + {cfg.newton_miss_fraction:g} x "
+                         f"sub-steps), worst row {names[r]}")
         # energy: work of the input up to each sample, then the bounds
         prev = np.vstack([self._guard_prev_in[None, :], inputs[:-1]])
         step = np.abs(inputs - prev)[:, self._rod_cols]
         w = (np.abs(rec_f[:, self._rod_rows]) * step).sum(axis=1)
-        if fext_d.shape[0] == rec_v.shape[0] or fext_d.shape[0] == 1:
-            w = w + np.abs((fext_d * rec_v).sum(axis=1)) / cfg.sample_rate
+        w = w + np.abs((fext_d * rec_v).sum(axis=1)) / cfg.sample_rate
         w_in = self._w_in + np.cumsum(w)
         e = self._energy(rec_x, rec_v)
         bound = np.minimum(cfg.max_energy, cfg.energy_factor * (
@@ -793,9 +792,10 @@ class Simulator:
             which = ("max_energy" if e[k] > cfg.max_energy else
                      f"energy_factor {cfg.energy_factor:g} x (floor {cfg.energy_floor:g} J + "
                      f"start {self._e_budget:.3g} J + input work {w_in[k]:.3g} J)")
-            raise self._diverge(k, f"runaway energy {e[k]:.4g} J > {bound[k]:.4g} J "
-                                   f"({which}); largest share {parts[j]:.4g} J in "
-                                   f"{self._dof_label(j)}")
+            raise self._diverge(k, start=start,
+                                what=f"runaway energy {e[k]:.4g} J > {bound[k]:.4g} J "
+                                     f"({which}); largest share {parts[j]:.4g} J in "
+                                     f"{self._dof_label(j)}")
         self._w_in = float(w_in[-1])
         self._guard_prev_in = inputs[-1].copy()
         self._substeps_done += nf.size * cfg.substeps
@@ -828,7 +828,10 @@ class Simulator:
                 self._full(self._a[None, :], f, False)[0])
 
     # -------------------------------------------------------------- stepping
-    def _advance(self, inputs: np.ndarray, fext: np.ndarray) -> RawBlock:
+    def _advance(self, inputs: np.ndarray, fext: np.ndarray,
+                 defer: list[tuple[np.ndarray, ...]] | None = None) -> RawBlock:
+        """Integrate one block; the divergence guard checks it now, or (``defer``: a list)
+        later over several calls (:meth:`_check_deferred`)."""
         if self._diverged:
             raise SimulationDivergence(f"{self._diverged} (reset the simulator first)")
         a = self.assembly
@@ -861,7 +864,11 @@ class Simulator:
             rows = self._force_rows
             rec_f[:, rows] = self._force_f0 - fa
             inputs[:, cols] = rec_s[:, rows] - self._force_s0
-        self._check_block(rec_x, rec_v, rec_a, rec_s, rec_f, inputs, fext_d, nf, nrow)
+        if defer is None:
+            self._check_block(rec_x, rec_v, rec_a, rec_s, rec_f, inputs, fext_d, nf, nrow,
+                              self.n_samples)
+        else:
+            defer.append((rec_x, rec_v, rec_a, rec_s, rec_f, inputs, fext_d, nf, nrow))
         if loop is not None:
             loop.observe(inputs[:, cols])
         self.newton_failures += int(fails)
@@ -886,8 +893,19 @@ class Simulator:
             self._WFs, k["rows_m"], k["rows_p"], k["Bm"], k["BmT"], k["Bp"], k["BpT"], rec_x,
             rec_v, rec_a, rec_s, rec_f, rec_nf, rec_nrow)
 
+    def _check_deferred(self, defer: list[tuple[np.ndarray, ...]]) -> None:
+        """Divergence guard over the blocks collected by :meth:`_advance` (``defer``)."""
+        if defer:
+            parts = [np.concatenate([b[i] for b in defer]) for i in range(len(defer[0]))]
+            self._check_block(*parts, start=self.n_samples - parts[0].shape[0])
+
     def step_raw(self, spindle_motion: np.ndarray) -> RawBlock:
         """Advance by ``len(spindle_motion)`` samples (rig mode); recorded states."""
+        raw = self._step_rig(spindle_motion)
+        self.n_blocks += 1
+        return raw
+
+    def _step_rig(self, spindle_motion: np.ndarray) -> RawBlock:
         d = np.asarray(spindle_motion, dtype=float)
         nin = len(self.assembly.input_names)
         if d.ndim != 2 or d.shape[1] != nin:
@@ -898,22 +916,21 @@ class Simulator:
             bad = np.argwhere(~np.isfinite(d))[0]
             raise IntegratorError(f"spindle_motion: contains NaN/inf (first: row {bad[0]}, "
                                   f"input {self.assembly.input_names[bad[1]]})")
-        raw = self._advance(d, np.zeros((1, self.assembly.n_dof)))
-        self.n_blocks += 1
-        return raw
+        return self._advance(d, np.zeros((1, self.assembly.n_dof)))
 
     def step_block(self, spindle_motion: np.ndarray) -> np.ndarray:
         """Advance one block in rig mode and return the sensor outputs (samples x channels)."""
         if self.sensors is None:
             raise IntegratorError("step_block needs a SensorSet (sensors=...); use step_raw")
-        raw = self.step_raw(spindle_motion)
+        raw = self._step_rig(spindle_motion)
         y = np.asarray(self.sensors.evaluate(raw))  # type: ignore[attr-defined]
         bad = ~np.isfinite(y)
         if bad.any():
             k, c = (int(i) for i in np.argwhere(bad)[0])
             raise self._diverge(k, f"non-finite sensor output ({y[k, c]}) on channel "
                                    f"{self.sensors.names[c]}",  # type: ignore[attr-defined]
-                                done=y.shape[0])
+                                start=self.n_samples - y.shape[0])
+        self.n_blocks += 1
         return y
 
     def wheel_states(self) -> WheelStates:
@@ -924,13 +941,16 @@ class Simulator:
         return WheelStates(tuple(w.name for w in self.assembly.wheels), pos, vel, steer)
 
     def step_road(self, n_samples: int, wheel_force_fn: WheelForceFn) -> RawBlock:
-        """Advance ``n_samples`` in road mode with tyre forces from ``wheel_force_fn``."""
+        """Advance ``n_samples`` in road mode with tyre forces from ``wheel_force_fn`` (the
+        divergence guard checks the whole call at its end; the tyre hook is never called with
+        a non-finite state)."""
         nin = len(self.assembly.input_names)
         if self.mode != "road" and nin:
             raise IntegratorError("step_road needs mode='road' (rods removed)")
         blocks = []
         fws = []
         zero_in = np.zeros((1, nin))
+        defer: list[tuple[np.ndarray, ...]] = []
         for _ in range(int(n_samples)):
             t = (self.n_samples + 1) / self.config.sample_rate
             fw = np.asarray(wheel_force_fn(t, self.wheel_states()), dtype=float)
@@ -938,8 +958,11 @@ class Simulator:
                 raise IntegratorError(f"wheel_force_fn returned shape {fw.shape}, expected "
                                       f"({len(self.assembly.wheels)}, 3)")
             fext = np.einsum("wkn,wk->n", self._wheel_ops, fw)[None, :]
-            blocks.append(self._advance(zero_in, fext))
+            blocks.append(self._advance(zero_in, fext, defer))
             fws.append(fw)
+            if not (np.isfinite(self._x).all() and np.isfinite(self._v).all()):
+                break  # reported by the guard below
+        self._check_deferred(defer)
         self.n_blocks += 1
 
         def cat(name: str) -> np.ndarray:
