@@ -13,6 +13,8 @@ import pytest
 
 from coach_rig_ros.blocks import Block
 from coach_rig_ros.graph import Graph, NodeSpec
+from coach_rig_ros.nodes.common import BLOCK_QOS, ChannelBlock, block_to_ros
+from tests.faults.live import live_node, wait_matched
 
 pytestmark = pytest.mark.ros
 TOPIC = "/fault/sensors"
@@ -57,32 +59,16 @@ def test_message_fault_is_reported(tmp_path: Path, case: str) -> None:
     out = tmp_path / "rec"
     g = Graph([NodeSpec("recorder", ("--topics", TOPIC, "--out", str(out),
                                      "--stall-timeout", "5"))], echo=False)
-    # after Graph(): this process uses the graph's DDS settings (domain, localhost range)
-    import rclpy
-
-    from coach_rig_ros.nodes.common import BLOCK_QOS, ChannelBlock, block_to_ros
-
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("fault_publisher", context=ctx)
-    try:
+    with live_node("fault_publisher") as (node, _), g:
         pub = node.create_publisher(ChannelBlock, TOPIC, BLOCK_QOS)
-        with g:
-            t_end = time.monotonic() + 8.0
-            while pub.get_subscription_count() < 1 and time.monotonic() < t_end:
-                time.sleep(0.05)
-            assert pub.get_subscription_count() >= 1, "recorder never matched"
-            time.sleep(0.5)  # the reader side matches too
-            for b in _blocks(case):
-                pub.publish(block_to_ros(b))
-            t_end = time.monotonic() + 6.0
-            while g.returncodes()["recorder"] is None and time.monotonic() < t_end:
-                time.sleep(0.05)
-            code = g.returncodes()["recorder"]
-            text = "\n".join(g.output("recorder"))
-    finally:
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
+        wait_matched(pub)
+        for b in _blocks(case):
+            pub.publish(block_to_ros(b))
+        t_end = time.monotonic() + 6.0
+        while g.returncodes()["recorder"] is None and time.monotonic() < t_end:
+            time.sleep(0.05)
+        code = g.returncodes()["recorder"]
+        text = "\n".join(g.output("recorder"))
     assert code not in (None, 0), text
     assert EXPECTED[case] in text, text
     assert not out.exists()
