@@ -28,7 +28,8 @@ the Schur complement :math:`\tilde W = W_{NN} - W_{NL} A K_L W_{LN}`, solved by 
 method with the exact Jacobian :math:`I + \mathrm{diag}(\beta' k_t + \gamma' c_t)\tilde W`
 (12 x 12 for the coach, eliminated in place each iteration; quadratic convergence, 2–3
 iterations per step, predictor = linear extrapolation of the force history; steps that miss
-the tolerance are counted in :attr:`Simulator.newton_failures`). Per step this costs two dense
+the tolerance are counted in :attr:`Simulator.newton_failures` and, beyond the tolerated share,
+stop the run: divergence guard, :class:`Simulator`). Per step this costs two dense
 products with ``B`` (O(m n)) and a few O(m²) products — the n x n system is never formed.
 
 Stability: for the linear part HHT-α is unconditionally stable (A-stable, second-order

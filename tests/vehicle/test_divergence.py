@@ -125,3 +125,22 @@ def test_simulate_cli_prints_one_line_and_writes_no_bag(tmp_path: Path,
     assert "simulation diverged in block 0 at sample 100" in err and "runaway energy" in err
     assert not (tmp_path / "out").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
+
+
+def test_road_mode_nan_tyre_force_stops_before_the_hook_sees_it(coach: tuple) -> None:
+    a, st = coach
+    sim = Simulator(a, static=st, mode="road")
+    loads = np.array([f for _, f in st.wheel_loads])
+    seen: list[bool] = []
+
+    def tyre(t: float, ws: object) -> np.ndarray:
+        seen.append(bool(np.isfinite(ws.position).all()))  # type: ignore[attr-defined]
+        f = loads.copy()
+        if len(seen) == 30:
+            f[2, 2] = np.nan  # a broken tyre model
+        return f
+
+    sim.step_road(20, tyre)
+    with pytest.raises(SimulationDivergence, match=r"block 1 at sample 29 .*non-finite"):
+        sim.step_road(40, tyre)
+    assert len(seen) == 30 and all(seen)
