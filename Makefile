@@ -35,8 +35,11 @@ $(STAMP)/msgs: $(STAMP)/deps $(MSG_SRC)
 # (non-editable) install, because editable installs skip data_files; re-run when sources change.
 PROJECT_SRC := $(shell find coach_rig_ros config -name '*.py' -o -name '*.yaml' -o -name '*.json') setup.py package.xml
 $(STAMP)/project: $(STAMP)/msgs $(PROJECT_SRC)
-	$(VENV)/bin/pip install -q --no-deps --no-build-isolation --force-reinstall . 2>&1 | grep -v '^WARNING: Location' || true
-	@$(PY) -c 'import coach_rig_ros.cli' && touch $@
+	set -o pipefail; $(VENV)/bin/pip install -q --no-deps --no-build-isolation --force-reinstall . 2>&1 \
+	  | { grep -v '^WARNING: Location' || true; }
+	@test -x $(VENV)/bin/coach-rig && test -x $(VENV)/lib/coach_rig_ros/replay \
+	  || { echo "install of coach_rig_ros incomplete (no .venv/bin/coach-rig or lib/coach_rig_ros)"; exit 1; }
+	@touch $@
 	@touch $@
 
 setup: $(STAMP)/project

@@ -42,10 +42,11 @@ setup(
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     package_data={PACKAGE: ["signals/*.json", "data/**/*"]},
     install_requires=[
-        "numpy>=1.26", "scipy>=1.11", "pyyaml>=6", "matplotlib>=3.8", "numba>=0.59",
-        "rosbags>=0.11.9", "mcap>=1.2", "mcap-ros2-support>=0.5", "asammdf>=8",
+        "numpy>=2.0,<3", "scipy>=1.13", "pyyaml>=6", "matplotlib>=3.8", "numba>=0.60",
+        "rosbags>=0.11.9", "asammdf>=8", "tqdm>=4.60", "threadpoolctl>=3",
     ],
-    extras_require={"test": ["pytest>=8", "hypothesis>=6", "fatpack", "rainflow", "ruff"]},
+    extras_require={"test": ["pytest>=8", "hypothesis>=6", "fatpack", "rainflow", "ruff",
+                             "mcap>=1.2", "mcap-ros2-support>=0.5"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

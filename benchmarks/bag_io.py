@@ -19,7 +19,7 @@ from coach_rig_ros.bags import MEASURED_TOPIC, read_bag, write_bag
 from coach_rig_ros.sample_data import random_channels
 
 
-def _timed(fn, *args, **kw):  # noqa: ANN001, ANN002, ANN003, ANN202
+def _timed(fn, *args, **kw):
     t = time.perf_counter()
     out = fn(*args, **kw)
     return out, time.perf_counter() - t

@@ -137,6 +137,8 @@ class BlockAssembler:
         if data.ndim != 2 or data.shape[1] != len(names):
             raise BlockError(f"{where}: data shape {data.shape} does not fit "
                              f"{len(names)} channels")
+        if len(block.units) != len(names):
+            raise BlockError(f"{where}: {len(block.units)} units for {len(names)} channels")
         if self.names is None:
             self.names, self.units = names, tuple(block.units)
             self.sample_rate = float(block.sample_rate)

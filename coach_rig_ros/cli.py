@@ -8,8 +8,11 @@ one line naming the file/key/channel, with exit code 2.
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -290,8 +293,8 @@ def _cmd_echo(a: argparse.Namespace) -> int:
 def _cmd_hz(a: argparse.Namespace) -> int:
     from coach_rig_ros.nodes import inspect
 
-    inspect.hz(a.topic, sys.stdout, a.duration)
-    return 0
+    res = inspect.hz(a.topic, sys.stdout, a.duration)
+    return 0 if res["msg_per_s"] > 0 else 1
 
 
 def _cmd_demo(a: argparse.Namespace) -> int:
@@ -461,13 +464,25 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _sigterm(_signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt  # unwinds through Graph contexts, which stop their nodes
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _sigterm)
     try:
         return int(args.func(args))
     except CoachRigError as exc:
         print(f"coach-rig: error: {exc}", file=sys.stderr)
         return 2
+    except json.JSONDecodeError as exc:
+        print(f"coach-rig: error: invalid JSON argument: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("coach-rig: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -105,7 +105,11 @@ class Graph:
 
     # ------------------------------------------------------------------ lifecycle
     def __enter__(self) -> Graph:
-        self.start()
+        try:
+            self.start()
+        except BaseException:
+            self.stop()  # __exit__ does not run when __enter__ raises: no orphan nodes
+            raise
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
@@ -209,26 +213,31 @@ class Graph:
             raise GraphError("; ".join(f"node {k}: {v}" for k, v in self._errors.items()))
 
     def wait(self, nodes: list[str] | None = None, timeout: float | None = None) -> dict[str, int]:
-        """Wait until the given nodes (labels; default all) have exited; returns exit codes."""
+        """Wait until the given nodes (labels; default all) have exited; returns exit codes.
+
+        Polls every node while waiting, so a peer that dies with an error is reported at once
+        (:class:`GraphError`) instead of the wait blocking on a node that can no longer finish.
+        """
         t_end = None if timeout is None else time.monotonic() + timeout
-        codes: dict[str, int] = {}
         targets = [p for p in self._procs if nodes is None or p.spec.label in nodes]
+        threads = [(s, n, t) for s, n, t in self._threads if nodes is None or s.label in nodes]
+        while True:
+            self.check()
+            if all(p.popen.poll() is not None for p in targets) and \
+                    all(not t.is_alive() for _s, _n, t in threads):
+                break
+            if t_end is not None and time.monotonic() > t_end:
+                running = [p.spec.label for p in targets if p.popen.poll() is None]
+                running += [s.label for s, _n, t in threads if t.is_alive()]
+                raise GraphError(f"nodes {', '.join(running)} still running after {timeout} s")
+            time.sleep(0.1)
+        codes: dict[str, int] = {}
         for p in targets:
-            left = None if t_end is None else max(0.0, t_end - time.monotonic())
-            try:
-                codes[p.spec.label] = p.popen.wait(timeout=left)
-            except subprocess.TimeoutExpired:
-                raise GraphError(f"node {p.spec.label} still running after {timeout} s") from None
+            codes[p.spec.label] = int(p.popen.returncode)
             if p.reader is not None:
                 p.reader.join(timeout=2.0)
-        for spec, node, t in self._threads:
-            if nodes is None or spec.label in nodes:
-                left = None if t_end is None else max(0.0, t_end - time.monotonic())
-                t.join(timeout=left)
-                if t.is_alive():
-                    raise GraphError(f"node {spec.label} still running after {timeout} s")
-                codes[spec.label] = node.exit_code
-        self.check()
+        for spec, node, _t in threads:
+            codes[spec.label] = node.exit_code
         return codes
 
     def output(self, label: str) -> list[str]:

@@ -112,7 +112,7 @@ class AnalyzerNode(ShellNode):
             resp.success, resp.message = False, str(exc)
             return resp
         resp.success, resp.message = True, "report published"
-        resp.result_json = json.dumps(analysis.result.summary.__dict__, default=float)
+        resp.result_json = json.dumps(analysis.result.to_dict()["summary"], allow_nan=False)
         return resp
 
 

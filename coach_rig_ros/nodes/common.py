@@ -288,7 +288,7 @@ class RunInbox:
             return
         if self.ack_pub is not None:
             ack = BlockAck(topic=self.cfg["ack_as"] or topic, run_id=msg.run_id,
-                           seq=msg.seq, consumer=self.node.get_name())
+                           seq=msg.seq, consumer=self.node.get_fully_qualified_name())
             ack.header.stamp = msg.header.stamp
             self.ack_pub.publish(ack)
         if self.complete:
@@ -301,14 +301,15 @@ def node_main(factory: Callable[[dict[str, Any]], ShellNode], prog: str, descrip
     overrides, ros_args = parse_cli(prog, description, params,
                                      sys.argv[1:] if argv is None else argv)
     rclpy.init(args=[prog, *ros_args])
-    stop = threading.Event()
+    node: ShellNode | None = None
 
     def _term(_signum: int, _frame: Any) -> None:
-        stop.set()
-        raise KeyboardInterrupt
+        # ask the node to stop (its loops check ``done``); before it exists, just unwind
+        if node is None:
+            raise KeyboardInterrupt
+        node.done.set()
 
     signal.signal(signal.SIGTERM, _term)
-    node = None
     try:
         node = factory(overrides)
         print(f"READY {node.get_fully_qualified_name()}", flush=True)  # graph.READY_PREFIX
@@ -325,11 +326,6 @@ def node_main(factory: Callable[[dict[str, Any]], ShellNode], prog: str, descrip
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
-
-
-def parameter_overrides(values: dict[str, Any]) -> list[rclpy.parameter.Parameter]:
-    return [rclpy.parameter.Parameter(k, value=list(v) if isinstance(v, tuple) else v)
-            for k, v in values.items()]
 
 
 # ------------------------------------------------------------------- message conversion

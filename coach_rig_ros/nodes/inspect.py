@@ -85,6 +85,7 @@ def echo(topic: str, out: TextIO, channels: list[str] | None = None, count: int 
     """Print decoded blocks of ``topic``: per channel min/mean/max with units."""
     probe = _Probe()
     got = [0]
+    failed = [False]
 
     def on_block(msg: ChannelBlock) -> None:
         b = ros_to_block(msg, f"topic {topic}")
@@ -93,6 +94,7 @@ def echo(topic: str, out: TextIO, channels: list[str] | None = None, count: int 
         if missing:
             out.write(f"{topic}: channels not on topic: {missing}\n")
             got[0] = count
+            failed[0] = True
             return
         t = b.stamp_ns / 1e9
         out.write(f"{topic} run={b.run_id} seq={b.seq} first_sample={b.first_sample} "
@@ -110,7 +112,7 @@ def echo(topic: str, out: TextIO, channels: list[str] | None = None, count: int 
         if got[0] == 0:
             out.write(f"{topic}: no message within {timeout:g} s\n")
             return 1
-        return 0
+        return 1 if failed[0] else 0
     finally:
         probe.close()
 

@@ -60,6 +60,7 @@ class DDSPool:
             rclpy.init()
         self.node = Node(f"coach_rig_pool_{int(time.time() * 1e3) % 10**6}")
         self.timeout = timeout
+        self.log: list[str] = []
         self.workers = []
         for ns in namespaces:
             base = f"{ns.rstrip('/')}/worker"
@@ -78,7 +79,6 @@ class DDSPool:
                 self.close()
                 raise PoolError(f"workers not found after {discover_timeout:g} s: {missing}")
             self.executor.spin_once(timeout_sec=0.1)
-        self.log: list[str] = []
 
     def _liveliness(self, w: _Worker, info: Any) -> None:
         if info.alive_count == 0 and info.not_alive_count > 0 and w.alive:

@@ -91,7 +91,8 @@ class ReplayNode(ShellNode):
             self.create_subscription(BlockAck, self.cfg["ack_topic"], self._on_ack, CONTROL_QOS)
 
     def _on_ack(self, msg: BlockAck) -> None:
-        self.acks.setdefault((msg.topic, msg.run_id, int(msg.seq)), set()).add(msg.consumer)
+        if msg.topic in self.pubs:  # acknowledgements of other replays' topics are not ours
+            self.acks.setdefault((msg.topic, msg.run_id, int(msg.seq)), set()).add(msg.consumer)
 
     def _spin_until(self, cond: Any, timeout: float, what: str) -> None:
         t_end = time.monotonic() + timeout

@@ -25,7 +25,8 @@ VERBS = _verbs(build_parser())
 def test_expected_verbs_exist() -> None:
     names = {" ".join(v) for v in VERBS}
     assert {"channels", "bag info", "bag noise", "import", "export", "analyze", "up", "topics",
-            "echo", "hz", "demo", "model info", "iterate", "simulate", "study modes", "synthesize"} <= names
+            "echo", "hz", "demo", "model info", "iterate", "simulate", "study modes",
+            "synthesize"} <= names
 
 
 @pytest.mark.parametrize("verb", VERBS, ids=lambda v: " ".join(v))
