@@ -1,0 +1,610 @@
+r"""Diagnose a measured proving-ground bag: what is wrong, which extension explains it, the gain.
+
+:func:`diagnose` is the whole automatic loop of design.md §8 in proving-ground mode (pure core:
+no rclpy, no CLI):
+
+1. **Setup** (:class:`RunSetup`): the measured bag's track, speed and duration come from its
+   synthesizer sidecar (:func:`~coach_rig_ros.synth.synthesize.read_truth`, only those three
+   fields -- the sidecar's effects are *never* read) when present, else from the arguments
+   (duration default: the bag's length). Every simulation below drives that track at that speed
+   for that duration, so the measured and simulated excitation are the same road.
+2. **Nominal run** (:class:`ProvingGroundRuns`, cached): the nominal coach on the proving
+   ground, correlated against the measured bag (:func:`~coach_rig_ros.signals.correlation.
+   correlate`, ``config/correlation.yaml``), and its :func:`~.discrepancy.discrepancy_picture`.
+3. **Hypotheses** (:func:`extensions`): every synthesizer effect family as a parameterised
+   *model extension* (:class:`Extension`, table below). Its residuals
+   :math:`r(\theta)` = :func:`~.discrepancy.band_residuals` (weighted log band-energy ratios on
+   the nominal run's cells) of the extended model ``TruthModel(spec, [effect(theta)])`` run on
+   the same track and correlated against the same measured bag. Every extension but
+   ``damping`` contains the nominal model at its ``nominal`` parameters (nested; see the
+   damping note).
+4. **Which families** (:func:`plausible_families`, when ``families`` is not given): a family is
+   tried when the discrepancy picture has a finding (an over/under group x band cell) where the
+   family shows (effect registry ``shows_on``):
+
+   ========== ===================================================================
+   damping    always (the thesis's primary suspect; global, one parameter)
+   mounts     an acceleration finding in a band overlapping 3-12 Hz
+   joint      a strain finding, or an acceleration finding overlapping 3-8 Hz
+   damper     a stroke or spindle-force finding overlapping 0-3 or 8-20 Hz, or an
+              acceleration finding in the rigid-body band
+   payload    a strain finding overlapping 0-3 or 12-20 Hz, or a lateral/longitudinal
+              spindle-force finding (``forces Y`` / ``forces X``)
+   tyre_long  a longitudinal spindle-force finding (``forces X``)
+   ========== ===================================================================
+
+   ``damping`` always being tried means a bag without findings still goes through the
+   significance guard (the answer ``none`` is a tested verdict, not a skipped one).
+5. **Fit and select** (:func:`~.explain.explain`): every hypothesis is fitted (LM by default,
+   per-family route overrides via ``methods``, e.g. ``{"damping": "ccf"}`` for the thesis
+   route) and the cause is named by AICc with the significance guard (``"none"`` below it).
+6. **Gain**: the adopted extension (the cause's fit) is re-run -- the same run the fit's last
+   evaluation made, memoised -- correlated again, and :class:`Metrics` before -> after are
+   reported for targets (the recorded accelerations) and non-targets (strains, damper strokes,
+   spindle forces): mean/max TDDI, mean :math:`D_{rel}`, channels with :math:`D_{rel}` inside
+   0.53-1.8, band-energy error (mean :math:`|\rho|` over the unmasked cells) and the median
+   :math:`|\ln D_{rel}|`; the gain is the relative improvement
+   :math:`(m_{before} - m_{after}) / m_{before}` (> 0 = better).
+
+**Extensions** (physical parameters, coded ranges; ``log`` = coded in :math:`\log_{10}`):
+
+=================== ===================== ============================= =======================
+hypothesis          parameter             range (coding)                nominal / effect
+=================== ===================== ============================= =======================
+damping             ``scale`` [-]         0.25-40 (log)                 (1); banded law with
+                                                                        r1..r4 = 0.01 scale,
+                                                                        ``above`` = 0.1
+joint:<region>      ``scale`` [-]         0.1-3 (log)                   1; E, G of the region
+mounts              ``scale`` [-]         0.2-5 (log)                   1; all mounts
+damper              ``rebound``,          0.3-3 (log) each              1, 1; both axles
+                    ``compression`` [-]
+payload             ``mass_kg`` [kg]      0-4000 (linear)               0; at x = 8 m, z = 1.4
+tyre_long           ``stiffness_scale``   0.2-5 (log)                   1; relaxation 1
+=================== ===================== ============================= =======================
+
+* ``damping``: one overall level of the banded CRATIO law (thesis expression #2): every band
+  ratio 0.01 x ``scale`` (so ``scale`` = 1 is 1 %, the nominal ``adams_default`` below 100 Hz).
+  It is **not** exactly nested: the nominal law's 10 % for modes in 100-200 Hz and 100 % above
+  1 kHz cannot be written with the effect's fixed band edges (10/20/40/200 Hz), and on a
+  noise-only bag the difference is visible at the noise level (RSS 10.0 at ``scale`` 1 vs 9.4
+  nominal, small model, 20 s). So its ``nominal`` is None: the selection applies the AICc margin
+  alone (no nested F-test) and LM starts at the range centre (``scale`` 3.2).
+* ``joint``: one hypothesis per region; default regions :data:`DEFAULT_JOINT_REGIONS` (the
+  derived overhang/between-axle zones and the door portals, where the thesis's load paths ran)
+  -- each costs a Craig-Bampton rebuild, so the 17 regions are not all tried by default.
+* ``payload``: the mass only; its position is fixed at the effect's default (rear luggage,
+  x = 8 m) -- at mass 0 a position is not identifiable (zero Jacobian column).
+* ``tyre_long``: the slip stiffness only (relaxation length nominal): both shape the same
+  3-20 Hz fore-aft response and are nearly collinear in band energies.
+* Not tried (documented): ``modes`` -- a mode count is not a continuous parameter, so there is
+  no fit and no nesting (one non-nested k = 0 run); ``sensor`` -- six parameters per
+  accelerometer triad x 11 triads; both are left to a later stage.
+
+Runs are independent simulations: ``map_fn`` (builtin ``map`` by default; a thread or DDS pool
+plugs in) evaluates the Jacobian columns / design points of each fit, results in order, so
+parallel and serial give the same numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from coach_rig_ros.channels import ChannelCatalog, load_catalog
+from coach_rig_ros.diagnosis.config import DiagnosisConfig, load_diagnosis_config
+from coach_rig_ros.diagnosis.discrepancy import (
+    BandResidualEvaluator,
+    Cell,
+    DiscrepancyPicture,
+    discrepancy_picture,
+)
+from coach_rig_ros.diagnosis.doe import Factor
+from coach_rig_ros.diagnosis.explain import Explanation, explain
+from coach_rig_ros.diagnosis.selection import NONE
+from coach_rig_ros.diagnosis.sensitivity import EvaluatedHypothesis, MapFn, Method
+from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.signals.correlation import CorrelationConfig, CorrelationResult, correlate
+from coach_rig_ros.simulation import ModelSpec
+from coach_rig_ros.synth.effects import Effect, make_effect
+from coach_rig_ros.timehistory import TimeHistory
+
+SCHEMA_ID = "coach_rig_ros/diagnosis/1"
+SCHEMA_PATH = Path(__file__).with_name("diagnosis_schema.json")
+EXTENSION_FAMILIES = ("damping", "mounts", "joint", "damper", "payload", "tyre_long")
+"""Families :func:`extensions` can build (``modes`` and ``sensor``: module docstring)."""
+DEFAULT_JOINT_REGIONS = ("front_overhang", "rear_overhang", "between_axles",
+                         "right_door_portals")
+NOMINAL_DAMPING_RATIO = 0.01
+
+
+class PipelineError(CoachRigError):
+    """Unknown family, unusable measured bag or setup (message names it)."""
+
+
+# ------------------------------------------------------------------------------ extensions
+
+
+@dataclass(frozen=True)
+class Extension:
+    """A hypothesis family as a model extension.
+
+    Attributes:
+        name: hypothesis name (``damping``, ``joint:rear_overhang``).
+        family: effect family of :mod:`coach_rig_ros.synth.effects`.
+        factors: fitted parameters (physical ranges, coding).
+        nominal: parameter values at which the extension is the nominal model (None: not
+            nested).
+        fixed: effect parameters held fixed (``(name, value)``).
+        derived: effect parameters computed from the fitted ones: ``(effect param, fitted
+            param, factor)`` -> ``effect param = factor x fitted param``.
+    """
+
+    name: str
+    family: str
+    factors: tuple[Factor, ...]
+    nominal: tuple[float, ...] | None
+    fixed: tuple[tuple[str, float | str], ...] = ()
+    derived: tuple[tuple[str, str, float], ...] = ()
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.factors)
+
+    def effect(self, params: Mapping[str, float]) -> Effect:
+        """The synthesizer effect of this extension at physical ``params``."""
+        missing = [n for n in self.parameter_names if n not in params]
+        if missing:
+            raise PipelineError(f"extension {self.name}: parameters {missing} not given")
+        values: dict[str, Any] = dict(self.fixed)
+        derived = {d[1] for d in self.derived}
+        for n in self.parameter_names:
+            if n not in derived:
+                values[n] = float(params[n])
+        for target, src, factor in self.derived:
+            values[target] = factor * float(params[src])
+        return make_effect(self.family, **values)
+
+
+def _log(name: str, lo: float, hi: float) -> Factor:
+    return Factor(name, lo, hi, "log")
+
+
+def extensions(families: Sequence[str] | None = None,
+               joint_regions: Sequence[str] = DEFAULT_JOINT_REGIONS) -> tuple[Extension, ...]:
+    """The extensions of ``families`` (default :data:`EXTENSION_FAMILIES`; module docstring
+    table); ``joint`` expands to one extension per region of ``joint_regions``."""
+    fams = tuple(families) if families is not None else EXTENSION_FAMILIES
+    unknown = [f for f in fams if f not in EXTENSION_FAMILIES]
+    if unknown:
+        raise PipelineError(f"diagnosis: no model extension for families {unknown}; "
+                            f"available: {', '.join(EXTENSION_FAMILIES)}")
+    out: list[Extension] = []
+    for f in fams:
+        if f == "damping":
+            out.append(Extension(
+                "damping", "damping", (_log("scale", 0.25, 40.0),), None,
+                fixed=(("above", 0.1),),
+                derived=tuple((r, "scale", NOMINAL_DAMPING_RATIO)
+                              for r in ("r1", "r2", "r3", "r4"))))
+        elif f == "mounts":
+            out.append(Extension("mounts", "mounts", (_log("scale", 0.2, 5.0),), (1.0,),
+                                 fixed=(("mount", "all"),)))
+        elif f == "joint":
+            from coach_rig_ros.structure.bodyinwhite import REGIONS
+
+            bad = [r for r in joint_regions if r not in REGIONS]
+            if bad:
+                raise PipelineError(f"diagnosis: unknown joint regions {bad}; regions: "
+                                    f"{', '.join(REGIONS)}")
+            out.extend(Extension(f"joint:{r}", "joint", (_log("scale", 0.1, 3.0),), (1.0,),
+                                 fixed=(("region", r),)) for r in joint_regions)
+        elif f == "damper":
+            out.append(Extension("damper", "damper", (_log("rebound", 0.3, 3.0),
+                                                      _log("compression", 0.3, 3.0)),
+                                 (1.0, 1.0), fixed=(("axle", "both"),)))
+        elif f == "payload":
+            out.append(Extension("payload", "payload", (Factor("mass_kg", 0.0, 4000.0),),
+                                 (0.0,), fixed=(("x", 8.0), ("y", 0.0), ("z", 1.4),
+                                                ("passenger_scale", 1.0))))
+        elif f == "tyre_long":
+            out.append(Extension("tyre_long", "tyre_long", (_log("stiffness_scale", 0.2, 5.0),),
+                                 (1.0,), fixed=(("relaxation_scale", 1.0),)))
+    return tuple(out)
+
+
+def _band_edges(label: str) -> tuple[float, float]:
+    lo, hi = label.removesuffix(" Hz").split("-")
+    return float(lo), float(hi)
+
+
+def _overlaps(label: str, lo: float, hi: float) -> bool:
+    a, b = _band_edges(label)
+    return a < hi and b > lo
+
+
+def plausible_families(picture: DiscrepancyPicture) -> tuple[str, ...]:
+    """Families whose signature the picture's findings show (module docstring rule), in
+    :data:`EXTENSION_FAMILIES` order; ``damping`` always."""
+    fs: tuple[Cell, ...] = picture.findings
+    acc = [c for c in fs if c.facet.startswith("acc") or c.facet == "accelerations"]
+    strains = [c for c in fs if c.facet == "strains"]
+    strokes_forces = [c for c in fs if c.facet in ("strokes", "forces", "forces_direction")]
+    rule = {
+        "damping": True,
+        "mounts": any(_overlaps(c.band, 3.0, 12.0) for c in acc),
+        "joint": bool(strains) or any(_overlaps(c.band, 3.0, 8.0) for c in acc),
+        "damper": any(_overlaps(c.band, 0.0, 3.0) or _overlaps(c.band, 8.0, 20.0)
+                      for c in strokes_forces) or any(c.band_kind == "rigid" for c in acc),
+        "payload": any(_overlaps(c.band, 0.0, 3.0) or _overlaps(c.band, 12.0, 20.0)
+                       for c in strains) or any(c.group in ("forces X", "forces Y")
+                                                for c in fs),
+        "tyre_long": any(c.group == "forces X" for c in fs),
+    }
+    return tuple(f for f in EXTENSION_FAMILIES if rule[f])
+
+
+# ------------------------------------------------------------------------------ runs
+
+
+@dataclass(frozen=True)
+class RunSetup:
+    """What the measured bag was driven on: track name (None = tracks file default), speed
+    [km/h] (None = the track's), duration [s]; ``source``: ``sidecar`` or ``arguments``."""
+
+    track: str | None
+    speed_kmh: float | None
+    duration_s: float
+    source: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"track": self.track, "speed_kmh": self.speed_kmh,
+                "duration_s": self.duration_s, "source": self.source}
+
+
+def resolve_setup(measured_bag: str | Path, measured: TimeHistory, track: str | None = None,
+                  speed_kmh: float | None = None, duration_s: float | None = None) -> RunSetup:
+    """Track/speed/duration of the measured bag: the sidecar's when it exists (its effects are
+    not read), else the arguments (duration default: the bag's length ``n / fs``)."""
+    from coach_rig_ros.synth.synthesize import read_truth, truth_path
+
+    if truth_path(measured_bag).exists():
+        t = read_truth(measured_bag)
+        return RunSetup(t.track, t.speed_kmh, t.duration_s, "sidecar")
+    dur = duration_s if duration_s is not None else measured.n_samples / measured.sample_rate
+    if not dur > 0:
+        raise PipelineError(f"{measured_bag}: duration must be > 0, got {dur}")
+    return RunSetup(track, speed_kmh, float(dur), "arguments")
+
+
+class ProvingGroundRuns:
+    """Extended-model proving-ground runs correlated against one measured history.
+
+    ``correlation(effects)`` drives ``TruthModel(spec, effects)`` over the setup's track and
+    correlates the response against ``measured`` on the measured channels. Results are
+    memoised by the effects (the nominal run ``()`` included), so the adopted extension's
+    re-run is not simulated twice; :attr:`n_runs` counts the simulations. Thread-safe.
+    """
+
+    def __init__(self, measured: TimeHistory, spec: ModelSpec, setup: RunSetup,
+                 correlation_config: CorrelationConfig) -> None:
+        self.measured = measured
+        self.spec = spec
+        self.setup = setup
+        self.config = correlation_config
+        self._memo: dict[tuple[Effect, ...], CorrelationResult] = {}
+        self._lock = threading.Lock()
+        self.n_runs = 0
+        self.run_seconds = 0.0
+
+    def simulate(self, effects: Sequence[Effect] = ()) -> TimeHistory:
+        """The extended model's proving-ground history (all catalog channels)."""
+        from coach_rig_ros.synth.truth import TruthModel
+        from coach_rig_ros.vehicle.vpg import ProvingGround, load_default_track
+
+        tm = TruthModel(self.spec, tuple(effects))
+        vpg = ProvingGround(tm.simulator("road"), load_default_track(self.setup.track),
+                            speed_kmh=self.setup.speed_kmh, tyres=tm.tyres())
+        return vpg.run(self.setup.duration_s).history
+
+    def correlation(self, effects: Sequence[Effect] = ()) -> CorrelationResult:
+        key = tuple(effects)
+        with self._lock:
+            hit = self._memo.get(key)
+        if hit is not None:
+            return hit
+        t0 = time.perf_counter()
+        sim = self.simulate(key)
+        missing = [n for n in self.measured.names if n not in sim.names]
+        if missing:
+            raise PipelineError(f"diagnosis: the simulation lacks measured channels {missing}")
+        if sim.n_samples != self.measured.n_samples:
+            raise PipelineError(f"diagnosis: simulated {sim.n_samples} samples, measured "
+                                f"{self.measured.n_samples} ({self.measured.source}); "
+                                "pass the measured duration")
+        res = correlate(self.measured, sim, self.config, self.measured.names)
+        with self._lock:
+            self._memo[key] = res
+            self.n_runs += 1
+            self.run_seconds += time.perf_counter() - t0
+        return res
+
+
+# ------------------------------------------------------------------------------ metrics
+
+
+def _clean(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+@dataclass(frozen=True)
+class SetMetrics:
+    """Correlation quality of a channel set (module docstring, step 6)."""
+
+    n_channels: int
+    mean_tddi: float
+    max_tddi: float
+    mean_drel: float
+    n_drel_in_band: int
+    band_energy_error: float
+    median_abs_log_drel: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: (_clean(v) if isinstance(v, float) else v) for k, v in vars(self).items()}
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Targets and non-targets of one correlation."""
+
+    targets: SetMetrics
+    non_targets: SetMetrics
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"targets": self.targets.to_dict(), "non_targets": self.non_targets.to_dict()}
+
+
+def _set_metrics(result: CorrelationResult, rho: np.ndarray, names: Sequence[str]
+                 ) -> SetMetrics:
+    if not names:
+        return SetMetrics(0, math.nan, math.nan, math.nan, 0, math.nan, math.nan)
+    idx = [result.names.index(n) for n in names]
+    ch = [result.channels[i] for i in idx]
+    g = np.array([c.tddi for c in ch])
+    d = np.array([c.drel for c in ch])
+    r = np.abs(rho[idx]).ravel()
+    r = r[np.isfinite(r)]
+    dpos = d[np.isfinite(d) & (d > 0)]
+    return SetMetrics(len(ch), float(np.nanmean(g)), float(np.nanmax(g)), float(np.nanmean(d)),
+                      int(sum(c.drel_in_band for c in ch)),
+                      float(r.mean()) if r.size else math.nan,
+                      float(np.median(np.abs(np.log(dpos)))) if dpos.size else math.nan)
+
+
+def metrics(result: CorrelationResult, picture: DiscrepancyPicture) -> Metrics:
+    """:class:`Metrics` of ``result``; targets/non-targets and :math:`\\rho` from its
+    ``picture``."""
+    t = picture.targets.channels
+    nt = picture.non_targets.channels
+    return Metrics(_set_metrics(result, picture.log_ratio, t),
+                   _set_metrics(result, picture.log_ratio, nt))
+
+
+GAIN_KEYS = ("mean_tddi", "max_tddi", "band_energy_error", "median_abs_log_drel")
+
+
+def relative_gain(before: Metrics, after: Metrics) -> dict[str, dict[str, float]]:
+    """``{set: {metric: (before - after) / before}}`` for :data:`GAIN_KEYS` (> 0 = better)."""
+    out: dict[str, dict[str, float]] = {}
+    for s in ("targets", "non_targets"):
+        b, a = getattr(before, s), getattr(after, s)
+        out[s] = {}
+        for k in GAIN_KEYS:
+            vb, va = getattr(b, k), getattr(a, k)
+            out[s][k] = (vb - va) / vb if math.isfinite(vb) and vb > 0 else math.nan
+    return out
+
+
+# ------------------------------------------------------------------------------ diagnose
+
+
+@dataclass(frozen=True)
+class FittedParameter:
+    """A fitted parameter of the cause: physical value, first-order std, on a bound."""
+
+    name: str
+    value: float
+    std: float
+    at_bound: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"value": self.value, "std": _clean(self.std), "at_bound": self.at_bound}
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays (pictures, explanation)
+class Diagnosis:
+    """Outcome of :func:`diagnose` (module docstring).
+
+    Attributes:
+        measured: the measured bag; setup: what it was driven on.
+        families: families tried; hypotheses: their hypothesis names.
+        picture, picture_after: discrepancy pictures of the nominal / adopted model.
+        explanation: fits and selection; cause: family (hypothesis name) or ``"none"``.
+        parameters: fitted parameters of the cause (empty for ``none``).
+        effect: the adopted extension as a synthesizer effect (None for ``none``).
+        before, after: :class:`Metrics`; gain: :func:`relative_gain`.
+        n_runs: proving-ground simulations; seconds: wall time of :func:`diagnose`.
+    """
+
+    measured: str
+    setup: RunSetup
+    families: tuple[str, ...]
+    hypotheses: tuple[str, ...]
+    picture: DiscrepancyPicture
+    picture_after: DiscrepancyPicture
+    explanation: Explanation
+    cause: str
+    parameters: tuple[FittedParameter, ...]
+    effect: Effect | None
+    before: Metrics
+    after: Metrics
+    gain: dict[str, dict[str, float]]
+    n_runs: int
+    seconds: float
+    run_seconds: float = field(default=0.0)
+
+    def parameter(self, name: str) -> FittedParameter:
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise PipelineError(f"diagnosis: cause {self.cause!r} has no parameter {name!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form following ``diagnosis_schema.json`` (:data:`SCHEMA_PATH`)."""
+        sel = self.explanation.selection
+        fits = {f.name: f for f in self.explanation.fits}
+        cands = []
+        for s in sel.scores:
+            f = fits.get(s.name)
+            cands.append({
+                "name": s.name, "k": s.k, "n": s.n, "rss": _clean(s.rss),
+                "criterion": _clean(s.criterion), "delta_vs_nominal": _clean(s.delta_vs_null),
+                "weight": _clean(s.weight), "p_value": _clean(s.p_value),
+                "significant": bool(s.significant),
+                "parameters": ({} if f is None else
+                               {n: {"value": float(v), "std": _clean(float(u))}
+                                for n, v, u in zip(f.parameter_names, f.theta, f.uncertainty,
+                                                   strict=True)}),
+                "evaluations": 0 if f is None else int(f.evaluations),
+                "method": None if f is None else f.method})
+        return {
+            "schema": SCHEMA_ID,
+            "measured": self.measured,
+            "setup": self.setup.to_dict(),
+            "cause": self.cause,
+            "reason": sel.reason,
+            "criterion": sel.criterion,
+            "effect": None if self.effect is None else self.effect.as_dict(),
+            "parameters": {p.name: p.to_dict() for p in self.parameters},
+            "evidence": {"findings": [c.to_dict() for c in self.picture.findings],
+                         "worst_channels": [w.to_dict() for w in self.picture.worst],
+                         "families_tried": list(self.families),
+                         "summary": self.picture.summary_text()},
+            "candidates": cands,
+            "before": self.before.to_dict(),
+            "after": self.after.to_dict(),
+            "gain": {s: {k: _clean(v) for k, v in d.items()} for s, d in self.gain.items()},
+            "cost": {"simulations": self.n_runs, "seconds": self.seconds,
+                     "simulation_seconds": self.run_seconds},
+        }
+
+
+def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
+             config: DiagnosisConfig | None = None, families: Sequence[str] | None = None,
+             map_fn: MapFn = map, *, track: str | None = None, speed_kmh: float | None = None,
+             duration_s: float | None = None,
+             correlation_config: CorrelationConfig | None = None,
+             methods: Mapping[str, Method] | None = None,
+             joint_regions: Sequence[str] = DEFAULT_JOINT_REGIONS,
+             catalog: ChannelCatalog | None = None) -> Diagnosis:
+    """Diagnose ``measured_bag`` against the nominal ``spec`` (module docstring).
+
+    Args:
+        measured_bag: a bag with the measured ChannelBlock topic (e.g. from ``synthesize``).
+        spec: the nominal model (default :class:`ModelSpec()`).
+        config: diagnosis settings (default ``config/diagnosis.yaml``).
+        families: families to try (default :func:`plausible_families` of the picture).
+        map_fn: ``map``-like evaluator of independent runs inside each fit.
+        track, speed_kmh, duration_s: the setup when the bag has no sidecar.
+        correlation_config: default ``config/correlation.yaml``.
+        methods: per-hypothesis fitting route, e.g. ``{"damping": "ccf"}``.
+        joint_regions: regions of the ``joint`` family.
+    """
+    from coach_rig_ros.analysis import load_correlation_config
+    from coach_rig_ros.bags import read_bag
+
+    t_start = time.perf_counter()
+    cfg = config or load_diagnosis_config()
+    cat = catalog or load_catalog()
+    nominal_spec = spec or ModelSpec()
+    measured = read_bag(measured_bag)
+    setup = resolve_setup(measured_bag, measured, track, speed_kmh, duration_s)
+    runs = ProvingGroundRuns(measured, nominal_spec, setup,
+                             correlation_config or load_correlation_config())
+    nominal = runs.correlation(())
+    dcfg = cfg.discrepancy
+    picture = discrepancy_picture(nominal, cat, dcfg)
+    fams = tuple(families) if families is not None else plausible_families(picture)
+    exts = extensions(fams, joint_regions)
+    ext_by_name = {e.name: e for e in exts}
+    targets = picture.targets.channels
+
+    def hypothesis(ext: Extension) -> EvaluatedHypothesis:
+        ev = BandResidualEvaluator(
+            simulate=lambda p, e=ext: runs.correlation((e.effect(p),)), reference=nominal,
+            catalog=cat, config=dcfg)
+        return EvaluatedHypothesis(ext.name, ext.factors, ev, nominal=ext.nominal)
+
+    hyps = [hypothesis(e) for e in exts]
+    r0 = BandResidualEvaluator(simulate=runs.correlation, reference=nominal, catalog=cat,
+                               config=dcfg).nominal().values
+    explanation = explain(r0, hyps, config=cfg, methods=methods, map_fn=map_fn)
+    cause = explanation.cause
+    before = metrics(nominal, picture)
+    if cause == NONE:
+        params: tuple[FittedParameter, ...] = ()
+        effect = None
+        after_result, picture_after = nominal, picture
+    else:
+        fit = explanation.fit_of(cause)
+        ext = ext_by_name[cause]
+        theta = dict(zip(fit.parameter_names, map(float, fit.theta), strict=True))
+        effect = ext.effect(theta)
+        params = tuple(FittedParameter(n, float(v), float(u), bool(b)) for n, v, u, b in
+                       zip(fit.parameter_names, fit.theta, fit.uncertainty, fit.at_bound,
+                           strict=True))
+        after_result = runs.correlation((effect,))
+        picture_after = discrepancy_picture(after_result, cat,
+                                            _same_targets(dcfg, targets))
+    after = metrics(after_result, picture_after)
+    return Diagnosis(str(measured_bag), setup, fams, tuple(e.name for e in exts), picture,
+                     picture_after, explanation, cause, params, effect, before, after,
+                     relative_gain(before, after), runs.n_runs,
+                     time.perf_counter() - t_start, runs.run_seconds)
+
+
+def load_diagnosis_schema() -> dict[str, Any]:
+    """The JSON schema of :meth:`Diagnosis.to_dict` (``diagnosis_schema.json``)."""
+    return dict(json.loads(SCHEMA_PATH.read_text("utf-8")))
+
+
+def validate_diagnosis_dict(d: Any) -> None:
+    """Check a ``diagnosis.json`` dict against the schema (the JSON-Schema subset interpreter
+    of :mod:`coach_rig_ros.signals.correlation`); :class:`PipelineError` lists every fault."""
+    from coach_rig_ros.signals.correlation import _check
+
+    schema = load_diagnosis_schema()
+    errors: list[str] = []
+    _check(d, schema, schema, "diagnosis", errors)
+    if errors:
+        raise PipelineError("diagnosis.json does not follow the schema: " + "; ".join(errors))
+
+
+def _same_targets(dcfg: Any, targets: Sequence[str]) -> Any:
+    """The discrepancy config with the nominal picture's targets (same sets before/after)."""
+    import dataclasses
+
+    return dataclasses.replace(dcfg, targets=tuple(targets))
+
+
+__all__ = ["DEFAULT_JOINT_REGIONS", "EXTENSION_FAMILIES", "Diagnosis", "Extension",
+           "FittedParameter", "Metrics", "PipelineError", "ProvingGroundRuns", "RunSetup",
+           "SetMetrics", "diagnose", "extensions", "load_diagnosis_schema", "metrics",
+           "plausible_families", "relative_gain", "resolve_setup", "validate_diagnosis_dict"]
