@@ -184,15 +184,18 @@ class StreamWatch:
 
     Checked once per second by a timer on ``node``: for every stream that has started but not
     ended, (a) no publisher left on its topic -> the producer died; (b) no block for
-    ``stall_timeout`` seconds -> stalled. Either calls ``node.finish(5, message)`` naming the
-    topic and the last ``seq`` received.
+    ``stall_timeout`` seconds -> stalled; and for a stream that has not started, (c) no first
+    block within ``start_timeout`` seconds of the watch starting (0 = wait for ever). Each
+    calls ``node.finish(5, message)`` naming the topic and the last ``seq`` received.
     """
 
-    def __init__(self, node: ShellNode, assemblers: dict[str, Any], stall_timeout: float
-                 ) -> None:
+    def __init__(self, node: ShellNode, assemblers: dict[str, Any], stall_timeout: float,
+                 start_timeout: float = 0.0) -> None:
         self.node = node
         self.assemblers = assemblers  # topic -> BlockAssembler
         self.stall_timeout = stall_timeout
+        self.start_timeout = start_timeout
+        self.started = time.monotonic()
         self.last_arrival: dict[str, float] = {}
         self.publisher_seen: set[str] = set()
         node.create_timer(1.0, self._check)
@@ -205,6 +208,12 @@ class StreamWatch:
             return
         now = time.monotonic()
         for topic, asm in self.assemblers.items():
+            if asm.n_blocks == 0 and not self.last_arrival and self.start_timeout > 0 \
+                    and now - self.started > self.start_timeout:
+                self.node.finish(5, f"{self.node.get_name()}: no block on {topic} within "
+                                    f"{self.start_timeout:g} s (start timeout): is its "
+                                    "producer running?")
+                return
             if asm.finished or asm.n_blocks == 0:
                 continue
             last = asm.n_blocks - 1
@@ -233,6 +242,8 @@ INBOX_PARAMS = (
     Param("ack_as", "", "acknowledge as this (upstream) topic, for end-to-end lock-step "
                         "through a chain of nodes (empty = the received topic)"),
     Param("stall_timeout", 60.0, "fail when a started run gets no block for this long [s]"),
+    Param("start_timeout", 600.0, "fail when no run has started this long after start-up [s] "
+                                  "(0 = wait for ever)"),
     Param("allow_nonfinite", False, "accept NaN/Inf samples (reported) instead of failing"),
 )
 
@@ -258,7 +269,8 @@ class RunInbox:
         self.ack_pub = (GatedPublisher(node, BlockAck, cfg["ack_topic"], CONTROL_QOS)
                         if cfg["lockstep_ack"] else None)
         self.assemblers: dict[str, BlockAssembler] = {}
-        self.watch = StreamWatch(node, self.assemblers, float(cfg["stall_timeout"]))
+        self.watch = StreamWatch(node, self.assemblers, float(cfg["stall_timeout"]),
+                                 float(cfg["start_timeout"]))
         self.reset()
         for t in self.topics:
             node.create_subscription(ChannelBlock, t, lambda m, t=t: self._on_block(t, m),

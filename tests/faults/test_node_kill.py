@@ -137,3 +137,15 @@ def test_killed_analyzer_is_reported_by_the_lockstep_replays(tmp_path: Path) -> 
                 in texts[r]), texts[r]
     assert not (tmp_path / "report" / "report.json").exists()
     assert _gone(pids)
+
+
+def test_run_that_never_starts_is_reported(tmp_path: Path) -> None:
+    """A consumer whose producer never comes up stops after its start timeout, not never."""
+    g = Graph([NodeSpec("recorder", ("--topics", "/nobody", "--out", str(tmp_path / "r"),
+                                     "--start-timeout", "3"))], echo=False)
+    with g:
+        code = _wait_exit(g, "recorder", 20.0)
+        text = "\n".join(g.output("recorder"))
+    assert code == 5
+    assert "no block on /nobody within 3 s (start timeout)" in text
+    assert not (tmp_path / "r").exists()
