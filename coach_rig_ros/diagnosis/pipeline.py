@@ -466,6 +466,31 @@ class Diagnosis:
                 return p
         raise PipelineError(f"diagnosis: cause {self.cause!r} has no parameter {name!r}")
 
+    def table_text(self) -> str:
+        """Before -> after table of targets and non-targets, with the cause and parameters."""
+        if self.cause == NONE:
+            head = f"cause: none ({self.explanation.selection.reason})"
+        else:
+            ps = ", ".join(f"{p.name} = {p.value:.4g} +- {p.std:.2g}" for p in self.parameters)
+            head = f"cause: {self.cause} ({ps})"
+        rows = [head, f"  {'set':12s} {'metric':22s} {'before':>9s} {'after':>9s} {'gain':>7s}"]
+        labels = (("mean_tddi", "mean TDDI"), ("max_tddi", "max TDDI"),
+                  ("mean_drel", "mean Drel"), ("n_drel_in_band", "Drel in 0.53-1.8"),
+                  ("band_energy_error", "mean |ln E ratio|"),
+                  ("median_abs_log_drel", "median |ln Drel|"))
+        for s in ("targets", "non_targets"):
+            b, a = getattr(self.before, s), getattr(self.after, s)
+            for key, lab in labels:
+                vb, va = getattr(b, key), getattr(a, key)
+                g = self.gain[s].get(key)
+                gs = f"{100 * g:6.0f}%" if g is not None and math.isfinite(g) else ""
+                if key == "n_drel_in_band":
+                    vals = f"{vb:>6d}/{b.n_channels:<2d} {va:>6d}/{a.n_channels:<2d}"
+                else:
+                    vals = f"{vb:9.3f} {va:9.3f}"
+                rows.append(f"  {s:12s} {lab:22s} {vals} {gs}")
+        return "\n".join(rows)
+
     def to_dict(self) -> dict[str, Any]:
         """JSON form following ``diagnosis_schema.json`` (:data:`SCHEMA_PATH`)."""
         sel = self.explanation.selection

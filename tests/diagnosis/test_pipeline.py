@@ -1,9 +1,9 @@
 """diagnose() end to end on the small coach (element 1 m, 60 modes), 20 s proving-ground bags.
 
-Tolerances (documented): the hidden damping level is recovered within 10 % (the fit is on
-log band energies of a noisy bag; the truth lies inside the extension, so the bias is the
-noise's); the gain thresholds are the issue's: mean TDDI of the accelerations and median
-|ln Drel| of the non-targets both improve by >= 30 % relative.
+Tolerances (documented): the hidden damping level is recovered within 10 % and the mount
+stiffness within 5 % (fits on log band energies of a noisy bag; the truth lies inside the
+extension, so the bias is the noise's); the gain thresholds are the issue's: mean TDDI of the
+accelerations and median |ln Drel| of the non-targets both improve by >= 30 % relative.
 """
 
 from __future__ import annotations
@@ -35,9 +35,11 @@ HIDDEN_LEVEL = 0.04   # uniform 4 % modal damping below 200 Hz (nominal 1 %)
 
 def _config() -> DiagnosisConfig:
     """The bundled config with a looser LM tolerance (a 1-parameter fit converges in a few
-    runs; 1e-3 relative RSS is far below the AICc margin)."""
+    runs; 1e-3 relative RSS is far below the AICc margin) and two sequential CCF refinements
+    (one 3-point CCF over the damping range's 2.2 decades is too coarse for a quadratic)."""
     cfg = load_diagnosis_config()
-    return dataclasses.replace(cfg, lsq=dataclasses.replace(cfg.lsq, ftol=1e-3, max_iter=10))
+    return dataclasses.replace(cfg, lsq=dataclasses.replace(cfg.lsq, ftol=1e-3, max_iter=10),
+                               ccf=dataclasses.replace(cfg.ccf, refinements=2))
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +49,7 @@ def damping_case(tmp_path_factory: pytest.TempPathFactory) -> Diagnosis:
     bag = synthesize(out, duration_s=DURATION, seed=11, model_spec=SPEC,
                      effects=[f"damping:r1={z},r2={z},r3={z},r4={z}"])
     return diagnose(bag, SPEC, _config(), families=("damping", "mounts"),
-)
+                    methods={"damping": "ccf"})
 
 
 @pytest.fixture(scope="module")
@@ -62,6 +64,7 @@ def test_hidden_damping_is_named_fitted_and_gains(damping_case: Diagnosis) -> No
     d = damping_case
     assert d.cause == "damping", d.explanation.selection.reason
     assert set(d.hypotheses) == {"damping", "mounts"}
+    assert d.explanation.fit_of("damping").method == "ccf"   # the thesis's route (3.4)
     level = d.parameter("scale").value * 0.01
     assert abs(level / HIDDEN_LEVEL - 1) < 0.10, level
     assert 0 < d.parameter("scale").std < 0.1 * d.parameter("scale").value
@@ -77,6 +80,22 @@ def test_hidden_damping_is_named_fitted_and_gains(damping_case: Diagnosis) -> No
     # the nominal model over-predicts the structural bands of the accelerations
     assert any(c.verdict == "over" and c.group == "accelerations" for c in d.picture.findings)
     assert d.setup.source == "sidecar" and d.setup.duration_s == DURATION
+    table = d.table_text()
+    assert table.startswith("cause: damping (scale = ") and "median |ln Drel|" in table
+    print("\n" + table + f"\n{d.n_runs} simulations, {d.seconds:.0f} s")
+
+
+@pytest.mark.slow
+def test_hidden_soft_mounts_are_named_not_damping(tmp_path: Path) -> None:
+    """The other direction of the damping case: the same two hypotheses, mounts hidden."""
+    bag = synthesize(tmp_path / "mounts", duration_s=DURATION, seed=13, model_spec=SPEC,
+                     effects=["mounts:scale=0.5"])
+    d = diagnose(bag, SPEC, _config(), families=("damping", "mounts"))
+    assert d.cause == "mounts", d.explanation.selection.reason
+    assert d.parameter("scale").value == pytest.approx(0.5, rel=0.05)
+    assert d.gain["targets"]["mean_tddi"] >= 0.30
+    assert d.gain["non_targets"]["median_abs_log_drel"] >= 0.30
+    print("\n" + d.table_text() + f"\n{d.n_runs} simulations, {d.seconds:.0f} s")
 
 
 @pytest.mark.slow
