@@ -15,4 +15,7 @@ Model-independent statistics and design-of-experiments core (design.md §8, thes
   CCF + response-surface fits with a pluggable ``map_fn`` for parallel evaluation.
 * :mod:`.explain` -- fit every hypothesis (and pairs) and select the cause.
 * :mod:`.config` -- ``config/diagnosis.yaml`` as one validated dataclass.
+* :mod:`.pipeline` -- :func:`~.pipeline.diagnose`: a measured proving-ground bag -> discrepancy
+  picture, effect families as model extensions fitted and selected, the adopted extension
+  re-run and the before -> after gain (``diagnosis.json``, ``diagnosis_schema.json``).
 """
