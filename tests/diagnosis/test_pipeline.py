@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 from coach_rig_ros.diagnosis.config import DiagnosisConfig, load_diagnosis_config
@@ -20,6 +21,8 @@ from coach_rig_ros.diagnosis.discrepancy import Cell
 from coach_rig_ros.diagnosis.pipeline import (
     Diagnosis,
     PipelineError,
+    ProvingGroundRuns,
+    RunSetup,
     diagnose,
     extensions,
     plausible_families,
@@ -159,3 +162,19 @@ def test_plausibility_rule_follows_the_findings() -> None:
         "damping", "damper")
     assert fams(_cell("forces X", "forces_direction", "3-8 Hz")) == (
         "damping", "payload", "tyre_long")
+
+
+@pytest.mark.slow
+def test_nested_extensions_are_the_nominal_model_at_their_nominal_parameters() -> None:
+    """The premise of the nested F-test: bit-identical responses (2 s runs); damping is the
+    documented non-nested one."""
+    runs = ProvingGroundRuns(None, SPEC, RunSetup(None, None, 2.0, "arguments"),  # type: ignore
+                             None)  # type: ignore[arg-type]
+    h0 = runs.simulate(())
+    exts = extensions(("mounts", "joint", "damper", "payload", "tyre_long"),
+                      ("rear_overhang",))
+    for e in exts:
+        assert e.nominal is not None
+        h = runs.simulate((e.effect(dict(zip(e.parameter_names, e.nominal, strict=True))),))
+        assert np.array_equal(h.data, h0.data), e.name
+    assert extensions(("damping",))[0].nominal is None
