@@ -248,6 +248,32 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_diagnose(a: argparse.Namespace) -> int:
+    import json as _json
+
+    from coach_rig_ros.diagnosis.pipeline import diagnose
+    from coach_rig_ros.formats.atomic import atomic_write
+    from coach_rig_ros.simulation import ModelSpec
+
+    if a.mode != "vpg":
+        raise CoachRigError("diagnose: only --mode vpg (proving ground) is available yet; rig "
+                            "mode needs the iterated drive as the excitation")
+    if a.workers != 1:
+        raise CoachRigError("diagnose: --workers > 1 is not available yet for the diagnosis "
+                            "runs (the DDS worker pool runs named tasks; see coach_rig_ros.tasks)")
+    spec = ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes)
+    families = [f for f in a.families.split(",") if f] or None
+    d = diagnose(a.measured, spec, families=families)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_write(out / "diagnosis.json", "w", encoding="utf-8") as f:
+        f.write(_json.dumps(d.to_dict(), indent=1, allow_nan=False))
+    print(d.table_text())
+    print(f"diagnosis: {out / 'diagnosis.json'} ({d.n_runs} proving-ground runs, "
+          f"{d.seconds:.0f} s)")
+    return 0
+
+
 def _node_specs(items: Sequence[str], namespace: str) -> list:
     from coach_rig_ros.graph import NodeSpec
 
@@ -428,6 +454,18 @@ def build_parser() -> argparse.ArgumentParser:
     from coach_rig_ros.synth.cli import register as register_synth
 
     register_synth(sub)
+
+    s = sub.add_parser("diagnose", help="what the simulation gets wrong, why, and the gain of "
+                                         "the fitted model extension")
+    s.add_argument("--measured", required=True, help="measured bag (e.g. from synthesize)")
+    s.add_argument("--out", required=True, help="directory for diagnosis.json")
+    s.add_argument("--mode", choices=("vpg", "rig"), default="vpg")
+    s.add_argument("--families", default="",
+                   help="effect families to try (default: the plausible ones)")
+    s.add_argument("--workers", type=int, default=1)
+    s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
+    s.add_argument("--cb-modes", type=int, default=170)
+    s.set_defaults(func=_cmd_diagnose)
 
     s = sub.add_parser("up", help="start a set of nodes without ros2 launch")
     s.add_argument("--node", action="append", required=True,

@@ -26,7 +26,7 @@ def test_expected_verbs_exist() -> None:
     names = {" ".join(v) for v in VERBS}
     assert {"channels", "bag info", "bag noise", "import", "export", "analyze", "up", "topics",
             "echo", "hz", "demo", "model info", "iterate", "simulate", "study modes",
-            "synthesize"} <= names
+            "synthesize", "diagnose"} <= names
 
 
 @pytest.mark.parametrize("verb", VERBS, ids=lambda v: " ".join(v))
