@@ -40,7 +40,7 @@ setup(
     description="Full-vehicle virtual durability testing of a coach on a ROS 2 node graph",
     python_requires=">=3.11",
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
-    package_data={PACKAGE: ["signals/*.json", "data/**/*"]},
+    package_data={PACKAGE: ["signals/*.json", "diagnosis/*.json"]},
     install_requires=[
         "numpy>=2.0,<3", "scipy>=1.13", "pyyaml>=6", "matplotlib>=3.8", "numba>=0.60",
         "rosbags>=0.11.9", "asammdf>=8", "tqdm>=4.60", "threadpoolctl>=3",
