@@ -93,7 +93,21 @@ def test_killed_simulator_is_reported_by_the_recorder(tmp_path: Path) -> None:
              NodeSpec("replay", ("--bag", str(dbag), "--rate", "1", "--wait-timeout", "10"))]
     g = Graph(specs, echo=False, startup_timeout=120)
     with g:
-        time.sleep(4.0)  # mid-run: 30 s of drive in real time
+        # mid-run: wait until the simulator's blocks flow (its first block may take a while on a
+        # fresh checkout: numba compiles the integrator), then kill it
+        from coach_rig_msgs.msg import ChannelBlock
+
+        from coach_rig_ros.nodes.common import BLOCK_QOS
+        from tests.faults.live import live_node
+
+        seen: list[int] = []
+        with live_node("watcher") as (node, executor):
+            node.create_subscription(ChannelBlock, "/coach/sensors",
+                                     lambda m: seen.append(int(m.seq)), BLOCK_QOS)
+            t_end = time.monotonic() + 120
+            while len(seen) < 3 and time.monotonic() < t_end:
+                executor.spin_once(timeout_sec=0.1)
+        assert len(seen) >= 3, "the simulator never produced blocks"
         assert g.returncodes()["recorder"] is None, g.output("recorder")
         os.kill(g.pids()["simulator"], signal.SIGKILL)
         code = _wait_exit(g, "recorder", 15.0)

@@ -22,11 +22,11 @@ from coach_rig_ros.timehistory import TimeHistory
 pytestmark = pytest.mark.ros
 
 
-def _runs(tmp_path: Path, n: int) -> list[dict]:
+def _runs(tmp_path: Path, n: int, seconds: float = 8.0) -> list[dict]:
     layout = load_layout("10ch")
     rng = np.random.default_rng(6)
     sos = sps.butter(2, [0.5, 15.0], btype="bandpass", fs=512.0, output="sos")
-    x = sps.sosfiltfilt(sos, rng.standard_normal((512 * 8, 10)), axis=0)
+    x = sps.sosfiltfilt(sos, rng.standard_normal((int(512 * seconds), 10)), axis=0)
     bag = write_bag(tmp_path / "spindle", {"/rig/spindle": TimeHistory(
         layout.names, ("m",) * 10, 512.0, x * 0.002 / x.std(axis=0))})
     model = {"element_length": 1.0, "cb_modes": 40, "cache_dir": str(tmp_path / "cache")}
