@@ -50,12 +50,23 @@ def test_pool_equals_serial_and_survives_a_killed_worker(tmp_path: Path) -> None
         assert pooled == serial  # bit-identical numbers
         assert all(w.done for w in pool.workers)  # both workers took runs
 
-        killer = threading.Timer(1.5, lambda: os.kill(g.pids()["/w2/worker"],
-                                                      signal.SIGKILL))
+        # long runs, and the kill lands while /w2 is busy with one of them
+        long_runs = _runs(tmp_path / "long", 4, seconds=60.0)
+        long_serial = [run_task("simulate_band_energies", a) for a in long_runs]
+
+        def kill_when_busy() -> None:
+            t_end = time.monotonic() + 60
+            w2 = next(w for w in pool.workers if w.ns == "/w2")
+            while w2.busy is None and time.monotonic() < t_end:
+                time.sleep(0.01)
+            time.sleep(0.2)
+            os.kill(g.pids()["/w2/worker"], signal.SIGKILL)
+
+        killer = threading.Thread(target=kill_when_busy)
         killer.start()
         t0 = time.monotonic()
-        again = pool.map("simulate_band_energies", runs)
+        again = pool.map("simulate_band_energies", long_runs)
         killer.join()
-        assert again == serial
+        assert again == long_serial
         assert any("reassigned" in line for line in pool.log), pool.log
         assert time.monotonic() - t0 < 120
