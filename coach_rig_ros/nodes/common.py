@@ -214,12 +214,17 @@ class StreamWatch:
                                     f"{self.start_timeout:g} s (start timeout): is its "
                                     "producer running?")
                 return
-            if asm.finished or asm.n_blocks == 0:
-                continue
-            last = asm.n_blocks - 1
             n_pub = self.node.count_publishers(topic)
             if n_pub > 0:
                 self.publisher_seen.add(topic)
+            if asm.n_blocks == 0 and not asm.finished and n_pub == 0 and \
+                    topic in self.publisher_seen:
+                self.node.finish(5, f"{self.node.get_name()}: publisher of {topic} disappeared "
+                                    "before the first block (nothing written)")
+                return
+            if asm.finished or asm.n_blocks == 0:
+                continue
+            last = asm.n_blocks - 1
             # gone = seen in the graph before and no longer there (data can arrive before the
             # graph cache knows the publisher, so an unseen publisher is not a dead one)
             if n_pub == 0 and topic in self.publisher_seen:

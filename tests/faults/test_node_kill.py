@@ -110,13 +110,13 @@ def test_killed_simulator_is_reported_by_the_recorder(tmp_path: Path) -> None:
         assert len(seen) >= 3, "the simulator never produced blocks"
         assert g.returncodes()["recorder"] is None, g.output("recorder")
         os.kill(g.pids()["simulator"], signal.SIGKILL)
-        code = _wait_exit(g, "recorder", 15.0)
+        # stall timeout (3 s) if blocks had arrived; else DDS's lease reports the publisher gone
+        code = _wait_exit(g, "recorder", 60.0)
         text = "\n".join(g.output("recorder"))
         pids = g.pids()
     assert code != 0
-    assert ("publisher of /coach/sensors disappeared after seq" in text
+    assert ("publisher of /coach/sensors disappeared" in text
             or "no block on /coach/sensors for" in text), text
-    assert "after seq" in text, text
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".recorded")]
     assert _gone(pids)
