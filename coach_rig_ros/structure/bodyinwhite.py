@@ -75,11 +75,12 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from coach_rig_ros import config as cfgmod
+from coach_rig_ros.channels import config_dir
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.structure.beam import BeamSet, assemble_beams, point_mass_matrix
 from coach_rig_ros.structure.sections import Material, RectTube
 
-DEFAULT_CONFIG_PATH = Path(__file__).resolve().parents[2] / "config" / "body.yaml"
+DEFAULT_CONFIG_PATH = config_dir() / "body.yaml"
 
 SECTION_NAMES = (
     "chassis_rail", "chassis_cross", "chassis_post", "chassis_diagonal", "spring_tower",

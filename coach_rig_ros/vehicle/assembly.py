@@ -44,6 +44,7 @@ import scipy.linalg
 import scipy.sparse
 import yaml
 
+from coach_rig_ros.channels import config_dir
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.structure.flexbody import FlexBody
 from coach_rig_ros.vehicle.configtools import VehicleConfigError, from_dict
@@ -75,7 +76,7 @@ from coach_rig_ros.vehicle.topology import (
     Wheel,
 )
 
-DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "config" / "vehicle.yaml"
+DEFAULT_CONFIG = config_dir() / "vehicle.yaml"
 AXES = ("x", "y", "z")
 
 

@@ -50,9 +50,10 @@ import numba
 import numpy as np
 
 from coach_rig_ros import config as cfgmod
+from coach_rig_ros.channels import config_dir
 from coach_rig_ros.errors import CoachRigError
 
-DEFAULT_DRIVER_FILE = Path(__file__).resolve().parents[2] / "config" / "tracks.yaml"
+DEFAULT_DRIVER_FILE = config_dir() / "tracks.yaml"
 
 
 class DriverError(CoachRigError):

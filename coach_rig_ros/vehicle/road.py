@@ -77,6 +77,7 @@ import numpy as np
 from scipy import special
 
 from coach_rig_ros import config as cfgmod
+from coach_rig_ros.channels import config_dir
 from coach_rig_ros.errors import CoachRigError
 
 N0: float = 0.1
@@ -92,7 +93,7 @@ ISO8608_GD_N0: dict[str, float] = {
 
 IsoClass = Literal["A", "B", "C", "D", "E", "F", "G", "H"]
 
-DEFAULT_TRACKS_FILE = Path(__file__).resolve().parents[2] / "config" / "tracks.yaml"
+DEFAULT_TRACKS_FILE = config_dir() / "tracks.yaml"
 
 
 class RoadError(CoachRigError):

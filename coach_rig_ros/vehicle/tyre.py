@@ -95,10 +95,11 @@ import numba
 import numpy as np
 
 from coach_rig_ros import config as cfgmod
+from coach_rig_ros.channels import config_dir
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.vehicle.road import RoadGrid, bilinear
 
-DEFAULT_TYRE_FILE = Path(__file__).resolve().parents[2] / "config" / "tyre.yaml"
+DEFAULT_TYRE_FILE = config_dir() / "tyre.yaml"
 
 
 class TyreError(CoachRigError):

@@ -58,3 +58,23 @@ def test_every_node_parameter_is_declared_with_a_description(node: str) -> None:
     for p in mod.PARAMS:
         assert len(p.description) > 10, f"{node}.{p.name}: no real description"
     assert mod.__doc__ and len(mod.__doc__) > 200, f"{node}: module docstring missing"
+
+
+def test_installed_package_finds_its_bundled_config(tmp_path: Path) -> None:
+    """Outside the checkout (``-I``: no cwd, no PYTHONPATH) the installed package reads its
+    YAML from ``share/coach_rig_ros/config`` -- every module-level default path."""
+    code = ("import coach_rig_ros, pathlib; "
+            "from coach_rig_ros.structure.bodyinwhite import DEFAULT_CONFIG_PATH as a; "
+            "from coach_rig_ros.vehicle.road import DEFAULT_TRACKS_FILE as b; "
+            "from coach_rig_ros.vehicle.driver import DEFAULT_DRIVER_FILE as c; "
+            "from coach_rig_ros.vehicle.tyre import DEFAULT_TYRE_FILE as d; "
+            "from coach_rig_ros.vehicle.assembly import DEFAULT_CONFIG as e; "
+            "print(coach_rig_ros.__file__); "
+            "[print(p, p.is_file()) for p in (a, b, c, d, e)]")
+    res = subprocess.run([sys.executable, "-I", "-c", code], capture_output=True, text=True,
+                         env=_env(), timeout=60, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    lines = res.stdout.splitlines()
+    assert "site-packages" in lines[0], lines[0]
+    for line in lines[1:]:
+        assert line.endswith(" True") and "share/coach_rig_ros/config" in line, line
