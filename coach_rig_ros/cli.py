@@ -8,13 +8,15 @@ one line naming the file/key/channel, with exit code 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import shlex
 import signal
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 from coach_rig_ros.errors import CoachRigError
 
@@ -251,6 +253,9 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
 def _cmd_diagnose(a: argparse.Namespace) -> int:
     import json as _json
 
+    from tqdm import tqdm
+
+    from coach_rig_ros.diagnosis.config import load_diagnosis_config
     from coach_rig_ros.diagnosis.pipeline import diagnose
     from coach_rig_ros.formats.atomic import atomic_write
     from coach_rig_ros.simulation import ModelSpec
@@ -258,20 +263,62 @@ def _cmd_diagnose(a: argparse.Namespace) -> int:
     if a.mode != "vpg":
         raise CoachRigError("diagnose: only --mode vpg (proving ground) is available yet; rig "
                             "mode needs the iterated drive as the excitation")
-    if a.workers != 1:
-        raise CoachRigError("diagnose: --workers > 1 is not available yet for the diagnosis "
-                            "runs (the DDS worker pool runs named tasks; see coach_rig_ros.tasks)")
-    spec = ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes)
+    if a.workers < 1:
+        raise CoachRigError(f"diagnose: --workers must be >= 1, got {a.workers}")
+    spec = ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes,
+                     cache_dir=a.cache_dir)
     families = [f for f in a.families.split(",") if f] or None
-    d = diagnose(a.measured, spec, families=families)
+    cfg = load_diagnosis_config(a.config) if a.config else None
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
+    bar = tqdm(desc="diagnosis runs", unit="run", disable=a.quiet)
+
+    def progress(n: int, effects: tuple) -> None:
+        bar.set_postfix_str(effects[0].text() if effects else "nominal", refresh=False)
+        bar.update(1)
+
+    try:
+        with _diagnosis_pool(a) as (map_fn, remote):
+            d = diagnose(a.measured, spec, cfg, families=families, map_fn=map_fn,
+                         remote=remote, progress=progress)
+    finally:
+        bar.close()
     with atomic_write(out / "diagnosis.json", "w", encoding="utf-8") as f:
         f.write(_json.dumps(d.to_dict(), indent=1, allow_nan=False))
     print(d.table_text())
     print(f"diagnosis: {out / 'diagnosis.json'} ({d.n_runs} proving-ground runs, "
           f"{d.seconds:.0f} s)")
     return 0
+
+
+@contextlib.contextmanager
+def _diagnosis_pool(a: argparse.Namespace) -> Iterator[tuple[Any, Any]]:
+    """``(map_fn, remote)`` of ``diagnose``: serial in this process for ``--workers 1``
+    without ``--worker-namespaces``; else a DDS pool of worker nodes (started here, one per
+    worker, or the running ones named) with a thread pool as wide as the pool."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    names = [n for n in a.worker_namespaces.split(",") if n]
+    if a.workers == 1 and not names:
+        yield map, None
+        return
+    from coach_rig_ros.graph import Graph, NodeSpec
+    from coach_rig_ros.nodes.pool import DDSPool
+
+    started = [] if names else [f"/diagnose/w{i + 1}" for i in range(a.workers)]
+    specs = [NodeSpec("worker", ("--lease-s", "2.0"), namespace=ns) for ns in started]
+    with contextlib.ExitStack() as stack:
+        if specs:
+            stack.enter_context(Graph(specs, echo=False))
+        pool = stack.enter_context(DDSPool(names or started, lease_s=2.0))
+        threads = stack.enter_context(ThreadPoolExecutor(len(pool.workers)))
+
+        def remote(args: dict[str, Any]) -> dict[str, Any]:
+            return pool.call("proving_ground_correlation", args)
+
+        yield threads.map, remote
+        for line in pool.log:
+            print(f"pool: {line}")
 
 
 def _node_specs(items: Sequence[str], namespace: str) -> list:
@@ -462,9 +509,17 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--mode", choices=("vpg", "rig"), default="vpg")
     s.add_argument("--families", default="",
                    help="effect families to try (default: the plausible ones)")
-    s.add_argument("--workers", type=int, default=1)
+    s.add_argument("--workers", type=int, default=1,
+                   help="N > 1: start N worker nodes and run the independent simulations on "
+                        "them over DDS (same numbers as 1)")
+    s.add_argument("--worker-namespaces", default="",
+                   help="use running worker nodes instead (comma-separated namespaces, e.g. "
+                        "on other hosts of the ROS domain; the bag path must be valid there)")
+    s.add_argument("--config", default=None, help="diagnosis YAML (default: bundled)")
     s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
     s.add_argument("--cb-modes", type=int, default=170)
+    s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_diagnose)
 
     s = sub.add_parser("up", help="start a set of nodes without ros2 launch")

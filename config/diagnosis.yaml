@@ -4,18 +4,26 @@ diagnosis:
   # Fitting route: lsq = sensitivities + Levenberg-Marquardt; ccf = thesis 3.4 central-composite
   # face-centred design + quadratic response surfaces.
   method: lsq
+  methods:
+    damping: ccf       # the thesis's route (3.4) for the damping level
   ccf:
     n_center: 1        # one centre run: the simulator is deterministic
-    refinements: 0     # sequential CCF stages around the optimum (0 = the thesis's single design)
+    refinements: 2     # sequential CCF stages around the optimum (0 = the thesis's single
+                       # design; one 3-point CCF over the damping range's 2.2 decades is too
+                       # coarse for a quadratic)
     shrink: 0.5        # half-width factor per refinement
     fraction: full     # full | resv (resolution-V corner fraction, k >= 5 factors)
   lsq:
     step: 1.0e-3       # finite-difference step, coded units (fraction of the half-range)
-    max_iter: 50
-    ftol: 1.0e-6       # relative RSS decrease per step (n ln(1 + ftol) is negligible in AICc)
+    max_iter: 10       # from the best screening point a few steps suffice
+    ftol: 1.0e-3       # relative RSS decrease per step (n ln(1 + 1e-3) ~ 0.3 for n = 300:
+                       # far below the AICc margin delta_min)
     xtol: 1.0e-8       # coded step norm
     lambda0: 1.0e-3
     n_starts: 1        # LM starts: nominal + (n_starts - 1) best CCF design points
+  screen:
+    keep: 2            # hypotheses fitted after screening (0: fit every hypothesis)
+    levels: 5          # design points of a one-parameter hypothesis (k >= 2: the 3-level CCF)
   selection:
     criterion: aicc    # aicc (default: predictive, small-sample corrected) | bic
     alpha: 0.05        # family-wise level of the nested F-test, Bonferroni over candidates

@@ -2,8 +2,9 @@
 
 Every section is the config dataclass of the module that uses it, so the schema lives next to
 the code it parameterises: ``ccf`` / ``lsq`` (:mod:`.sensitivity`), ``selection``
-(:mod:`.selection`), ``discrepancy`` (:mod:`.discrepancy`). Unknown keys, wrong types and values
-out of range raise :class:`~coach_rig_ros.config.ConfigError` naming the file and the key.
+(:mod:`.selection`), ``screen`` (:mod:`.screening`), ``discrepancy`` (:mod:`.discrepancy`).
+Unknown keys, wrong types and values out of range raise
+:class:`~coach_rig_ros.config.ConfigError` naming the file and the key.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Any, Literal
 from coach_rig_ros.channels import config_dir
 from coach_rig_ros.config import build, load
 from coach_rig_ros.diagnosis.discrepancy import DiscrepancyConfig
+from coach_rig_ros.diagnosis.screening import ScreenConfig
 from coach_rig_ros.diagnosis.selection import SelectionConfig
 from coach_rig_ros.diagnosis.sensitivity import CCFConfig, LSQConfig
 
@@ -26,13 +28,22 @@ class DiagnosisConfig:
     Attributes:
         method: default fitting route of a hypothesis, ``lsq`` (sensitivities,
             Levenberg-Marquardt) or ``ccf`` (thesis 3.4: CCF design + quadratic surfaces).
-        ccf, lsq: route settings; selection: model selection and its significance guard;
+        methods: route per hypothesis name overriding ``method`` (e.g. ``damping: ccf``, the
+            thesis's route for the damping level); names not among the hypotheses are
+            ignored.
+        ccf, lsq: route settings (defaults tuned for diagnosis, see ``diagnosis.yaml``: two
+            CCF refinements, LM from the screening point with ``ftol`` 1e-3 and 10
+            iterations); screen: the screening stage before the fits;
+        selection: model selection and its significance guard;
         discrepancy: the discrepancy picture and the residual vector.
     """
 
     method: Literal["ccf", "lsq"] = "lsq"
-    ccf: CCFConfig = field(default_factory=CCFConfig)
-    lsq: LSQConfig = field(default_factory=LSQConfig)
+    methods: dict[str, Literal["ccf", "lsq"]] = field(
+        default_factory=lambda: {"damping": "ccf"})
+    ccf: CCFConfig = field(default_factory=lambda: CCFConfig(refinements=2))
+    lsq: LSQConfig = field(default_factory=lambda: LSQConfig(max_iter=10, ftol=1e-3))
+    screen: ScreenConfig = field(default_factory=ScreenConfig)
     selection: SelectionConfig = field(default_factory=SelectionConfig)
     discrepancy: DiscrepancyConfig = field(default_factory=DiscrepancyConfig)
 

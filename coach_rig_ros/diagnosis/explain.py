@@ -4,8 +4,11 @@
 model is known (:func:`~.discrepancy.band_residuals` of the nominal correlation):
 
 1. the nominal model is the candidate ``"none"`` with :math:`k = 0` and the RSS of that vector;
-2. every single-family hypothesis is fitted (:func:`~.sensitivity.fit`, by the configured route
-   or a per-family override, e.g. ``{"damping": "ccf"}`` as in the thesis);
+2. with more hypotheses than ``screen.keep`` (:class:`~.screening.ScreenConfig`), all are
+   first screened on a fixed design (:mod:`.screening`) and only the ``keep`` best are fitted,
+   starting from their best design point; the others keep their screened fit;
+   every (kept) single-family hypothesis is fitted (:func:`~.sensitivity.fit`, by the
+   configured route or a per-family override, e.g. ``{"damping": "ccf"}`` as in the thesis);
 3. :func:`~.selection.select` (or :func:`~.selection.select_combination` when two-family
    hypotheses are given) names the cause or ``"none"``.
 
@@ -24,6 +27,8 @@ from typing import Any
 import numpy as np
 
 from coach_rig_ros.diagnosis.config import DiagnosisConfig
+from coach_rig_ros.diagnosis.doe import to_physical
+from coach_rig_ros.diagnosis.screening import kept, screen, screened_fit
 from coach_rig_ros.diagnosis.selection import (
     NONE,
     Candidate,
@@ -83,16 +88,17 @@ def explain(nominal_residuals: np.ndarray, hypotheses: Sequence[Hypothesis],
         hypotheses: single-family extensions.
         pairs: two-family extensions (optional).
         config: method, route settings and selection guard (default :class:`DiagnosisConfig`).
-        methods: per-hypothesis route override ``{name: "ccf" | "lsq"}``.
+        methods: per-hypothesis route override ``{name: "ccf" | "lsq"}`` (over the
+            config's ``methods``).
         map_fn: evaluator of independent runs inside each fit.
     """
     cfg = config or DiagnosisConfig()
     r0 = np.asarray(nominal_residuals, dtype=np.float64).ravel()
     if r0.size == 0 or not np.all(np.isfinite(r0)):
         raise SensitivityError("explain: the nominal residual vector is empty or not finite")
-    over = dict(methods or {})
     known = {h.name for h in (*hypotheses, *pairs)}
-    unknown = sorted(set(over) - known)
+    unknown = sorted(set(methods or {}) - known)
+    over = {k: v for k, v in cfg.methods.items() if k in known} | dict(methods or {})
     if unknown:
         raise SensitivityError(f"explain: methods given for unknown hypotheses {unknown}")
     bad_pairs = [p.name for p in pairs if len(p.name.split("+")) != 2]
@@ -101,14 +107,22 @@ def explain(nominal_residuals: np.ndarray, hypotheses: Sequence[Hypothesis],
                                f"got {bad_pairs}")
     nominal = Candidate(NONE, 0, int(r0.size), float(r0 @ r0))
 
-    def run(h: Hypothesis) -> FitResult:
-        res = fit(h, over.get(h.name, cfg.method), map_fn, cfg.lsq, cfg.ccf)
+    def run(h: Hypothesis, start: np.ndarray | None = None) -> FitResult:
+        res = fit(h, over.get(h.name, cfg.method), map_fn, cfg.lsq, cfg.ccf, start=start)
         if res.n != nominal.n:
             raise SensitivityError(f"explain: hypothesis {h.name!r} returns {res.n} residuals, "
                                    f"the nominal vector has {nominal.n}")
         return res
 
-    singles = tuple(run(h) for h in hypotheses)
+    keep = cfg.screen.keep
+    if 0 < keep < len(hypotheses):
+        screened = screen(hypotheses, cfg.screen, map_fn)
+        chosen = set(kept(screened, hypotheses, keep, cfg.selection.criterion))
+        singles = tuple(
+            run(h, to_physical(tuple(h.factors), s.points[s.best])) if h.name in chosen
+            else screened_fit(s, h) for h, s in zip(hypotheses, screened, strict=True))
+    else:
+        singles = tuple(run(h) for h in hypotheses)
     doubles = tuple(run(h) for h in pairs)
     cs = [f.candidate() for f in singles]
     if doubles:

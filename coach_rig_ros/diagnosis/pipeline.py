@@ -91,7 +91,8 @@ import json
 import math
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections import OrderedDict
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -284,21 +285,84 @@ def resolve_setup(measured_bag: str | Path, measured: TimeHistory, track: str | 
     return RunSetup(track, speed_kmh, float(dur), "arguments")
 
 
+class SimulationCache:
+    """Process-wide LRU of proving-ground histories keyed by (model, setup, effects).
+
+    A simulation does not depend on the measured bag, only on the model, the road (track,
+    speed, duration) and the extension -- so the screening design runs of one track are shared
+    by every diagnosis in the process (and by a worker's successive tasks). Bounded by
+    ``max_bytes`` of sample data; thread-safe.
+    """
+
+    def __init__(self, max_bytes: int = 512 * 2**20) -> None:
+        self.max_bytes = max_bytes
+        self._items: OrderedDict[tuple[Any, ...], TimeHistory] = OrderedDict()
+        self._bytes = 0
+        self._lock = threading.Lock()
+        self.hits = 0
+
+    def get(self, key: tuple[Any, ...]) -> TimeHistory | None:
+        with self._lock:
+            h = self._items.get(key)
+            if h is not None:
+                self._items.move_to_end(key)
+                self.hits += 1
+            return h
+
+    def put(self, key: tuple[Any, ...], history: TimeHistory) -> None:
+        size = int(history.data.nbytes)
+        with self._lock:
+            if key in self._items or size > self.max_bytes:
+                return
+            self._items[key] = history
+            self._bytes += size
+            while self._bytes > self.max_bytes:
+                _, old = self._items.popitem(last=False)
+                self._bytes -= int(old.data.nbytes)
+
+    def clear(self) -> None:
+        with self._lock:
+            self._items.clear()
+            self._bytes = 0
+
+
+SIMULATION_CACHE = SimulationCache()
+"""The cache :class:`ProvingGroundRuns` uses by default."""
+
+RemoteFn = Callable[[dict[str, Any]], dict[str, Any]]
+"""Runs the ``proving_ground_correlation`` task (:mod:`coach_rig_ros.tasks`) somewhere else,
+e.g. ``lambda args: pool.call("proving_ground_correlation", args)`` on a DDS worker pool."""
+
+
 class ProvingGroundRuns:
     """Extended-model proving-ground runs correlated against one measured history.
 
     ``correlation(effects)`` drives ``TruthModel(spec, effects)`` over the setup's track and
     correlates the response against ``measured`` on the measured channels. Results are
     memoised by the effects (the nominal run ``()`` included), so the adopted extension's
-    re-run is not simulated twice; :attr:`n_runs` counts the simulations. Thread-safe.
+    re-run is not simulated twice; :attr:`n_runs` counts the correlations computed (each a
+    simulation unless the :class:`SimulationCache` had it). With ``remote`` (and
+    ``measured_bag``, which every worker must be able to read) the simulation and correlation
+    run in the ``proving_ground_correlation`` task instead -- the same code on the same
+    arguments, and the result crosses as exact JSON, so the numbers are identical.
+    Thread-safe.
     """
 
     def __init__(self, measured: TimeHistory, spec: ModelSpec, setup: RunSetup,
-                 correlation_config: CorrelationConfig) -> None:
+                 correlation_config: CorrelationConfig, *,
+                 cache: SimulationCache | None = SIMULATION_CACHE,
+                 remote: RemoteFn | None = None, measured_bag: str | Path | None = None,
+                 progress: Callable[[int, tuple[Effect, ...]], None] | None = None) -> None:
+        if remote is not None and measured_bag is None:
+            raise PipelineError("remote proving-ground runs need the measured bag's path")
         self.measured = measured
         self.spec = spec
         self.setup = setup
         self.config = correlation_config
+        self.cache = cache
+        self.remote = remote
+        self.measured_bag = None if measured_bag is None else str(measured_bag)
+        self.progress = progress
         self._memo: dict[tuple[Effect, ...], CorrelationResult] = {}
         self._lock = threading.Lock()
         self.n_runs = 0
@@ -309,18 +373,30 @@ class ProvingGroundRuns:
         from coach_rig_ros.synth.truth import TruthModel
         from coach_rig_ros.vehicle.vpg import ProvingGround, load_default_track
 
+        key = (self.spec, self.setup.track, self.setup.speed_kmh, self.setup.duration_s,
+               tuple(effects))
+        hit = self.cache.get(key) if self.cache is not None else None
+        if hit is not None:
+            return hit
         tm = TruthModel(self.spec, tuple(effects))
         vpg = ProvingGround(tm.simulator("road"), load_default_track(self.setup.track),
                             speed_kmh=self.setup.speed_kmh, tyres=tm.tyres())
-        return vpg.run(self.setup.duration_s).history
+        history = vpg.run(self.setup.duration_s).history
+        if self.cache is not None:
+            self.cache.put(key, history)
+        return history
 
-    def correlation(self, effects: Sequence[Effect] = ()) -> CorrelationResult:
-        key = tuple(effects)
-        with self._lock:
-            hit = self._memo.get(key)
-        if hit is not None:
-            return hit
-        t0 = time.perf_counter()
+    def task_args(self, effects: Sequence[Effect] = ()) -> dict[str, Any]:
+        """Arguments of the ``proving_ground_correlation`` task for ``effects``."""
+        import dataclasses
+
+        return {"model": dataclasses.asdict(self.spec), "setup": self.setup.to_dict(),
+                "effects": [e.as_dict() for e in effects], "measured_bag": self.measured_bag,
+                "correlation": self.config.to_dict()}
+
+    def _compute(self, key: tuple[Effect, ...]) -> CorrelationResult:
+        if self.remote is not None:
+            return CorrelationResult.from_dict(self.remote(self.task_args(key)))
         sim = self.simulate(key)
         missing = [n for n in self.measured.names if n not in sim.names]
         if missing:
@@ -329,11 +405,23 @@ class ProvingGroundRuns:
             raise PipelineError(f"diagnosis: simulated {sim.n_samples} samples, measured "
                                 f"{self.measured.n_samples} ({self.measured.source}); "
                                 "pass the measured duration")
-        res = correlate(self.measured, sim, self.config, self.measured.names)
+        return correlate(self.measured, sim, self.config, self.measured.names)
+
+    def correlation(self, effects: Sequence[Effect] = ()) -> CorrelationResult:
+        key = tuple(effects)
+        with self._lock:
+            hit = self._memo.get(key)
+        if hit is not None:
+            return hit
+        t0 = time.perf_counter()
+        res = self._compute(key)
         with self._lock:
             self._memo[key] = res
             self.n_runs += 1
             self.run_seconds += time.perf_counter() - t0
+            n = self.n_runs
+        if self.progress is not None:
+            self.progress(n, key)
         return res
 
 
@@ -538,7 +626,9 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
              correlation_config: CorrelationConfig | None = None,
              methods: Mapping[str, Method] | None = None,
              joint_regions: Sequence[str] = DEFAULT_JOINT_REGIONS,
-             catalog: ChannelCatalog | None = None) -> Diagnosis:
+             catalog: ChannelCatalog | None = None, remote: RemoteFn | None = None,
+             cache: SimulationCache | None = SIMULATION_CACHE,
+             progress: Callable[[int, tuple[Effect, ...]], None] | None = None) -> Diagnosis:
     """Diagnose ``measured_bag`` against the nominal ``spec`` (module docstring).
 
     Args:
@@ -551,6 +641,11 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
         correlation_config: default ``config/correlation.yaml``.
         methods: per-hypothesis fitting route, e.g. ``{"damping": "ccf"}``.
         joint_regions: regions of the ``joint`` family.
+        remote: run the simulations + correlations as tasks elsewhere (a DDS worker pool;
+            :class:`ProvingGroundRuns`); use with a concurrent ``map_fn`` (a thread pool as
+            wide as the pool) so that independent runs overlap.
+        cache: the simulation cache (None: none).
+        progress: called after every new run with (runs so far, its effects).
     """
     from coach_rig_ros.analysis import load_correlation_config
     from coach_rig_ros.bags import read_bag
@@ -562,7 +657,9 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
     measured = read_bag(measured_bag)
     setup = resolve_setup(measured_bag, measured, track, speed_kmh, duration_s)
     runs = ProvingGroundRuns(measured, nominal_spec, setup,
-                             correlation_config or load_correlation_config())
+                             correlation_config or load_correlation_config(), cache=cache,
+                             remote=remote, measured_bag=measured_bag,
+                             progress=progress)
     nominal = runs.correlation(())
     dcfg = cfg.discrepancy
     picture = discrepancy_picture(nominal, cat, dcfg)
@@ -629,7 +726,8 @@ def _same_targets(dcfg: Any, targets: Sequence[str]) -> Any:
     return dataclasses.replace(dcfg, targets=tuple(targets))
 
 
-__all__ = ["DEFAULT_JOINT_REGIONS", "EXTENSION_FAMILIES", "Diagnosis", "Extension",
-           "FittedParameter", "Metrics", "PipelineError", "ProvingGroundRuns", "RunSetup",
-           "SetMetrics", "diagnose", "extensions", "load_diagnosis_schema", "metrics",
-           "plausible_families", "relative_gain", "resolve_setup", "validate_diagnosis_dict"]
+__all__ = ["DEFAULT_JOINT_REGIONS", "EXTENSION_FAMILIES", "SIMULATION_CACHE", "Diagnosis",
+           "Extension", "FittedParameter", "Metrics", "PipelineError", "ProvingGroundRuns",
+           "RunSetup", "SetMetrics", "SimulationCache", "diagnose", "extensions",
+           "load_diagnosis_schema", "metrics", "plausible_families", "relative_gain",
+           "resolve_setup", "validate_diagnosis_dict"]

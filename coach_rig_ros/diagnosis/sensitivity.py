@@ -76,6 +76,9 @@ Evaluator = Callable[[Mapping[str, float]], np.ndarray]
 """Physical parameters ``{name: value}`` -> weighted residual vector (simulate, correlate)."""
 
 Method = Literal["ccf", "lsq"]
+FitMethod = Literal["ccf", "lsq", "screen"]
+"""Routes of a :class:`FitResult`: ``screen`` = kept from screening, not fitted
+(:mod:`.screening`)."""
 
 
 class SensitivityError(CoachRigError, ValueError):
@@ -422,7 +425,7 @@ class FitResult:
     """
 
     name: str
-    method: Method
+    method: FitMethod
     parameter_names: tuple[str, ...]
     theta: np.ndarray
     coded: np.ndarray
@@ -480,14 +483,15 @@ def _coded_fn(h: Hypothesis) -> Callable[[np.ndarray], np.ndarray]:
     return fn
 
 
-def _dxdc(factors: Sequence[Factor], c: np.ndarray) -> np.ndarray:
+def physical_derivative(factors: Sequence[Factor], c: np.ndarray) -> np.ndarray:
+    """``(k,)`` :math:`d\\theta_i / dc_i` at coded ``c`` (the coding's chain rule)."""
     return np.array([float(f.dphysical_dcoded(c[i])) for i, f in enumerate(factors)])
 
 
 def _physical_std(factors: Sequence[Factor], c: np.ndarray, cov: np.ndarray) -> np.ndarray:
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0)) if np.all(np.isfinite(cov)) \
         else np.full(len(factors), np.nan)
-    return sd * np.abs(_dxdc(factors, c))
+    return sd * np.abs(physical_derivative(factors, c))
 
 
 def _design_coded(k: int, cc: CCFConfig) -> np.ndarray:
@@ -579,7 +583,7 @@ def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
     at_bound = tuple(bool(abs(v) > 1.0 - 1e-7) for v in c)
     return FitResult(hypothesis.name, method, names, to_physical(fs, c), c,
                      _physical_std(fs, c, cov), cov, at_bound, rss, int(r.size), len(fs), r,
-                     fn.inner.count, converged, nested, _dxdc(fs, c), details)
+                     fn.inner.count, converged, nested, physical_derivative(fs, c), details)
 
 
 def nominal_candidate(hypothesis: Hypothesis, name: str = "none") -> Candidate:
