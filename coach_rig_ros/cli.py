@@ -285,10 +285,28 @@ def _cmd_diagnose(a: argparse.Namespace) -> int:
         bar.close()
     with atomic_write(out / "diagnosis.json", "w", encoding="utf-8") as f:
         f.write(_json.dumps(d.to_dict(), indent=1, allow_nan=False))
+    page = _diagnosis_report(d, spec, cfg, out)
     print(d.table_text())
     print(f"diagnosis: {out / 'diagnosis.json'} ({d.n_runs} proving-ground runs, "
-          f"{d.seconds:.0f} s)")
+          f"{d.seconds:.0f} s); report: {page}")
     return 0
+
+
+def _diagnosis_report(d: Any, spec: Any, cfg: Any, out: Path) -> Path:
+    """``diagnosis.html`` of ``d``: the nominal and extended runs re-simulated here (cached
+    when the diagnosis ran in this process)."""
+    from coach_rig_ros.analysis import load_correlation_config
+    from coach_rig_ros.bags import read_bag
+    from coach_rig_ros.diagnosis.config import load_diagnosis_config
+    from coach_rig_ros.diagnosis.pipeline import ProvingGroundRuns
+    from coach_rig_ros.report.diagnosis import write_diagnosis_report
+
+    ccfg = load_correlation_config()
+    runs = ProvingGroundRuns(read_bag(d.measured), spec, d.setup, ccfg)
+    before = runs.simulate(())
+    after = runs.simulate((d.effect,)) if d.effect is not None else None
+    margin = (cfg or load_diagnosis_config()).selection.delta_min
+    return write_diagnosis_report(d, runs.measured, before, after, ccfg, out, margin=margin)
 
 
 @contextlib.contextmanager
@@ -374,7 +392,8 @@ def _cmd_demo(a: argparse.Namespace) -> int:
     from coach_rig_ros.demo import run_demo
 
     return run_demo(Path(a.out), duration=a.duration, domain_id=a.domain, effect=a.effect,
-                    element_length=a.element_length, cb_modes=a.cb_modes)
+                    element_length=a.element_length, cb_modes=a.cb_modes,
+                    workers=a.workers, rig_iterations=a.rig_iterations)
 
 
 # ------------------------------------------------------------------------------ parser
@@ -547,8 +566,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("demo", help="run the main job end to end on the bundled default")
     s.add_argument("--out", default="out/demo")
-    s.add_argument("--duration", type=float, default=60.0, help="[s]")
+    s.add_argument("--duration", type=float, default=30.0, help="[s]")
     s.add_argument("--domain", type=int, default=None)
+    s.add_argument("--workers", type=int, default=2, help="diagnosis worker nodes")
+    s.add_argument("--rig-iterations", type=int, default=3)
     s.add_argument("--effect", default="damping",
                    help="hidden effect of the truth coach (see synthesize --list-effects)")
     s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")

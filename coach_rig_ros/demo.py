@@ -1,16 +1,23 @@
-"""``make demo`` / ``coach-rig demo``: the main job end to end on the bundled default.
-
-What it does today (the rig iteration and the automatic diagnosis/extension join as they land):
+"""``make demo`` / ``coach-rig demo``: the whole story end to end on the bundled default.
 
 1. **Measured data**: the synthesizer drives the *truth* coach -- the nominal model with a
-   hidden effect (default: structural damping after the thesis's banded law) -- over the
-   default proving-ground track and writes a measured bag (54 recorded channels, sensor noise).
+   hidden effect (default: structural damping after the thesis's banded law, expression #2)
+   -- over the default proving-ground track and writes a measured bag (54 recorded channels,
+   sensor noise).
 2. **Simulation**: the *nominal* coach runs the same track in the virtual proving ground.
-3. **Graph**: two ``replay`` nodes play the measured and the simulated bag (lock-step) into the
-   ``analyzer`` node over real DDS, which correlates them (PSD, TDDI, relative pseudo-damage,
-   band energies) and writes the report.
-4. **What is wrong**: the discrepancy picture names the channel groups and bands the nominal
-   model gets wrong, and the demo prints it with a per-group table.
+3. **Graph, correlation**: two ``replay`` nodes play the measured and the simulated bag
+   (lock-step) into the ``analyzer`` node over real DDS, which correlates them and writes the
+   report; the discrepancy picture names the groups and bands the model gets wrong.
+4. **Rig iteration**: ``coach-rig iterate --graph`` -- replay of the measured accelerations
+   into the ``iteration`` node, which identifies and iterates the 10-channel rig drive through
+   the ``rig`` and ``simulator`` nodes (nominal coach): the rig reproduces the targets while
+   the non-target channels keep the model's error.
+5. **Diagnosis**: ``diagnose`` on a pool of ``worker`` nodes over DDS (``--workers``) screens
+   and fits every plausible extension, names the cause (or ``none``) and its parameters.
+6. **Extension, re-run**: the extended coach runs the track again; its bag is replayed into
+   the analyzer beside the measured one (the "after" report), and the diagnosis section
+   (``diagnosis.html``) is written next to the first report and linked from it.
+7. **Before -> after** table of targets and non-targets (the numbers of ``diagnosis.json``).
 """
 
 from __future__ import annotations
@@ -27,69 +34,151 @@ from coach_rig_ros.errors import CoachRigError
 
 DEFAULT_EFFECT = "damping"
 SIMULATED_TOPIC = "/coach/sensors"
+N_STEPS = 7
 
 
-def _step(k: int, n: int, text: str) -> None:
-    print(f"[{k}/{n}] {text}", flush=True)
+def _step(k: int, text: str) -> None:
+    print(f"[{k}/{N_STEPS}] {text}", flush=True)
 
 
-def run_demo(out: Path, duration: float = 60.0, domain_id: int | None = None,
-             effect: str = DEFAULT_EFFECT, element_length: float | None = None,
-             cb_modes: int = 170) -> int:
-    from coach_rig_ros.diagnosis.discrepancy import discrepancy_picture
+def _correlate_in_graph(measured: Path, simulated: Path, report_dir: Path, run_id: str,
+                        domain_id: int) -> object:
+    """Replay ``measured`` and ``simulated`` into the analyzer node; its correlation."""
     from coach_rig_ros.graph import Graph, NodeSpec
     from coach_rig_ros.signals.correlation import CorrelationResult
-    from coach_rig_ros.simulation import ModelSpec
-    from coach_rig_ros.synth.synthesize import synthesize
-    from coach_rig_ros.synth.truth import TruthModel
-    from coach_rig_ros.vehicle.vpg import ProvingGround, load_default_track
 
-    n = 4
-    out.mkdir(parents=True, exist_ok=True)
-    spec = ModelSpec(element_length=element_length, cb_modes=cb_modes)
-    t0 = time.perf_counter()
-    measured = synthesize(out / "measured", duration_s=duration, effects=[effect],
-                          model_spec=spec, overwrite=True)
-    _step(1, n, f"measured bag {measured} from the truth coach (hidden effect: {effect}; "
-                f"{time.perf_counter() - t0:.0f} s)")
-
-    t0 = time.perf_counter()
-    nominal = TruthModel(spec, ())
-    run = ProvingGround(nominal.simulator("road"), load_default_track(None),
-                        tyres=nominal.tyres()).run(duration)
-    simulated = write_bag(out / "simulated", {SIMULATED_TOPIC: run.history}, overwrite=True)
-    _step(2, n, f"nominal coach on the virtual proving ground: {simulated} "
-                f"({run.real_time_factor:.1f}x real time, max lateral offset "
-                f"{run.activity.max_lateral_offset * 1e3:.0f} mm)")
-
-    if domain_id is None:
-        domain_id = 1 + os.getpid() % 100
-    report_dir = out / "report"
-    t0 = time.perf_counter()
     specs = [NodeSpec("analyzer", ("--out-dir", str(report_dir), "--lockstep-ack", "true",
                                    "--measured-topic", MEASURED_TOPIC,
                                    "--simulated-topic", SIMULATED_TOPIC)),
              NodeSpec("replay", ("--bag", str(measured), "--rate", "0", "--lockstep", "true",
                                  "--publish-clock", "false"), name="replay_measured"),
              NodeSpec("replay", ("--bag", str(simulated), "--rate", "0", "--lockstep", "true",
-                                 "--publish-clock", "false", "--run-id", "nominal"),
+                                 "--publish-clock", "false", "--run-id", run_id),
                       name="replay_simulated")]
     with Graph(specs, domain_id=domain_id, echo=False, startup_timeout=120) as g:
         codes = g.wait(timeout=900)
     if any(codes.values()):
         raise CoachRigError(f"demo: nodes failed: {codes}")
-    result = CorrelationResult.from_json((report_dir / "report.json").read_text())
-    _step(3, n, f"replayed both into the ROS graph (2 x replay -> analyzer, lock-step, real DDS)"
-                f" and correlated in {time.perf_counter() - t0:.0f} s")
+    return CorrelationResult.from_json((report_dir / "report.json").read_text())
 
-    picture = discrepancy_picture(result)
-    _step(4, n, "what the nominal simulation gets wrong:")
+
+def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
+             effect: str = DEFAULT_EFFECT, element_length: float | None = None,
+             cb_modes: int = 170, workers: int = 2, rig_iterations: int = 3) -> int:
+    from coach_rig_ros import cli
+    from coach_rig_ros.analysis import load_correlation_config
+    from coach_rig_ros.diagnosis.discrepancy import discrepancy_picture
+    from coach_rig_ros.diagnosis.pipeline import ProvingGroundRuns, RunSetup
+    from coach_rig_ros.simulation import ModelSpec
+    from coach_rig_ros.synth.synthesize import read_truth, synthesize
+
+    t_start = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    if domain_id is None:
+        domain_id = 1 + os.getpid() % 100
+    os.environ["ROS_DOMAIN_ID"] = str(domain_id)   # every graph and pool below
+    spec = ModelSpec(element_length=element_length, cb_modes=cb_modes)
+    model_args = [*(["--element-length", str(element_length)] if element_length else []),
+                  "--cb-modes", str(cb_modes)]
+
+    t0 = time.perf_counter()
+    measured = synthesize(out / "measured", duration_s=duration, effects=[effect],
+                          model_spec=spec, overwrite=True)
+    _step(1, f"measured bag {measured} from the truth coach (hidden effect: {effect}; "
+             f"{time.perf_counter() - t0:.0f} s)")
+
+    t0 = time.perf_counter()
+    truth = read_truth(measured)   # the same road as diagnose's runs: shared simulation cache
+    runs = ProvingGroundRuns(None, spec,  # type: ignore[arg-type]
+                             RunSetup(truth.track, truth.speed_kmh, truth.duration_s, "sidecar"),
+                             load_correlation_config())
+    before = runs.simulate(())
+    simulated = write_bag(out / "simulated", {SIMULATED_TOPIC: before}, overwrite=True)
+    _step(2, f"nominal coach on the virtual proving ground: {simulated} "
+             f"({time.perf_counter() - t0:.0f} s)")
+
+    t0 = time.perf_counter()
+    report_dir = out / "report"
+    result = _correlate_in_graph(measured, simulated, report_dir, "nominal", domain_id)
+    picture = discrepancy_picture(result)  # type: ignore[arg-type]
+    _step(3, f"replayed both into the ROS graph (2 x replay -> analyzer, lock-step, real DDS)"
+             f" and correlated in {time.perf_counter() - t0:.0f} s; what the nominal "
+             "simulation gets wrong:")
     print(_group_table(result))
     print(picture.summary_text())
     (out / "discrepancy.json").write_text(json.dumps(picture.to_dict(), indent=1,
                                                      default=_jsonable))
-    print(f"report: {report_dir / 'report.html'}")
+
+    t0 = time.perf_counter()
+    _step(4, f"rig iteration over the ROS graph (replay -> iteration <-> rig <-> simulator, "
+             f"{rig_iterations} iterations, 10-channel displacement control):")
+    rc = cli.main(["iterate", "--measured", str(measured), "--out", str(out / "rig"),
+                   "--graph", "--max-iterations", str(rig_iterations), *model_args])
+    if rc:
+        raise CoachRigError(f"demo: rig iteration failed (exit {rc})")
+    _step(4, f"rig iteration done in {time.perf_counter() - t0:.0f} s")
+
+    t0 = time.perf_counter()
+    _step(5, f"diagnosis on {workers} worker node(s) over DDS:")
+    rc = cli.main(["diagnose", "--measured", str(measured), "--out", str(report_dir),
+                   "--workers", str(workers), *model_args])
+    if rc:
+        raise CoachRigError(f"demo: diagnosis failed (exit {rc})")
+    doc = json.loads((report_dir / "diagnosis.json").read_text("utf-8"))
+    _step(5, f"diagnosis done in {time.perf_counter() - t0:.0f} s: cause {doc['cause']}")
+
+    if doc["cause"] != "none":
+        from coach_rig_ros.synth.effects import effect_from_dict
+
+        t0 = time.perf_counter()
+        extended = runs.simulate((effect_from_dict(doc["effect"]),))
+        sim_after = write_bag(out / "simulated_extended", {SIMULATED_TOPIC: extended},
+                              overwrite=True)
+        after = _correlate_in_graph(measured, sim_after, out / "report_extended", "extended",
+                                    domain_id)
+        s0, s1 = result.summary, after.summary  # type: ignore[attr-defined]
+        _step(6, f"extended coach re-run and correlated in the graph in "
+                 f"{time.perf_counter() - t0:.0f} s: all channels mean TDDI "
+                 f"{s0.mean_tddi:.3f} -> {s1.mean_tddi:.3f}, mean |ln Drel| "
+                 f"{s0.mean_abs_log_drel:.3f} -> {s1.mean_abs_log_drel:.3f}")
+    else:
+        _step(6, "no significant model error: nothing to extend")
+
+    _step(7, f"before -> after (diagnosis.json, {time.perf_counter() - t_start:.0f} s in "
+             "all):")
+    print(before_after_table(doc))
+    print(f"report: {report_dir / 'report.html'} (diagnosis: {report_dir / 'diagnosis.html'}"
+          + (f"; extended model: {out / 'report_extended' / 'report.html'})"
+             if doc["cause"] != "none" else ")"))
     return 0
+
+
+TABLE_ROWS = (("mean_tddi", "mean TDDI"), ("max_tddi", "max TDDI"), ("mean_drel", "mean Drel"),
+              ("n_drel_in_band", "Drel in 0.53-1.8"), ("band_energy_error", "mean |ln E ratio|"),
+              ("median_abs_log_drel", "median |ln Drel|"))
+
+
+def before_after_table(doc: dict) -> str:
+    """The before -> after table of a ``diagnosis.json`` dict (Markdown, so the README can
+    carry it verbatim)."""
+    if doc["cause"] == "none":
+        head = f"cause: none ({doc['reason']})"
+    else:
+        ps = ", ".join(f"{k} = {v['value']:.4g} +- {v['std']:.2g}"
+                       for k, v in doc["parameters"].items())
+        head = f"cause: {doc['cause']} ({ps})"
+    lines = [head, "", "| set | metric | before | after | gain |", "|---|---|---:|---:|---:|"]
+    for s, label in (("targets", "targets"), ("non_targets", "non-targets")):
+        b, a, g = doc["before"][s], doc["after"][s], doc["gain"][s]
+        for key, name in TABLE_ROWS:
+            if key == "n_drel_in_band":
+                vals = f"{b[key]}/{b['n_channels']} | {a[key]}/{a['n_channels']}"
+            else:
+                vals = f"{b[key]:.3f} | {a[key]:.3f}"
+            gain = g.get(key)
+            gs = f"{100 * gain:.0f} %" if gain is not None else ""
+            lines.append(f"| {label} | {name} | {vals} | {gs} |")
+    return "\n".join(lines)
 
 
 def _jsonable(x: object) -> object:

@@ -14,7 +14,11 @@ diagnosis:
     shrink: 0.5        # half-width factor per refinement
     fraction: full     # full | resv (resolution-V corner fraction, k >= 5 factors)
   lsq:
-    step: 1.0e-3       # finite-difference step, coded units (fraction of the half-range)
+    step: 0.03         # finite-difference step, coded units (fraction of the half-range).
+                       # Not smaller: the body-level extensions (payload, joint) rebuild a
+                       # truncated Craig-Bampton basis whose highest kept modes change with
+                       # the parameter, so their responses are rugged at small steps (payload
+                       # 800 kg, 10 s: step 1e-2 stops at 722 kg, 0.03 finds 796 kg)
     max_iter: 10       # from the best screening point a few steps suffice
     ftol: 1.0e-3       # relative RSS decrease per step (n ln(1 + 1e-3) ~ 0.3 for n = 300:
                        # far below the AICc margin delta_min)

@@ -32,8 +32,8 @@ class DiagnosisConfig:
             thesis's route for the damping level); names not among the hypotheses are
             ignored.
         ccf, lsq: route settings (defaults tuned for diagnosis, see ``diagnosis.yaml``: two
-            CCF refinements, LM from the screening point with ``ftol`` 1e-3 and 10
-            iterations); screen: the screening stage before the fits;
+            CCF refinements, LM from the screening point with a 0.03 coded finite-difference
+            step, ``ftol`` 1e-3 and 10 iterations); screen: the screening stage before the fits;
         selection: model selection and its significance guard;
         discrepancy: the discrepancy picture and the residual vector.
     """
@@ -42,7 +42,8 @@ class DiagnosisConfig:
     methods: dict[str, Literal["ccf", "lsq"]] = field(
         default_factory=lambda: {"damping": "ccf"})
     ccf: CCFConfig = field(default_factory=lambda: CCFConfig(refinements=2))
-    lsq: LSQConfig = field(default_factory=lambda: LSQConfig(max_iter=10, ftol=1e-3))
+    lsq: LSQConfig = field(
+        default_factory=lambda: LSQConfig(step=0.03, max_iter=10, ftol=1e-3))
     screen: ScreenConfig = field(default_factory=ScreenConfig)
     selection: SelectionConfig = field(default_factory=SelectionConfig)
     discrepancy: DiscrepancyConfig = field(default_factory=DiscrepancyConfig)

@@ -28,13 +28,17 @@ no rclpy, no CLI):
    joint      a strain finding, or an acceleration finding overlapping 3-8 Hz
    damper     a stroke or spindle-force finding overlapping 0-3 or 8-20 Hz, or an
               acceleration finding in the rigid-body band
-   payload    a strain finding overlapping 0-3 or 12-20 Hz, or a lateral/longitudinal
-              spindle-force finding (``forces Y`` / ``forces X``)
+   payload    a strain finding overlapping 0-3 or 12-20 Hz, a lateral/longitudinal
+              spindle-force finding (``forces Y`` / ``forces X``), or a lateral
+              acceleration finding at section B or D (``acc Y ... B|D``)
    tyre_long  a longitudinal spindle-force finding (``forces X``)
    ========== ===================================================================
 
-   ``damping`` always being tried means a bag without findings still goes through the
-   significance guard (the answer ``none`` is a tested verdict, not a skipped one).
+   When the picture has **no finding at all**, every family is tried: an effect too weak or
+   too diffuse to push a whole group x band cell past the ratio threshold (a 800 kg payload
+   on 10 s of track) still leaves a misfit the fits can explain, and a bag of noise alone
+   goes through the same significance guard over all candidates (the answer ``none`` is a
+   tested verdict, not a skipped one). Screening keeps the cost bounded.
 5. **Fit and select** (:func:`~.explain.explain`): every hypothesis is fitted (LM by default,
    per-family route overrides via ``methods``, e.g. ``{"damping": "ccf"}`` for the thesis
    route) and the cause is named by AICc with the significance guard (``"none"`` below it).
@@ -233,8 +237,11 @@ def _overlaps(label: str, lo: float, hi: float) -> bool:
 
 def plausible_families(picture: DiscrepancyPicture) -> tuple[str, ...]:
     """Families whose signature the picture's findings show (module docstring rule), in
-    :data:`EXTENSION_FAMILIES` order; ``damping`` always."""
+    :data:`EXTENSION_FAMILIES` order; ``damping`` always; every family when there is no
+    finding at all."""
     fs: tuple[Cell, ...] = picture.findings
+    if not fs:
+        return EXTENSION_FAMILIES
     acc = [c for c in fs if c.facet.startswith("acc") or c.facet == "accelerations"]
     strains = [c for c in fs if c.facet == "strains"]
     strokes_forces = [c for c in fs if c.facet in ("strokes", "forces", "forces_direction")]
@@ -246,7 +253,9 @@ def plausible_families(picture: DiscrepancyPicture) -> tuple[str, ...]:
                       for c in strokes_forces) or any(c.band_kind == "rigid" for c in acc),
         "payload": any(_overlaps(c.band, 0.0, 3.0) or _overlaps(c.band, 12.0, 20.0)
                        for c in strains) or any(c.group in ("forces X", "forces Y")
-                                                for c in fs),
+                                                for c in fs)
+        or any(c.group.startswith("acc Y") and c.group.split()[-1] in ("B", "D")
+               for c in acc),
         "tyre_long": any(c.group == "forces X" for c in fs),
     }
     return tuple(f for f in EXTENSION_FAMILIES if rule[f])

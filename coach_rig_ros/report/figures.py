@@ -28,6 +28,7 @@ from coach_rig_ros.errors import CoachRigError
 
 MEAS_STYLE = {"color": "#1f3b73", "lw": 1.0, "label": "measured"}
 SIM_STYLE = {"color": "#d9480f", "lw": 1.0, "label": "simulated", "alpha": 0.85}
+AFTER_STYLE = {"color": "#2b8a3e", "lw": 1.0, "label": "after", "alpha": 0.9}
 OK_COLOR = "#2b8a3e"
 BAD_COLOR = "#c92a2a"
 NA_COLOR = "#adb5bd"
@@ -231,26 +232,36 @@ def band_ratio_heatmap(names: Sequence[str], band_labels: Sequence[str], ratios:
 def psd_overlay(names: Sequence[str], units: Sequence[str], frequencies: np.ndarray,
                 psd_meas: np.ndarray, psd_sim: np.ndarray, fmax: float | None = 56.25,
                 title: str = "PSD", cutoff: float | None = 45.0,
-                notes: Sequence[str] | None = None) -> Figure:
+                notes: Sequence[str] | None = None, psd_after: np.ndarray | None = None
+                ) -> Figure:
     """Measured vs simulated Welch PSD per channel, log y, one panel per channel.
 
     ``psd_*``: (frequencies x channels) in unit^2/Hz. At most :data:`PANELS_PER_PAGE` panels;
     the caller pages larger groups. ``fmax`` limits the frequency axis [Hz]; ``cutoff`` (the
     evaluation low-pass) is drawn as a dotted line; ``notes`` (one per channel, e.g.
-    "TDDI 0.12  Drel 0.94") are appended to the panel titles.
+    "TDDI 0.12  Drel 0.94") are appended to the panel titles. With ``psd_after`` (a second
+    simulation, e.g. the extended model) ``psd_sim`` is labelled "before" and ``psd_after``
+    "after".
     """
     pm = np.asarray(psd_meas, dtype=np.float64)
     ps = np.asarray(psd_sim, dtype=np.float64)
     _check_len(names, pm.T, ps.T)
+    curves = [(pm, MEAS_STYLE), (ps, SIM_STYLE)]
+    if psd_after is not None:
+        pa = np.asarray(psd_after, dtype=np.float64)
+        _check_len(names, pa.T)
+        curves = [(pm, MEAS_STYLE), (ps, {**SIM_STYLE, "label": "before"}),
+                  (pa, AFTER_STYLE)]
     fig, rows, cols = _panel_figure(len(names), 2.9)
     f = np.asarray(frequencies)
     sel = f <= (fmax if fmax is not None else f[-1])
     sel[0] = False  # log axis: drop DC
     for k, (name, unit) in enumerate(zip(names, units, strict=True)):
         ax = fig.add_subplot(rows, cols, k + 1)
-        for p, style in ((pm[:, k], MEAS_STYLE), (ps[:, k], SIM_STYLE)):
+        for arr, style in curves:
+            p = arr[:, k]
             ax.semilogy(f[sel], np.where(p[sel] > 0, p[sel], np.nan), **style)
-        pos = np.concatenate([pm[sel, k], ps[sel, k]])
+        pos = np.concatenate([arr[sel, k] for arr, _ in curves])
         pos = pos[pos > 0]
         if pos.size:
             peak = float(pos.max())
@@ -266,6 +277,33 @@ def psd_overlay(names: Sequence[str], units: Sequence[str], frequencies: np.ndar
         if k == 0:
             ax.legend(fontsize=7, loc="upper right")
     fig.suptitle(title, fontsize=10, y=1 - 0.12 / fig.get_figheight())
+    return fig
+
+
+def candidate_ranking(names: Sequence[str], deltas: np.ndarray, cause: str,
+                      margin: float, criterion: str = "AICc") -> Figure:
+    r"""Horizontal bars of each candidate's criterion improvement over the nominal model
+    (:math:`\Delta = \mathrm{crit}_{none} - \mathrm{crit}`, > 0 = better), best on top; the
+    named cause in green, the significance margin ``margin`` as a dashed line."""
+    d = np.asarray(deltas, dtype=np.float64)
+    _check_len(names, d)
+    order = np.argsort(-np.nan_to_num(d, nan=-np.inf), kind="stable")
+    fig = Figure(figsize=(7.0, 1.0 + 0.32 * len(names)))
+    ax = fig.add_subplot()
+    y = np.arange(len(names))
+    vals = d[order]
+    colors = [OK_COLOR if names[i] == cause else NA_COLOR for i in order]
+    ax.barh(y, np.nan_to_num(vals), color=colors)
+    ax.set_yticks(y)
+    ax.set_yticklabels([names[i] for i in order], fontsize=8, family="monospace")
+    ax.invert_yaxis()
+    ax.axvline(margin, color=BAD_COLOR, ls="--", lw=1.0, label=f"margin {margin:g}")
+    ax.axvline(0.0, color="0.3", lw=0.8)
+    ax.set_xscale("symlog", linthresh=max(margin, 1.0))
+    ax.set_xlabel(f"{criterion} improvement over the nominal model [-]")
+    ax.set_title("Candidate ranking", fontsize=10)
+    ax.legend(fontsize=7, loc="lower right")
+    ax.grid(axis="x", alpha=0.3)
     return fig
 
 

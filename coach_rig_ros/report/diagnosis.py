@@ -1,0 +1,186 @@
+"""The diagnosis section of the report: ``diagnosis.html`` (self-contained) and its PNGs.
+
+:func:`write_diagnosis_report` turns a :class:`~coach_rig_ros.diagnosis.pipeline.Diagnosis`
+into what a durability engineer reads first:
+
+* the verdict -- cause (or "no significant model error") with the selection's reason, the
+  fitted parameters with their first-order standard deviations;
+* the before -> after table of targets and non-targets (the same numbers as
+  ``diagnosis.json``);
+* the discrepancy heat map: geometric-mean band-energy ratio sim/meas per channel group and
+  band, for the nominal model and for the extended one;
+* the candidate ranking: criterion improvement of every hypothesis over the nominal model,
+  with the significance margin;
+* before/after PSD overlays (measured, nominal, extended) of the channels whose band-energy
+  error changed most.
+
+When ``report.html`` of the correlation analyzer sits in the same directory, a link to the
+diagnosis section is added to it (:func:`link_from_report`). Files are written atomically.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from coach_rig_ros.diagnosis.discrepancy import DiscrepancyPicture
+from coach_rig_ros.formats.atomic import atomic_write
+from coach_rig_ros.report import figures
+from coach_rig_ros.report.html import _CSS
+from coach_rig_ros.signals.correlation import CorrelationConfig, pair_psd, prepare
+from coach_rig_ros.timehistory import TimeHistory
+
+LINK_MARKER = "<!-- diagnosis-link -->"
+
+
+def _group_ratios(picture: DiscrepancyPicture) -> tuple[list[str], np.ndarray]:
+    groups = list(dict.fromkeys(c.group for c in picture.cells))
+    r = np.full((len(groups), len(picture.bands)), np.nan)
+    for c in picture.cells:
+        r[groups.index(c.group), picture.bands.index(c.band)] = c.ratio
+    return groups, r
+
+
+def most_changed(before: DiscrepancyPicture, after: DiscrepancyPicture, n: int = 6
+                 ) -> list[str]:
+    """The ``n`` channels whose mean :math:`|\\rho|` over the bands dropped (or rose) most."""
+    b = np.nanmean(np.abs(before.log_ratio), axis=1)
+    a = np.nanmean(np.abs(after.log_ratio), axis=1)
+    change = np.nan_to_num(np.abs(b - a), nan=-1.0)
+    order = np.argsort(-change, kind="stable")[:n]
+    return [before.channels[i] for i in order]
+
+
+def write_diagnosis_report(diagnosis: Any, measured: TimeHistory, before: TimeHistory,
+                           after: TimeHistory | None, config: CorrelationConfig,
+                           out_dir: str | Path, margin: float = 6.0, n_psd: int = 6) -> Path:
+    """Write ``diagnosis.html`` and its PNGs into ``out_dir`` (module docstring).
+
+    Args:
+        diagnosis: the :class:`~coach_rig_ros.diagnosis.pipeline.Diagnosis`.
+        measured: the measured history; before/after: the nominal and the extended model's
+            simulated histories (``after`` None when the cause is ``none``).
+        config: the correlation config (conditioning and Welch settings of the PSDs).
+        margin: the selection's significance margin (``selection.delta_min``).
+        n_psd: channels in the PSD overlays.
+    """
+    d = diagnosis
+    doc = d.to_dict()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    images: list[tuple[str, str, bytes]] = []
+
+    def emit(fig: figures.Figure, file: str, caption: str, tight: bool = True) -> None:
+        data = figures.png_bytes(fig, tight=tight)
+        with atomic_write(out / file, "wb") as fh:
+            fh.write(data)
+        images.append((file, caption, data))
+
+    groups, rb = _group_ratios(d.picture)
+    emit(figures.band_ratio_heatmap(groups, list(d.picture.bands), rb,
+                                    "Band energy ratio sim/meas per group - nominal model"),
+         "diagnosis_heatmap_before.png", "Discrepancy heat map, nominal model")
+    if d.effect is not None:
+        ga, ra = _group_ratios(d.picture_after)
+        emit(figures.band_ratio_heatmap(ga, list(d.picture_after.bands), ra,
+                                        "Band energy ratio sim/meas per group - extended"),
+             "diagnosis_heatmap_after.png", "Discrepancy heat map, extended model")
+    cands = [c for c in doc["candidates"] if c["name"] != "none"]
+    if cands:
+        emit(figures.candidate_ranking(
+            [c["name"] for c in cands],
+            np.array([math.nan if c["delta_vs_nominal"] is None else c["delta_vs_nominal"]
+                      for c in cands]), d.cause, margin, doc["criterion"].upper()),
+             "diagnosis_candidates.png", "Candidate ranking")
+    chans = most_changed(d.picture, d.picture_after, n_psd) if d.effect is not None else \
+        [w.channel for w in d.picture.worst][:n_psd]
+    chans = [c for c in chans if c in measured.names and c in before.names]
+    if chans:
+        pb = prepare(measured, before, config, chans)
+        p_m, p_b = pair_psd(pb, config)
+        p_a = pair_psd(prepare(measured, after, config, chans), config)[1] \
+            if after is not None else None
+        lp = config.conditioning.lowpass_hz
+        fmax = min(0.5 * pb.sample_rate, 1.25 * lp) if lp else 0.5 * pb.sample_rate
+        emit(figures.psd_overlay(chans, list(pb.units), p_m.frequencies, p_m.values,
+                                 p_b.values, fmax,
+                                 "PSD before/after the extension - most changed channels"
+                                 if after is not None else "PSD - worst channels", lp,
+                                 psd_after=None if p_a is None else p_a.values),
+             "diagnosis_psd.png", "PSD overlays, measured / nominal / extended", tight=False)
+    page = _html(d, doc, images)
+    target = out / "diagnosis.html"
+    with atomic_write(target, "w", encoding="utf-8") as fh:
+        fh.write(page)
+    link_from_report(out / "report.html", target)
+    return target
+
+
+def _html(d: Any, doc: dict[str, Any], images: list[tuple[str, str, bytes]]) -> str:
+    esc = html.escape
+    parts = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+             "<title>Diagnosis</title>", f"<style>{_CSS}</style></head><body>",
+             "<h1>Diagnosis: what the simulation gets wrong, why, and the gain</h1>",
+             "<table class='meta'>",
+             f"<tr><th>measured</th><td>{esc(doc['measured'])}</td></tr>",
+             f"<tr><th>setup</th><td>{esc(str(doc['setup']))}</td></tr>",
+             f"<tr><th>cause</th><td><b>{esc(doc['cause'])}</b></td></tr>",
+             f"<tr><th>reason</th><td>{esc(doc['reason'])}</td></tr>",
+             f"<tr><th>families tried</th><td>"
+             f"{esc(', '.join(doc['evidence']['families_tried']))}</td></tr>",
+             f"<tr><th>cost</th><td>{doc['cost']['simulations']} simulations, "
+             f"{doc['cost']['seconds']:.0f} s</td></tr></table>"]
+    if doc["parameters"]:
+        parts.append("<h2>Fitted parameters</h2><table><tr><th>parameter</th><th>value</th>"
+                     "<th>std</th><th>on bound</th></tr>")
+        for n, p in doc["parameters"].items():
+            std = "-" if p["std"] is None else f"{p['std']:.3g}"
+            parts.append(f"<tr><td class='name'>{esc(n)}</td><td>{p['value']:.4g}</td>"
+                         f"<td>{std}</td><td>{'yes' if p['at_bound'] else 'no'}</td></tr>")
+        parts.append("</table>")
+    parts.append("<h2>Before &rarr; after</h2><pre>" + esc(d.table_text()) + "</pre>")
+    parts.append("<h2>Candidates</h2><table><tr><th>candidate</th><th>k</th><th>RSS</th>"
+                 "<th>criterion</th><th>&Delta; vs nominal</th><th>p</th><th>route</th>"
+                 "<th>significant</th></tr>")
+    for c in doc["candidates"]:
+        def f(v: Any, fmt: str = ".1f") -> str:
+            return "-" if v is None else format(v, fmt)
+        parts.append(f"<tr><td class='name'>{esc(c['name'])}</td><td>{c['k']}</td>"
+                     f"<td>{f(c['rss'])}</td><td>{f(c['criterion'])}</td>"
+                     f"<td>{f(c['delta_vs_nominal'])}</td><td>{f(c['p_value'], '.2g')}</td>"
+                     f"<td>{esc(str(c['method'] or '-'))}</td>"
+                     f"<td>{'yes' if c['significant'] else 'no'}</td></tr>")
+    parts.append("</table><h2>Evidence</h2><pre>"
+                 + esc(doc["evidence"]["summary"]) + "</pre>")
+    for file, caption, data in images:
+        b64 = base64.b64encode(data).decode("ascii")
+        parts.append(f"<figure><img data-file='{esc(file)}' alt='{esc(caption)}' "
+                     f"src='data:image/png;base64,{b64}'><figcaption>{esc(caption)} "
+                     f"({esc(file)})</figcaption></figure>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def link_from_report(report_html: Path, diagnosis_html: Path) -> bool:
+    """Add a link to ``diagnosis_html`` under the title of ``report_html`` (once); False when
+    there is no report."""
+    if not report_html.is_file():
+        return False
+    text = report_html.read_text("utf-8")
+    if LINK_MARKER in text:
+        return True
+    link = (f"{LINK_MARKER}<p><b>Diagnosis:</b> <a href='{html.escape(diagnosis_html.name)}'>"
+            "what the simulation gets wrong, the fitted extension and its gain</a></p>")
+    i = text.find("</h1>")
+    text = text[:i + 5] + link + text[i + 5:] if i >= 0 else text + link
+    with atomic_write(report_html, "w", encoding="utf-8") as fh:
+        fh.write(text)
+    return True
+
+
+__all__ = ["link_from_report", "most_changed", "write_diagnosis_report"]

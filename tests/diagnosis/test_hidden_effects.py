@@ -1,0 +1,182 @@
+"""The hidden-effect suite (issue 7, acceptance 1 and 2): every extension family hidden in
+synthesized proving-ground data at two magnitudes, different seeds, plus a no-effect case.
+
+For each case ``diagnose`` runs as the CLI does -- plausible families from the discrepancy
+picture, screening, fits, selection -- on the small coach (element 1 m, 60 modes) over 10 s of
+the default track, and the suite asserts on its ``diagnosis.json`` dict:
+
+* the named cause is the hidden family, with the right region for ``joint``; the no-effect
+  case gives ``none``;
+* every fitted parameter lies within :data:`TOLERANCE` (relative) of the truth. The truth lies
+  inside each extension (the effects' fixed parameters equal the extensions'), so what is left
+  is the sensor noise's scatter; measured errors are below 2 % (table in the closing note of
+  issue 7), 10 % documents the margin;
+* the gain is real: mean TDDI of the targets (the 32 recorded accelerations) and the median
+  :math:`|\\ln D_{rel}|` of the non-targets (strains, strokes, spindle forces) both improve by
+  at least 30 % relative -- the numbers as the analyzer computes them, asserted.
+
+The 13 diagnoses run in two spawned processes (the CI machine has two cores); each keeps the
+simulation cache of its own diagnoses, so the screening runs (which do not depend on the
+measured data) are simulated once per process.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import pytest
+
+pytestmark = pytest.mark.slow
+
+DURATION_S = 10.0
+TOLERANCE = 0.10
+MIN_GAIN = 0.30
+
+
+class Case(NamedTuple):
+    id: str
+    effect: str | None          # synthesizer --effect text; None = nominal coach
+    cause: str                  # expected hypothesis name
+    truth: dict[str, float]     # expected fitted parameters
+    seed: int
+
+
+CASES = (
+    Case("damping-2.5pc", "damping:r1=0.025,r2=0.025,r3=0.025,r4=0.025", "damping",
+         {"scale": 2.5}, 31),
+    Case("damping-6pc", "damping:r1=0.06,r2=0.06,r3=0.06,r4=0.06", "damping",
+         {"scale": 6.0}, 32),
+    Case("mounts-soft", "mounts:scale=0.5", "mounts", {"scale": 0.5}, 33),
+    Case("mounts-stiff", "mounts:scale=2.0", "mounts", {"scale": 2.0}, 34),
+    Case("joint-rear-overhang", "joint:region=rear_overhang,scale=0.4",
+         "joint:rear_overhang", {"scale": 0.4}, 35),
+    Case("joint-door-portals", "joint:region=right_door_portals,scale=0.25",
+         "joint:right_door_portals", {"scale": 0.25}, 36),
+    Case("damper-worn", "damper:rebound=0.5,compression=0.7", "damper",
+         {"rebound": 0.5, "compression": 0.7}, 37),
+    Case("damper-hard", "damper:rebound=1.6,compression=1.3", "damper",
+         {"rebound": 1.6, "compression": 1.3}, 38),
+    Case("payload-2000kg", "payload:mass_kg=2000", "payload", {"mass_kg": 2000.0}, 39),
+    Case("payload-800kg", "payload:mass_kg=800", "payload", {"mass_kg": 800.0}, 40),
+    Case("tyre-long-soft", "tyre_long:stiffness_scale=0.4,relaxation_scale=1", "tyre_long",
+         {"stiffness_scale": 0.4}, 41),
+    Case("tyre-long-stiff", "tyre_long:stiffness_scale=2.5,relaxation_scale=1", "tyre_long",
+         {"stiffness_scale": 2.5}, 42),
+    Case("no-effect", None, "none", {}, 43),
+)
+
+
+def run_case(case: Case, root: str) -> dict[str, Any]:
+    """Synthesize the case's measured bag and diagnose it (in a worker process)."""
+    from coach_rig_ros.diagnosis.pipeline import diagnose
+    from coach_rig_ros.simulation import ModelSpec
+    from coach_rig_ros.synth.synthesize import synthesize
+
+    spec = ModelSpec(element_length=1.0, cb_modes=60, cache_dir=str(Path(root) / "cb"))
+    bag = synthesize(Path(root) / case.id, duration_s=DURATION_S, seed=case.seed,
+                     model_spec=spec, effects=[case.effect] if case.effect else [])
+    return diagnose(bag, spec).to_dict()
+
+
+@pytest.fixture(scope="module")
+def diagnoses(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict[str, Any]]:
+    root = str(tmp_path_factory.mktemp("hidden"))
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as ex:
+        futures = {c.id: ex.submit(run_case, c, root) for c in CASES}
+        return {k: f.result() for k, f in futures.items()}
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_the_hidden_effect_is_named_and_fitted(case: Case,
+                                               diagnoses: dict[str, dict[str, Any]]) -> None:
+    d = diagnoses[case.id]
+    ranking = [(c["name"], c["criterion"]) for c in d["candidates"]]
+    assert d["cause"] == case.cause, (d["reason"], ranking)
+    assert set(d["parameters"]) == set(case.truth)
+    for name, truth in case.truth.items():
+        p = d["parameters"][name]
+        assert abs(p["value"] / truth - 1.0) <= TOLERANCE, (name, p, truth)
+        assert p["std"] is not None and 0 < p["std"] < TOLERANCE * truth, (name, p)
+
+
+@pytest.mark.parametrize("case", [c for c in CASES if c.effect],
+                         ids=[c.id for c in CASES if c.effect])
+def test_the_extension_gains_at_least_30_percent(case: Case,
+                                                 diagnoses: dict[str, dict[str, Any]]) -> None:
+    d = diagnoses[case.id]
+    b, a = d["before"], d["after"]
+    t_gain = (b["targets"]["mean_tddi"] - a["targets"]["mean_tddi"]) / \
+        b["targets"]["mean_tddi"]
+    nt_gain = (b["non_targets"]["median_abs_log_drel"]
+               - a["non_targets"]["median_abs_log_drel"]) / \
+        b["non_targets"]["median_abs_log_drel"]
+    assert t_gain >= MIN_GAIN, (b["targets"], a["targets"])
+    assert nt_gain >= MIN_GAIN, (b["non_targets"], a["non_targets"])
+    assert d["gain"]["targets"]["mean_tddi"] == pytest.approx(t_gain)
+    assert d["gain"]["non_targets"]["median_abs_log_drel"] == pytest.approx(nt_gain)
+    assert a["targets"]["n_drel_in_band"] >= b["targets"]["n_drel_in_band"]
+
+
+def test_no_effect_gives_none_and_keeps_the_model(diagnoses: dict[str, dict[str, Any]]
+                                                   ) -> None:
+    d = diagnoses["no-effect"]
+    assert d["cause"] == "none" and d["parameters"] == {} and d["effect"] is None
+    assert d["after"] == d["before"]
+    assert d["evidence"]["findings"] == []
+
+
+def test_screening_shares_runs_and_names_candidates(diagnoses: dict[str, dict[str, Any]]
+                                                     ) -> None:
+    """Every plausible hypothesis is a candidate; the screened-out ones say so."""
+    d = diagnoses["joint-rear-overhang"]
+    names = [c["name"] for c in d["candidates"]]
+    assert "joint:right_door_portals" in names and "damping" in names
+    methods = {c["name"]: c["method"] for c in d["candidates"] if c["name"] != "none"}
+    assert methods["joint:rear_overhang"] == "lsq"
+    assert sum(m == "screen" for m in methods.values()) == len(methods) - 2
+
+
+def test_every_diagnosis_json_follows_the_schema(diagnoses: dict[str, dict[str, Any]]
+                                                 ) -> None:
+    import json
+
+    from coach_rig_ros.diagnosis.pipeline import PipelineError, validate_diagnosis_dict
+
+    for d in diagnoses.values():
+        validate_diagnosis_dict(json.loads(json.dumps(d, allow_nan=False)))
+        assert d["candidates"][0]["name"] == "none"
+    with pytest.raises(PipelineError, match="cause"):
+        validate_diagnosis_dict(dict(diagnoses["mounts-soft"], cause=3))
+
+
+def test_damping_is_fitted_by_the_thesis_ccf_route(diagnoses: dict[str, dict[str, Any]]
+                                                   ) -> None:
+    """config/diagnosis.yaml routes damping through CCF + response surfaces (thesis 3.4)."""
+    for case in ("damping-2.5pc", "damping-6pc"):
+        cand = {c["name"]: c for c in diagnoses[case]["candidates"]}
+        assert cand["damping"]["method"] == "ccf"
+
+
+def test_the_demo_table_is_diagnosis_json(diagnoses: dict[str, dict[str, Any]]) -> None:
+    """``make demo`` prints :func:`~coach_rig_ros.demo.before_after_table` of its
+    diagnosis.json: every number in it is the dict's."""
+    from coach_rig_ros.demo import before_after_table
+
+    d = diagnoses["damper-worn"]
+    text = before_after_table(d)
+    lines = text.splitlines()
+    assert lines[0].startswith("cause: damper (rebound = ")
+    rows = {tuple(c.strip() for c in line.strip("|").split("|")[:2]): line
+            for line in lines if line.startswith(("| targets", "| non"))}
+    assert len(rows) == 12
+    for s, label in (("targets", "targets"), ("non_targets", "non-targets")):
+        row = rows[(label, "mean TDDI")].strip("|").split("|")
+        assert float(row[2]) == pytest.approx(d["before"][s]["mean_tddi"], abs=5e-4)
+        assert float(row[3]) == pytest.approx(d["after"][s]["mean_tddi"], abs=5e-4)
+        assert row[4].strip() == f"{100 * d['gain'][s]['mean_tddi']:.0f} %"
+        inb = rows[(label, "Drel in 0.53-1.8")].strip("|").split("|")
+        assert inb[2].strip() == f"{d['before'][s]['n_drel_in_band']}/" \
+                                 f"{d['before'][s]['n_channels']}"

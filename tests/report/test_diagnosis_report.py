@@ -1,0 +1,47 @@
+"""diagnosis.html: verdict, before/after table, heat maps, candidate ranking, PSD overlays;
+the CLI writes it next to diagnosis.json and links it from an existing report.html."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from coach_rig_ros.simulation import ModelSpec
+from coach_rig_ros.synth.synthesize import synthesize
+
+pytestmark = pytest.mark.slow
+
+
+def test_cli_diagnose_writes_json_and_report(tmp_path: Path) -> None:
+    spec = ModelSpec(element_length=1.0, cb_modes=60, cache_dir=str(tmp_path / "cb"))
+    bag = synthesize(tmp_path / "measured", duration_s=6.0, seed=3, model_spec=spec,
+                     effects=["mounts:scale=0.5"])
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "report.html").write_text("<html><body><h1>Correlation report</h1></body></html>",
+                                     encoding="utf-8")
+    res = subprocess.run(
+        [str(Path(sys.executable).with_name("coach-rig")), "diagnose", "--measured", str(bag),
+         "--out", str(out), "--families", "damping,mounts", "--element-length", "1.0",
+         "--cb-modes", "60", "--cache-dir", str(tmp_path / "cb")],
+        capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    doc = json.loads((out / "diagnosis.json").read_text("utf-8"))
+    assert doc["cause"] == "mounts"
+    assert "diagnosis runs" in res.stderr               # the progress bar
+    page = (out / "diagnosis.html").read_text("utf-8")
+    assert "<b>mounts</b>" in page and "median |ln Drel|" in page
+    for png in ("diagnosis_heatmap_before.png", "diagnosis_heatmap_after.png",
+                "diagnosis_candidates.png", "diagnosis_psd.png"):
+        assert (out / png).stat().st_size > 5000, png
+        assert f"data-file='{png}'" in page
+    # the printed table is diagnosis.json's
+    b = doc["before"]["targets"]["mean_tddi"]
+    a = doc["after"]["targets"]["mean_tddi"]
+    assert f"mean TDDI{b:23.3f} {a:9.3f}" in res.stdout
+    report = (out / "report.html").read_text("utf-8")
+    assert "href='diagnosis.html'" in report and report.count("diagnosis-link") == 1
