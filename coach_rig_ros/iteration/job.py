@@ -3,7 +3,8 @@
 :func:`run_job` drives :class:`~coach_rig_ros.iteration.rpc.RPCIteration` on any plant (the
 offline core, or the rig + simulator nodes over DDS), checkpoints after the identification and
 after every iteration (atomically; a killed run resumes from ``<out>/checkpoint`` with no
-completed iteration lost) and writes, in ``out_dir``:
+completed iteration lost; a resumed job may raise ``max_iterations`` or change ``target_tddi``,
+any other changed setting is refused: :func:`resumed`) and writes, in ``out_dir``:
 
 * ``drive/``     -- bag of the best drive signal (topic ``/rig/drive``, layout channels),
 * ``response/``  -- bag of the plant's response to it (topic ``/coach/sensors``),
@@ -74,6 +75,38 @@ def with_drive_units(config: IterationConfig, drive_units: tuple[str, ...]) -> I
     return dataclasses.replace(config, noise=dataclasses.replace(config.noise, rms=per))
 
 
+STOPPING_KEYS = ("max_iterations", "target_tddi")
+"""Settings a resumed job may change: they decide only when the iteration stops."""
+
+
+def resumed(saved: IterationConfig, state: Any, requested: IterationConfig, source: str
+            ) -> tuple[IterationConfig, Any]:
+    """Config and state to resume a checkpoint with when ``requested`` is asked for.
+
+    The checkpointed FRF, inverse and drive were made with ``saved``: any difference outside
+    :data:`STOPPING_KEYS` raises :class:`ConfigError` naming the keys (start a new output
+    directory, or ``resume=False``). The stopping criteria are taken from ``requested``; a
+    run that had stopped at ``max_iterations`` or ``converged`` is reopened when the new
+    criteria let it go on (more iterations allowed, or a stricter target not yet met).
+    """
+    a, b = saved.to_dict(), requested.to_dict()
+    diff = sorted(k for k in set(a) | set(b) if k not in STOPPING_KEYS and a.get(k) != b.get(k))
+    if diff:
+        raise ConfigError(f"{source}: cannot resume: the checkpoint was made with other "
+                          "iteration settings (" + "; ".join(
+                              f"{k}: {a.get(k)!r} -> {b.get(k)!r}" for k in diff)
+                          + "); use a new output directory")
+    cfg = dataclasses.replace(saved, max_iterations=requested.max_iterations,
+                              target_tddi=requested.target_tddi)
+    more = state.next_iteration <= cfg.max_iterations
+    unmet = not (state.best_mean_tddi <= cfg.target_tddi)
+    if state.status in ("max_iterations", "converged") and more and unmet:
+        state = dataclasses.replace(state, status="running")
+    elif state.status == "running" and not unmet:
+        state = dataclasses.replace(state, status="converged")
+    return cfg, state
+
+
 @dataclass(frozen=True)
 class JobResult:
     result: IterationResult
@@ -105,7 +138,8 @@ def run_job(plant: Plant, target: TimeHistory, config: IterationConfig, out_dir:
     done_before = 0
     if resume and (ck_dir / "checkpoint.json").is_file():
         ck = load_checkpoint(ck_dir)
-        it = RPCIteration(plant, target.data, ck.config, state=ck.state, callback=callback,
+        cfg, state = resumed(ck.config, ck.state, config, str(ck_dir))
+        it = RPCIteration(plant, target.data, cfg, state=state, callback=callback,
                           channels=target.names)
         done_before = ck.state.next_iteration
     else:

@@ -1,8 +1,17 @@
-"""Job-level config: drive units decide the identification noise of force drives."""
+"""Job level: drive units decide the identification noise of force drives; resuming with new
+stopping criteria."""
 
 from __future__ import annotations
 
-from coach_rig_ros.iteration.job import load_iteration_config, with_drive_units
+from pathlib import Path
+
+import pytest
+
+from coach_rig_ros.config import ConfigError
+from coach_rig_ros.iteration.job import load_iteration_config, run_job, with_drive_units
+from coach_rig_ros.timehistory import TimeHistory
+from tests.iteration.conftest import FS, iteration_config, true_drive
+from tests.iteration.plants import ModalPlant
 
 
 def test_force_drives_get_force_rms() -> None:
@@ -13,3 +22,29 @@ def test_force_drives_get_force_rms() -> None:
     assert with_drive_units(cfg, ("m", "m", "m")) is cfg  # displacement: unchanged
     per = load_iteration_config(None, {"n_drives": 3, "noise": {"rms": [1e-3, 2e3, 1e-3]}})
     assert with_drive_units(per, ("m", "N", "m")) is per  # explicit per-drive values win
+
+
+def test_resume_takes_new_stopping_criteria_and_refuses_other_changes(tmp_path: Path) -> None:
+    """A finished job asked for more iterations continues from its checkpoint (no completed
+    iteration redone); a changed gain is refused, naming the key."""
+    plant = ModalPlant(FS)
+    w = plant(true_drive(duration=30.0))
+    target = TimeHistory(tuple(f"r{i}" for i in range(6)), ("m",) * 6, FS, w)
+    names, units = ("d0", "d1", "d2"), ("m",) * 3
+    first = run_job(plant, target, iteration_config(max_iterations=1, target_tddi=0.0),
+                    tmp_path, names, units)
+    assert first.result.status == "max_iterations" and len(first.result.history.records) == 2
+    more = run_job(plant, target, iteration_config(max_iterations=3, target_tddi=0.0),
+                   tmp_path, names, units)
+    assert more.resumed_from == 2
+    recs = more.result.history.records
+    assert [r.iteration for r in recs] == [0, 1, 2, 3]
+    assert _first_two(recs) == _first_two(first.result.history.records)
+    assert more.result.status == "max_iterations"
+    with pytest.raises(ConfigError, match=r"cannot resume.*gain: 0\.5 -> 0\.9"):
+        run_job(plant, target, iteration_config(max_iterations=5, gain=0.9, target_tddi=0.0),
+                tmp_path, names, units)
+
+
+def _first_two(records: tuple) -> list:
+    return [(r.iteration, r.tddi, r.gain, r.accepted) for r in records[:2]]
