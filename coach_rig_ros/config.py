@@ -14,7 +14,9 @@ its message is wrapped with the file and key path.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import types
 import typing
 from pathlib import Path
@@ -31,15 +33,24 @@ class ConfigError(CoachRigError):
     """Invalid configuration file or value; the message names file and key."""
 
 
+@functools.lru_cache(maxsize=64)
+def _parse(text: str) -> Any:
+    return yaml.safe_load(text)
+
+
 def load_yaml(path: str | Path) -> Any:
-    """Parse a YAML file; errors name the file (and line for syntax errors)."""
+    """Parse a YAML file; errors name the file (and line for syntax errors).
+
+    Parses are memoised by the file's text (a changed file is parsed again) and every call
+    gets its own deep copy: a proving-ground run reads five config files, and parsing them
+    was a fifth of a short diagnosis run."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read config file ({exc.strerror or exc})") from None
     try:
-        return yaml.safe_load(text)
+        return copy.deepcopy(_parse(text))
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""

@@ -118,6 +118,7 @@ from coach_rig_ros.diagnosis.sensitivity import EvaluatedHypothesis, MapFn, Meth
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.signals.correlation import CorrelationConfig, CorrelationResult, correlate
 from coach_rig_ros.simulation import ModelSpec
+from coach_rig_ros.structure.threads import blas_threads
 from coach_rig_ros.synth.effects import Effect, make_effect
 from coach_rig_ros.timehistory import TimeHistory
 
@@ -353,8 +354,9 @@ class ProvingGroundRuns:
     simulation unless the :class:`SimulationCache` had it). With ``remote`` (and
     ``measured_bag``, which every worker must be able to read) the simulation and correlation
     run in the ``proving_ground_correlation`` task instead -- the same code on the same
-    arguments, and the result crosses as exact JSON, so the numbers are identical.
-    Thread-safe.
+    arguments, and the result crosses as exact JSON, so the numbers are identical (every run
+    uses one BLAS thread: the summation order of a multi-threaded BLAS depends on the thread
+    count, which would differ between this process and a worker). Thread-safe.
     """
 
     def __init__(self, measured: TimeHistory, spec: ModelSpec, setup: RunSetup,
@@ -406,6 +408,10 @@ class ProvingGroundRuns:
     def _compute(self, key: tuple[Effect, ...]) -> CorrelationResult:
         if self.remote is not None:
             return CorrelationResult.from_dict(self.remote(self.task_args(key)))
+        with blas_threads():   # one BLAS thread wherever it runs: bit-identical in any process
+            return self._compute_here(key)
+
+    def _compute_here(self, key: tuple[Effect, ...]) -> CorrelationResult:
         sim = self.simulate(key)
         missing = [n for n in self.measured.names if n not in sim.names]
         if missing:

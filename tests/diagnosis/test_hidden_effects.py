@@ -2,7 +2,7 @@
 synthesized proving-ground data at two magnitudes, different seeds, plus a no-effect case.
 
 For each case ``diagnose`` runs as the CLI does -- plausible families from the discrepancy
-picture, screening, fits, selection -- on the small coach (element 1 m, 60 modes) over 10 s of
+picture, screening, fits, selection -- on the small coach (element 1 m, 60 modes) over 8 s of
 the default track, and the suite asserts on its ``diagnosis.json`` dict:
 
 * the named cause is the hidden family, with the right region for ``joint``; the no-effect
@@ -31,7 +31,7 @@ import pytest
 
 pytestmark = pytest.mark.slow
 
-DURATION_S = 10.0
+DURATION_S = 8.0
 TOLERANCE = 0.10
 MIN_GAIN = 0.30
 

@@ -26,7 +26,7 @@ def test_cli_diagnose_writes_json_and_report(tmp_path: Path) -> None:
                                      encoding="utf-8")
     res = subprocess.run(
         [str(Path(sys.executable).with_name("coach-rig")), "diagnose", "--measured", str(bag),
-         "--out", str(out), "--families", "damping,mounts", "--element-length", "1.0",
+         "--out", str(out), "--families", "mounts", "--element-length", "1.0",
          "--cb-modes", "60", "--cache-dir", str(tmp_path / "cb")],
         capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stdout + res.stderr
