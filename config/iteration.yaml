@@ -19,6 +19,7 @@ iteration:
   gain_reduction: 0.5          # gain multiplier on a revert
   min_gain: 0.02               # stop ("stalled") below this gain
   evaluate_in_band: true       # TDDI on band-limited target and response
+  target_fade: 0.0             # s half-cosine taper of both target ends (measured records: 1-2 s)
   welch:
     nperseg: 4096              # 0.125 Hz resolution at 512 Hz (8 s): resolves lightly damped modes
     overlap: 0.5

@@ -683,10 +683,17 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
     ext_by_name = {e.name: e for e in exts}
     targets = picture.targets.channels
 
+    def extended(ext: Extension, p: Mapping[str, float]) -> CorrelationResult:
+        if ext.nominal is not None and all(
+                abs(float(p[n]) - v) <= 1e-12 * max(1.0, abs(v))   # coding round trip
+                for n, v in zip(ext.parameter_names, ext.nominal, strict=True)):
+            return nominal   # nested: the nominal model (bit-identical, tested), not re-run
+        return runs.correlation((ext.effect(p),))
+
     def hypothesis(ext: Extension) -> EvaluatedHypothesis:
         ev = BandResidualEvaluator(
-            simulate=lambda p, e=ext: runs.correlation((e.effect(p),)), reference=nominal,
-            catalog=cat, config=dcfg)
+            simulate=lambda p, e=ext: extended(e, p), reference=nominal, catalog=cat,
+            config=dcfg)
         return EvaluatedHypothesis(ext.name, ext.factors, ev, nominal=ext.nominal)
 
     hyps = [hypothesis(e) for e in exts]

@@ -74,7 +74,7 @@ from coach_rig_ros.iteration.inverse import (
     band_limit,
     inverse_frf,
 )
-from coach_rig_ros.iteration.noise import NoiseConfig, noise_drive
+from coach_rig_ros.iteration.noise import NoiseConfig, fade_window, noise_drive
 from coach_rig_ros.signals.damage import relative_pseudo_damage
 from coach_rig_ros.signals.rainflow import pseudo_damage
 from coach_rig_ros.signals.tddi import tddi
@@ -123,6 +123,10 @@ class IterationConfig:
         gain_reduction: gain multiplier on a revert (0, 1).
         min_gain: stop as ``stalled`` when the gain falls below this.
         evaluate_in_band: compute TDDI / errors on signals band-limited to ``inverse.band``.
+        target_fade: half-cosine taper [s] applied to both ends of the target (0 = none). A
+            measured record starts and ends in motion; untapered, the initial drive
+            :math:`u_0 = J w` jumps at t = 0 and the start transient (clipped by the actuator
+            limits) dominates the pseudo-damage of the response. RPC practice: 1-2 s.
         welch: spectral estimation settings.
         noise: identification noise drive.
     """
@@ -141,6 +145,7 @@ class IterationConfig:
     gain_reduction: float = 0.5
     min_gain: float = 0.02
     evaluate_in_band: bool = True
+    target_fade: float = 0.0
     welch: WelchConfig = field(default_factory=WelchConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
 
@@ -150,6 +155,8 @@ class IterationConfig:
             raise ValueError(f"n_drives must be >= 1, got {self.n_drives}")
         if not (self.sample_rate > 0):
             raise ValueError(f"sample_rate must be > 0, got {self.sample_rate}")
+        if not (self.target_fade >= 0):
+            raise ValueError(f"target_fade must be >= 0, got {self.target_fade}")
         if self.max_iterations < 0:
             raise ValueError(f"max_iterations must be >= 0, got {self.max_iterations}")
         if not (self.target_tddi >= 0):
@@ -481,6 +488,12 @@ class RPCIteration:
                                  f"for {n} target channels")
         if channels is not None and len(channels) != n:
             raise IterationError(f"{len(channels)} channel names for {n} target channels")
+        n_fade = round(config.target_fade * config.sample_rate)
+        if n_fade:
+            if 2 * n_fade >= w.shape[0]:
+                raise IterationError(f"target_fade {config.target_fade:g} s: the target has only "
+                                     f"{w.shape[0] / config.sample_rate:g} s")
+            w = w * fade_window(w.shape[0], n_fade)[:, None]
         self.plant = plant
         self.config = config
         self.target = w

@@ -48,3 +48,18 @@ def test_resume_takes_new_stopping_criteria_and_refuses_other_changes(tmp_path: 
 
 def _first_two(records: tuple) -> list:
     return [(r.iteration, r.tddi, r.gain, r.accepted) for r in records[:2]]
+
+
+def test_target_fade_tapers_both_ends_and_rejects_too_long_fades() -> None:
+    from coach_rig_ros.iteration.rpc import IterationError, RPCIteration
+
+    plant = ModalPlant(FS)
+    w = plant(true_drive(duration=30.0))
+    it = RPCIteration(plant, w, iteration_config(target_fade=2.0))
+    n = round(2.0 * FS)
+    assert it.target[0] == pytest.approx(0.0, abs=1e-15) and abs(it.target[-1]).max() < \
+        1e-3 * abs(w).max()
+    assert (it.target[n:-n] == w[n:-n]).all()              # the middle is untouched
+    assert (abs(it.target[:n]) <= abs(w[:n]) + 1e-15).all()
+    with pytest.raises(IterationError, match="target_fade 20 s"):
+        RPCIteration(plant, w, iteration_config(target_fade=20.0))
