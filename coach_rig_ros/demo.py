@@ -154,8 +154,10 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
 
 
 TABLE_ROWS = (("mean_tddi", "mean TDDI"), ("max_tddi", "max TDDI"), ("mean_drel", "mean Drel"),
-              ("n_drel_in_band", "Drel in 0.53-1.8"), ("band_energy_error", "mean |ln E ratio|"),
-              ("median_abs_log_drel", "median |ln Drel|"))
+              ("n_drel_in_band", "Drel in 0.53-1.8"),
+              ("band_energy_error", "mean \\|ln E ratio\\|"),
+              ("median_abs_log_drel", "median \\|ln Drel\\|"))
+"""Rows of :func:`before_after_table` (Markdown: the pipes inside names escaped)."""
 
 
 def before_after_table(doc: dict) -> str:

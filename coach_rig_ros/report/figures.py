@@ -299,7 +299,10 @@ def candidate_ranking(names: Sequence[str], deltas: np.ndarray, cause: str,
     ax.invert_yaxis()
     ax.axvline(margin, color=BAD_COLOR, ls="--", lw=1.0, label=f"margin {margin:g}")
     ax.axvline(0.0, color="0.3", lw=0.8)
-    ax.set_xscale("symlog", linthresh=max(margin, 1.0))
+    for yi, v in zip(y, vals, strict=True):
+        if math.isfinite(v):
+            ax.text(v, yi, f" {v:.1f}", va="center", ha="left" if v >= 0 else "right",
+                    fontsize=7)
     ax.set_xlabel(f"{criterion} improvement over the nominal model [-]")
     ax.set_title("Candidate ranking", fontsize=10)
     ax.legend(fontsize=7, loc="lower right")
