@@ -25,6 +25,7 @@ diagnosis:
     xtol: 1.0e-8       # coded step norm
     lambda0: 1.0e-3
     n_starts: 1        # LM starts: nominal + (n_starts - 1) best CCF design points
+  lack_of_fit: 1.0     # RSS/n of a damping cause above which the banded law (r1..r4) is fitted
   screen:
     keep: 2            # hypotheses fitted after screening (0: fit every hypothesis)
     levels: 5          # design points of a one-parameter hypothesis (k >= 2: the 3-level CCF)

@@ -34,6 +34,8 @@ class DiagnosisConfig:
         ccf, lsq: route settings (defaults tuned for diagnosis, see ``diagnosis.yaml``: two
             CCF refinements, LM from the screening point with a 0.03 coded finite-difference
             step, ``ftol`` 1e-3 and 10 iterations); screen: the screening stage before the fits;
+        lack_of_fit: weighted RSS per residual above which a ``damping`` cause is refined by
+            the banded law (``damping:banded``, :mod:`.pipeline` step 5b); 0 = never.
         selection: model selection and its significance guard;
         discrepancy: the discrepancy picture and the residual vector.
     """
@@ -45,6 +47,7 @@ class DiagnosisConfig:
     lsq: LSQConfig = field(
         default_factory=lambda: LSQConfig(step=0.03, max_iter=10, ftol=1e-3))
     screen: ScreenConfig = field(default_factory=ScreenConfig)
+    lack_of_fit: float = 1.0
     selection: SelectionConfig = field(default_factory=SelectionConfig)
     discrepancy: DiscrepancyConfig = field(default_factory=DiscrepancyConfig)
 

@@ -42,6 +42,12 @@ no rclpy, no CLI):
 5. **Fit and select** (:func:`~.explain.explain`): every hypothesis is fitted (LM by default,
    per-family route overrides via ``methods``, e.g. ``{"damping": "ccf"}`` for the thesis
    route) and the cause is named by AICc with the significance guard (``"none"`` below it).
+5b. **Lack of fit** (``lack_of_fit`` in the config, default 1): when the cause is ``damping``
+   and its weighted RSS per residual stays above the threshold (noise alone leaves about
+   0.02-0.3 on these residuals; the thesis's banded law fitted by one level leaves 21 on the
+   default coach), the four-ratio banded law :func:`banded_damping` (``damping:banded``) is
+   fitted too (CCF route, thesis 3.4) and joins the selection: AICc decides between one
+   level and four.
 6. **Gain**: the adopted extension (the cause's fit) is re-run -- the same run the fit's last
    evaluation made, memoised -- correlated again, and :class:`Metrics` before -> after are
    reported for targets (the recorded accelerations) and non-targets (strains, damper strokes,
@@ -113,8 +119,9 @@ from coach_rig_ros.diagnosis.discrepancy import (
 )
 from coach_rig_ros.diagnosis.doe import Factor
 from coach_rig_ros.diagnosis.explain import Explanation, explain
-from coach_rig_ros.diagnosis.selection import NONE
+from coach_rig_ros.diagnosis.selection import NONE, select
 from coach_rig_ros.diagnosis.sensitivity import EvaluatedHypothesis, MapFn, Method
+from coach_rig_ros.diagnosis.sensitivity import fit as fit_hypothesis
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.signals.correlation import CorrelationConfig, CorrelationResult, correlate
 from coach_rig_ros.simulation import ModelSpec
@@ -224,6 +231,18 @@ def extensions(families: Sequence[str] | None = None,
             out.append(Extension("tyre_long", "tyre_long", (_log("stiffness_scale", 0.2, 5.0),),
                                  (1.0,), fixed=(("relaxation_scale", 1.0),)))
     return tuple(out)
+
+
+BANDED_DAMPING = "damping:banded"
+
+
+def banded_damping() -> Extension:
+    """The thesis's banded damping law (expression #2) as a four-parameter extension:
+    ratios ``r1..r4`` of the 0-10 / 10-20 / 20-40 / 40-200 Hz modes, each 0.25-40 % (log),
+    10 % above 200 Hz (module docstring, step 5b)."""
+    return Extension(BANDED_DAMPING, "damping",
+                     tuple(_log(r, 0.0025, 0.4) for r in ("r1", "r2", "r3", "r4")), None,
+                     fixed=(("above", 0.1),))
 
 
 def _band_edges(label: str) -> tuple[float, float]:
@@ -700,6 +719,15 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
     r0 = BandResidualEvaluator(simulate=runs.correlation, reference=nominal, catalog=cat,
                                config=dcfg).nominal().values
     explanation = explain(r0, hyps, config=cfg, methods=methods, map_fn=map_fn)
+    if _lacks_fit(explanation, cfg.lack_of_fit):
+        ext = banded_damping()
+        ext_by_name[ext.name] = ext
+        exts = (*exts, ext)
+        route = {ext.name: "ccf", **cfg.methods, **(methods or {})}[ext.name]
+        banded = fit_hypothesis(hypothesis(ext), route, map_fn, cfg.lsq, cfg.ccf)
+        fits = (*explanation.fits, banded)
+        explanation = Explanation(explanation.nominal, fits, select(
+            explanation.nominal, [f.candidate() for f in fits], cfg.selection))
     cause = explanation.cause
     before = metrics(nominal, picture)
     if cause == NONE:
@@ -722,6 +750,13 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
                      picture_after, explanation, cause, params, effect, before, after,
                      relative_gain(before, after), runs.n_runs,
                      time.perf_counter() - t_start, runs.run_seconds)
+
+
+def _lacks_fit(explanation: Explanation, threshold: float) -> bool:
+    """The named cause is ``damping`` and its weighted RSS per residual stays above
+    ``threshold`` (step 5b)."""
+    f = explanation.cause_fit
+    return f is not None and f.name == "damping" and threshold > 0 and f.rss / f.n > threshold
 
 
 def load_diagnosis_schema() -> dict[str, Any]:

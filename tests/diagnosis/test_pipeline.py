@@ -78,3 +78,21 @@ def test_nested_extensions_are_the_nominal_model_at_their_nominal_parameters() -
         h = runs.simulate((e.effect(dict(zip(e.parameter_names, e.nominal, strict=True))),))
         assert np.array_equal(h.data, h0.data), e.name
     assert extensions(("damping",))[0].nominal is None
+
+
+def test_banded_damping_refinement_rule() -> None:
+    from coach_rig_ros.diagnosis.pipeline import BANDED_DAMPING, _lacks_fit, banded_damping
+
+    ext = banded_damping()
+    assert ext.name == BANDED_DAMPING and ext.parameter_names == ("r1", "r2", "r3", "r4")
+    e = ext.effect({"r1": 0.034, "r2": 0.092, "r3": 0.27, "r4": 0.211})   # thesis expression #2
+    assert (e["r3"], e["above"]) == (0.27, 0.1) and e.family == "damping"
+
+    def expl(name: str, rss: float) -> SimpleNamespace:
+        return SimpleNamespace(cause_fit=SimpleNamespace(name=name, rss=rss, n=270))
+
+    assert _lacks_fit(expl("damping", 5613.0), 1.0)            # the demo: RSS/n 20.8
+    assert not _lacks_fit(expl("damping", 60.0), 1.0)          # at the noise level
+    assert not _lacks_fit(expl("mounts", 5613.0), 1.0)         # only damping is refined
+    assert not _lacks_fit(expl("damping", 5613.0), 0.0)        # 0 = never
+    assert not _lacks_fit(SimpleNamespace(cause_fit=None), 1.0)
