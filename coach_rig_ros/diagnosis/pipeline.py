@@ -720,7 +720,7 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
                                config=dcfg).nominal().values
     explanation = explain(r0, hyps, config=cfg, methods=methods, map_fn=map_fn)
     if _lacks_fit(explanation, cfg.lack_of_fit):
-        ext = banded_damping()
+        ext = REFINEMENTS[explanation.cause]()
         ext_by_name[ext.name] = ext
         exts = (*exts, ext)
         route = {ext.name: "ccf", **cfg.methods, **(methods or {})}[ext.name]
@@ -752,11 +752,16 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
                      time.perf_counter() - t_start, runs.run_seconds)
 
 
+REFINEMENTS: dict[str, Callable[[], Extension]] = {"damping": banded_damping}
+"""Named cause -> the richer extension fitted when it lacks fit (step 5b)."""
+
+
 def _lacks_fit(explanation: Explanation, threshold: float) -> bool:
-    """The named cause is ``damping`` and its weighted RSS per residual stays above
-    ``threshold`` (step 5b)."""
+    """The named cause has a refinement (:data:`REFINEMENTS`) and its weighted RSS per
+    residual stays above ``threshold`` (step 5b)."""
     f = explanation.cause_fit
-    return f is not None and f.name == "damping" and threshold > 0 and f.rss / f.n > threshold
+    return (f is not None and f.name in REFINEMENTS and threshold > 0
+            and f.rss / f.n > threshold)
 
 
 def load_diagnosis_schema() -> dict[str, Any]:

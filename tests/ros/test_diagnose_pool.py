@@ -4,12 +4,8 @@ serial, through the CLI (``--workers 2``) and with a worker killed mid-run."""
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import sys
-import threading
-import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -21,6 +17,7 @@ from coach_rig_ros.diagnosis.pipeline import SimulationCache, diagnose
 from coach_rig_ros.graph import Graph, NodeSpec
 from coach_rig_ros.simulation import ModelSpec
 from coach_rig_ros.synth.synthesize import synthesize
+from tests.ros.pool_kill import kill_when_busy
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -80,18 +77,8 @@ def test_killed_worker_mid_run_gives_the_same_result(
     workers = [NodeSpec("worker", ("--lease-s", "1.0"), namespace=ns) for ns in ("/k1", "/k2")]
     with Graph(workers, echo=False) as g, DDSPool(["/k1", "/k2"], lease_s=1.0) as pool, \
             ThreadPoolExecutor(2) as threads:
-        def kill_when_busy() -> None:
-            t_end = time.monotonic() + 120
-            k2 = next(w for w in pool.workers if w.ns == "/k2")
-            while len(k2.done) < 2 and time.monotonic() < t_end:  # inside the screening batch
-                time.sleep(0.01)
-            while k2.busy is None and time.monotonic() < t_end:
-                time.sleep(0.01)
-            time.sleep(0.3)
-            os.kill(g.pids()["/k2/worker"], signal.SIGKILL)
-
-        killer = threading.Thread(target=kill_when_busy)
-        killer.start()
+        # inside the screening batch: after two runs, while busy with a third
+        killer = kill_when_busy(pool, g, "/k2", after_runs=2, settle_s=0.3)
         d = diagnose(bag, _spec(tmp), cfg, families=FAMILIES, map_fn=threads.map,
                      remote=lambda a: pool.call("proving_ground_correlation", a),
                      cache=SimulationCache())

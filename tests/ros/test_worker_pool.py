@@ -3,9 +3,6 @@ mid-run has its run reassigned."""
 
 from __future__ import annotations
 
-import os
-import signal
-import threading
 import time
 from pathlib import Path
 
@@ -18,6 +15,7 @@ from coach_rig_ros.graph import Graph, NodeSpec
 from coach_rig_ros.rig.layout import load_layout
 from coach_rig_ros.tasks import run_task
 from coach_rig_ros.timehistory import TimeHistory
+from tests.ros.pool_kill import kill_when_busy
 
 pytestmark = pytest.mark.ros
 
@@ -54,16 +52,7 @@ def test_pool_equals_serial_and_survives_a_killed_worker(tmp_path: Path) -> None
         long_runs = _runs(tmp_path / "long", 4, seconds=60.0)
         long_serial = [run_task("simulate_band_energies", a) for a in long_runs]
 
-        def kill_when_busy() -> None:
-            t_end = time.monotonic() + 60
-            w2 = next(w for w in pool.workers if w.ns == "/w2")
-            while w2.busy is None and time.monotonic() < t_end:
-                time.sleep(0.01)
-            time.sleep(0.2)
-            os.kill(g.pids()["/w2/worker"], signal.SIGKILL)
-
-        killer = threading.Thread(target=kill_when_busy)
-        killer.start()
+        killer = kill_when_busy(pool, g, "/w2", timeout_s=60.0)
         t0 = time.monotonic()
         again = pool.map("simulate_band_energies", long_runs)
         killer.join()
