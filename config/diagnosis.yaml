@@ -2,10 +2,11 @@
 # data and naming the cause. Schema: coach_rig_ros/diagnosis/config.py (DiagnosisConfig).
 diagnosis:
   # Fitting route: lsq = sensitivities + Levenberg-Marquardt; ccf = thesis 3.4 central-composite
-  # face-centred design + quadratic response surfaces.
+  # face-centred design + quadratic response surfaces; ladder = discrete search (integers).
   method: lsq
   methods:
     damping: ccf       # the thesis's route (3.4) for the damping level
+    modes: ladder      # the kept-mode count is an integer: discrete search (no derivative)
   ccf:
     n_center: 1        # one centre run: the simulator is deterministic
     refinements: 2     # sequential CCF stages around the optimum (0 = the thesis's single
@@ -25,6 +26,9 @@ diagnosis:
     xtol: 1.0e-8       # coded step norm
     lambda0: 1.0e-3
     n_starts: 1        # LM starts: nominal + (n_starts - 1) best CCF design points
+  ladder:              # integer parameters (the mode count)
+    levels: 9          # coarse design: the integers at 9 equally spaced coded points
+    points: 4          # integers per refinement stage inside the best value's bracket
   lack_of_fit: 1.0     # RSS/n of a damping cause above which the banded law (r1..r4) is fitted
   screen:
     keep: 2            # hypotheses fitted after screening (0: fit every hypothesis)

@@ -18,7 +18,7 @@ from coach_rig_ros.config import build, load
 from coach_rig_ros.diagnosis.discrepancy import DiscrepancyConfig
 from coach_rig_ros.diagnosis.screening import ScreenConfig
 from coach_rig_ros.diagnosis.selection import SelectionConfig
-from coach_rig_ros.diagnosis.sensitivity import CCFConfig, LSQConfig
+from coach_rig_ros.diagnosis.sensitivity import CCFConfig, LadderConfig, LSQConfig
 
 
 @dataclass(frozen=True)
@@ -28,12 +28,13 @@ class DiagnosisConfig:
     Attributes:
         method: default fitting route of a hypothesis, ``lsq`` (sensitivities,
             Levenberg-Marquardt) or ``ccf`` (thesis 3.4: CCF design + quadratic surfaces).
-        methods: route per hypothesis name overriding ``method`` (e.g. ``damping: ccf``, the
-            thesis's route for the damping level); names not among the hypotheses are
-            ignored.
+        methods: route per hypothesis name overriding ``method`` (``damping: ccf``, the
+            thesis's route for the damping level; ``modes: ladder``, the discrete search of
+            the integer mode count); names not among the hypotheses are ignored.
         ccf, lsq: route settings (defaults tuned for diagnosis, see ``diagnosis.yaml``: two
             CCF refinements, LM from the screening point with a 0.03 coded finite-difference
-            step, ``ftol`` 1e-3 and 10 iterations); screen: the screening stage before the fits;
+            step, ``ftol`` 1e-3 and 10 iterations); ladder: the integer route (9 coarse levels,
+            4 integers per stage); screen: the screening stage before the fits;
         lack_of_fit: weighted RSS per residual above which a ``damping`` cause is refined by
             the banded law (``damping:banded``, :mod:`.pipeline` step 5b); 0 = never.
         selection: model selection and its significance guard;
@@ -41,11 +42,12 @@ class DiagnosisConfig:
     """
 
     method: Literal["ccf", "lsq"] = "lsq"
-    methods: dict[str, Literal["ccf", "lsq"]] = field(
-        default_factory=lambda: {"damping": "ccf"})
+    methods: dict[str, Literal["ccf", "lsq", "ladder"]] = field(
+        default_factory=lambda: {"damping": "ccf", "modes": "ladder"})
     ccf: CCFConfig = field(default_factory=lambda: CCFConfig(refinements=2))
     lsq: LSQConfig = field(
         default_factory=lambda: LSQConfig(step=0.03, max_iter=10, ftol=1e-3))
+    ladder: LadderConfig = field(default_factory=LadderConfig)
     screen: ScreenConfig = field(default_factory=ScreenConfig)
     lack_of_fit: float = 1.0
     selection: SelectionConfig = field(default_factory=SelectionConfig)

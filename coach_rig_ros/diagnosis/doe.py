@@ -73,13 +73,17 @@ class DOEError(CoachRigError):
 class Factor:
     """One design factor: name, physical range ``[low, high]`` and the coding scale.
 
-    ``scale="log"`` codes :math:`\\log_{10} x` linearly (needs ``0 < low``).
+    ``scale="log"`` codes :math:`\\log_{10} x` linearly (needs ``0 < low``). ``integer``: the
+    parameter is a count (e.g. kept modes); :meth:`to_physical` rounds to the nearest integer
+    (so every coded point runs a realisable model, and coded points that round alike are the
+    same run), the coding itself stays continuous. Integer bounds must be integers.
     """
 
     name: str
     low: float
     high: float
     scale: Scale = "linear"
+    integer: bool = False
 
     def __post_init__(self) -> None:
         lo, hi = float(self.low), float(self.high)
@@ -90,6 +94,9 @@ class Factor:
                            f"got {self.scale!r}")
         if self.scale == "log" and lo <= 0.0:
             raise DOEError(f"factor {self.name!r}: log scale needs low > 0, got {lo}")
+        if self.integer and not (lo.is_integer() and hi.is_integer()):
+            raise DOEError(f"factor {self.name!r}: an integer factor needs integer bounds, "
+                           f"got [{lo}, {hi}]")
         object.__setattr__(self, "low", lo)
         object.__setattr__(self, "high", hi)
 
@@ -114,7 +121,11 @@ class Factor:
         return (xv - 0.5 * (a + b)) / (0.5 * (b - a))
 
     def to_physical(self, c: float | np.ndarray) -> np.ndarray:
-        """Coded -> physical."""
+        """Coded -> physical (rounded to the nearest integer for an ``integer`` factor)."""
+        x = self._continuous(c)
+        return np.rint(x) if self.integer else x
+
+    def _continuous(self, c: float | np.ndarray) -> np.ndarray:
         a, b = self._ends()
         u = 0.5 * (a + b) + np.asarray(c, dtype=np.float64) * 0.5 * (b - a)
         return np.power(10.0, u) if self.scale == "log" else u
@@ -125,20 +136,24 @@ class Factor:
         ones to first order."""
         a, b = self._ends()
         if self.scale == "log":
-            return self.to_physical(c) * math.log(10.0) * 0.5 * (b - a)
+            return self._continuous(c) * math.log(10.0) * 0.5 * (b - a)
         return np.full_like(np.asarray(c, dtype=np.float64), 0.5 * (b - a))
 
     def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "low": self.low, "high": self.high, "scale": self.scale}
+        d: dict[str, Any] = {"name": self.name, "low": self.low, "high": self.high,
+                             "scale": self.scale}
+        if self.integer:
+            d["integer"] = True
+        return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Factor:
-        unknown = sorted(set(d) - {"name", "low", "high", "scale"})
+        unknown = sorted(set(d) - {"name", "low", "high", "scale", "integer"})
         if unknown:
             raise DOEError(f"factor {d.get('name', '?')!r}: unknown key(s) {unknown}")
         try:
             return cls(str(d["name"]), float(d["low"]), float(d["high"]),
-                       d.get("scale", "linear"))
+                       d.get("scale", "linear"), bool(d.get("integer", False)))
         except KeyError as exc:
             raise DOEError(f"factor {d.get('name', '?')!r}: missing key {exc.args[0]!r}") from None
 

@@ -88,7 +88,7 @@ def explain(nominal_residuals: np.ndarray, hypotheses: Sequence[Hypothesis],
         hypotheses: single-family extensions.
         pairs: two-family extensions (optional).
         config: method, route settings and selection guard (default :class:`DiagnosisConfig`).
-        methods: per-hypothesis route override ``{name: "ccf" | "lsq"}`` (over the
+        methods: per-hypothesis route override ``{name: "ccf" | "lsq" | "ladder"}`` (over the
             config's ``methods``).
         map_fn: evaluator of independent runs inside each fit.
     """
@@ -108,7 +108,8 @@ def explain(nominal_residuals: np.ndarray, hypotheses: Sequence[Hypothesis],
     nominal = Candidate(NONE, 0, int(r0.size), float(r0 @ r0))
 
     def run(h: Hypothesis, start: np.ndarray | None = None) -> FitResult:
-        res = fit(h, over.get(h.name, cfg.method), map_fn, cfg.lsq, cfg.ccf, start=start)
+        res = fit(h, over.get(h.name, cfg.method), map_fn, cfg.lsq, cfg.ccf, start=start,
+                  ladder=cfg.ladder)
         if res.n != nominal.n:
             raise SensitivityError(f"explain: hypothesis {h.name!r} returns {res.n} residuals, "
                                    f"the nominal vector has {nominal.n}")

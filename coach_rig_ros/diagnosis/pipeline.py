@@ -24,6 +24,8 @@ no rclpy, no CLI):
 
    ========== ===================================================================
    damping    always (the thesis's primary suspect; global, one parameter)
+   modes      an acceleration or strain finding in a structural band overlapping
+              12-45 Hz (the local response above the nominal mode cut-off)
    mounts     an acceleration finding in a band overlapping 3-12 Hz
    joint      a strain finding, or an acceleration finding overlapping 3-8 Hz
    damper     a stroke or spindle-force finding overlapping 0-3 or 8-20 Hz, or an
@@ -32,16 +34,21 @@ no rclpy, no CLI):
               spindle-force finding (``forces Y`` / ``forces X``), or a lateral
               acceleration finding at section B or D (``acc Y ... B|D``)
    tyre_long  a longitudinal spindle-force finding (``forces X``)
+   sensor     a suspect triad (:func:`suspect_triads`): one of its channels is among
+              the picture's worst channels with a band ratio beyond the threshold --
+              one ``sensor:<location>`` hypothesis per suspect triad
    ========== ===================================================================
 
    When the picture has **no finding at all**, every family is tried: an effect too weak or
    too diffuse to push a whole group x band cell past the ratio threshold (a 800 kg payload
    on 10 s of track) still leaves a misfit the fits can explain, and a bag of noise alone
    goes through the same significance guard over all candidates (the answer ``none`` is a
-   tested verdict, not a skipped one). Screening keeps the cost bounded.
+   tested verdict, not a skipped one). Screening keeps the cost bounded. ``sensor`` keeps
+   its own rule then too (a triad is only suspected by its channels).
 5. **Fit and select** (:func:`~.explain.explain`): every hypothesis is fitted (LM by default,
-   per-family route overrides via ``methods``, e.g. ``{"damping": "ccf"}`` for the thesis
-   route) and the cause is named by AICc with the significance guard (``"none"`` below it).
+   per-family route overrides via ``methods``: ``{"damping": "ccf"}`` for the thesis route,
+   ``{"modes": "ladder"}`` for the integer mode count) and the cause is named by AICc with
+   the significance guard (``"none"`` below it).
 5b. **Lack of fit** (``lack_of_fit`` in the config, default 1): when the cause is ``damping``
    and its weighted RSS per residual stays above the threshold (noise alone leaves about
    0.02-0.3 on these residuals; the thesis's banded law fitted by one level leaves 21 on the
@@ -70,6 +77,10 @@ damper              ``rebound``,          0.3-3 (log) each              1, 1; bo
                     ``compression`` [-]
 payload             ``mass_kg`` [kg]      0-4000 (linear)               0; at x = 8 m, z = 1.4
 tyre_long           ``stiffness_scale``   0.2-5 (log)                   1; relaxation 1
+modes               ``n_modes`` [-]       cb_modes-4 cb_modes (log,     cb_modes; fixed-interface
+                                          integer, ladder route)        modes of the body
+sensor:<location>   ``rx``, ``ry``,       -30-30 (linear) each          0, 0, 0; rotation of the
+                    ``rz`` [deg]                                        triad, no displacement
 =================== ===================== ============================= =======================
 
 * ``damping``: one overall level of the banded CRATIO law (thesis expression #2): every band
@@ -86,9 +97,20 @@ tyre_long           ``stiffness_scale``   0.2-5 (log)                   1; relax
   x = 8 m) -- at mass 0 a position is not identifiable (zero Jacobian column).
 * ``tyre_long``: the slip stiffness only (relaxation length nominal): both shape the same
   3-20 Hz fore-aft response and are nearly collinear in band energies.
-* Not tried (documented): ``modes`` -- a mode count is not a continuous parameter, so there is
-  no fit and no nesting (one non-nested k = 0 run); ``sensor`` -- six parameters per
-  accelerometer triad x 11 triads; both are left to a later stage.
+* ``modes``: the truth keeps more fixed-interface Craig-Bampton modes than the nominal body
+  (the nominal count is the lower bound, nested). A count is an integer and the response is
+  piecewise constant in it, so it has no derivative: the ``ladder`` route
+  (:func:`~.sensitivity.fit`) searches the integers (9 log-spaced counts, then brackets of 4)
+  and the uncertainty comes from the RSS profile's curvature (floored at the rounding
+  variance 1/12). Every count is a Craig-Bampton rebuild (cached on disk by count).
+* ``sensor:<location>``: the triaxial accelerometer at ``location`` is rotated
+  (:math:`R = R_z R_y R_x`, readings :math:`R^T a`). Only the three rotations are fitted: a
+  displacement of a few centimetres changes the readings by :math:`\alpha \times d`, below the
+  noise of band energies, and would need the modal accelerations the history does not keep.
+  A rotation acts on the outputs alone, so these hypotheses cost no simulation
+  (:meth:`ProvingGroundRuns.simulate` rotates the nominal run's readings). Only suspect
+  triads are tried (rule above): a rotated sensor changes its own three channels, nothing
+  else, and the non-target channels after adoption are the nominal run's.
 
 Runs are independent simulations: ``map_fn`` (builtin ``map`` by default; a thread or DDS pool
 plugs in) evaluates the Jacobian columns / design points of each fit, results in order, so
@@ -131,8 +153,13 @@ from coach_rig_ros.timehistory import TimeHistory
 
 SCHEMA_ID = "coach_rig_ros/diagnosis/1"
 SCHEMA_PATH = Path(__file__).with_name("diagnosis_schema.json")
-EXTENSION_FAMILIES = ("damping", "mounts", "joint", "damper", "payload", "tyre_long")
-"""Families :func:`extensions` can build (``modes`` and ``sensor``: module docstring)."""
+EXTENSION_FAMILIES = ("damping", "modes", "mounts", "joint", "damper", "payload", "tyre_long",
+                      "sensor")
+"""Families :func:`extensions` can build (every synthesizer family)."""
+MODES_RANGE = 4
+"""The ``modes`` extension keeps ``cb_modes`` to ``MODES_RANGE x cb_modes`` modes."""
+SENSOR_ANGLE_DEG = 30.0
+"""The ``sensor`` extension's rotations range over +-30 deg."""
 DEFAULT_JOINT_REGIONS = ("front_overhang", "rear_overhang", "between_axles",
                          "right_door_portals")
 NOMINAL_DAMPING_RATIO = 0.01
@@ -190,10 +217,35 @@ def _log(name: str, lo: float, hi: float) -> Factor:
     return Factor(name, lo, hi, "log")
 
 
+def accelerometer_triads(catalog: ChannelCatalog | None = None) -> tuple[str, ...]:
+    """Locations (channel name without the axis letter) of the catalog's triaxial
+    accelerometers: acceleration channels ``<loc>X``, ``<loc>Y``, ``<loc>Z`` all present."""
+    cat = catalog or load_catalog()
+    acc = {c.name for c in cat.channels if c.quantity == "acceleration"}
+    locs = dict.fromkeys(n[:-1] for n in sorted(acc) if n[-1] in "XYZ")
+    return tuple(loc for loc in locs if all(loc + ax in acc for ax in "XYZ"))
+
+
+def suspect_triads(picture: DiscrepancyPicture, catalog: ChannelCatalog | None = None
+                   ) -> tuple[str, ...]:
+    """Triads with a channel among the picture's worst channels whose band ratio is beyond the
+    picture's threshold (over or under), in that order: a rotated accelerometer changes its
+    own three channels and nothing else, so its signature is a single channel far off while
+    the groups around it are not (module docstring)."""
+    triads = set(accelerometer_triads(catalog))
+    lim = math.log(picture.threshold)
+    return tuple(dict.fromkeys(w.name[:-1] for w in picture.worst
+                               if w.name[:-1] in triads and abs(w.log_ratio) > lim))
+
+
 def extensions(families: Sequence[str] | None = None,
-               joint_regions: Sequence[str] = DEFAULT_JOINT_REGIONS) -> tuple[Extension, ...]:
+               joint_regions: Sequence[str] = DEFAULT_JOINT_REGIONS, *,
+               cb_modes: int | None = None, sensor_locations: Sequence[str] | None = None
+               ) -> tuple[Extension, ...]:
     """The extensions of ``families`` (default :data:`EXTENSION_FAMILIES`; module docstring
-    table); ``joint`` expands to one extension per region of ``joint_regions``."""
+    table); ``joint`` expands to one extension per region of ``joint_regions``, ``sensor`` to
+    one per location of ``sensor_locations`` (default every :func:`accelerometer_triads`);
+    ``modes`` counts from the nominal ``cb_modes`` (default :class:`ModelSpec`'s)."""
     fams = tuple(families) if families is not None else EXTENSION_FAMILIES
     unknown = [f for f in fams if f not in EXTENSION_FAMILIES]
     if unknown:
@@ -230,6 +282,24 @@ def extensions(families: Sequence[str] | None = None,
         elif f == "tyre_long":
             out.append(Extension("tyre_long", "tyre_long", (_log("stiffness_scale", 0.2, 5.0),),
                                  (1.0,), fixed=(("relaxation_scale", 1.0),)))
+        elif f == "modes":
+            n0 = int(cb_modes if cb_modes is not None else ModelSpec().cb_modes)
+            out.append(Extension("modes", "modes",
+                                 (Factor("n_modes", n0, MODES_RANGE * n0, "log", integer=True),),
+                                 (float(n0),)))
+        elif f == "sensor":
+            triads = accelerometer_triads()
+            locs = tuple(sensor_locations) if sensor_locations is not None else triads
+            bad = [loc for loc in locs if loc not in triads]
+            if bad:
+                raise PipelineError(f"diagnosis: no triaxial accelerometer {bad}; triads: "
+                                    f"{', '.join(triads)}")
+            a = SENSOR_ANGLE_DEG
+            out.extend(Extension(f"sensor:{loc}", "sensor",
+                                 tuple(Factor(r, -a, a) for r in ("rx", "ry", "rz")),
+                                 (0.0, 0.0, 0.0),
+                                 fixed=(("location", loc), ("dx", 0.0), ("dy", 0.0),
+                                        ("dz", 0.0))) for loc in locs)
     return tuple(out)
 
 
@@ -258,10 +328,11 @@ def _overlaps(label: str, lo: float, hi: float) -> bool:
 def plausible_families(picture: DiscrepancyPicture) -> tuple[str, ...]:
     """Families whose signature the picture's findings show (module docstring rule), in
     :data:`EXTENSION_FAMILIES` order; ``damping`` always; every family when there is no
-    finding at all."""
+    finding at all (``sensor`` only with a suspect triad, :func:`suspect_triads`)."""
     fs: tuple[Cell, ...] = picture.findings
     if not fs:
-        return EXTENSION_FAMILIES
+        return tuple(f for f in EXTENSION_FAMILIES
+                     if f != "sensor" or suspect_triads(picture))
     acc = [c for c in fs if c.facet.startswith("acc") or c.facet == "accelerations"]
     strains = [c for c in fs if c.facet == "strains"]
     strokes_forces = [c for c in fs if c.facet in ("strokes", "forces", "forces_direction")]
@@ -277,6 +348,9 @@ def plausible_families(picture: DiscrepancyPicture) -> tuple[str, ...]:
         or any(c.group.startswith("acc Y") and c.group.split()[-1] in ("B", "D")
                for c in acc),
         "tyre_long": any(c.group == "forces X" for c in fs),
+        "modes": any(c.band_kind == "structural" and _overlaps(c.band, 12.0, 45.0)
+                     for c in (*acc, *strains)),
+        "sensor": bool(suspect_triads(picture)),
     }
     return tuple(f for f in EXTENSION_FAMILIES if rule[f])
 
@@ -399,10 +473,16 @@ class ProvingGroundRuns:
         self.run_seconds = 0.0
 
     def simulate(self, effects: Sequence[Effect] = ()) -> TimeHistory:
-        """The extended model's proving-ground history (all catalog channels)."""
-        from coach_rig_ros.synth.truth import TruthModel
+        """The extended model's proving-ground history (all catalog channels). Output-only
+        effects (a rotated sensor, :func:`~coach_rig_ros.synth.truth.output_only`) are applied
+        to the history of the run without them (cached), not simulated again."""
+        from coach_rig_ros.synth.truth import TruthModel, output_only, rotate_triads
         from coach_rig_ros.vehicle.vpg import ProvingGround, load_default_track
 
+        outputs = tuple(e for e in effects if output_only(e))
+        if outputs:   # rotated sensors: the run without them, the readings rotated after it
+            return rotate_triads(self.simulate([e for e in effects if not output_only(e)]),
+                                 outputs)
         key = (self.spec, self.setup.track, self.setup.speed_kmh, self.setup.duration_s,
                tuple(effects))
         hit = self.cache.get(key) if self.cache is not None else None
@@ -660,6 +740,7 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
              correlation_config: CorrelationConfig | None = None,
              methods: Mapping[str, Method] | None = None,
              joint_regions: Sequence[str] = DEFAULT_JOINT_REGIONS,
+             sensor_locations: Sequence[str] | None = None,
              catalog: ChannelCatalog | None = None, remote: RemoteFn | None = None,
              cache: SimulationCache | None = SIMULATION_CACHE,
              progress: Callable[[int, tuple[Effect, ...]], None] | None = None) -> Diagnosis:
@@ -675,6 +756,8 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
         correlation_config: default ``config/correlation.yaml``.
         methods: per-hypothesis fitting route, e.g. ``{"damping": "ccf"}``.
         joint_regions: regions of the ``joint`` family.
+        sensor_locations: triads of the ``sensor`` family (default :func:`suspect_triads` of
+            the picture).
         remote: run the simulations + correlations as tasks elsewhere (a DDS worker pool;
             :class:`ProvingGroundRuns`); use with a concurrent ``map_fn`` (a thread pool as
             wide as the pool) so that independent runs overlap.
@@ -698,7 +781,9 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
     dcfg = cfg.discrepancy
     picture = discrepancy_picture(nominal, cat, dcfg)
     fams = tuple(families) if families is not None else plausible_families(picture)
-    exts = extensions(fams, joint_regions)
+    exts = extensions(fams, joint_regions, cb_modes=nominal_spec.cb_modes,
+                      sensor_locations=(suspect_triads(picture, cat) if sensor_locations is None
+                                        else sensor_locations))
     ext_by_name = {e.name: e for e in exts}
     targets = picture.targets.channels
 
@@ -724,7 +809,8 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
         ext_by_name[ext.name] = ext
         exts = (*exts, ext)
         route = {ext.name: "ccf", **cfg.methods, **(methods or {})}[ext.name]
-        banded = fit_hypothesis(hypothesis(ext), route, map_fn, cfg.lsq, cfg.ccf)
+        banded = fit_hypothesis(hypothesis(ext), route, map_fn, cfg.lsq, cfg.ccf,
+                                ladder=cfg.ladder)
         fits = (*explanation.fits, banded)
         explanation = Explanation(explanation.nominal, fits, select(
             explanation.nominal, [f.candidate() for f in fits], cfg.selection))
@@ -790,6 +876,6 @@ def _same_targets(dcfg: Any, targets: Sequence[str]) -> Any:
 
 __all__ = ["DEFAULT_JOINT_REGIONS", "EXTENSION_FAMILIES", "SIMULATION_CACHE", "Diagnosis",
            "Extension", "FittedParameter", "Metrics", "PipelineError", "ProvingGroundRuns",
-           "RunSetup", "SetMetrics", "SimulationCache", "diagnose", "extensions",
-           "load_diagnosis_schema", "metrics", "plausible_families", "relative_gain",
-           "resolve_setup", "validate_diagnosis_dict"]
+           "RunSetup", "SetMetrics", "SimulationCache", "accelerometer_triads", "diagnose",
+           "extensions", "load_diagnosis_schema", "metrics", "plausible_families",
+           "relative_gain", "resolve_setup", "suspect_triads", "validate_diagnosis_dict"]

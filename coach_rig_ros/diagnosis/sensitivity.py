@@ -20,6 +20,12 @@ correlated against the measured data.
   evaluation at the optimum (the reported RSS is the true one, not the surface's). Optionally
   (``CCFConfig.refinements``) sequential stages re-centre a smaller CCF on the optimum -- one
   CCF over a wide box is only as good as a quadratic is over that box.
+* ``method="ladder"`` -- one **integer** parameter (a count, e.g. the kept Craig-Bampton
+  modes: the response is piecewise constant in it, so there is no derivative and no surface):
+  the distinct integers at ``LadderConfig.levels`` equally spaced coded points, then stages of
+  ``points`` integers equally spaced strictly inside the bracket of the best value's evaluated
+  neighbours, until every integer of that bracket is evaluated -- the best value is then a
+  discrete local minimum (its neighbours n-1, n+1 both evaluated and not lower).
 
 Levenberg-Marquardt step (Marquardt's scaling :math:`D = \operatorname{diag} J^T J`):
 
@@ -31,13 +37,17 @@ or ``max_iter``, or when the linearised decrease :math:`-(2 g^T\delta + \delta^T
 of the next step is below ``ftol`` RSS (no run is spent on a step that cannot help).
 Coordinates on a bound whose gradient points outward are frozen for the step.
 
-**Uncertainty** (both routes): Gauss-Newton covariance at the optimum
+**Uncertainty** (every route): Gauss-Newton covariance at the optimum
 
 .. math:: \operatorname{Cov}\hat c = s^2 (J^T J)^{-1}, \qquad s^2 = \mathrm{RSS}/(n - k)
 
 (the CCF route takes :math:`J` from the surfaces), mapped to physical standard deviations to
-first order. Parameters on a bound are reported with ``at_bound`` (their covariance rows are
-those of the free problem; the bound value is not a least-squares estimate).
+first order. The ladder route takes the curvature :math:`C` of the least-squares parabola
+:math:`\mathrm{RSS}(n) \approx a + b (n - n^*) + C (n - n^*)^2` (the one-parameter
+:math:`J^T J`) through every evaluated count between the best value's coarse neighbours, so
+:math:`\sigma_n^2 = s^2 / C`, floored at the rounding variance 1/12 of an integer estimate.
+Parameters on a bound are reported with ``at_bound`` (their covariance rows are those of the
+free problem; the bound value is not a least-squares estimate).
 
 **Parallel evaluation.** All evaluations of a step -- the :math:`k` Jacobian columns, or the
 :math:`N` design runs -- go through ``map_fn(fn, points)`` (default builtin ``map``) in a
@@ -75,8 +85,8 @@ MapFn = Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]]
 Evaluator = Callable[[Mapping[str, float]], np.ndarray]
 """Physical parameters ``{name: value}`` -> weighted residual vector (simulate, correlate)."""
 
-Method = Literal["ccf", "lsq"]
-FitMethod = Literal["ccf", "lsq", "screen"]
+Method = Literal["ccf", "lsq", "ladder"]
+FitMethod = Literal["ccf", "lsq", "ladder", "screen"]
 """Routes of a :class:`FitResult`: ``screen`` = kept from screening, not fitted
 (:mod:`.screening`)."""
 
@@ -153,6 +163,34 @@ class CCFConfig:
             raise ValueError(f"ccf.refinements must be >= 0, got {self.refinements}")
         if not 0.0 < self.shrink < 1.0:
             raise ValueError(f"ccf.shrink must be in (0, 1), got {self.shrink}")
+
+    def __post_init__(self) -> None:
+        try:
+            self.validate()
+        except ValueError as exc:
+            raise SensitivityError(str(exc)) from exc
+
+
+@dataclass(frozen=True)
+class LadderConfig:
+    """Settings of the ladder route for one integer parameter (``ladder`` section of
+    ``config/diagnosis.yaml``; :func:`fit`, module docstring).
+
+    Attributes:
+        levels: coarse design: the distinct integers at ``levels`` equally spaced coded points
+            over the range (log-spaced counts for a log factor).
+        points: new integers per refinement stage, equally spaced inside the bracket of the
+            best value so far (one ``map_fn`` batch per stage).
+    """
+
+    levels: int = 9
+    points: int = 4
+
+    def validate(self) -> None:
+        if self.levels < 3:
+            raise ValueError(f"ladder.levels must be >= 3, got {self.levels}")
+        if self.points < 1:
+            raise ValueError(f"ladder.points must be >= 1, got {self.points}")
 
     def __post_init__(self) -> None:
         try:
@@ -541,17 +579,72 @@ def _fit_ccf(fs: tuple[Factor, ...], fn: _Cached, cc: CCFConfig, map_fn: MapFn
     return c, r, rss, gauss_newton_cov(J, rss), details
 
 
+def _fit_ladder(f: Factor, fn: _Cached, cfg: LadderConfig, map_fn: MapFn
+                ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, dict[str, Any]]:
+    """Discrete search over the integers of ``f`` (module docstring, ladder route)."""
+    def coded(n: int) -> np.ndarray:
+        return np.array([float(f.to_coded(float(n)))])
+
+    rss: dict[int, float] = {}
+    res: dict[int, np.ndarray] = {}
+
+    def evaluate(ns: Sequence[int]) -> None:
+        for n, r in zip(ns, fn.batch([coded(n) for n in ns], map_fn), strict=True):
+            rss[n], res[n] = float(r @ r), r
+
+    coarse = sorted({int(v) for v in f.to_physical(np.linspace(-1.0, 1.0, cfg.levels))})
+    evaluate(coarse)
+    stages = 0
+    while True:
+        known = sorted(rss)
+        best = min(known, key=lambda n: (rss[n], n))
+        i = known.index(best)
+        left, right = known[max(i - 1, 0)], known[min(i + 1, len(known) - 1)]
+        todo = [n for n in range(left + 1, right) if n != best]
+        if not todo:
+            break
+        if len(todo) > cfg.points:
+            pick = np.rint(np.linspace(left, right, cfg.points + 2)[1:-1]).astype(int)
+            todo = sorted({int(n) for n in pick} - {best})
+        evaluate(todo)
+        stages += 1
+    # curvature of the RSS profile: least-squares parabola RSS ~ a + b (n - n*) + C (n - n*)^2
+    # through every evaluated count between the best's coarse neighbours (neighbours 1 apart
+    # alone would measure the count-to-count ruggedness, not the trend)
+    lo = max([n for n in coarse if n < best], default=best)
+    hi = min([n for n in coarse if n > best], default=best)
+    window = [n for n in sorted(rss) if lo <= n <= hi]
+    x = np.array(window, dtype=np.float64) - best
+    A = np.column_stack([np.ones_like(x), x, x * x])
+    c2 = float(np.linalg.lstsq(A, np.array([rss[n] for n in window]), rcond=None)[0][2]) \
+        if len(window) >= 3 else math.nan
+    r = res[best]
+    s2 = rss[best] / (r.size - 1) if r.size > 1 else math.nan
+    var_n = max(s2 / c2, 1.0 / 12.0) if c2 > 0 and math.isfinite(s2) else math.nan
+    c = coded(best)
+    dndc = float(f.dphysical_dcoded(c[0]))
+    cov = np.array([[var_n / dndc**2]])
+    details = {"levels": sorted(rss), "rss": [rss[n] for n in sorted(rss)],
+               "stages": stages, "curvature": c2, "curvature_window": [lo, hi]}
+    return c, r, rss[best], cov, details
+
+
 def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
         lsq: LSQConfig | None = None, ccf_config: CCFConfig | None = None,
-        start: Sequence[float] | None = None) -> FitResult:
-    """Fit ``hypothesis`` to its residuals by the ``lsq`` or ``ccf`` route (module docstring).
+        start: Sequence[float] | None = None, ladder: LadderConfig | None = None
+        ) -> FitResult:
+    """Fit ``hypothesis`` to its residuals by the ``lsq``, ``ccf`` or ``ladder`` route (module
+    docstring).
 
     Args:
         hypothesis: the model extension.
-        method: ``"lsq"`` (Levenberg-Marquardt) or ``"ccf"`` (design + response surface,
-            optionally refined sequentially, :class:`CCFConfig`).
+        method: ``"lsq"`` (Levenberg-Marquardt), ``"ccf"`` (design + response surface,
+            optionally refined sequentially, :class:`CCFConfig`) or ``"ladder"`` (one integer
+            parameter: discrete search, :class:`LadderConfig`; the only route for integer
+            factors).
         map_fn: ``map``-like evaluator of independent runs (thread pool, DDS worker pool).
-        lsq, ccf_config: route settings (defaults: :class:`LSQConfig`, :class:`CCFConfig`).
+        lsq, ccf_config, ladder: route settings (defaults: :class:`LSQConfig`,
+            :class:`CCFConfig`, :class:`LadderConfig`).
         start: physical start for ``lsq``; default the nominal parameters, else the centre.
 
     Points already evaluated are not evaluated again (exact coded match), so the evaluation
@@ -563,9 +656,19 @@ def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
         raise SensitivityError(f"hypothesis {hypothesis.name!r}: needs at least one parameter")
     what = f"hypothesis {hypothesis.name!r}"
     nested = hypothesis.nominal is not None
+    integer = [f.name for f in fs if f.integer]
+    if method == "ladder" and (len(fs) != 1 or not integer):
+        raise SensitivityError(f"{what}: the ladder route fits one integer parameter, got "
+                               f"{list(names)} (integer: {integer})")
+    if method != "ladder" and integer:
+        raise SensitivityError(f"{what}: integer parameters {integer} have no derivative; "
+                               "fit them by the 'ladder' route (diagnosis.yaml methods)")
     fn = _Cached(_Counter(_coded_fn(hypothesis), what))
     cc = ccf_config or CCFConfig()
-    if method == "lsq":
+    if method == "ladder":
+        c, r, rss, cov, details = _fit_ladder(fs[0], fn, ladder or LadderConfig(), map_fn)
+        converged = True
+    elif method == "lsq":
         if start is not None:
             c0 = to_coded(fs, np.asarray(start, dtype=np.float64))
         elif hypothesis.nominal is not None:
@@ -579,7 +682,8 @@ def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
         c, r, rss, cov, details = _fit_ccf(fs, fn, cc, map_fn)
         converged = True
     else:
-        raise SensitivityError(f"fit: method must be 'ccf' or 'lsq', got {method!r}")
+        raise SensitivityError(f"fit: method must be 'ccf', 'lsq' or 'ladder', got "
+                               f"{method!r}")
     at_bound = tuple(bool(abs(v) > 1.0 - 1e-7) for v in c)
     return FitResult(hypothesis.name, method, names, to_physical(fs, c), c,
                      _physical_std(fs, c, cov), cov, at_bound, rss, int(r.size), len(fs), r,

@@ -16,6 +16,9 @@ The same function builds the synthesizer's truth coach and the diagnosis's exten
 * ``sensor`` — the simulator's sensor set is wrapped (:class:`SensorEffects`): the triad at
   ``location`` reads :math:`R^T (a + \alpha \times d)` with :math:`R = R_z R_y R_x`,
   :math:`\alpha = \Phi_{rot,p}\ddot q` the body's angular acceleration at the point.
+  Without displacement (:math:`d = 0`) the effect acts on the recorded outputs alone
+  (:func:`output_only`): :func:`rotate_triads` applies the same rotation to a simulated history
+  after the run, so a rotated-sensor hypothesis costs no simulation.
 """
 
 from __future__ import annotations
@@ -157,6 +160,42 @@ class _SensorChange:
     scale: np.ndarray          # (3,) 1/g for channels in g, 1 for m/s^2
 
 
+def _rotate_columns(y: np.ndarray, columns: np.ndarray, rot_t: np.ndarray) -> None:
+    """In place: the triad's columns read :math:`R^T a` (row vectors: :math:`a^T R`)."""
+    y[:, columns] = y[:, columns] @ rot_t.T
+
+
+def output_only(effect: Effect) -> bool:
+    """A ``sensor`` effect without displacement: it changes the recorded outputs only (a
+    rotation of the triad's readings), not the run (module docstring)."""
+    return effect.family == "sensor" and all(float(effect[k]) == 0.0
+                                             for k in ("dx", "dy", "dz"))
+
+
+def rotate_triads(history: Any, effects: Iterable[Effect]) -> Any:
+    """``history`` (a :class:`~coach_rig_ros.timehistory.TimeHistory` of the simulated
+    channels) with the :func:`output_only` sensor effects applied -- the operation
+    :class:`SensorEffects` applies inside a run, on a copy of the data."""
+    from coach_rig_ros.timehistory import TimeHistory
+
+    data = np.array(history.data, dtype=np.float64, copy=True)
+    names = list(history.names)
+    for e in effects:
+        if not output_only(e):
+            raise TruthError(f"rotate_triads: effect {e.family} {dict(e.params)} changes the "
+                             "run, not only the outputs")
+        loc = str(e["location"])
+        missing = [loc + ax for ax in "XYZ" if loc + ax not in names]
+        if missing:
+            raise TruthError(f"sensor effect: no accelerometer channels {missing} in "
+                             f"{history.source or 'the simulated history'}")
+        cols = np.array([names.index(loc + ax) for ax in "XYZ"])
+        _rotate_columns(data, cols, _rotation(float(e["rx"]), float(e["ry"]),
+                                              float(e["rz"])).T)
+    return TimeHistory(history.names, history.units, history.sample_rate, data,
+                       history.start_time_ns, history.source)
+
+
 class SensorEffects:
     """A sensor set whose accelerometer triads are rotated/misplaced (module docstring);
     everything else is delegated to the wrapped set."""
@@ -211,11 +250,10 @@ class SensorEffects:
         y = self.base.evaluate(raw, wheel_forces)
         nq = self._body.n_modes
         for ch in self._changes:
-            a = y[:, ch.columns] / ch.scale[None, :]
-            if np.any(ch.offset != 0.0):
+            if np.any(ch.offset != 0.0):   # alpha x d [m/s^2] in channel units
                 alpha = raw.zdd[:, :nq] @ ch.rot_modes.T
-                a = a + np.cross(alpha, ch.offset[None, :])
-            y[:, ch.columns] = (a @ ch.rot_t.T) * ch.scale[None, :]
+                y[:, ch.columns] += np.cross(alpha, ch.offset[None, :]) * ch.scale[None, :]
+            _rotate_columns(y, ch.columns, ch.rot_t)
         return y
 
 
@@ -256,4 +294,5 @@ def apply_effects(model_spec: ModelSpec, effects: Iterable[Effect | str] = (),
 
 
 __all__ = ["SensorEffects", "TruthError", "TruthModel", "apply_effects", "make_effect",
-           "truth_body", "truth_damping", "truth_tyres", "truth_vehicle"]
+           "output_only", "rotate_triads", "truth_body", "truth_damping", "truth_tyres",
+           "truth_vehicle"]

@@ -122,3 +122,15 @@ def test_bad_factors_are_rejected() -> None:
         ccf([Factor("a", 0, 1), Factor("a", 0, 2)])
     with pytest.raises(DOEError, match="unknown key"):
         Factor.from_dict({"name": "a", "low": 0, "high": 1, "scal": "log"})
+
+
+def test_integer_factor_rounds_and_round_trips() -> None:
+    n = Factor("n_modes", 60, 240, "log", integer=True)
+    assert float(n.to_physical(0.0)) == 120.0                 # geometric mean, an integer
+    assert float(n.to_physical(0.01)) == 121.0                # rounded: a realisable count
+    assert float(n.to_physical(n.to_coded(97.0))) == 97.0
+    assert float(n.dphysical_dcoded(0.0)) == pytest.approx(120 * np.log(10) * np.log10(2))
+    assert Factor.from_dict(n.to_dict()) == n and n.to_dict()["integer"] is True
+    assert "integer" not in Factor("a", 0, 1).to_dict()
+    with pytest.raises(DOEError, match="integer bounds"):
+        Factor("n", 1.5, 10, integer=True)

@@ -7,15 +7,18 @@ the default track, and the suite asserts on its ``diagnosis.json`` dict:
 
 * the named cause is the hidden family, with the right region for ``joint``; the no-effect
   case gives ``none``;
-* every fitted parameter lies within :data:`TOLERANCE` (relative) of the truth. The truth lies
-  inside each extension (the effects' fixed parameters equal the extensions'), so what is left
-  is the sensor noise's scatter; measured errors are below 2 % (table in the closing note of
-  issue 7), 10 % documents the margin;
+* every fitted parameter lies within :data:`TOLERANCE` (relative) of the truth -- sensor
+  angles, whose truth may be 0, within :data:`ANGLE_TOLERANCE_DEG`. The truth lies inside each
+  extension (the effects' fixed parameters equal the extensions'), so what is left is the
+  sensor noise's scatter; measured errors are below 2 % and 0.1 deg (table in the closing
+  note of issue 7), the tolerances document the margin;
 * the gain is real: mean TDDI of the targets (the 32 recorded accelerations) and the median
   :math:`|\\ln D_{rel}|` of the non-targets (strains, strokes, spindle forces) both improve by
-  at least 30 % relative -- the numbers as the analyzer computes them, asserted.
+  at least 30 % relative -- the numbers as the analyzer computes them, asserted. A rotated
+  accelerometer (``sensor``) changes its own three target channels only: its non-targets are
+  asserted unchanged (the adopted extension is the nominal run with rotated readings).
 
-The 13 diagnoses run in two spawned processes (the CI machine has two cores); each keeps the
+The 17 diagnoses run in two spawned processes (the CI machine has two cores); each keeps the
 simulation cache of its own diagnoses, so the screening runs (which do not depend on the
 measured data) are simulated once per process.
 """
@@ -33,6 +36,7 @@ pytestmark = pytest.mark.slow
 
 DURATION_S = 8.0
 TOLERANCE = 0.10
+ANGLE_TOLERANCE_DEG = 1.5
 MIN_GAIN = 0.30
 
 
@@ -42,6 +46,7 @@ class Case(NamedTuple):
     cause: str                  # expected hypothesis name
     truth: dict[str, float]     # expected fitted parameters
     seed: int
+    abs_tol: float | None = None  # absolute tolerance (angles, whose truth may be 0)
 
 
 CASES = (
@@ -65,8 +70,17 @@ CASES = (
          {"stiffness_scale": 0.4}, 41),
     Case("tyre-long-stiff", "tyre_long:stiffness_scale=2.5,relaxation_scale=1", "tyre_long",
          {"stiffness_scale": 2.5}, 42),
+    Case("modes-100", "modes:n_modes=100", "modes", {"n_modes": 100.0}, 44),
+    Case("modes-170", "modes:n_modes=170", "modes", {"n_modes": 170.0}, 45),
+    Case("sensor-rx15-DOV", "sensor:location=ACDOV,rx=15,ry=0,rz=0", "sensor:ACDOV",
+         {"rx": 15.0, "ry": 0.0, "rz": 0.0}, 46, ANGLE_TOLERANCE_DEG),
+    Case("sensor-ry-10-rz6-FNH", "sensor:location=ACFNH,rx=0,ry=-10,rz=6", "sensor:ACFNH",
+         {"rx": 0.0, "ry": -10.0, "rz": 6.0}, 47, ANGLE_TOLERANCE_DEG),
     Case("no-effect", None, "none", {}, 43),
 )
+OUTPUT_ONLY = {"sensor"}
+"""Families acting on the recorded outputs alone: the run, hence every non-target channel, is
+the nominal one -- there is nothing to gain there, and the test asserts it is unchanged."""
 
 
 def run_case(case: Case, root: str) -> dict[str, Any]:
@@ -98,8 +112,9 @@ def test_the_hidden_effect_is_named_and_fitted(case: Case,
     assert set(d["parameters"]) == set(case.truth)
     for name, truth in case.truth.items():
         p = d["parameters"][name]
-        assert abs(p["value"] / truth - 1.0) <= TOLERANCE, (name, p, truth)
-        assert p["std"] is not None and 0 < p["std"] < TOLERANCE * truth, (name, p)
+        tol = case.abs_tol if case.abs_tol is not None else TOLERANCE * abs(truth)
+        assert abs(p["value"] - truth) <= tol, (name, p, truth)
+        assert p["std"] is not None and 0 < p["std"] < tol, (name, p)
 
 
 @pytest.mark.parametrize("case", [c for c in CASES if c.effect],
@@ -114,9 +129,12 @@ def test_the_extension_gains_at_least_30_percent(case: Case,
                - a["non_targets"]["median_abs_log_drel"]) / \
         b["non_targets"]["median_abs_log_drel"]
     assert t_gain >= MIN_GAIN, (b["targets"], a["targets"])
-    assert nt_gain >= MIN_GAIN, (b["non_targets"], a["non_targets"])
     assert d["gain"]["targets"]["mean_tddi"] == pytest.approx(t_gain)
-    assert d["gain"]["non_targets"]["median_abs_log_drel"] == pytest.approx(nt_gain)
+    if case.cause.split(":")[0] in OUTPUT_ONLY:
+        assert a["non_targets"] == b["non_targets"]   # the same run: nothing moved
+    else:
+        assert nt_gain >= MIN_GAIN, (b["non_targets"], a["non_targets"])
+        assert d["gain"]["non_targets"]["median_abs_log_drel"] == pytest.approx(nt_gain)
     assert a["targets"]["n_drel_in_band"] >= b["targets"]["n_drel_in_band"]
 
 

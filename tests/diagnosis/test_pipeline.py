@@ -17,8 +17,10 @@ from coach_rig_ros.diagnosis.pipeline import (
     PipelineError,
     ProvingGroundRuns,
     RunSetup,
+    accelerometer_triads,
     extensions,
     plausible_families,
+    suspect_triads,
 )
 from coach_rig_ros.simulation import ModelSpec
 
@@ -34,10 +36,23 @@ def test_extensions_and_plausibility_rule() -> None:
     assert e["above"] == 0.1
     assert extensions(("damper",))[0].effect({"rebound": 0.5, "compression": 0.7})[
         "rebound"] == 0.5
-    with pytest.raises(PipelineError, match="modes"):
-        extensions(("modes",))
+    (modes,) = extensions(("modes",), cb_modes=60)
+    (f,) = modes.factors
+    assert (f.low, f.high, f.scale, f.integer, modes.nominal) == (60, 240, "log", True, (60.0,))
+    assert modes.effect({"n_modes": 120.0})["n_modes"] == 120.0
+    assert [e.name for e in extensions(("sensor",))] == [f"sensor:{t}"
+                                                         for t in accelerometer_triads()]
+    (dov,) = extensions(("sensor",), sensor_locations=("ACDOV",))
+    e = dov.effect({"rx": 15.0, "ry": 0.0, "rz": -2.0})
+    assert (e["location"], e["rx"], e["rz"], e["dx"], dov.nominal) == ("ACDOV", 15.0, -2.0,
+                                                                        0.0, (0.0, 0.0, 0.0))
+    assert {"ACBNH", "ACDOV"} <= set(accelerometer_triads())  # ACBNHZ is simulated, unrecorded
     with pytest.raises(PipelineError, match="nowhere"):
         extensions(("joint",), ("nowhere",))
+    with pytest.raises(PipelineError, match="ACXX"):
+        extensions(("sensor",), sensor_locations=("ACXX",))
+    with pytest.raises(PipelineError, match="gearbox"):
+        extensions(("gearbox",))
 
 
 
@@ -46,22 +61,41 @@ def _cell(group: str, facet: str, band: str, verdict: str = "over") -> Cell:
     return Cell(group, facet, band, kind, 4, 0.7, 0.1, 0.5, 0.9, 1.0, verdict)  # type: ignore
 
 
-def test_plausibility_rule_follows_the_findings() -> None:
-    def fams(*cells: Cell) -> tuple[str, ...]:
-        return plausible_families(SimpleNamespace(findings=cells))  # type: ignore[arg-type]
+def _worst(name: str, ratio: float) -> SimpleNamespace:
+    return SimpleNamespace(name=name, log_ratio=float(np.log(ratio)))
 
-    assert fams() == EXTENSION_FAMILIES     # no finding: every family is tried
+
+def test_plausibility_rule_follows_the_findings() -> None:
+    def fams(*cells: Cell, worst: tuple[SimpleNamespace, ...] = ()) -> tuple[str, ...]:
+        pic = SimpleNamespace(findings=cells, worst=worst, threshold=1.5)
+        return plausible_families(pic)  # type: ignore[arg-type]
+
+    # no finding: every family is tried; sensor only with a suspect triad
+    assert fams() == tuple(f for f in EXTENSION_FAMILIES if f != "sensor")
+    assert fams(worst=(_worst("ACDOVZ", 2.7),)) == EXTENSION_FAMILIES
     assert fams(_cell("acc Z", "acc_direction", "8-12 Hz")) == ("damping", "mounts")
     assert fams(_cell("accelerations", "accelerations", "3-8 Hz")) == (
         "damping", "mounts", "joint")
-    assert fams(_cell("strains", "strains", "20-45 Hz")) == ("damping", "joint")
-    assert fams(_cell("strains", "strains", "12-20 Hz")) == ("damping", "joint", "payload")
+    assert fams(_cell("strains", "strains", "20-45 Hz")) == ("damping", "modes", "joint")
+    assert fams(_cell("strains", "strains", "12-20 Hz")) == (
+        "damping", "modes", "joint", "payload")
     assert fams(_cell("damper strokes", "strokes", "0-3 Hz", "under")) == (
         "damping", "damper")
     assert fams(_cell("acc Y lower D", "acc_direction_level_section", "12-20 Hz")) == (
-        "damping", "payload")
+        "damping", "modes", "payload")
     assert fams(_cell("forces X", "forces_direction", "3-8 Hz")) == (
         "damping", "payload", "tyre_long")
+    assert fams(_cell("forces X", "forces_direction", "3-8 Hz"),
+                worst=(_worst("ACFNHY", 0.5),)) == ("damping", "payload", "tyre_long",
+                                                    "sensor")
+
+
+def test_suspect_triads_are_single_channels_far_off() -> None:
+    pic = SimpleNamespace(threshold=1.5, worst=(
+        _worst("ACDOVZ", 2.66), _worst("TCX03_HB", 0.4), _worst("ACDOVY", 2.1),
+        _worst("ACFNHX", 1.3), _worst("DDAHFZ", 3.0), _worst("ACFOVY", 0.6)))
+    # ACDOV once, in worst order; ACFNH within the threshold; a stroke is no triad
+    assert suspect_triads(pic) == ("ACDOV", "ACFOV")  # type: ignore[arg-type]
 
 
 @pytest.mark.slow
@@ -71,8 +105,8 @@ def test_nested_extensions_are_the_nominal_model_at_their_nominal_parameters() -
     runs = ProvingGroundRuns(None, SPEC, RunSetup(None, None, 2.0, "arguments"),  # type: ignore
                              None)  # type: ignore[arg-type]
     h0 = runs.simulate(())
-    exts = extensions(("mounts", "joint", "damper", "payload", "tyre_long"),
-                      ("rear_overhang",))
+    exts = extensions(("modes", "mounts", "joint", "damper", "payload", "tyre_long", "sensor"),
+                      ("rear_overhang",), cb_modes=SPEC.cb_modes, sensor_locations=("ACDOV",))
     for e in exts:
         assert e.nominal is not None
         h = runs.simulate((e.effect(dict(zip(e.parameter_names, e.nominal, strict=True))),))

@@ -12,6 +12,7 @@ from coach_rig_ros.diagnosis.sensitivity import (
     CCFConfig,
     EvaluatedHypothesis,
     Hypothesis,
+    LadderConfig,
     LSQConfig,
     SensitivityError,
     fit,
@@ -145,3 +146,63 @@ def test_nominal_candidate() -> None:
     obs = np.linspace(-1, 1, T.size)
     c = nominal_candidate(family_hypothesis("step", obs))
     assert c.k == 0 and c.n == T.size and c.rss == pytest.approx(float(obs @ obs))
+
+
+def _count_hypothesis(truth: int, noise: float = 0.0) -> EvaluatedHypothesis:
+    """An integer parameter whose residuals are log-count misfits with a rugged part (every
+    count its own value, as a mode count's band energies are)."""
+    rng = np.random.default_rng(5)
+    a = rng.uniform(0.5, 2.0, 30)
+    e = noise * rng.standard_normal(30)
+
+    def residuals(p: dict[str, float]) -> np.ndarray:
+        n = p["n"]
+        assert n == int(n)                      # the rounding happens before the evaluator
+        rugged = 0.02 * np.sin(7.0 * n) * (n != truth)
+        return a * (np.log(n) - np.log(truth)) * 10.0 + rugged + e
+    return EvaluatedHypothesis("count", (Factor("n", 60, 240, "log", integer=True),),
+                               residuals, nominal=(60.0,))
+
+
+@pytest.mark.parametrize("truth", [60, 97, 170, 240])
+def test_ladder_finds_the_integer_and_its_uncertainty(truth: int) -> None:
+    res = fit(_count_hypothesis(truth, noise=0.01), "ladder")
+    assert res.method == "ladder" and res.theta[0] == truth and res.converged
+    assert res.at_bound[0] == (truth in (60, 240))
+    # every integer next to the optimum was evaluated and is not lower
+    lv = dict(zip(res.details["levels"], res.details["rss"], strict=True))
+    for nb in (truth - 1, truth + 1):
+        if 60 <= nb <= 240:
+            assert lv[nb] >= res.rss
+    # RSS ~ RSS* + C (n - n*)^2 with C = sum (10 a / n)^2 -> sigma^2 = s^2 / C, floor 1/12
+    assert res.uncertainty[0] == pytest.approx(np.sqrt(1.0 / 12.0), rel=1e-9)
+    assert res.evaluations < 30                 # of 181 integers
+
+
+def test_ladder_uncertainty_above_the_rounding_floor_with_noise() -> None:
+    h = _count_hypothesis(120, noise=3.0)
+    res = fit(h, "ladder", ladder=LadderConfig(levels=5))
+    # the continuous least-squares optimum of the log-linear misfit, and its first-order std
+    a = (h.residuals(np.array([121.0])) - h.residuals(np.array([120.0]))) / (
+        10 * np.log(121 / 120)) * 10
+    e = h.residuals(np.array([120.0]))
+    n_star = 120 * np.exp(-(a @ e) / (a @ a))
+    assert abs(res.theta[0] - n_star) <= 1.0
+    s2 = res.rss / (res.n - 1)
+    sigma = np.sqrt(s2 / (a @ a)) * n_star          # d r / d n = a / n
+    assert res.uncertainty[0] == pytest.approx(sigma, rel=0.1)
+    assert res.uncertainty[0] > np.sqrt(1.0 / 12.0)
+
+
+def test_ladder_route_is_for_one_integer_parameter() -> None:
+    h = _count_hypothesis(100)
+    with pytest.raises(SensitivityError, match=r"integer parameters.*ladder"):
+        fit(h, "lsq")
+    with pytest.raises(SensitivityError, match="ladder route fits one integer"):
+        fit(oscillator_hypothesis(_measured(0.0)), "ladder")
+    with pytest.raises(SensitivityError, match=r"ladder\.points"):
+        LadderConfig(points=0)
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        par = fit(h, "ladder", map_fn=pool.map)
+    ser = fit(h, "ladder")
+    assert par.theta[0] == ser.theta[0] and par.evaluations == ser.evaluations

@@ -105,3 +105,24 @@ def test_effect_changes_expected_channels_only(name: str) -> None:
         # rotation about x keeps the x channel
         ix = names.index(loc + "X")
         np.testing.assert_allclose(y1[:, ix], y0[:, ix], rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.slow
+def test_a_rotated_sensor_applied_after_the_run_is_the_same_reading() -> None:
+    """``rotate_triads`` on the nominal history == the rotation inside the run (the shortcut
+    the diagnosis takes for output-only effects); a displaced sensor is not output-only."""
+    from coach_rig_ros.synth.truth import TruthError, output_only, rotate_triads
+    from coach_rig_ros.timehistory import TimeHistory
+
+    names, _, y0 = _run(None)
+    _, _, y1 = _run("sensor")
+    eff = make_effect("sensor")
+    assert output_only(eff) and not output_only(make_effect("sensor", dx=0.1))
+    h0 = TimeHistory(names, ("g",) * len(names), 100.0, y0)
+    after = rotate_triads(h0, [eff])
+    np.testing.assert_allclose(after.data, y1, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(h0.data, y0)          # the cached run is not modified
+    with pytest.raises(TruthError, match="changes the run"):
+        rotate_triads(h0, [make_effect("sensor", dz=0.05)])
+    with pytest.raises(TruthError, match=r"ACXXX"):
+        rotate_triads(h0, [make_effect("sensor", location="ACXXX")])
