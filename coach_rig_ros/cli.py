@@ -260,9 +260,9 @@ def _cmd_diagnose(a: argparse.Namespace) -> int:
     from coach_rig_ros.formats.atomic import atomic_write
     from coach_rig_ros.simulation import ModelSpec
 
-    if a.mode != "vpg":
-        raise CoachRigError("diagnose: only --mode vpg (proving ground) is available yet; rig "
-                            "mode needs the iterated drive as the excitation")
+    if a.drive and a.mode != "rig":
+        raise CoachRigError("diagnose: --drive is the rig drive of a rig measurement "
+                            "(--mode rig)")
     if a.workers < 1:
         raise CoachRigError(f"diagnose: --workers must be >= 1, got {a.workers}")
     spec = ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes,
@@ -280,14 +280,15 @@ def _cmd_diagnose(a: argparse.Namespace) -> int:
     try:
         with _diagnosis_pool(a) as (map_fn, remote):
             d = diagnose(a.measured, spec, cfg, families=families, map_fn=map_fn,
-                         remote=remote, progress=progress)
+                         mode=a.mode, drive=a.drive, remote=remote, progress=progress)
     finally:
         bar.close()
     with atomic_write(out / "diagnosis.json", "w", encoding="utf-8") as f:
         f.write(_json.dumps(d.to_dict(), indent=1, allow_nan=False))
     page = _diagnosis_report(d, spec, cfg, out)
     print(d.table_text())
-    print(f"diagnosis: {out / 'diagnosis.json'} ({d.n_runs} proving-ground runs, "
+    where = "rig" if d.setup.mode == "rig" else "proving-ground"
+    print(f"diagnosis: {out / 'diagnosis.json'} ({d.n_runs} {where} runs, "
           f"{d.seconds:.0f} s); report: {page}")
     return 0
 
@@ -298,13 +299,13 @@ def _diagnosis_report(d: Any, spec: Any, cfg: Any, out: Path) -> Path:
     from coach_rig_ros.analysis import load_correlation_config
     from coach_rig_ros.bags import read_bag
     from coach_rig_ros.diagnosis.config import load_diagnosis_config
-    from coach_rig_ros.diagnosis.pipeline import ProvingGroundRuns
+    from coach_rig_ros.diagnosis.pipeline import ExtendedRuns
     from coach_rig_ros.report.diagnosis import write_diagnosis_report
 
     ccfg = load_correlation_config()
-    runs = ProvingGroundRuns(read_bag(d.measured), spec, d.setup, ccfg)
+    runs = ExtendedRuns(read_bag(d.measured), spec, d.setup, ccfg)
     before = runs.simulate(())
-    after = runs.simulate((d.effect,)) if d.effect is not None else None
+    after = runs.simulate(d.effects) if d.effects else None
     margin = (cfg or load_diagnosis_config()).selection.delta_min
     return write_diagnosis_report(d, runs.measured, before, after, ccfg, out, margin=margin)
 
@@ -332,7 +333,7 @@ def _diagnosis_pool(a: argparse.Namespace) -> Iterator[tuple[Any, Any]]:
         threads = stack.enter_context(ThreadPoolExecutor(len(pool.workers)))
 
         def remote(args: dict[str, Any]) -> dict[str, Any]:
-            return pool.call("proving_ground_correlation", args)
+            return pool.call("extended_model_correlation", args)
 
         yield threads.map, remote
         for line in pool.log:
@@ -525,7 +526,12 @@ def build_parser() -> argparse.ArgumentParser:
                                          "the fitted model extension")
     s.add_argument("--measured", required=True, help="measured bag (e.g. from synthesize)")
     s.add_argument("--out", required=True, help="directory for diagnosis.json")
-    s.add_argument("--mode", choices=("vpg", "rig"), default="vpg")
+    s.add_argument("--mode", choices=("vpg", "rig"), default="vpg",
+                   help="vpg: measured on the proving ground (track from the bag's sidecar); "
+                        "rig: measured on the rig playing a known drive")
+    s.add_argument("--drive", default=None,
+                   help="rig mode: the drive bag the rig played (layout actuator channels, "
+                        "e.g. coach-rig iterate's drive; default: the bag's sidecar)")
     s.add_argument("--families", default="",
                    help="effect families to try (default: the plausible ones)")
     s.add_argument("--workers", type=int, default=1,

@@ -68,7 +68,7 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
     from coach_rig_ros import cli
     from coach_rig_ros.analysis import load_correlation_config
     from coach_rig_ros.diagnosis.discrepancy import discrepancy_picture
-    from coach_rig_ros.diagnosis.pipeline import ProvingGroundRuns, RunSetup
+    from coach_rig_ros.diagnosis.pipeline import ExtendedRuns, RunSetup
     from coach_rig_ros.simulation import ModelSpec
     from coach_rig_ros.synth.synthesize import read_truth, synthesize
 
@@ -89,7 +89,7 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
 
     t0 = time.perf_counter()
     truth = read_truth(measured)   # the same road as diagnose's runs: shared simulation cache
-    runs = ProvingGroundRuns(None, spec,  # type: ignore[arg-type]
+    runs = ExtendedRuns(None, spec,  # type: ignore[arg-type]
                              RunSetup(truth.track, truth.speed_kmh, truth.duration_s, "sidecar"),
                              load_correlation_config())
     before = runs.simulate(())
@@ -131,7 +131,7 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
         from coach_rig_ros.synth.effects import effect_from_dict
 
         t0 = time.perf_counter()
-        extended = runs.simulate((effect_from_dict(doc["effect"]),))
+        extended = runs.simulate(tuple(effect_from_dict(e) for e in doc["effects"]))
         sim_after = write_bag(out / "simulated_extended", {SIMULATED_TOPIC: extended},
                               overwrite=True)
         after = _correlate_in_graph(measured, sim_after, out / "report_extended", "extended",

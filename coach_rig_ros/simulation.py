@@ -13,6 +13,9 @@ plant, so all three build the identical model and give identical numbers:
   (:class:`~coach_rig_ros.rig.chain.ForceActuators`: force servo and limit report of the
   force-holding actuators, acting inside the integration) on the channels of a rig stream
   that are in ``N``; displacement-only streams remove them again.
+* :func:`drive_rig`: a rig drive (actuator commands) through the actuator chain (limits +
+  servo, :class:`~coach_rig_ros.rig.chain.ActuatorChain`) and the coach -- the iteration's
+  vehicle plant, on a whole record: what a physical rig plays into the coach.
 * :func:`simulate`: block by block (the integrator is block-size invariant), returning the
   sensor channels in catalog units. A blow-up (NaN/Inf, Newton non-convergence beyond the
   tolerated share, runaway energy: the integrator's divergence guard) raises
@@ -34,7 +37,8 @@ from coach_rig_ros.timehistory import TimeHistory
 from coach_rig_ros.vehicle.integrator import SimulationDivergence
 
 __all__ = ["ModelSpec", "SimulationDivergence", "SimulationError", "build_flexbody",
-           "build_simulator", "configure_force_control", "rig_to_spindle", "simulate"]
+           "build_simulator", "configure_force_control", "drive_rig", "rig_to_spindle",
+           "simulate"]
 
 
 class SimulationError(CoachRigError):
@@ -198,3 +202,31 @@ def simulate(sim: object, spindle: TimeHistory, block_size: int = 128) -> TimeHi
     units = tuple(cat[n].unit if n in cat else "" for n in names)
     return TimeHistory(names, units, spindle.sample_rate, np.concatenate(out),
                        spindle.start_time_ns, source="simulation")
+
+
+def drive_rig(sim: object, drive: TimeHistory, block_size: int = 128) -> TimeHistory:
+    """Play a rig ``drive`` into the rig-mode coach ``sim``: all sensor channels.
+
+    The drive's channels are a layout's actuators (``config/rig.yaml``; the layout with exactly
+    these channels, :func:`layout_for`), in any order: displacement commands [m], and in
+    pairwise control the force commands [N] of the force-holding actuators (control mode
+    ``pairwise`` when any channel is in N, else ``displacement``). The actuator chain (limits,
+    servo) runs from rest, then :func:`simulate` from the static equilibrium -- the
+    iteration's vehicle plant (:func:`coach_rig_ros.iteration.plants.vehicle_plant`).
+    """
+    from coach_rig_ros.rig.chain import ActuatorChain
+
+    lay = layout_for(tuple(drive.names))
+    mode = "pairwise" if "N" in drive.units else "displacement"
+    units = lay.drive_units(mode)  # type: ignore[attr-defined]
+    names = tuple(lay.names)  # type: ignore[attr-defined]
+    got = dict(zip(drive.names, drive.units, strict=True))
+    bad = [f"{n} [{got[n]}] (layout {lay.name}, {mode}: {u})"  # type: ignore[attr-defined]
+           for n, u in zip(names, units, strict=True) if got[n] != u]
+    if bad:
+        raise SimulationError(f"{drive.source or 'rig drive'}: drive units do not fit the "
+                              f"layout: {bad}")
+    u = drive.data[:, [drive.names.index(n) for n in names]]
+    achieved, _report = ActuatorChain(lay, mode, drive.sample_rate).actuated(u)  # type: ignore[arg-type]
+    return simulate(sim, TimeHistory(names, units, drive.sample_rate, achieved,
+                                     drive.start_time_ns, source=drive.source), block_size)

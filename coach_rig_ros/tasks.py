@@ -10,13 +10,15 @@ Tasks:
 * ``simulate_band_energies``: drive the rig-mode coach (``ModelSpec`` fields in ``args["model"]``)
   with the spindle motion in bag ``args["spindle_bag"]``; returns the band energies
   [unit^2] of every sensor channel (bands x channels) and the channel names.
-* ``proving_ground_correlation``: one diagnosis run -- the coach (``args["model"]``) with the
-  effects ``args["effects"]`` (``Effect.as_dict`` forms) on the proving ground of
-  ``args["setup"]`` (track, speed_kmh, duration_s), correlated against the measured bag
+* ``extended_model_correlation``: one diagnosis run -- the coach (``args["model"]``) with the
+  effects ``args["effects"]`` (``Effect.as_dict`` forms) in the setup ``args["setup"]``
+  (``mode`` vpg: the proving ground's track, speed_kmh, duration_s; ``mode`` rig: the drive
+  bag played into the rig, which the worker must be able to read), correlated against the
+  measured bag
   ``args["measured_bag"]`` with the correlation config ``args["correlation"]``
   (``CorrelationConfig.to_dict``); returns ``CorrelationResult.to_dict()``. The worker keeps
   its recently read bags and simulated histories, so repeated runs on one bag and track are
-  cheap. :class:`coach_rig_ros.diagnosis.pipeline.ProvingGroundRuns` builds the arguments.
+  cheap. :class:`coach_rig_ros.diagnosis.pipeline.ExtendedRuns` builds the arguments.
 """
 
 from __future__ import annotations
@@ -61,28 +63,28 @@ def _measured(path: str, mtime_ns: int, size: int) -> Any:
     return read_bag(path)
 
 
-def proving_ground_correlation(args: dict[str, Any]) -> dict[str, Any]:
-    from coach_rig_ros.diagnosis.pipeline import ProvingGroundRuns, RunSetup
+def extended_model_correlation(args: dict[str, Any]) -> dict[str, Any]:
+    from coach_rig_ros.diagnosis.pipeline import ExtendedRuns, PipelineError, setup_from_dict
     from coach_rig_ros.signals.correlation import CorrelationConfig
     from coach_rig_ros.simulation import ModelSpec
     from coach_rig_ros.synth.effects import effect_from_dict
 
     try:
         spec = ModelSpec(**args["model"])
-        setup = RunSetup(**{**args["setup"], "source": "task"})
+        setup = setup_from_dict(args["setup"], source="task")
         effects = tuple(effect_from_dict(e) for e in args.get("effects", []))
         path = str(args["measured_bag"])
         config = CorrelationConfig.from_dict(args["correlation"])
-    except (TypeError, KeyError) as exc:
-        raise TaskError(f"proving_ground_correlation: bad arguments ({exc})") from None
+    except (TypeError, KeyError, PipelineError) as exc:
+        raise TaskError(f"extended_model_correlation: bad arguments ({exc})") from None
     st = Path(path).stat() if Path(path).exists() else None
     measured = _measured(path, st.st_mtime_ns if st else 0, st.st_size if st else 0)
-    runs = ProvingGroundRuns(measured, spec, setup, config)
+    runs = ExtendedRuns(measured, spec, setup, config)
     return runs.correlation(effects).to_dict()
 
 
 TASKS: dict[str, Task] = {"simulate_band_energies": simulate_band_energies,
-                          "proving_ground_correlation": proving_ground_correlation}
+                          "extended_model_correlation": extended_model_correlation}
 
 
 def run_task(name: str, args: dict[str, Any]) -> dict[str, Any]:

@@ -27,9 +27,12 @@ diagnosis:
     lambda0: 1.0e-3
     n_starts: 1        # LM starts: nominal + (n_starts - 1) best CCF design points
   ladder:              # integer parameters (the mode count)
-    levels: 9          # coarse design: the integers at 9 equally spaced coded points
+    levels: 5          # coarse design: the integers at 5 equally spaced coded points (the
+                       # screening's levels: those runs are reused)
     points: 4          # integers per refinement stage inside the best value's bracket
   lack_of_fit: 1.0     # RSS/n of a damping cause above which the banded law (r1..r4) is fitted
+  pair_partners: 1     # second families fitted with the cause when its residual picture still
+                       # shows a finding or a suspect triad (0: single families only)
   screen:
     keep: 2            # hypotheses fitted after screening (0: fit every hypothesis)
     levels: 5          # design points of a one-parameter hypothesis (k >= 2: the 3-level CCF)
@@ -45,3 +48,8 @@ diagnosis:
     n_worst: 5
     weighting: band_dof    # band_dof (inverse variance, B*T/2) | quantity | equal
     targets: []            # iteration targets; empty = the recorded accelerations
+    # transducer noise floors (white rms, channel units, 0 - fs/2): cells whose measured band
+    # energy is below noise_margin x the noise's band energy measure the instrument, not the
+    # coach (e.g. the lateral spindle force of a wheel without lateral actuator on the rig)
+    noise_floor: {acceleration: 0.001, stroke: 0.05, force: 20.0, strain: 0.5}
+    noise_margin: 10.0

@@ -33,10 +33,13 @@ class DiagnosisConfig:
             the integer mode count); names not among the hypotheses are ignored.
         ccf, lsq: route settings (defaults tuned for diagnosis, see ``diagnosis.yaml``: two
             CCF refinements, LM from the screening point with a 0.03 coded finite-difference
-            step, ``ftol`` 1e-3 and 10 iterations); ladder: the integer route (9 coarse levels,
+            step, ``ftol`` 1e-3 and 10 iterations); ladder: the integer route (5 coarse levels,
             4 integers per stage); screen: the screening stage before the fits;
         lack_of_fit: weighted RSS per residual above which a ``damping`` cause is refined by
             the banded law (``damping:banded``, :mod:`.pipeline` step 5b); 0 = never.
+        pair_partners: second families fitted together with the named cause when the
+            discrepancy left after it still shows a finding or a suspect triad
+            (:mod:`.pipeline` step 7); 0 = single families only.
         selection: model selection and its significance guard;
         discrepancy: the discrepancy picture and the residual vector.
     """
@@ -50,6 +53,7 @@ class DiagnosisConfig:
     ladder: LadderConfig = field(default_factory=LadderConfig)
     screen: ScreenConfig = field(default_factory=ScreenConfig)
     lack_of_fit: float = 1.0
+    pair_partners: int = 1
     selection: SelectionConfig = field(default_factory=SelectionConfig)
     discrepancy: DiscrepancyConfig = field(default_factory=DiscrepancyConfig)
 

@@ -9,10 +9,15 @@ simulation has twice the measured energy; symmetric in over/under-prediction):
 .. math:: \rho_{cb} = \ln\frac{E_{s,cb} + \varepsilon_c}{E_{m,cb} + \varepsilon_c}, \qquad
           \varepsilon_c = f_{floor} \sum_b E_{m,cb}
 
-Cells whose measured energy is below :math:`f_{floor}` of the channel's total (empty bands,
-noise floor) or not finite are left out; :math:`\varepsilon_c` keeps :math:`\rho` finite when a
-simulated band is empty. The mask depends on measured data only, so a hypothesis fit sees the
-same residual cells at every evaluation.
+Cells whose measured energy is below :math:`f_{floor}` of the channel's total (empty bands)
+or not finite are left out; :math:`\varepsilon_c` keeps :math:`\rho` finite when a simulated
+band is empty. So are cells at the **transducer noise floor**: with white noise of rms
+:math:`\sigma_q` (per quantity, ``noise_floor``; 0 - fs/2) the noise energy of band
+:math:`[f_l, f_h]` is :math:`E_{n,b} = \sigma_q^2 (f_h - f_l) / (f_s/2)`, and a cell with
+:math:`E_{m,cb} < k\,E_{n,b}` (``noise_margin`` :math:`k`, default 10: under 10 dB signal to
+noise) measures the instrument, not the coach -- e.g. the lateral spindle force of a wheel
+without a lateral actuator on the rig. The mask depends on measured data only, so a hypothesis
+fit sees the same residual cells at every evaluation.
 
 **Groups** (:func:`channel_groups`, from the catalog and the thesis's accelerometer labels
 ``AC{F,D,B}{N,O}{H,V}{X,Y,Z}``): accelerations by direction (``acc Z``), level (``acc upper``),
@@ -55,7 +60,7 @@ import math
 import re
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
@@ -93,6 +98,11 @@ class DiscrepancyConfig:
         n_worst: number of worst channels listed.
         weighting: residual weights ``band_dof`` | ``quantity`` | ``equal`` (module docstring).
         targets: iteration-target channels; empty = the recorded accelerations.
+        noise_floor: white measurement-noise rms per quantity (channel units, 0 - fs/2):
+            accelerometer ~1 mg, LVDT ~0.05 mm, wheel-force transducer ~20 N, strain bridge
+            ~0.5 um/m (module docstring); quantities not listed have none.
+        noise_margin: cells whose measured band energy is below this multiple of the noise
+            band energy are left out (0: no noise mask).
     """
 
     ratio_threshold: float = 1.5
@@ -102,6 +112,9 @@ class DiscrepancyConfig:
     n_worst: int = 5
     weighting: Weighting = "band_dof"
     targets: tuple[str, ...] = ()
+    noise_floor: dict[str, float] = field(default_factory=lambda: {
+        "acceleration": 0.001, "stroke": 0.05, "force": 20.0, "strain": 0.5})
+    noise_margin: float = 10.0
 
     def validate(self) -> None:
         if not (math.isfinite(self.ratio_threshold) and self.ratio_threshold > 1.0):
@@ -117,6 +130,11 @@ class DiscrepancyConfig:
             raise ValueError(f"discrepancy.rigid_body_hz must be >= 0, got {self.rigid_body_hz}")
         if self.n_worst < 1:
             raise ValueError(f"discrepancy.n_worst must be >= 1, got {self.n_worst}")
+        bad = {q: v for q, v in self.noise_floor.items() if not (math.isfinite(v) and v >= 0)}
+        if bad:
+            raise ValueError(f"discrepancy.noise_floor must be finite rms >= 0, got {bad}")
+        if not (math.isfinite(self.noise_margin) and self.noise_margin >= 0):
+            raise ValueError(f"discrepancy.noise_margin must be >= 0, got {self.noise_margin}")
         if self.weighting not in ("band_dof", "quantity", "equal"):
             raise ValueError(f"discrepancy.weighting must be band_dof, quantity or equal, "
                              f"got {self.weighting!r}")
@@ -339,14 +357,28 @@ class DiscrepancyPicture:
         return "\n".join(lines)
 
 
-def _log_ratio(result: CorrelationResult, floor: float) -> np.ndarray:
+def noise_energy(result: CorrelationResult, cfg: DiscrepancyConfig, catalog: ChannelCatalog
+                 ) -> np.ndarray:
+    """``(n_channels, n_bands)`` band energy of the transducer noise floor (module
+    docstring); 0 for quantities without a floor."""
+    half = 0.5 * result.sample_rate
+    width = np.array([max(0.0, min(hi, half) - lo) for lo, hi in result.bands]) / half
+    var = np.array([cfg.noise_floor.get(catalog[n].quantity if n in catalog else "", 0.0) ** 2
+                    for n in result.names])
+    return var[:, None] * width[None, :]
+
+
+def _log_ratio(result: CorrelationResult, cfg: DiscrepancyConfig, catalog: ChannelCatalog
+               ) -> np.ndarray:
     """:math:`\\rho` ``(n_channels, n_bands)`` with masked cells ``nan``."""
     em = np.array([c.energy_meas for c in result.channels], dtype=np.float64)
     es = np.array([c.energy_sim for c in result.channels], dtype=np.float64)
+    noise = cfg.noise_margin * noise_energy(result, cfg, catalog)
     with np.errstate(invalid="ignore"):
         tot = np.nansum(np.where(np.isfinite(em), em, 0.0), axis=1, keepdims=True)
-        eps = floor * tot
-        ok = np.isfinite(em) & np.isfinite(es) & (em > eps) & (es >= 0) & (tot > 0)
+        eps = cfg.energy_floor * tot
+        ok = np.isfinite(em) & np.isfinite(es) & (em > eps) & (es >= 0) & (tot > 0) & \
+            ~(em < noise)
     with np.errstate(divide="ignore", invalid="ignore"):
         rho = np.log((es + eps) / (em + eps))
     return np.where(ok, rho, np.nan)
@@ -406,7 +438,7 @@ def discrepancy_picture(result: CorrelationResult, catalog: ChannelCatalog | Non
     cat = catalog or load_catalog()
     names = result.names
     groups = channel_groups(names, cat)
-    rho = _log_ratio(result, cfg.energy_floor)
+    rho = _log_ratio(result, cfg, cat)
     labels = tuple(band_label(b) for b in result.bands)
     kinds = _band_kinds(result, cfg.rigid_body_hz)
     pos = {n: i for i, n in enumerate(names)}
@@ -512,8 +544,8 @@ def band_residuals(result: CorrelationResult, catalog: ChannelCatalog | None = N
     bad = sorted(set(cw) - set(names))
     if bad:
         raise DiscrepancyError(f"band residuals: weights for channels {bad} not selected")
-    rho_all = _log_ratio(result, cfg.energy_floor)
-    mask_src = _log_ratio(reference, cfg.energy_floor) if reference is not None else rho_all
+    rho_all = _log_ratio(result, cfg, cat)
+    mask_src = _log_ratio(reference, cfg, cat) if reference is not None else rho_all
     if reference is not None and reference.names != result.names:
         raise DiscrepancyError("band residuals: reference result has different channels")
     idx = [result.names.index(n) for n in names]

@@ -8,7 +8,7 @@ no rclpy, no CLI):
    fields -- the sidecar's effects are *never* read) when present, else from the arguments
    (duration default: the bag's length). Every simulation below drives that track at that speed
    for that duration, so the measured and simulated excitation are the same road.
-2. **Nominal run** (:class:`ProvingGroundRuns`, cached): the nominal coach on the proving
+2. **Nominal run** (:class:`ExtendedRuns`, cached): the nominal coach on the proving
    ground, correlated against the measured bag (:func:`~coach_rig_ros.signals.correlation.
    correlate`, ``config/correlation.yaml``), and its :func:`~.discrepancy.discrepancy_picture`.
 3. **Hypotheses** (:func:`extensions`): every synthesizer effect family as a parameterised
@@ -35,8 +35,8 @@ no rclpy, no CLI):
               acceleration finding at section B or D (``acc Y ... B|D``)
    tyre_long  a longitudinal spindle-force finding (``forces X``)
    sensor     a suspect triad (:func:`suspect_triads`): one of its channels is among
-              the picture's worst channels with a band ratio beyond the threshold --
-              one ``sensor:<location>`` hypothesis per suspect triad
+              the picture's worst channels and an outlier among the accelerations of
+              that band -- one ``sensor:<location>`` hypothesis per suspect triad
    ========== ===================================================================
 
    When the picture has **no finding at all**, every family is tried: an effect too weak or
@@ -62,6 +62,16 @@ no rclpy, no CLI):
    0.53-1.8, band-energy error (mean :math:`|\rho|` over the unmasked cells) and the median
    :math:`|\ln D_{rel}|`; the gain is the relative improvement
    :math:`(m_{before} - m_{after}) / m_{before}` (> 0 = better).
+7. **Two families** (``pair_partners`` in the config, default 1): when the discrepancy left
+   by the named single cause still shows a finding or a suspect triad (the picture of the
+   adopted run: :func:`pair_partners`), the families plausible for that residual picture are
+   screened *with the cause fixed at its fit* (:mod:`.screening`), and the best partner whose
+   screening already beats the single by the selection margin is fitted jointly with the
+   cause (:class:`PairedExtension` ``"a+b"``, LM from the single's fit and the partner's
+   screening point). :func:`~.selection.select_combination` names the pair only if it passes
+   the guard against the nominal model and beats the single by the same guard (margin +
+   nested F-test); otherwise the single stands. Single-family causes that explain the data
+   to noise leave a clean residual picture, so they cost nothing here.
 
 **Extensions** (physical parameters, coded ranges; ``log`` = coded in :math:`\log_{10}`):
 
@@ -77,7 +87,7 @@ damper              ``rebound``,          0.3-3 (log) each              1, 1; bo
                     ``compression`` [-]
 payload             ``mass_kg`` [kg]      0-4000 (linear)               0; at x = 8 m, z = 1.4
 tyre_long           ``stiffness_scale``   0.2-5 (log)                   1; relaxation 1
-modes               ``n_modes`` [-]       cb_modes-4 cb_modes (log,     cb_modes; fixed-interface
+modes               ``n_modes`` [-]       cb_modes-3 cb_modes (log,     cb_modes; fixed-interface
                                           integer, ladder route)        modes of the body
 sensor:<location>   ``rx``, ``ry``,       -30-30 (linear) each          0, 0, 0; rotation of the
                     ``rz`` [deg]                                        triad, no displacement
@@ -100,7 +110,8 @@ sensor:<location>   ``rx``, ``ry``,       -30-30 (linear) each          0, 0, 0;
 * ``modes``: the truth keeps more fixed-interface Craig-Bampton modes than the nominal body
   (the nominal count is the lower bound, nested). A count is an integer and the response is
   piecewise constant in it, so it has no derivative: the ``ladder`` route
-  (:func:`~.sensitivity.fit`) searches the integers (9 log-spaced counts, then brackets of 4)
+  (:func:`~.sensitivity.fit`) searches the integers (the 5 log-spaced screening counts, then
+  brackets of 4)
   and the uncertainty comes from the RSS profile's curvature (floored at the rounding
   variance 1/12). Every count is a Craig-Bampton rebuild (cached on disk by count).
 * ``sensor:<location>``: the triaxial accelerometer at ``location`` is rotated
@@ -108,7 +119,7 @@ sensor:<location>   ``rx``, ``ry``,       -30-30 (linear) each          0, 0, 0;
   displacement of a few centimetres changes the readings by :math:`\alpha \times d`, below the
   noise of band energies, and would need the modal accelerations the history does not keep.
   A rotation acts on the outputs alone, so these hypotheses cost no simulation
-  (:meth:`ProvingGroundRuns.simulate` rotates the nominal run's readings). Only suspect
+  (:meth:`ExtendedRuns.simulate` rotates the nominal run's readings). Only suspect
   triads are tried (rule above): a rotated sensor changes its own three channels, nothing
   else, and the non-target channels after adoption are the nominal run's.
 
@@ -119,6 +130,8 @@ parallel and serial give the same numbers.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import json
 import math
 import threading
@@ -139,9 +152,10 @@ from coach_rig_ros.diagnosis.discrepancy import (
     DiscrepancyPicture,
     discrepancy_picture,
 )
-from coach_rig_ros.diagnosis.doe import Factor
+from coach_rig_ros.diagnosis.doe import Factor, to_physical
 from coach_rig_ros.diagnosis.explain import Explanation, explain
-from coach_rig_ros.diagnosis.selection import NONE, select
+from coach_rig_ros.diagnosis.screening import kept, screen
+from coach_rig_ros.diagnosis.selection import NONE, score, select, select_combination
 from coach_rig_ros.diagnosis.sensitivity import EvaluatedHypothesis, MapFn, Method
 from coach_rig_ros.diagnosis.sensitivity import fit as fit_hypothesis
 from coach_rig_ros.errors import CoachRigError
@@ -156,7 +170,7 @@ SCHEMA_PATH = Path(__file__).with_name("diagnosis_schema.json")
 EXTENSION_FAMILIES = ("damping", "modes", "mounts", "joint", "damper", "payload", "tyre_long",
                       "sensor")
 """Families :func:`extensions` can build (every synthesizer family)."""
-MODES_RANGE = 4
+MODES_RANGE = 3
 """The ``modes`` extension keeps ``cb_modes`` to ``MODES_RANGE x cb_modes`` modes."""
 SENSOR_ANGLE_DEG = 30.0
 """The ``sensor`` extension's rotations range over +-30 deg."""
@@ -198,6 +212,17 @@ class Extension:
     def parameter_names(self) -> tuple[str, ...]:
         return tuple(f.name for f in self.factors)
 
+    def at_nominal(self, params: Mapping[str, float]) -> bool:
+        """``params`` are the nested nominal ones (up to the coding round trip)."""
+        return self.nominal is not None and all(
+            abs(float(params[n]) - v) <= 1e-12 * max(1.0, abs(v))
+            for n, v in zip(self.parameter_names, self.nominal, strict=True))
+
+    def effects(self, params: Mapping[str, float]) -> tuple[Effect, ...]:
+        """The effects to run at ``params``: none at the nominal parameters (the nominal
+        model), else :meth:`effect`."""
+        return () if self.at_nominal(params) else (self.effect(params),)
+
     def effect(self, params: Mapping[str, float]) -> Effect:
         """The synthesizer effect of this extension at physical ``params``."""
         missing = [n for n in self.parameter_names if n not in params]
@@ -217,6 +242,56 @@ def _log(name: str, lo: float, hi: float) -> Factor:
     return Factor(name, lo, hi, "log")
 
 
+@dataclass(frozen=True)
+class PairedExtension:
+    """Two single-family extensions at once, hypothesis ``"<first>+<second>"`` (step 7).
+
+    Parameters: the first's, then the second's, named ``"<hypothesis>.<parameter>"``
+    (``damper.rebound``, ``sensor:ACDOV.rx``); nominal: both members' (nested when both
+    are). A member at its nominal parameters contributes no effect, so a pair with one member
+    at rest is that single extension's run (shared with it, not simulated again).
+    """
+
+    first: Extension
+    second: Extension
+
+    @property
+    def members(self) -> tuple[Extension, Extension]:
+        return (self.first, self.second)
+
+    @property
+    def name(self) -> str:
+        return f"{self.first.name}+{self.second.name}"
+
+    @property
+    def factors(self) -> tuple[Factor, ...]:
+        return tuple(dataclasses.replace(f, name=f"{e.name}.{f.name}")
+                     for e in self.members for f in e.factors)
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.factors)
+
+    @property
+    def nominal(self) -> tuple[float, ...] | None:
+        if self.first.nominal is None or self.second.nominal is None:
+            return None
+        return (*self.first.nominal, *self.second.nominal)
+
+    def member_params(self, params: Mapping[str, float]) -> tuple[dict[str, float], ...]:
+        """Each member's own parameters out of the pair's."""
+        return tuple({n: float(params[f"{e.name}.{n}"]) for n in e.parameter_names}
+                     for e in self.members)
+
+    def at_nominal(self, params: Mapping[str, float]) -> bool:
+        return all(e.at_nominal(q) for e, q in zip(self.members, self.member_params(params),
+                                                   strict=True))
+
+    def effects(self, params: Mapping[str, float]) -> tuple[Effect, ...]:
+        return tuple(x for e, q in zip(self.members, self.member_params(params), strict=True)
+                     for x in e.effects(q))
+
+
 def accelerometer_triads(catalog: ChannelCatalog | None = None) -> tuple[str, ...]:
     """Locations (channel name without the axis letter) of the catalog's triaxial
     accelerometers: acceleration channels ``<loc>X``, ``<loc>Y``, ``<loc>Z`` all present."""
@@ -226,16 +301,43 @@ def accelerometer_triads(catalog: ChannelCatalog | None = None) -> tuple[str, ..
     return tuple(loc for loc in locs if all(loc + ax in acc for ax in "XYZ"))
 
 
+SUSPECT_Z = 3.0
+"""Robust z-score beyond which a channel is an outlier among the accelerations of its band."""
+
+
 def suspect_triads(picture: DiscrepancyPicture, catalog: ChannelCatalog | None = None
                    ) -> tuple[str, ...]:
-    """Triads with a channel among the picture's worst channels whose band ratio is beyond the
-    picture's threshold (over or under), in that order: a rotated accelerometer changes its
-    own three channels and nothing else, so its signature is a single channel far off while
-    the groups around it are not (module docstring)."""
+    """Triads with a channel among the picture's worst channels that is an **outlier** among
+    the accelerations of that band, in worst-channel order.
+
+    A rotated accelerometer changes its own three channels and nothing else, so its signature
+    is one channel far off while the accelerations around it are not -- unlike a model error
+    that moves every acceleration of a band together (the worst channels are then merely the
+    extremes of a broad finding). A worst channel :math:`c` in band :math:`b` is an outlier
+    when its :math:`\\rho_{cb}` is beyond the picture's threshold and differs from the median
+    :math:`m_b` of the other triads' accelerations in that band by more than
+    :math:`\\max(\\ln t, z\\,s_b)`, :math:`s_b = 1.4826\\,\\mathrm{MAD}` (robust std),
+    :math:`z` = :data:`SUSPECT_Z`.
+    """
     triads = set(accelerometer_triads(catalog))
     lim = math.log(picture.threshold)
-    return tuple(dict.fromkeys(w.name[:-1] for w in picture.worst
-                               if w.name[:-1] in triads and abs(w.log_ratio) > lim))
+    rho = np.asarray(picture.log_ratio, dtype=np.float64)
+    rows = [(i, n[:-1]) for i, n in enumerate(picture.channels) if n[:-1] in triads]
+    out: list[str] = []
+    for w in picture.worst:
+        loc = w.name[:-1]
+        if loc not in triads or not abs(w.log_ratio) > lim:
+            continue
+        b = picture.bands.index(w.band)
+        others = np.array([rho[i, b] for i, t in rows if t != loc])
+        others = others[np.isfinite(others)]
+        if others.size == 0:
+            continue
+        med = float(np.median(others))
+        scale = 1.4826 * float(np.median(np.abs(others - med)))
+        if abs(w.log_ratio - med) > max(lim, SUSPECT_Z * scale):
+            out.append(loc)
+    return tuple(dict.fromkeys(out))
 
 
 def extensions(families: Sequence[str] | None = None,
@@ -325,10 +427,16 @@ def _overlaps(label: str, lo: float, hi: float) -> bool:
     return a < hi and b > lo
 
 
-def plausible_families(picture: DiscrepancyPicture) -> tuple[str, ...]:
+def plausible_families(picture: DiscrepancyPicture, mode: str = "vpg") -> tuple[str, ...]:
     """Families whose signature the picture's findings show (module docstring rule), in
     :data:`EXTENSION_FAMILIES` order; ``damping`` always; every family when there is no
-    finding at all (``sensor`` only with a suspect triad, :func:`suspect_triads`)."""
+    finding at all (``sensor`` only with a suspect triad, :func:`suspect_triads`);
+    ``tyre_long`` never in ``rig`` mode (the spindles are driven: no tyres)."""
+    fams = [f for f in _plausible(picture) if f != "tyre_long" or mode == "vpg"]
+    return tuple(fams)
+
+
+def _plausible(picture: DiscrepancyPicture) -> tuple[str, ...]:
     fs: tuple[Cell, ...] = picture.findings
     if not fs:
         return tuple(f for f in EXTENSION_FAMILIES
@@ -360,28 +468,134 @@ def plausible_families(picture: DiscrepancyPicture) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class RunSetup:
-    """What the measured bag was driven on: track name (None = tracks file default), speed
-    [km/h] (None = the track's), duration [s]; ``source``: ``sidecar`` or ``arguments``."""
+    """Proving-ground setup (``mode`` ``vpg``): what the measured bag was driven on -- track
+    name (None = tracks file default), speed [km/h] (None = the track's), duration [s];
+    ``source``: ``sidecar``, ``arguments`` or ``task``."""
 
     track: str | None
     speed_kmh: float | None
     duration_s: float
     source: str
 
+    @property
+    def mode(self) -> str:
+        return "vpg"
+
+    def key(self) -> tuple[Any, ...]:
+        """What a simulation depends on besides model and effects."""
+        return ("vpg", self.track, self.speed_kmh, self.duration_s)
+
+    def run(self, truth: Any) -> TimeHistory:
+        """``truth`` (a :class:`~coach_rig_ros.synth.truth.TruthModel`) on the proving
+        ground."""
+        from coach_rig_ros.vehicle.vpg import ProvingGround, load_default_track
+
+        vpg = ProvingGround(truth.simulator("road"), load_default_track(self.track),
+                            speed_kmh=self.speed_kmh, tyres=truth.tyres())
+        return vpg.run(self.duration_s).history
+
     def to_dict(self) -> dict[str, Any]:
-        return {"track": self.track, "speed_kmh": self.speed_kmh,
+        return {"mode": "vpg", "track": self.track, "speed_kmh": self.speed_kmh,
                 "duration_s": self.duration_s, "source": self.source}
 
 
+@functools.lru_cache(maxsize=4)
+def _drive(path: str, mtime_ns: int, size: int) -> TimeHistory:
+    from coach_rig_ros.bags import read_bag
+
+    return read_bag(path)
+
+
+def _stat(path: str) -> tuple[int, int]:
+    try:
+        st = Path(path).stat()
+    except OSError as exc:
+        raise PipelineError(f"rig drive {path}: cannot read it ({exc})") from None
+    return st.st_mtime_ns, st.st_size
+
+
+@dataclass(frozen=True)
+class RigSetup:
+    """Rig setup (``mode`` ``rig``): the measured bag was recorded on the rig playing the drive
+    bag ``drive`` (layout actuator channels, :func:`~coach_rig_ros.simulation.drive_rig`);
+    every simulation plays the same drive into the extended rig-mode coach (the measured
+    excitation is known, so no iteration is needed to compare). ``duration_s``: the drive's
+    length [s]."""
+
+    drive: str
+    duration_s: float
+    source: str
+
+    @property
+    def mode(self) -> str:
+        return "rig"
+
+    def key(self) -> tuple[Any, ...]:
+        return ("rig", self.drive, *_stat(self.drive))
+
+    def history(self) -> TimeHistory:
+        """The drive (read once per file version)."""
+        return _drive(self.drive, *_stat(self.drive))
+
+    def run(self, truth: Any) -> TimeHistory:
+        """``truth`` on the rig, driven by the drive."""
+        from coach_rig_ros.simulation import drive_rig
+
+        return drive_rig(truth.simulator("rig"), self.history())
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"mode": "rig", "drive": self.drive, "duration_s": self.duration_s,
+                "source": self.source}
+
+
+Setup = RunSetup | RigSetup
+MODES = ("vpg", "rig")
+
+
+def setup_from_dict(d: Mapping[str, Any], source: str | None = None) -> Setup:
+    """The setup of :meth:`RunSetup.to_dict` / :meth:`RigSetup.to_dict` (``source`` replaces
+    the recorded one)."""
+    try:
+        mode = d.get("mode", "vpg")
+        src = str(source if source is not None else d["source"])
+        if mode == "rig":
+            return RigSetup(str(d["drive"]), float(d["duration_s"]), src)
+        if mode == "vpg":
+            return RunSetup(d.get("track"), d.get("speed_kmh"), float(d["duration_s"]), src)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise PipelineError(f"run setup {dict(d)}: {exc}") from None
+    raise PipelineError(f"run setup: mode must be one of {MODES}, got {mode!r}")
+
+
 def resolve_setup(measured_bag: str | Path, measured: TimeHistory, track: str | None = None,
-                  speed_kmh: float | None = None, duration_s: float | None = None) -> RunSetup:
-    """Track/speed/duration of the measured bag: the sidecar's when it exists (its effects are
-    not read), else the arguments (duration default: the bag's length ``n / fs``)."""
+                  speed_kmh: float | None = None, duration_s: float | None = None,
+                  mode: str = "vpg", drive: str | Path | None = None) -> Setup:
+    """What every simulation of the diagnosis runs: the sidecar's setup when the bag has one
+    (its effects are not read; its mode must be ``mode``), else the arguments -- in ``vpg``
+    mode track/speed/duration (duration default: the bag's length ``n / fs``), in ``rig`` mode
+    the ``drive`` bag (required)."""
     from coach_rig_ros.synth.synthesize import read_truth, truth_path
 
+    if mode not in MODES:
+        raise PipelineError(f"diagnosis mode must be one of {MODES}, got {mode!r}")
     if truth_path(measured_bag).exists():
         t = read_truth(measured_bag)
+        if t.mode != mode:
+            raise PipelineError(f"{measured_bag}: its sidecar says it was measured in {t.mode} "
+                                f"mode, not {mode} (--mode {t.mode})")
+        if t.mode == "rig":
+            if drive is not None and Path(drive).resolve() != Path(str(t.drive)):
+                raise PipelineError(f"{measured_bag}: measured with drive {t.drive}, not "
+                                    f"{drive}")
+            return RigSetup(str(t.drive), t.duration_s, "sidecar")
         return RunSetup(t.track, t.speed_kmh, t.duration_s, "sidecar")
+    if mode == "rig":
+        if drive is None:
+            raise PipelineError(f"{measured_bag}: rig mode needs the drive bag the rig played "
+                                "(--drive)")
+        d = RigSetup(str(Path(drive).resolve()), 0.0, "arguments")
+        h = d.history()
+        return RigSetup(d.drive, h.n_samples / h.sample_rate, "arguments")
     dur = duration_s if duration_s is not None else measured.n_samples / measured.sample_rate
     if not dur > 0:
         raise PipelineError(f"{measured_bag}: duration must be > 0, got {dur}")
@@ -389,12 +603,12 @@ def resolve_setup(measured_bag: str | Path, measured: TimeHistory, track: str | 
 
 
 class SimulationCache:
-    """Process-wide LRU of proving-ground histories keyed by (model, setup, effects).
+    """Process-wide LRU of simulated histories keyed by (model, setup, effects).
 
-    A simulation does not depend on the measured bag, only on the model, the road (track,
-    speed, duration) and the extension -- so the screening design runs of one track are shared
-    by every diagnosis in the process (and by a worker's successive tasks). Bounded by
-    ``max_bytes`` of sample data; thread-safe.
+    A simulation does not depend on the measured bag, only on the model, the excitation (track,
+    speed, duration -- or the rig drive) and the extension -- so the screening design runs of
+    one track are shared by every diagnosis in the process (and by a worker's successive
+    tasks). Bounded by ``max_bytes`` of sample data; thread-safe.
     """
 
     def __init__(self, max_bytes: int = 512 * 2**20) -> None:
@@ -430,35 +644,36 @@ class SimulationCache:
 
 
 SIMULATION_CACHE = SimulationCache()
-"""The cache :class:`ProvingGroundRuns` uses by default."""
+"""The cache :class:`ExtendedRuns` uses by default."""
 
 RemoteFn = Callable[[dict[str, Any]], dict[str, Any]]
-"""Runs the ``proving_ground_correlation`` task (:mod:`coach_rig_ros.tasks`) somewhere else,
-e.g. ``lambda args: pool.call("proving_ground_correlation", args)`` on a DDS worker pool."""
+"""Runs the ``extended_model_correlation`` task (:mod:`coach_rig_ros.tasks`) somewhere else,
+e.g. ``lambda args: pool.call("extended_model_correlation", args)`` on a DDS worker pool."""
 
 
-class ProvingGroundRuns:
-    """Extended-model proving-ground runs correlated against one measured history.
+class ExtendedRuns:
+    """Extended-model runs (proving ground or rig) correlated against one measured history.
 
-    ``correlation(effects)`` drives ``TruthModel(spec, effects)`` over the setup's track and
+    ``correlation(effects)`` runs ``TruthModel(spec, effects)`` in the setup (over the
+    :class:`RunSetup`'s track, or on the rig playing the :class:`RigSetup`'s drive) and
     correlates the response against ``measured`` on the measured channels. Results are
     memoised by the effects (the nominal run ``()`` included), so the adopted extension's
     re-run is not simulated twice; :attr:`n_runs` counts the correlations computed (each a
     simulation unless the :class:`SimulationCache` had it). With ``remote`` (and
     ``measured_bag``, which every worker must be able to read) the simulation and correlation
-    run in the ``proving_ground_correlation`` task instead -- the same code on the same
+    run in the ``extended_model_correlation`` task instead -- the same code on the same
     arguments, and the result crosses as exact JSON, so the numbers are identical (every run
     uses one BLAS thread: the summation order of a multi-threaded BLAS depends on the thread
     count, which would differ between this process and a worker). Thread-safe.
     """
 
-    def __init__(self, measured: TimeHistory, spec: ModelSpec, setup: RunSetup,
+    def __init__(self, measured: TimeHistory, spec: ModelSpec, setup: Setup,
                  correlation_config: CorrelationConfig, *,
                  cache: SimulationCache | None = SIMULATION_CACHE,
                  remote: RemoteFn | None = None, measured_bag: str | Path | None = None,
                  progress: Callable[[int, tuple[Effect, ...]], None] | None = None) -> None:
         if remote is not None and measured_bag is None:
-            raise PipelineError("remote proving-ground runs need the measured bag's path")
+            raise PipelineError("remote runs need the measured bag's path")
         self.measured = measured
         self.spec = spec
         self.setup = setup
@@ -477,27 +692,22 @@ class ProvingGroundRuns:
         effects (a rotated sensor, :func:`~coach_rig_ros.synth.truth.output_only`) are applied
         to the history of the run without them (cached), not simulated again."""
         from coach_rig_ros.synth.truth import TruthModel, output_only, rotate_triads
-        from coach_rig_ros.vehicle.vpg import ProvingGround, load_default_track
 
         outputs = tuple(e for e in effects if output_only(e))
         if outputs:   # rotated sensors: the run without them, the readings rotated after it
             return rotate_triads(self.simulate([e for e in effects if not output_only(e)]),
                                  outputs)
-        key = (self.spec, self.setup.track, self.setup.speed_kmh, self.setup.duration_s,
-               tuple(effects))
+        key = (self.spec, self.setup.key(), tuple(effects))
         hit = self.cache.get(key) if self.cache is not None else None
         if hit is not None:
             return hit
-        tm = TruthModel(self.spec, tuple(effects))
-        vpg = ProvingGround(tm.simulator("road"), load_default_track(self.setup.track),
-                            speed_kmh=self.setup.speed_kmh, tyres=tm.tyres())
-        history = vpg.run(self.setup.duration_s).history
+        history = self.setup.run(TruthModel(self.spec, tuple(effects)))
         if self.cache is not None:
             self.cache.put(key, history)
         return history
 
     def task_args(self, effects: Sequence[Effect] = ()) -> dict[str, Any]:
-        """Arguments of the ``proving_ground_correlation`` task for ``effects``."""
+        """Arguments of the ``extended_model_correlation`` task for ``effects``."""
         import dataclasses
 
         return {"model": dataclasses.asdict(self.spec), "setup": self.setup.to_dict(),
@@ -640,13 +850,14 @@ class Diagnosis:
         picture, picture_after: discrepancy pictures of the nominal / adopted model.
         explanation: fits and selection; cause: family (hypothesis name) or ``"none"``.
         parameters: fitted parameters of the cause (empty for ``none``).
-        effect: the adopted extension as a synthesizer effect (None for ``none``).
+        effects: the adopted extension as synthesizer effects (one; two for a two-family
+            cause; none for ``none``).
         before, after: :class:`Metrics`; gain: :func:`relative_gain`.
         n_runs: proving-ground simulations; seconds: wall time of :func:`diagnose`.
     """
 
     measured: str
-    setup: RunSetup
+    setup: Setup
     families: tuple[str, ...]
     hypotheses: tuple[str, ...]
     picture: DiscrepancyPicture
@@ -654,13 +865,18 @@ class Diagnosis:
     explanation: Explanation
     cause: str
     parameters: tuple[FittedParameter, ...]
-    effect: Effect | None
+    effects: tuple[Effect, ...]
     before: Metrics
     after: Metrics
     gain: dict[str, dict[str, float]]
     n_runs: int
     seconds: float
     run_seconds: float = field(default=0.0)
+
+    @property
+    def effect(self) -> Effect | None:
+        """The adopted single-family effect (None for ``none`` and for two families)."""
+        return self.effects[0] if len(self.effects) == 1 else None
 
     def parameter(self, name: str) -> FittedParameter:
         for p in self.parameters:
@@ -719,6 +935,7 @@ class Diagnosis:
             "reason": sel.reason,
             "criterion": sel.criterion,
             "effect": None if self.effect is None else self.effect.as_dict(),
+            "effects": [e.as_dict() for e in self.effects],
             "parameters": {p.name: p.to_dict() for p in self.parameters},
             "evidence": {"findings": [c.to_dict() for c in self.picture.findings],
                          "worst_channels": [w.to_dict() for w in self.picture.worst],
@@ -735,7 +952,8 @@ class Diagnosis:
 
 def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
              config: DiagnosisConfig | None = None, families: Sequence[str] | None = None,
-             map_fn: MapFn = map, *, track: str | None = None, speed_kmh: float | None = None,
+             map_fn: MapFn = map, *, mode: str = "vpg", drive: str | Path | None = None,
+             track: str | None = None, speed_kmh: float | None = None,
              duration_s: float | None = None,
              correlation_config: CorrelationConfig | None = None,
              methods: Mapping[str, Method] | None = None,
@@ -752,14 +970,17 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
         config: diagnosis settings (default ``config/diagnosis.yaml``).
         families: families to try (default :func:`plausible_families` of the picture).
         map_fn: ``map``-like evaluator of independent runs inside each fit.
-        track, speed_kmh, duration_s: the setup when the bag has no sidecar.
+        mode: ``vpg`` (measured on the proving ground) or ``rig`` (measured on the rig playing
+            a known drive: :class:`RigSetup`).
+        drive: the rig drive bag (rig mode, when the bag has no sidecar).
+        track, speed_kmh, duration_s: the proving-ground setup when the bag has no sidecar.
         correlation_config: default ``config/correlation.yaml``.
         methods: per-hypothesis fitting route, e.g. ``{"damping": "ccf"}``.
         joint_regions: regions of the ``joint`` family.
         sensor_locations: triads of the ``sensor`` family (default :func:`suspect_triads` of
             the picture).
         remote: run the simulations + correlations as tasks elsewhere (a DDS worker pool;
-            :class:`ProvingGroundRuns`); use with a concurrent ``map_fn`` (a thread pool as
+            :class:`ExtendedRuns`); use with a concurrent ``map_fn`` (a thread pool as
             wide as the pool) so that independent runs overlap.
         cache: the simulation cache (None: none).
         progress: called after every new run with (runs so far, its effects).
@@ -772,33 +993,36 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
     cat = catalog or load_catalog()
     nominal_spec = spec or ModelSpec()
     measured = read_bag(measured_bag)
-    setup = resolve_setup(measured_bag, measured, track, speed_kmh, duration_s)
-    runs = ProvingGroundRuns(measured, nominal_spec, setup,
+    setup = resolve_setup(measured_bag, measured, track, speed_kmh, duration_s, mode, drive)
+    runs = ExtendedRuns(measured, nominal_spec, setup,
                              correlation_config or load_correlation_config(), cache=cache,
                              remote=remote, measured_bag=measured_bag,
                              progress=progress)
     nominal = runs.correlation(())
     dcfg = cfg.discrepancy
     picture = discrepancy_picture(nominal, cat, dcfg)
-    fams = tuple(families) if families is not None else plausible_families(picture)
+    fams = tuple(families) if families is not None else plausible_families(picture, mode)
+    if mode == "rig" and "tyre_long" in fams:
+        raise PipelineError("diagnosis: tyre_long acts on the tyres; a rig drives the spindles "
+                            "(proving-ground mode only)")
     exts = extensions(fams, joint_regions, cb_modes=nominal_spec.cb_modes,
                       sensor_locations=(suspect_triads(picture, cat) if sensor_locations is None
                                         else sensor_locations))
     ext_by_name = {e.name: e for e in exts}
     targets = picture.targets.channels
 
-    def extended(ext: Extension, p: Mapping[str, float]) -> CorrelationResult:
-        if ext.nominal is not None and all(
-                abs(float(p[n]) - v) <= 1e-12 * max(1.0, abs(v))   # coding round trip
-                for n, v in zip(ext.parameter_names, ext.nominal, strict=True)):
-            return nominal   # nested: the nominal model (bit-identical, tested), not re-run
-        return runs.correlation((ext.effect(p),))
+    def extended(ext: AnyExtension, p: Mapping[str, float],
+                 fixed: tuple[Effect, ...] = ()) -> CorrelationResult:
+        effs = (*fixed, *ext.effects(p))
+        # nested at its nominal parameters: the nominal model (bit-identical, tested)
+        return runs.correlation(effs) if effs else nominal
 
-    def hypothesis(ext: Extension) -> EvaluatedHypothesis:
+    def hypothesis(ext: AnyExtension, fixed: tuple[Effect, ...] = (),
+                   name: str | None = None) -> EvaluatedHypothesis:
         ev = BandResidualEvaluator(
-            simulate=lambda p, e=ext: extended(e, p), reference=nominal, catalog=cat,
+            simulate=lambda p, e=ext: extended(e, p, fixed), reference=nominal, catalog=cat,
             config=dcfg)
-        return EvaluatedHypothesis(ext.name, ext.factors, ev, nominal=ext.nominal)
+        return EvaluatedHypothesis(name or ext.name, ext.factors, ev, nominal=ext.nominal)
 
     hyps = [hypothesis(e) for e in exts]
     r0 = BandResidualEvaluator(simulate=runs.correlation, reference=nominal, catalog=cat,
@@ -814,28 +1038,90 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
         fits = (*explanation.fits, banded)
         explanation = Explanation(explanation.nominal, fits, select(
             explanation.nominal, [f.candidate() for f in fits], cfg.selection))
+    def adopted(name: str) -> tuple[dict[str, float], tuple[Effect, ...], CorrelationResult,
+                                    DiscrepancyPicture]:
+        fit = explanation.fit_of(name)
+        theta = dict(zip(fit.parameter_names, map(float, fit.theta), strict=True))
+        effs = ext_by_name[name].effects(theta)
+        result = runs.correlation(effs) if effs else nominal
+        return theta, effs, result, discrepancy_picture(result, cat, _same_targets(dcfg, targets))
+
+    if explanation.cause != NONE and cfg.pair_partners > 0:
+        first = ext_by_name[explanation.cause]
+        theta, effs, _, residual_picture = adopted(explanation.cause)
+        partners = pair_partners(residual_picture, first, mode, joint_regions,
+                                 nominal_spec.cb_modes, cat)
+        if partners and isinstance(first, Extension):
+            conditional = [hypothesis(q, effs, f"{first.name}+{q.name}") for q in partners]
+            screened = screen(conditional, cfg.screen, map_fn)
+            single = score(explanation.fit_of(first.name).candidate(),
+                           cfg.selection.criterion)
+            for name in kept(screened, conditional, cfg.pair_partners,
+                             cfg.selection.criterion):
+                i = [h.name for h in conditional].index(name)
+                k = len(first.factors) + len(partners[i].factors)
+                if not screened[i].score(k, cfg.selection.criterion) < \
+                        single - cfg.selection.delta_min:
+                    continue   # the partner's screening does not beat the single by the margin
+                pair = PairedExtension(first, partners[i])
+                ext_by_name[pair.name] = pair
+                exts = (*exts, partners[i])
+                start = [*(theta[n] for n in first.parameter_names),
+                         *to_physical(partners[i].factors, screened[i].points[screened[i].best])]
+                pf = fit_hypothesis(hypothesis(pair), "lsq", map_fn, cfg.lsq, cfg.ccf,
+                                    start=start, ladder=cfg.ladder)
+                explanation = _with_pair(explanation, pf, cfg)
     cause = explanation.cause
     before = metrics(nominal, picture)
     if cause == NONE:
         params: tuple[FittedParameter, ...] = ()
-        effect = None
+        effects: tuple[Effect, ...] = ()
         after_result, picture_after = nominal, picture
     else:
         fit = explanation.fit_of(cause)
-        ext = ext_by_name[cause]
-        theta = dict(zip(fit.parameter_names, map(float, fit.theta), strict=True))
-        effect = ext.effect(theta)
+        _, effects, after_result, picture_after = adopted(cause)
         params = tuple(FittedParameter(n, float(v), float(u), bool(b)) for n, v, u, b in
                        zip(fit.parameter_names, fit.theta, fit.uncertainty, fit.at_bound,
                            strict=True))
-        after_result = runs.correlation((effect,))
-        picture_after = discrepancy_picture(after_result, cat,
-                                            _same_targets(dcfg, targets))
     after = metrics(after_result, picture_after)
     return Diagnosis(str(measured_bag), setup, fams, tuple(e.name for e in exts), picture,
-                     picture_after, explanation, cause, params, effect, before, after,
+                     picture_after, explanation, cause, params, effects, before, after,
                      relative_gain(before, after), runs.n_runs,
                      time.perf_counter() - t_start, runs.run_seconds)
+
+
+AnyExtension = Extension | PairedExtension
+INTEGER_FAMILIES = ("modes",)
+"""Families with an integer parameter: no derivative, so no joint LM fit in a pair."""
+
+
+def pair_partners(residual: DiscrepancyPicture, first: AnyExtension, mode: str,
+                  joint_regions: Sequence[str], cb_modes: int,
+                  catalog: ChannelCatalog | None = None) -> tuple[Extension, ...]:
+    """Second-family candidates from what the adopted single extension leaves (step 7):
+    the plausible families of the residual picture when it still has findings (else only
+    ``sensor``, when a triad is still suspect), without the first's family and the integer
+    families; ``sensor`` for the residual picture's suspect triads."""
+    if not isinstance(first, Extension):
+        return ()
+    triads = suspect_triads(residual, catalog)
+    if residual.findings:
+        fams = plausible_families(residual, mode)
+    else:
+        fams = ("sensor",) if triads else ()
+    fams = tuple(f for f in fams if f != first.family and f not in INTEGER_FAMILIES
+                 and (f != "sensor" or triads))
+    return extensions(fams, joint_regions, cb_modes=cb_modes, sensor_locations=triads)
+
+
+def _with_pair(explanation: Explanation, pair_fit: Any, cfg: DiagnosisConfig) -> Explanation:
+    """The explanation with a two-family fit added and the selection redone
+    (:func:`~.selection.select_combination`)."""
+    singles = [f for f in explanation.fits if "+" not in f.name]
+    doubles = [f for f in explanation.fits if "+" in f.name] + [pair_fit]
+    sel = select_combination(explanation.nominal, [f.candidate() for f in singles],
+                             [f.candidate() for f in doubles], cfg.selection)
+    return Explanation(explanation.nominal, (*singles, *doubles), sel)
 
 
 REFINEMENTS: dict[str, Callable[[], Extension]] = {"damping": banded_damping}
@@ -874,8 +1160,9 @@ def _same_targets(dcfg: Any, targets: Sequence[str]) -> Any:
     return dataclasses.replace(dcfg, targets=tuple(targets))
 
 
-__all__ = ["DEFAULT_JOINT_REGIONS", "EXTENSION_FAMILIES", "SIMULATION_CACHE", "Diagnosis",
-           "Extension", "FittedParameter", "Metrics", "PipelineError", "ProvingGroundRuns",
-           "RunSetup", "SetMetrics", "SimulationCache", "accelerometer_triads", "diagnose",
-           "extensions", "load_diagnosis_schema", "metrics", "plausible_families",
-           "relative_gain", "resolve_setup", "suspect_triads", "validate_diagnosis_dict"]
+__all__ = ["DEFAULT_JOINT_REGIONS", "EXTENSION_FAMILIES", "MODES", "SIMULATION_CACHE",
+           "Diagnosis", "ExtendedRuns", "Extension", "FittedParameter", "Metrics",
+           "PipelineError", "RigSetup", "RunSetup", "SetMetrics", "Setup", "SimulationCache",
+           "accelerometer_triads", "diagnose", "extensions", "load_diagnosis_schema",
+           "metrics", "plausible_families", "relative_gain", "resolve_setup",
+           "setup_from_dict", "suspect_triads", "validate_diagnosis_dict"]

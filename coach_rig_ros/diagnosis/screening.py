@@ -22,7 +22,7 @@ family's effect is visible between two neighbouring points (tested per family in
 
 The design points (not the confirming runs) do not depend on the measured data, so their
 runs of one track, duration and model are the same for every measured bag: the simulation cache of
-:class:`~.pipeline.ProvingGroundRuns` makes a second diagnosis on the same track cheap.
+:class:`~.pipeline.ExtendedRuns` makes a second diagnosis on the same track cheap.
 All screening evaluations of all hypotheses are independent and go through ``map_fn`` as one
 batch (a worker pool runs them in parallel).
 """

@@ -178,12 +178,13 @@ class LadderConfig:
 
     Attributes:
         levels: coarse design: the distinct integers at ``levels`` equally spaced coded points
-            over the range (log-spaced counts for a log factor).
+            over the range (log-spaced counts for a log factor); 5 = the screening's levels
+            (:mod:`.screening`), so the coarse stage reuses those runs.
         points: new integers per refinement stage, equally spaced inside the bracket of the
             best value so far (one ``map_fn`` batch per stage).
     """
 
-    levels: int = 9
+    levels: int = 5
     points: int = 4
 
     def validate(self) -> None:

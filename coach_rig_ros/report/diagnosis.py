@@ -85,7 +85,7 @@ def write_diagnosis_report(diagnosis: Any, measured: TimeHistory, before: TimeHi
     emit(figures.band_ratio_heatmap(groups, list(d.picture.bands), rb,
                                     "Band energy ratio sim/meas per group - nominal model"),
          "diagnosis_heatmap_before.png", "Discrepancy heat map, nominal model")
-    if d.effect is not None:
+    if d.effects:
         ga, ra = _group_ratios(d.picture_after)
         emit(figures.band_ratio_heatmap(ga, list(d.picture_after.bands), ra,
                                         "Band energy ratio sim/meas per group - extended"),
@@ -97,7 +97,7 @@ def write_diagnosis_report(diagnosis: Any, measured: TimeHistory, before: TimeHi
             np.array([math.nan if c["delta_vs_nominal"] is None else c["delta_vs_nominal"]
                       for c in cands]), d.cause, margin, doc["criterion"].upper()),
              "diagnosis_candidates.png", "Candidate ranking")
-    chans = most_changed(d.picture, d.picture_after, n_psd) if d.effect is not None else \
+    chans = most_changed(d.picture, d.picture_after, n_psd) if d.effects else \
         [w.channel for w in d.picture.worst][:n_psd]
     chans = [c for c in chans if c in measured.names and c in before.names]
     if chans:

@@ -4,7 +4,10 @@
 
     coach-rig synthesize --out BAG [--track NAME] [--speed KMH] [--duration S] [--seed N]
                          [--effect FAMILY[:PARAM=VALUE,...]]... [--list-effects]
-                         [--element-length M] [--cb-modes N]
+                         [--element-length M] [--cb-modes N] [--drive DRIVE_BAG]
+
+``--drive``: measure the truth coach on the rig playing that drive instead of the proving
+ground (track, speed and duration then come from the drive).
 """
 
 from __future__ import annotations
@@ -28,7 +31,8 @@ def _cmd_synthesize(a: argparse.Namespace) -> int:
     spec = ModelSpec(body_config=a.body, element_length=a.element_length, cb_modes=a.cb_modes,
                      damping=parse_damping(a.damping), vehicle_config=a.vehicle)
     out = synthesize(a.out, track=a.track, speed_kmh=a.speed, duration_s=a.duration,
-                     seed=a.seed, effects=effects, model_spec=spec, overwrite=a.overwrite)
+                     seed=a.seed, effects=effects, model_spec=spec, overwrite=a.overwrite,
+                     drive=a.drive)
     print(f"wrote {out} (topic /measured/sensors) and {truth_path(out)}; "
           f"{len(effects)} hidden effect(s)")
     return 0
@@ -60,5 +64,8 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     s.add_argument("--body", default=None, help="body YAML (default: bundled)")
     s.add_argument("--vehicle", default=None, help="vehicle YAML (default: bundled)")
     s.add_argument("--overwrite", action="store_true", help="replace an existing bag")
+    s.add_argument("--drive", default=None,
+                   help="measure on the rig instead: play this drive bag (layout actuator "
+                        "channels, e.g. coach-rig iterate's drive) into the truth coach")
     s.set_defaults(func=_cmd_synthesize)
     return s

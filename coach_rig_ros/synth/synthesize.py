@@ -7,7 +7,8 @@ per-quantity (or per-channel) rms floors of ``config/synth.yaml``, removes the c
 measurement did not record (catalog ``recorded: false``: ACBNHZ, ACBOHX, ACBOHY, ACBOHZ) and
 writes the bag (topic ``/measured/sensors``). The bag's metadata records nothing about the
 effects; the sidecar :func:`truth_path` (``<bag>.truth.json`` next to the bag directory)
-records effects, seed, track, speed, duration, model spec and the run's driver activity.
+records effects, seed, track, speed, duration, model spec and the run's driver activity -- or,
+for a measurement on the rig (``drive``), the drive bag played into the rig-mode truth coach.
 
 Deterministic: same arguments and seed give bit-identical bags (fixed start stamp, seeded
 noise, a deterministic integrator and block-size-invariant outputs); the MCAP file inside a
@@ -94,15 +95,18 @@ def truth_path(bag: str | Path) -> Path:
 
 @dataclass(frozen=True)
 class Truth:
-    """Contents of a truth sidecar."""
+    """Contents of a truth sidecar: ``mode`` ``vpg`` (proving ground: ``track``, ``speed_kmh``)
+    or ``rig`` (``drive``: the drive bag played into the rig; track and speed None)."""
 
     effects: tuple[Effect, ...]
     seed: int
-    track: str
-    speed_kmh: float
+    track: str | None
+    speed_kmh: float | None
     duration_s: float
     model: dict[str, Any]
     run: dict[str, Any]
+    mode: str = "vpg"
+    drive: str | None = None
 
 
 def read_truth(bag: str | Path) -> Truth:
@@ -110,9 +114,14 @@ def read_truth(bag: str | Path) -> Truth:
     p = truth_path(bag)
     try:
         d = json.loads(p.read_text())
+        mode = str(d.get("mode", "vpg"))
+        if mode not in ("vpg", "rig"):
+            raise ValueError(f"mode {mode!r} is neither 'vpg' nor 'rig'")
+        rig = mode == "rig"
         return Truth(tuple(effect_from_dict(e) for e in d["effects"]), int(d["seed"]),
-                     str(d["track"]), float(d["speed_kmh"]), float(d["duration_s"]),
-                     dict(d["model"]), dict(d.get("run", {})))
+                     None if rig else str(d["track"]), None if rig else float(d["speed_kmh"]),
+                     float(d["duration_s"]), dict(d["model"]), dict(d.get("run", {})), mode,
+                     str(d["drive"]) if rig else None)
     except OSError as exc:
         raise SynthError(f"{p}: cannot read truth sidecar ({exc})") from None
     except (ValueError, KeyError, TypeError) as exc:
@@ -136,11 +145,31 @@ def recorded_only(th: TimeHistory) -> TimeHistory:
     return th.select(keep)
 
 
+def _rig_measurement(truth: TruthModel, drive: str | Path, block_size: int
+                     ) -> tuple[dict[str, Any], TimeHistory]:
+    """The truth coach on the rig, driven by the drive bag (sidecar fields, history)."""
+    from coach_rig_ros.bags import read_bag
+    from coach_rig_ros.simulation import drive_rig
+
+    dp = Path(drive).resolve()
+    dh = read_bag(dp)
+    history = drive_rig(truth.simulator("rig"), dh, block_size)
+    return ({"mode": "rig", "drive": str(dp), "duration_s": dh.n_samples / dh.sample_rate,
+             "run": {"drive_channels": list(dh.names)}}, history)
+
+
 def synthesize(out: str | Path, track: str | None = None, speed_kmh: float | None = None,
                duration_s: float | None = None, seed: int | None = None,
                effects: Iterable[Effect | str] = (), model_spec: ModelSpec | None = None,
-               overwrite: bool = False, config: SynthConfig | None = None) -> Path:
+               overwrite: bool = False, config: SynthConfig | None = None,
+               drive: str | Path | None = None) -> Path:
     """Write a measured bag of the truth coach to ``out`` and its sidecar; returns ``out``.
+
+    With ``drive`` (a bag of rig drive channels, e.g. ``coach-rig iterate``'s ``drive``) the
+    truth coach is measured **on the rig** instead: the drive is played through the actuator
+    chain into the rig-mode truth coach (:func:`~coach_rig_ros.simulation.drive_rig`), the
+    record is the drive's length, and track/speed/duration are not used (``tyre_long`` has no
+    tyres to act on there and is refused).
 
     Args:
         out: bag directory to create.
@@ -168,26 +197,29 @@ def synthesize(out: str | Path, track: str | None = None, speed_kmh: float | Non
     out_p = Path(out)
     if out_p.exists() and not overwrite:
         raise SynthError(f"{out_p}: already exists (pass overwrite to replace it)")
-    tr = load_default_track(track_name)
     truth = TruthModel(spec, effs)
-    sim = truth.simulator("road")
-    speed = speed_kmh if speed_kmh is not None else d.speed_kmh
-    vpg = ProvingGround(sim, tr, speed_kmh=speed, tyres=truth.tyres())
-    res = vpg.run(duration, block_size=d.block_size, start_time_ns=d.start_time_ns)
-    th = recorded_only(add_noise(res.history, cfg.noise, seed_v))
+    if drive is not None:
+        sidecar, history = _rig_measurement(truth, drive, d.block_size)
+    else:
+        tr = load_default_track(track_name)
+        speed = speed_kmh if speed_kmh is not None else d.speed_kmh
+        vpg = ProvingGround(truth.simulator("road"), tr, speed_kmh=speed, tyres=truth.tyres())
+        res = vpg.run(duration, block_size=d.block_size, start_time_ns=d.start_time_ns)
+        a = res.activity
+        history = res.history
+        sidecar = {
+            "mode": "vpg", "track": tr.name, "speed_kmh": res.speed_kmh,
+            "duration_s": duration,
+            "run": {"rms_lateral_offset_m": a.rms_lateral_offset,
+                    "max_lateral_offset_m": a.max_lateral_offset, "rms_steer_rad": a.rms_steer,
+                    "rms_steer_rate_rad_s": a.rms_steer_rate,
+                    "max_lift_off_fraction": float(np.max(res.lift_off_fraction)),
+                    "newton_failures": res.newton_failures}}
+    th = recorded_only(add_noise(history, cfg.noise, seed_v))
     th = dataclasses.replace(th, source=str(out_p))
     write_bag(out_p, {MEASURED_TOPIC: th}, block_size=d.block_size, overwrite=overwrite)
-    a = res.activity
-    sidecar = {
-        "effects": [e.as_dict() for e in effs], "seed": seed_v, "track": tr.name,
-        "speed_kmh": res.speed_kmh, "duration_s": duration,
-        "model": dataclasses.asdict(spec),
-        "run": {"rms_lateral_offset_m": a.rms_lateral_offset,
-                "max_lateral_offset_m": a.max_lateral_offset, "rms_steer_rad": a.rms_steer,
-                "rms_steer_rate_rad_s": a.rms_steer_rate,
-                "max_lift_off_fraction": float(np.max(res.lift_off_fraction)),
-                "newton_failures": res.newton_failures},
-    }
+    sidecar.update({"effects": [e.as_dict() for e in effs], "seed": seed_v,
+                    "model": dataclasses.asdict(spec)})
     tp = truth_path(out_p)
     tmp = tp.with_name(tp.name + ".tmp")
     tmp.write_text(json.dumps(sidecar, indent=2, sort_keys=True) + "\n")

@@ -18,14 +18,23 @@ the default track, and the suite asserts on its ``diagnosis.json`` dict:
   accelerometer (``sensor``) changes its own three target channels only: its non-targets are
   asserted unchanged (the adopted extension is the nominal run with rotated readings).
 
-The 17 diagnoses run in two spawned processes (the CI machine has two cores); each keeps the
+Two cases are measured **on the rig** (``mode="rig"``): the truth coach driven by a
+random-phase noise drive through the 10-channel rig, diagnosed with every simulation playing
+the same drive.
+
+One case hides **two** effects at once (worn dampers and a rotated accelerometer) and
+requires the two-family extension ``damper+sensor:ACDOV`` with both sets of parameters.
+
+The 20 diagnoses run in two spawned processes (the CI machine has two cores); each keeps the
 simulation cache of its own diagnoses, so the screening runs (which do not depend on the
 measured data) are simulated once per process.
 """
 
 from __future__ import annotations
 
+import json
 import multiprocessing
+import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -42,11 +51,11 @@ MIN_GAIN = 0.30
 
 class Case(NamedTuple):
     id: str
-    effect: str | None          # synthesizer --effect text; None = nominal coach
+    effect: str | None          # synthesizer --effect text(s), ';'-separated; None = nominal
     cause: str                  # expected hypothesis name
     truth: dict[str, float]     # expected fitted parameters
     seed: int
-    abs_tol: float | None = None  # absolute tolerance (angles, whose truth may be 0)
+    mode: str = "vpg"           # vpg: proving ground; rig: measured on the rig (noise drive)
 
 
 CASES = (
@@ -73,14 +82,47 @@ CASES = (
     Case("modes-100", "modes:n_modes=100", "modes", {"n_modes": 100.0}, 44),
     Case("modes-170", "modes:n_modes=170", "modes", {"n_modes": 170.0}, 45),
     Case("sensor-rx15-DOV", "sensor:location=ACDOV,rx=15,ry=0,rz=0", "sensor:ACDOV",
-         {"rx": 15.0, "ry": 0.0, "rz": 0.0}, 46, ANGLE_TOLERANCE_DEG),
+         {"rx": 15.0, "ry": 0.0, "rz": 0.0}, 46),
     Case("sensor-ry-10-rz6-FNH", "sensor:location=ACFNH,rx=0,ry=-10,rz=6", "sensor:ACFNH",
-         {"rx": 0.0, "ry": -10.0, "rz": 6.0}, 47, ANGLE_TOLERANCE_DEG),
+         {"rx": 0.0, "ry": -10.0, "rz": 6.0}, 47),
     Case("no-effect", None, "none", {}, 43),
+    Case("damper-worn+sensor-rx15-DOV",
+         "damper:rebound=0.5,compression=0.7;sensor:location=ACDOV,rx=15,ry=0,rz=0",
+         "damper+sensor:ACDOV", {"damper.rebound": 0.5, "damper.compression": 0.7,
+                                 "sensor:ACDOV.rx": 15.0, "sensor:ACDOV.ry": 0.0,
+                                 "sensor:ACDOV.rz": 0.0}, 50),
+    Case("rig-damper-worn", "damper:rebound=0.5,compression=0.7", "damper",
+         {"rebound": 0.5, "compression": 0.7}, 48, mode="rig"),
+    Case("rig-joint-rear-overhang", "joint:region=rear_overhang,scale=0.4",
+         "joint:rear_overhang", {"scale": 0.4}, 49, mode="rig"),
 )
 OUTPUT_ONLY = {"sensor"}
 """Families acting on the recorded outputs alone: the run, hence every non-target channel, is
 the nominal one -- there is nothing to gain there, and the test asserts it is unchanged."""
+
+
+def tolerance(parameter: str, truth: float) -> float:
+    """Sensor angles (truth may be 0): :data:`ANGLE_TOLERANCE_DEG`; else relative."""
+    if parameter.split(".")[-1] in ("rx", "ry", "rz"):
+        return ANGLE_TOLERANCE_DEG
+    return TOLERANCE * abs(truth)
+
+
+def rig_noise_drive(path: Path) -> Path:
+    """A rig measurement's drive: 8 s of pink random-phase multisine on the 10 actuators of
+    the 10-channel layout (0.5-40 Hz; 1.5 mm rms vertical, 0.5 mm fore-aft/lateral), as a lab
+    plays for a model-validation run."""
+    from coach_rig_ros.bags import write_bag
+    from coach_rig_ros.iteration.noise import NoiseConfig, noise_drive
+    from coach_rig_ros.rig.layout import load_layout
+    from coach_rig_ros.timehistory import TimeHistory
+
+    lay = load_layout("10ch")
+    rms = tuple(1.5e-3 if n.endswith("Z") else 0.5e-3 for n in lay.names)
+    u = noise_drive(NoiseConfig(duration=DURATION_S, band=(0.5, 40.0), rms=rms, seed=3,
+                                fade=0.5), lay.n_channels, 512.0)
+    write_bag(path, {"/rig/drive": TimeHistory(lay.names, ("m",) * lay.n_channels, 512.0, u)})
+    return path
 
 
 def run_case(case: Case, root: str) -> dict[str, Any]:
@@ -90,17 +132,26 @@ def run_case(case: Case, root: str) -> dict[str, Any]:
     from coach_rig_ros.synth.synthesize import synthesize
 
     spec = ModelSpec(element_length=1.0, cb_modes=60, cache_dir=str(Path(root) / "cb"))
+    drive = rig_noise_drive(Path(root) / f"{case.id}-drive") if case.mode == "rig" else None
     bag = synthesize(Path(root) / case.id, duration_s=DURATION_S, seed=case.seed,
-                     model_spec=spec, effects=[case.effect] if case.effect else [])
-    return diagnose(bag, spec).to_dict()
+                     model_spec=spec, effects=case.effect.split(";") if case.effect else [],
+                     drive=drive)
+    return diagnose(bag, spec, mode=case.mode).to_dict()
 
 
 @pytest.fixture(scope="module")
 def diagnoses(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict[str, Any]]:
     root = str(tmp_path_factory.mktemp("hidden"))
     with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as ex:
-        futures = {c.id: ex.submit(run_case, c, root) for c in CASES}
-        return {k: f.result() for k, f in futures.items()}
+        # longest first (mode-count ladders rebuild the reduction per count; the pair runs
+        # both stages), so neither process idles at the end
+        order = sorted(CASES, key=lambda c: c.cause.split(":")[0] != "modes" and "+" not in c.cause)
+        futures = {c.id: ex.submit(run_case, c, root) for c in order}
+        out = {k: f.result() for k, f in futures.items()}
+    dump = os.environ.get("COACH_RIG_HIDDEN_DUMP")   # the README table is made from this
+    if dump:
+        Path(dump).write_text(json.dumps(out, indent=1))
+    return out
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
@@ -112,7 +163,7 @@ def test_the_hidden_effect_is_named_and_fitted(case: Case,
     assert set(d["parameters"]) == set(case.truth)
     for name, truth in case.truth.items():
         p = d["parameters"][name]
-        tol = case.abs_tol if case.abs_tol is not None else TOLERANCE * abs(truth)
+        tol = tolerance(name, truth)
         assert abs(p["value"] - truth) <= tol, (name, p, truth)
         assert p["std"] is not None and 0 < p["std"] < tol, (name, p)
 
@@ -130,7 +181,7 @@ def test_the_extension_gains_at_least_30_percent(case: Case,
         b["non_targets"]["median_abs_log_drel"]
     assert t_gain >= MIN_GAIN, (b["targets"], a["targets"])
     assert d["gain"]["targets"]["mean_tddi"] == pytest.approx(t_gain)
-    if case.cause.split(":")[0] in OUTPUT_ONLY:
+    if case.cause.split(":")[0] in OUTPUT_ONLY:   # a single output-only family
         assert a["non_targets"] == b["non_targets"]   # the same run: nothing moved
     else:
         assert nt_gain >= MIN_GAIN, (b["non_targets"], a["non_targets"])
@@ -142,6 +193,7 @@ def test_no_effect_gives_none_and_keeps_the_model(diagnoses: dict[str, dict[str,
                                                    ) -> None:
     d = diagnoses["no-effect"]
     assert d["cause"] == "none" and d["parameters"] == {} and d["effect"] is None
+    assert d["effects"] == []
     assert d["after"] == d["before"]
     assert d["evidence"]["findings"] == []
 

@@ -14,8 +14,8 @@ import pytest
 from coach_rig_ros.diagnosis.discrepancy import Cell
 from coach_rig_ros.diagnosis.pipeline import (
     EXTENSION_FAMILIES,
+    ExtendedRuns,
     PipelineError,
-    ProvingGroundRuns,
     RunSetup,
     accelerometer_triads,
     extensions,
@@ -38,7 +38,7 @@ def test_extensions_and_plausibility_rule() -> None:
         "rebound"] == 0.5
     (modes,) = extensions(("modes",), cb_modes=60)
     (f,) = modes.factors
-    assert (f.low, f.high, f.scale, f.integer, modes.nominal) == (60, 240, "log", True, (60.0,))
+    assert (f.low, f.high, f.scale, f.integer, modes.nominal) == (60, 180, "log", True, (60.0,))
     assert modes.effect({"n_modes": 120.0})["n_modes"] == 120.0
     assert [e.name for e in extensions(("sensor",))] == [f"sensor:{t}"
                                                          for t in accelerometer_triads()]
@@ -61,14 +61,27 @@ def _cell(group: str, facet: str, band: str, verdict: str = "over") -> Cell:
     return Cell(group, facet, band, kind, 4, 0.7, 0.1, 0.5, 0.9, 1.0, verdict)  # type: ignore
 
 
-def _worst(name: str, ratio: float) -> SimpleNamespace:
-    return SimpleNamespace(name=name, log_ratio=float(np.log(ratio)))
+def _worst(name: str, ratio: float, band: str = "3-8 Hz") -> SimpleNamespace:
+    return SimpleNamespace(name=name, band=band, log_ratio=float(np.log(ratio)))
+
+
+def _picture(*worst: SimpleNamespace, findings: tuple[Cell, ...] = (),
+             spread: float = 0.05, level: float = 0.0) -> SimpleNamespace:
+    """A picture whose accelerations sit at ``level`` (ln) +- ``spread`` in every band, the
+    worst channels at their ratios."""
+    chans = [f"{t}{ax}" for t in accelerometer_triads() for ax in "XYZ"]
+    bands = ["0-3 Hz", "3-8 Hz", "8-12 Hz", "12-20 Hz", "20-45 Hz"]
+    rho = level + spread * np.random.default_rng(0).standard_normal((len(chans), len(bands)))
+    for w in worst:
+        if w.name in chans:
+            rho[chans.index(w.name), bands.index(w.band)] = w.log_ratio
+    return SimpleNamespace(findings=findings, worst=worst, threshold=1.5, channels=chans,
+                           bands=bands, log_ratio=rho)
 
 
 def test_plausibility_rule_follows_the_findings() -> None:
     def fams(*cells: Cell, worst: tuple[SimpleNamespace, ...] = ()) -> tuple[str, ...]:
-        pic = SimpleNamespace(findings=cells, worst=worst, threshold=1.5)
-        return plausible_families(pic)  # type: ignore[arg-type]
+        return plausible_families(_picture(*worst, findings=cells))  # type: ignore[arg-type]
 
     # no finding: every family is tried; sensor only with a suspect triad
     assert fams() == tuple(f for f in EXTENSION_FAMILIES if f != "sensor")
@@ -91,18 +104,25 @@ def test_plausibility_rule_follows_the_findings() -> None:
 
 
 def test_suspect_triads_are_single_channels_far_off() -> None:
-    pic = SimpleNamespace(threshold=1.5, worst=(
-        _worst("ACDOVZ", 2.66), _worst("TCX03_HB", 0.4), _worst("ACDOVY", 2.1),
-        _worst("ACFNHX", 1.3), _worst("DDAHFZ", 3.0), _worst("ACFOVY", 0.6)))
+    worst = (_worst("ACDOVZ", 2.66), _worst("TCX03_HB", 0.4), _worst("ACDOVY", 2.1),
+             _worst("ACFNHX", 1.3), _worst("DDAHFZ", 3.0), _worst("ACFOVY", 0.6, "20-45 Hz"))
     # ACDOV once, in worst order; ACFNH within the threshold; a stroke is no triad
-    assert suspect_triads(pic) == ("ACDOV", "ACFOV")  # type: ignore[arg-type]
+    assert suspect_triads(_picture(*worst)) == ("ACDOV", "ACFOV")  # type: ignore[arg-type]
+    # a broad finding: every acceleration 5x over with a wide spread -- its extremes are not
+    # outliers (the demo's banded damping: worst 19.9x in a band at 5.6x, spread 0.7 in ln)
+    broad = _picture(_worst("ACFOHY", 19.9, "20-45 Hz"), _worst("ACBNVY", 16.2, "20-45 Hz"),
+                     spread=0.7, level=float(np.log(5.6)))
+    assert suspect_triads(broad) == ()  # type: ignore[arg-type]
+    # one triad far off on top of a broad finding is still an outlier
+    assert suspect_triads(_picture(_worst("ACDOVZ", 400.0, "20-45 Hz"), spread=0.7,
+                                   level=float(np.log(5.6)))) == ("ACDOV",)  # type: ignore[arg-type]
 
 
 @pytest.mark.slow
 def test_nested_extensions_are_the_nominal_model_at_their_nominal_parameters() -> None:
     """The premise of the nested F-test: bit-identical responses (2 s runs); damping is the
     documented non-nested one."""
-    runs = ProvingGroundRuns(None, SPEC, RunSetup(None, None, 2.0, "arguments"),  # type: ignore
+    runs = ExtendedRuns(None, SPEC, RunSetup(None, None, 2.0, "arguments"),  # type: ignore
                              None)  # type: ignore[arg-type]
     h0 = runs.simulate(())
     exts = extensions(("modes", "mounts", "joint", "damper", "payload", "tyre_long", "sensor"),
@@ -130,3 +150,78 @@ def test_banded_damping_refinement_rule() -> None:
     assert not _lacks_fit(expl("mounts", 5613.0), 1.0)         # only damping is refined
     assert not _lacks_fit(expl("damping", 5613.0), 0.0)        # 0 = never
     assert not _lacks_fit(SimpleNamespace(cause_fit=None), 1.0)
+
+
+def test_rig_setup_resolution_and_round_trip(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from coach_rig_ros.bags import write_bag
+    from coach_rig_ros.diagnosis.pipeline import RigSetup, resolve_setup, setup_from_dict
+    from coach_rig_ros.synth.synthesize import truth_path
+    from coach_rig_ros.timehistory import TimeHistory
+
+    drive = tmp_path / "drive"
+    write_bag(drive, {"/rig/drive": TimeHistory(("FL_Z",), ("m",), 512.0, np.zeros((1024, 1)))})
+    bag = tmp_path / "measured"
+    with pytest.raises(PipelineError, match="rig mode needs the drive"):
+        resolve_setup(bag, None, mode="rig")  # type: ignore[arg-type]
+    s = resolve_setup(bag, None, mode="rig", drive=drive)  # type: ignore[arg-type]
+    assert s == RigSetup(str(drive.resolve()), 2.0, "arguments") and s.mode == "rig"
+    assert setup_from_dict(s.to_dict()) == s
+    assert setup_from_dict(s.to_dict(), source="task").source == "task"
+    pg = RunSetup("rough", 60.0, 8.0, "sidecar")
+    assert setup_from_dict(pg.to_dict()) == pg and pg.mode == "vpg"
+    with pytest.raises(PipelineError, match="mode must be one of"):
+        setup_from_dict({"mode": "track", "duration_s": 1.0, "source": "x"})
+    truth_path(bag).write_text(json.dumps({
+        "mode": "rig", "drive": str(drive.resolve()), "duration_s": 2.0, "effects": [],
+        "seed": 1, "model": {}, "run": {}}))
+    assert resolve_setup(bag, None, mode="rig").source == "sidecar"  # type: ignore[arg-type]
+    with pytest.raises(PipelineError, match="measured in rig mode, not vpg"):
+        resolve_setup(bag, None)  # type: ignore[arg-type]
+    with pytest.raises(PipelineError, match="measured with drive"):
+        resolve_setup(bag, None, mode="rig", drive=tmp_path / "other")  # type: ignore[arg-type]
+    assert plausible_families(_picture(), "rig") == tuple(  # type: ignore[arg-type]
+        f for f in EXTENSION_FAMILIES if f not in ("sensor", "tyre_long"))
+
+
+def test_a_rig_drive_must_fit_a_layout() -> None:
+    from coach_rig_ros.simulation import SimulationError, build_simulator, drive_rig
+    from coach_rig_ros.timehistory import TimeHistory
+
+    sim = build_simulator(SPEC)
+    with pytest.raises(SimulationError, match="no rig layout has exactly"):
+        drive_rig(sim, TimeHistory(("FL_Z", "XX"), ("m", "m"), 512.0, np.zeros((8, 2))))
+    from coach_rig_ros.rig.layout import load_layout
+
+    lay = load_layout("10ch")
+    units = tuple("N" if n == "FL_Z" else "m" for n in lay.names)
+    with pytest.raises(SimulationError, match=r"FL_Z \[N\]"):
+        drive_rig(sim, TimeHistory(lay.names, units, 512.0, np.zeros((8, lay.n_channels))))
+
+
+def test_paired_extension_names_parameters_and_drops_members_at_rest() -> None:
+    from coach_rig_ros.diagnosis.pipeline import PairedExtension, pair_partners
+
+    damper, = extensions(("damper",))
+    dov, = extensions(("sensor",), sensor_locations=("ACDOV",))
+    pair = PairedExtension(damper, dov)
+    assert pair.name == "damper+sensor:ACDOV"
+    assert pair.parameter_names == ("damper.rebound", "damper.compression", "sensor:ACDOV.rx",
+                                    "sensor:ACDOV.ry", "sensor:ACDOV.rz")
+    assert pair.nominal == (1.0, 1.0, 0.0, 0.0, 0.0)
+    p = dict(zip(pair.parameter_names, (0.5, 0.7, 15.0, 0.0, 0.0), strict=True))
+    assert [e.family for e in pair.effects(p)] == ["damper", "sensor"]
+    # the sensor at rest: the single damper run (same effects key, shared with its fit)
+    rest = dict(p, **{"sensor:ACDOV.rx": 0.0})
+    assert pair.effects(rest) == damper.effects({"rebound": 0.5, "compression": 0.7})
+    assert pair.effects(dict(zip(pair.parameter_names, pair.nominal, strict=True))) == ()
+    assert PairedExtension(extensions(("damping",))[0], dov).nominal is None
+    # partners come from what the single leaves: a clean residual picture gives none, a
+    # suspect triad gives sensor, findings give their plausible families minus the first's
+    assert pair_partners(_picture(), damper, "vpg", (), 60) == ()  # type: ignore[arg-type]
+    assert [e.name for e in pair_partners(_picture(_worst("ACDOVZ", 2.7)), damper, "vpg", (),
+                                          60)] == ["sensor:ACDOV"]  # type: ignore[arg-type]
+    strain = _picture(findings=(_cell("strains", "strains", "12-20 Hz"),))
+    names = [e.name for e in pair_partners(strain, damper, "vpg", ("rear_overhang",), 60)]  # type: ignore[arg-type]
+    assert names == ["damping", "joint:rear_overhang", "payload"]   # no modes: integer

@@ -80,7 +80,7 @@ def test_killed_worker_mid_run_gives_the_same_result(
         # inside the screening batch: after two runs, while busy with a third
         killer = kill_when_busy(pool, g, "/k2", after_runs=2, settle_s=0.3)
         d = diagnose(bag, _spec(tmp), cfg, families=FAMILIES, map_fn=threads.map,
-                     remote=lambda a: pool.call("proving_ground_correlation", a),
+                     remote=lambda a: pool.call("extended_model_correlation", a),
                      cache=SimulationCache())
         killer.join()
         assert any("reassigned" in line for line in pool.log), pool.log
@@ -91,17 +91,17 @@ def test_pool_task_equals_local_correlation(case: tuple[Path, Path, dict[str, An
     """The task's JSON round trip is exact (the premise of pooled == serial)."""
     from coach_rig_ros.analysis import load_correlation_config
     from coach_rig_ros.bags import read_bag
-    from coach_rig_ros.diagnosis.pipeline import ProvingGroundRuns, resolve_setup
+    from coach_rig_ros.diagnosis.pipeline import ExtendedRuns, resolve_setup
     from coach_rig_ros.signals.correlation import CorrelationResult
     from coach_rig_ros.synth.effects import make_effect
     from coach_rig_ros.tasks import run_task
 
     tmp, bag, _ = case
     m = read_bag(bag)
-    runs = ProvingGroundRuns(m, _spec(tmp), resolve_setup(bag, m), load_correlation_config(),
+    runs = ExtendedRuns(m, _spec(tmp), resolve_setup(bag, m), load_correlation_config(),
                              measured_bag=bag)
     eff = (make_effect("mounts", scale=0.7),)
     local = runs.correlation(eff)
-    remote = CorrelationResult.from_dict(run_task("proving_ground_correlation",
+    remote = CorrelationResult.from_dict(run_task("extended_model_correlation",
                                                   json.loads(json.dumps(runs.task_args(eff)))))
     assert remote.to_dict() == local.to_dict()
