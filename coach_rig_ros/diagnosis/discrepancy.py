@@ -6,8 +6,13 @@ measured and simulated band energies :math:`E_m, E_s` [unit^2]) and the channel 
 **Log band-energy ratio** per channel :math:`c` and band :math:`b` (0 = same energy, +ln 2 =
 simulation has twice the measured energy; symmetric in over/under-prediction):
 
-.. math:: \rho_{cb} = \ln\frac{E_{s,cb} + \varepsilon_c}{E_{m,cb} + \varepsilon_c}, \qquad
-          \varepsilon_c = f_{floor} \sum_b E_{m,cb}
+.. math:: \rho_{cb} = \ln\frac{E_{s,cb} + E_{n,cb} + \varepsilon_c}{E_{m,cb} + \varepsilon_c},
+          \qquad \varepsilon_c = f_{floor} \sum_b E_{m,cb}
+
+with :math:`E_{n,cb}` the band energy of the transducer's noise floor (below): the recorded
+signal is the response *plus* the instrument's noise, so the simulated side carries the
+expected noise energy too -- otherwise every weak cell reads "under" by the noise's share and
+an extension that adds energy there fits the noise.
 
 Cells whose measured energy is below :math:`f_{floor}` of the channel's total (empty bands)
 or not finite are left out; :math:`\varepsilon_c` keeps :math:`\rho` finite when a simulated
@@ -373,14 +378,14 @@ def _log_ratio(result: CorrelationResult, cfg: DiscrepancyConfig, catalog: Chann
     """:math:`\\rho` ``(n_channels, n_bands)`` with masked cells ``nan``."""
     em = np.array([c.energy_meas for c in result.channels], dtype=np.float64)
     es = np.array([c.energy_sim for c in result.channels], dtype=np.float64)
-    noise = cfg.noise_margin * noise_energy(result, cfg, catalog)
+    en = noise_energy(result, cfg, catalog)
     with np.errstate(invalid="ignore"):
         tot = np.nansum(np.where(np.isfinite(em), em, 0.0), axis=1, keepdims=True)
         eps = cfg.energy_floor * tot
         ok = np.isfinite(em) & np.isfinite(es) & (em > eps) & (es >= 0) & (tot > 0) & \
-            ~(em < noise)
+            ~(em < cfg.noise_margin * en)
     with np.errstate(divide="ignore", invalid="ignore"):
-        rho = np.log((es + eps) / (em + eps))
+        rho = np.log((es + en + eps) / (em + eps))
     return np.where(ok, rho, np.nan)
 
 

@@ -41,11 +41,13 @@ def _cmd_synthesize(a: argparse.Namespace) -> int:
 def register(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``synthesize`` verb to the main CLI's subparsers; returns its parser."""
     s = subparsers.add_parser(
-        "synthesize", help="measured proving-ground bag from a truth coach with hidden effects",
+        "synthesize", help="measured bag (proving ground, or rig with --drive) from a truth "
+                           "coach with hidden effects",
         description="Drive the truth coach (nominal model + hidden effects) over a virtual "
-                    "proving-ground track, add sensor noise, drop the unrecorded channels and "
-                    "write a measured bag (/measured/sensors); the effects go to a sidecar "
-                    "<BAG>.truth.json, not into the bag.")
+                    "proving-ground track (or play a rig drive into it: --drive), add sensor "
+                    "noise, drop the unrecorded channels and write a measured bag "
+                    "(/measured/sensors); the effects go to a sidecar <BAG>.truth.json, not "
+                    "into the bag.")
     s.add_argument("--out", default=None, help="bag directory to write")
     s.add_argument("--track", default=None, help="track of config/tracks.yaml (default: "
                                                  "config/synth.yaml's)")

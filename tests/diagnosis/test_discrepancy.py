@@ -183,3 +183,39 @@ def test_identical_groups_reported_once(result: CorrelationResult) -> None:
     pic = discrepancy_picture(sub)
     assert [(f.group, f.band) for f in pic.findings] == [("accelerations", "8-12 Hz")]
     assert [g.facet for g in pic.groups][:2] == ["accelerations", "acc_direction"]
+
+
+def test_transducer_noise_floor_masks_and_unbiases_weak_cells() -> None:
+    """Measured = response + white noise at the configured floors. A channel buried in the
+    noise (a lateral spindle force without lateral actuator) is masked in every band; a weak
+    one (band SNR ~ 16) reads ~0 once the simulated side carries the noise energy, where the
+    plain ratio would read "under" by the noise's share."""
+    from coach_rig_ros.diagnosis.discrepancy import noise_energy
+
+    cat = load_catalog()
+    names = cat.recorded_names()
+    cfg = DiscrepancyConfig()
+    rng = np.random.default_rng(7)
+    level = {"g": 0.05, "mm": 3.0, "N": 2e3, "um/m": 40.0}
+    x = rng.standard_normal((N, len(names))) * np.array([level[cat[n].unit] for n in names])
+    buried, weak = names.index("FDAVY"), names.index("FFAVY")
+    x[:, buried] *= 2.0 / 2e3                       # 2 N rms against a 20 N floor
+    x[:, weak] *= math.sqrt(16.0) * 20.0 / 2e3      # band SNR 16 (white against white)
+    floor = np.array([cfg.noise_floor.get(cat[n].quantity, 0.0) for n in names])
+    meas = x + rng.standard_normal(x.shape) * floor[None, :]
+    units = cat.units_of(names)
+    res = correlate(TimeHistory(names, units, FS, meas, source="measured"),
+                    TimeHistory(names, units, FS, x, source="simulated"))
+    en = noise_energy(res, cfg, cat)
+    width = np.array([hi - lo for lo, hi in res.bands]) / (FS / 2)
+    assert en[weak] == pytest.approx(20.0**2 * width)
+    pic = discrepancy_picture(res, cat, cfg)
+    assert np.all(np.isnan(pic.log_ratio[buried]))
+    rho_weak = pic.log_ratio[weak]
+    assert np.all(np.isfinite(rho_weak)) and abs(rho_weak.mean()) < 0.025, rho_weak
+    em = np.array(res.channel("FFAVY").energy_meas)
+    es = np.array(res.channel("FFAVY").energy_sim)
+    plain = np.log(es / em)                         # what the uncorrected ratio would say
+    assert plain.mean() == pytest.approx(math.log(16 / 17), abs=0.02) and plain.mean() < -0.04
+    with pytest.raises(DiscrepancyError, match="noise_floor"):
+        DiscrepancyConfig(noise_floor={"force": -1.0})

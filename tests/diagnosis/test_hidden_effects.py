@@ -108,8 +108,8 @@ def tolerance(parameter: str, truth: float) -> float:
     return TOLERANCE * abs(truth)
 
 
-def rig_noise_drive(path: Path) -> Path:
-    """A rig measurement's drive: 8 s of pink random-phase multisine on the 10 actuators of
+def rig_noise_drive(path: Path, duration_s: float = DURATION_S) -> Path:
+    """A rig measurement's drive: pink random-phase multisine on the 10 actuators of
     the 10-channel layout (0.5-40 Hz; 1.5 mm rms vertical, 0.5 mm fore-aft/lateral), as a lab
     plays for a model-validation run."""
     from coach_rig_ros.bags import write_bag
@@ -119,7 +119,7 @@ def rig_noise_drive(path: Path) -> Path:
 
     lay = load_layout("10ch")
     rms = tuple(1.5e-3 if n.endswith("Z") else 0.5e-3 for n in lay.names)
-    u = noise_drive(NoiseConfig(duration=DURATION_S, band=(0.5, 40.0), rms=rms, seed=3,
+    u = noise_drive(NoiseConfig(duration=duration_s, band=(0.5, 40.0), rms=rms, seed=3,
                                 fade=0.5), lay.n_channels, 512.0)
     write_bag(path, {"/rig/drive": TimeHistory(lay.names, ("m",) * lay.n_channels, 512.0, u)})
     return path

@@ -4,6 +4,7 @@ the CLI writes it next to diagnosis.json and links it from an existing report.ht
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -45,3 +46,35 @@ def test_cli_diagnose_writes_json_and_report(tmp_path: Path) -> None:
     assert f"mean TDDI{b:23.3f} {a:9.3f}" in res.stdout
     report = (out / "report.html").read_text("utf-8")
     assert "href='diagnosis.html'" in report and report.count("diagnosis-link") == 1
+
+
+def test_cli_diagnose_a_rig_measurement(tmp_path: Path) -> None:
+    """``coach-rig synthesize --drive`` then ``diagnose --mode rig``: the drive comes from the
+    sidecar, every simulation plays it; ``--drive`` without rig mode is refused."""
+    from tests.diagnosis.test_hidden_effects import rig_noise_drive
+
+    exe = str(Path(sys.executable).with_name("coach-rig"))
+    small = ["--element-length", "1.0", "--cb-modes", "60"]
+    env = {**os.environ, "COACH_RIG_CACHE": str(tmp_path / "cb")}
+    drive = rig_noise_drive(tmp_path / "drive", duration_s=4.0)
+    res = subprocess.run([exe, "synthesize", "--out", str(tmp_path / "rigm"), "--drive",
+                          str(drive), "--effect", "damper:rebound=0.5,compression=0.7",
+                          "--seed", "5", *small], capture_output=True, text=True, timeout=600,
+                         env=env)
+    assert res.returncode == 0, res.stdout + res.stderr
+    out = tmp_path / "out"
+    res = subprocess.run([exe, "diagnose", "--measured", str(tmp_path / "rigm"), "--mode",
+                          "rig", "--out", str(out), "--families", "damper", "--quiet", *small],
+                         capture_output=True, text=True, timeout=600, env=env)
+    assert res.returncode == 0, res.stdout + res.stderr
+    doc = json.loads((out / "diagnosis.json").read_text("utf-8"))
+    assert doc["cause"] == "damper" and doc["setup"]["mode"] == "rig"
+    assert doc["setup"]["drive"] == str(drive.resolve())
+    assert doc["parameters"]["rebound"]["value"] == pytest.approx(0.5, rel=0.1)
+    assert "rig runs" in res.stdout
+    res = subprocess.run([exe, "diagnose", "--measured", str(tmp_path / "rigm"), "--out",
+                          str(out), "--drive", str(drive)], capture_output=True, text=True)
+    assert res.returncode == 2 and "--mode rig" in res.stderr
+    res = subprocess.run([exe, "diagnose", "--measured", str(tmp_path / "rigm"), "--out",
+                          str(out), "--quiet", *small], capture_output=True, text=True)
+    assert res.returncode == 2 and "measured in rig mode, not vpg" in res.stderr

@@ -44,7 +44,7 @@ def _numbers(doc: dict[str, Any]) -> dict[str, Any]:
 @pytest.fixture(scope="module")
 def case(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, dict[str, Any]]:
     tmp = tmp_path_factory.mktemp("diagpool")
-    bag = synthesize(tmp / "measured", duration_s=6.0, seed=21, model_spec=_spec(tmp),
+    bag = synthesize(tmp / "measured", duration_s=4.0, seed=21, model_spec=_spec(tmp),
                      effects=["mounts:scale=0.5"])
     cfg = load_diagnosis_config(_config_file(tmp))
     serial = diagnose(bag, _spec(tmp), cfg, families=FAMILIES, cache=SimulationCache())
