@@ -1,13 +1,18 @@
-r"""Diagnose a measured proving-ground bag: what is wrong, which extension explains it, the gain.
+r"""Diagnose a measured bag: what is wrong, which extension explains it, the gain.
 
-:func:`diagnose` is the whole automatic loop of design.md §8 in proving-ground mode (pure core:
-no rclpy, no CLI):
+:func:`diagnose` is the whole automatic loop of design.md §8 (pure core: no rclpy, no CLI), for
+a measurement on the proving ground (``mode="vpg"``) or on the rig (``mode="rig"``):
 
-1. **Setup** (:class:`RunSetup`): the measured bag's track, speed and duration come from its
-   synthesizer sidecar (:func:`~coach_rig_ros.synth.synthesize.read_truth`, only those three
-   fields -- the sidecar's effects are *never* read) when present, else from the arguments
-   (duration default: the bag's length). Every simulation below drives that track at that speed
-   for that duration, so the measured and simulated excitation are the same road.
+1. **Setup**: proving ground (:class:`RunSetup`): the measured bag's track, speed and duration
+   come from its synthesizer sidecar (:func:`~coach_rig_ros.synth.synthesize.read_truth`, only
+   those fields -- the sidecar's effects are *never* read) when present, else from the
+   arguments (duration default: the bag's length). Every simulation below drives that track at
+   that speed for that duration, so the measured and simulated excitation are the same road.
+   Rig (:class:`RigSetup`): the measured bag was recorded on the rig playing a known drive
+   (sidecar, or ``drive``); every simulation plays the same drive through the actuator chain
+   into the extended rig-mode coach -- the excitation is known, so no iteration is needed to
+   compare, and the gain is the re-run on that drive. ``tyre_long`` is not tried there (the
+   spindles are driven).
 2. **Nominal run** (:class:`ExtendedRuns`, cached): the nominal coach on the proving
    ground, correlated against the measured bag (:func:`~coach_rig_ros.signals.correlation.
    correlate`, ``config/correlation.yaml``), and its :func:`~.discrepancy.discrepancy_picture`.
