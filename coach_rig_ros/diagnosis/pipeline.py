@@ -13,14 +13,14 @@ a measurement on the proving ground (``mode="vpg"``) or on the rig (``mode="rig"
    into the extended rig-mode coach -- the excitation is known, so no iteration is needed to
    compare, and the gain is the re-run on that drive. ``tyre_long`` is not tried there (the
    spindles are driven).
-2. **Nominal run** (:class:`ExtendedRuns`, cached): the nominal coach on the proving
-   ground, correlated against the measured bag (:func:`~coach_rig_ros.signals.correlation.
+2. **Nominal run** (:class:`ExtendedRuns`, cached): the nominal coach in the setup (proving
+   ground or rig), correlated against the measured bag (:func:`~coach_rig_ros.signals.correlation.
    correlate`, ``config/correlation.yaml``), and its :func:`~.discrepancy.discrepancy_picture`.
 3. **Hypotheses** (:func:`extensions`): every synthesizer effect family as a parameterised
    *model extension* (:class:`Extension`, table below). Its residuals
    :math:`r(\theta)` = :func:`~.discrepancy.band_residuals` (weighted log band-energy ratios on
-   the nominal run's cells) of the extended model ``TruthModel(spec, [effect(theta)])`` run on
-   the same track and correlated against the same measured bag. Every extension but
+   the nominal run's cells) of the extended model ``TruthModel(spec, [effect(theta)])`` run in
+   the same setup and correlated against the same measured bag. Every extension but
    ``damping`` contains the nominal model at its ``nominal`` parameters (nested; see the
    damping note).
 4. **Which families** (:func:`plausible_families`, when ``families`` is not given): a family is
@@ -116,9 +116,8 @@ sensor:<location>   ``rx``, ``ry``,       -30-30 (linear) each          0, 0, 0;
   (the nominal count is the lower bound, nested). A count is an integer and the response is
   piecewise constant in it, so it has no derivative: the ``ladder`` route
   (:func:`~.sensitivity.fit`) searches the integers (the 5 log-spaced screening counts, then
-  brackets of 4)
-  and the uncertainty comes from the RSS profile's curvature (floored at the rounding
-  variance 1/12). Every count is a Craig-Bampton rebuild (cached on disk by count).
+  brackets of 4) and the uncertainty comes from the RSS profile's curvature (floored at the
+  rounding variance 1/12). Every count is a Craig-Bampton rebuild (cached on disk by count).
 * ``sensor:<location>``: the triaxial accelerometer at ``location`` is rotated
   (:math:`R = R_z R_y R_x`, readings :math:`R^T a`). Only the three rotations are fitted: a
   displacement of a few centimetres changes the readings by :math:`\alpha \times d`, below the
