@@ -14,6 +14,7 @@ ranges, never imported silently).
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import struct
@@ -300,3 +301,23 @@ def read_bag(path: str | Path, topic: str | None = None,
             raise BagError(f"{p}: topic {chosen}: missing channels {missing}")
         th = th.select(list(channels))
     return th
+
+
+def bag_version(path: str | Path) -> tuple[int, int]:
+    """``(mtime_ns, size)`` of the bag path: what :func:`read_bag_cached` keys on."""
+    try:
+        st = Path(path).stat()
+    except OSError as exc:
+        raise BagError(f"{path}: cannot read the bag ({exc})") from None
+    return st.st_mtime_ns, st.st_size
+
+
+@functools.lru_cache(maxsize=4)
+def _read_version(path: str, mtime_ns: int, size: int) -> TimeHistory:
+    return read_bag(path)
+
+
+def read_bag_cached(path: str | Path) -> TimeHistory:
+    """:func:`read_bag` of the only topic, remembered per file version (the last four bags):
+    a worker's successive tasks on one measured bag or rig drive read it once."""
+    return _read_version(str(path), *bag_version(path))

@@ -68,9 +68,9 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
     from coach_rig_ros import cli
     from coach_rig_ros.analysis import load_correlation_config
     from coach_rig_ros.diagnosis.discrepancy import discrepancy_picture
-    from coach_rig_ros.diagnosis.pipeline import ExtendedRuns, RunSetup
+    from coach_rig_ros.diagnosis.pipeline import ExtendedRuns, resolve_setup
     from coach_rig_ros.simulation import ModelSpec
-    from coach_rig_ros.synth.synthesize import read_truth, synthesize
+    from coach_rig_ros.synth.synthesize import synthesize
 
     t_start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
@@ -88,10 +88,9 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
              f"{time.perf_counter() - t0:.0f} s)")
 
     t0 = time.perf_counter()
-    truth = read_truth(measured)   # the same road as diagnose's runs: shared simulation cache
-    runs = ExtendedRuns(None, spec,  # type: ignore[arg-type]
-                             RunSetup(truth.track, truth.speed_kmh, truth.duration_s, "sidecar"),
-                             load_correlation_config())
+    # the setup diagnose resolves (the sidecar's road): shared simulation cache
+    runs = ExtendedRuns(None, spec, resolve_setup(measured, None),  # type: ignore[arg-type]
+                        load_correlation_config())
     before = runs.simulate(())
     simulated = write_bag(out / "simulated", {SIMULATED_TOPIC: before}, overwrite=True)
     _step(2, f"nominal coach on the virtual proving ground: {simulated} "

@@ -37,8 +37,8 @@ from coach_rig_ros.timehistory import TimeHistory
 from coach_rig_ros.vehicle.integrator import SimulationDivergence
 
 __all__ = ["ModelSpec", "SimulationDivergence", "SimulationError", "build_flexbody",
-           "build_simulator", "configure_force_control", "drive_rig", "rig_to_spindle",
-           "simulate"]
+           "build_simulator", "configure_force_control", "drive_rig", "play_on_rig",
+           "rig_to_spindle", "simulate"]
 
 
 class SimulationError(CoachRigError):
@@ -214,8 +214,6 @@ def drive_rig(sim: object, drive: TimeHistory, block_size: int = 128) -> TimeHis
     servo) runs from rest, then :func:`simulate` from the static equilibrium -- the
     iteration's vehicle plant (:func:`coach_rig_ros.iteration.plants.vehicle_plant`).
     """
-    from coach_rig_ros.rig.chain import ActuatorChain
-
     lay = layout_for(tuple(drive.names))
     mode = "pairwise" if "N" in drive.units else "displacement"
     units = lay.drive_units(mode)  # type: ignore[attr-defined]
@@ -227,6 +225,22 @@ def drive_rig(sim: object, drive: TimeHistory, block_size: int = 128) -> TimeHis
         raise SimulationError(f"{drive.source or 'rig drive'}: drive units do not fit the "
                               f"layout: {bad}")
     u = drive.data[:, [drive.names.index(n) for n in names]]
-    achieved, _report = ActuatorChain(lay, mode, drive.sample_rate).actuated(u)  # type: ignore[arg-type]
-    return simulate(sim, TimeHistory(names, units, drive.sample_rate, achieved,
-                                     drive.start_time_ns, source=drive.source), block_size)
+    history, _report = play_on_rig(sim, lay, mode, u, drive.sample_rate, block_size,
+                                   drive.start_time_ns, drive.source)
+    return history
+
+
+def play_on_rig(sim: object, layout: object, mode: str, drive: np.ndarray, sample_rate: float,
+                block_size: int = 128, start_time_ns: int = 0, source: str = ""
+                ) -> tuple[TimeHistory, object]:
+    """``drive`` (samples x ``layout``'s channels, in layout order) through the actuator chain
+    (limits + servo, from rest) and :func:`simulate`: all sensor channels and the chain's
+    :class:`~coach_rig_ros.rig.limits.LimitReport` -- the one rig run that :func:`drive_rig`
+    and the iteration's vehicle plant share."""
+    from coach_rig_ros.rig.chain import ActuatorChain
+
+    achieved, report = ActuatorChain(layout, mode, sample_rate).actuated(drive)  # type: ignore[arg-type]
+    units = layout.drive_units(mode)  # type: ignore[attr-defined]
+    spindle = TimeHistory(tuple(layout.names), units, sample_rate, achieved,  # type: ignore[attr-defined]
+                          start_time_ns, source=source)
+    return simulate(sim, spindle, block_size), report

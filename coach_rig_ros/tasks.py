@@ -23,9 +23,7 @@ Tasks:
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 from coach_rig_ros.errors import CoachRigError
@@ -56,14 +54,8 @@ def simulate_band_energies(args: dict[str, Any]) -> dict[str, Any]:
             "energies": band_energies(psd, bands).tolist()}  # type: ignore[arg-type]
 
 
-@functools.lru_cache(maxsize=4)
-def _measured(path: str, mtime_ns: int, size: int) -> Any:
-    from coach_rig_ros.bags import read_bag
-
-    return read_bag(path)
-
-
 def extended_model_correlation(args: dict[str, Any]) -> dict[str, Any]:
+    from coach_rig_ros.bags import read_bag_cached
     from coach_rig_ros.diagnosis.pipeline import ExtendedRuns, PipelineError, setup_from_dict
     from coach_rig_ros.signals.correlation import CorrelationConfig
     from coach_rig_ros.simulation import ModelSpec
@@ -77,9 +69,7 @@ def extended_model_correlation(args: dict[str, Any]) -> dict[str, Any]:
         config = CorrelationConfig.from_dict(args["correlation"])
     except (TypeError, KeyError, PipelineError) as exc:
         raise TaskError(f"extended_model_correlation: bad arguments ({exc})") from None
-    st = Path(path).stat() if Path(path).exists() else None
-    measured = _measured(path, st.st_mtime_ns if st else 0, st.st_size if st else 0)
-    runs = ExtendedRuns(measured, spec, setup, config)
+    runs = ExtendedRuns(read_bag_cached(path), spec, setup, config)
     return runs.correlation(effects).to_dict()
 
 

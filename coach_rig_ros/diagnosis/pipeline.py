@@ -135,7 +135,6 @@ parallel and serial give the same numbers.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import math
 import threading
@@ -148,6 +147,7 @@ from typing import Any
 
 import numpy as np
 
+from coach_rig_ros.bags import bag_version, read_bag_cached
 from coach_rig_ros.channels import ChannelCatalog, load_catalog
 from coach_rig_ros.diagnosis.config import DiagnosisConfig, load_diagnosis_config
 from coach_rig_ros.diagnosis.discrepancy import (
@@ -294,6 +294,9 @@ class PairedExtension:
     def effects(self, params: Mapping[str, float]) -> tuple[Effect, ...]:
         return tuple(x for e, q in zip(self.members, self.member_params(params), strict=True)
                      for x in e.effects(q))
+
+
+AnyExtension = Extension | PairedExtension
 
 
 def accelerometer_triads(catalog: ChannelCatalog | None = None) -> tuple[str, ...]:
@@ -503,21 +506,6 @@ class RunSetup:
                 "duration_s": self.duration_s, "source": self.source}
 
 
-@functools.lru_cache(maxsize=4)
-def _drive(path: str, mtime_ns: int, size: int) -> TimeHistory:
-    from coach_rig_ros.bags import read_bag
-
-    return read_bag(path)
-
-
-def _stat(path: str) -> tuple[int, int]:
-    try:
-        st = Path(path).stat()
-    except OSError as exc:
-        raise PipelineError(f"rig drive {path}: cannot read it ({exc})") from None
-    return st.st_mtime_ns, st.st_size
-
-
 @dataclass(frozen=True)
 class RigSetup:
     """Rig setup (``mode`` ``rig``): the measured bag was recorded on the rig playing the drive
@@ -535,17 +523,13 @@ class RigSetup:
         return "rig"
 
     def key(self) -> tuple[Any, ...]:
-        return ("rig", self.drive, *_stat(self.drive))
-
-    def history(self) -> TimeHistory:
-        """The drive (read once per file version)."""
-        return _drive(self.drive, *_stat(self.drive))
+        return ("rig", self.drive, *bag_version(self.drive))
 
     def run(self, truth: Any) -> TimeHistory:
-        """``truth`` on the rig, driven by the drive."""
+        """``truth`` on the rig, driven by the drive (read once per file version)."""
         from coach_rig_ros.simulation import drive_rig
 
-        return drive_rig(truth.simulator("rig"), self.history())
+        return drive_rig(truth.simulator("rig"), read_bag_cached(self.drive))
 
     def to_dict(self) -> dict[str, Any]:
         return {"mode": "rig", "drive": self.drive, "duration_s": self.duration_s,
@@ -597,9 +581,9 @@ def resolve_setup(measured_bag: str | Path, measured: TimeHistory, track: str | 
         if drive is None:
             raise PipelineError(f"{measured_bag}: rig mode needs the drive bag the rig played "
                                 "(--drive)")
-        d = RigSetup(str(Path(drive).resolve()), 0.0, "arguments")
-        h = d.history()
-        return RigSetup(d.drive, h.n_samples / h.sample_rate, "arguments")
+        path = str(Path(drive).resolve())
+        h = read_bag_cached(path)
+        return RigSetup(path, h.n_samples / h.sample_rate, "arguments")
     dur = duration_s if duration_s is not None else measured.n_samples / measured.sample_rate
     if not dur > 0:
         raise PipelineError(f"{measured_bag}: duration must be > 0, got {dur}")
@@ -692,7 +676,7 @@ class ExtendedRuns:
         self.run_seconds = 0.0
 
     def simulate(self, effects: Sequence[Effect] = ()) -> TimeHistory:
-        """The extended model's proving-ground history (all catalog channels). Output-only
+        """The extended model's history in the setup (all catalog channels). Output-only
         effects (a rotated sensor, :func:`~coach_rig_ros.synth.truth.output_only`) are applied
         to the history of the run without them (cached), not simulated again."""
         from coach_rig_ros.synth.truth import TruthModel, output_only, rotate_triads
@@ -999,9 +983,8 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
     measured = read_bag(measured_bag)
     setup = resolve_setup(measured_bag, measured, track, speed_kmh, duration_s, mode, drive)
     runs = ExtendedRuns(measured, nominal_spec, setup,
-                             correlation_config or load_correlation_config(), cache=cache,
-                             remote=remote, measured_bag=measured_bag,
-                             progress=progress)
+                        correlation_config or load_correlation_config(), cache=cache,
+                        remote=remote, measured_bag=measured_bag, progress=progress)
     nominal = runs.correlation(())
     dcfg = cfg.discrepancy
     picture = discrepancy_picture(nominal, cat, dcfg)
@@ -1042,6 +1025,7 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
         fits = (*explanation.fits, banded)
         explanation = Explanation(explanation.nominal, fits, select(
             explanation.nominal, [f.candidate() for f in fits], cfg.selection))
+
     def adopted(name: str) -> tuple[dict[str, float], tuple[Effect, ...], CorrelationResult,
                                     DiscrepancyPicture]:
         fit = explanation.fit_of(name)
@@ -1055,7 +1039,7 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
         theta, effs, _, residual_picture = adopted(explanation.cause)
         partners = pair_partners(residual_picture, first, mode, joint_regions,
                                  nominal_spec.cb_modes, cat)
-        if partners and isinstance(first, Extension):
+        if partners:
             conditional = [hypothesis(q, effs, f"{first.name}+{q.name}") for q in partners]
             screened = screen(conditional, cfg.screen, map_fn)
             single = score(explanation.fit_of(first.name).candidate(),
@@ -1094,18 +1078,14 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
                      time.perf_counter() - t_start, runs.run_seconds)
 
 
-AnyExtension = Extension | PairedExtension
-INTEGER_FAMILIES = ("modes",)
-"""Families with an integer parameter: no derivative, so no joint LM fit in a pair."""
-
-
 def pair_partners(residual: DiscrepancyPicture, first: AnyExtension, mode: str,
                   joint_regions: Sequence[str], cb_modes: int,
                   catalog: ChannelCatalog | None = None) -> tuple[Extension, ...]:
     """Second-family candidates from what the adopted single extension leaves (step 7):
     the plausible families of the residual picture when it still has findings (else only
-    ``sensor``, when a triad is still suspect), without the first's family and the integer
-    families; ``sensor`` for the residual picture's suspect triads."""
+    ``sensor``, when a triad is still suspect), without the first's family; ``sensor`` for
+    the residual picture's suspect triads. Extensions with an integer parameter (``modes``)
+    are left out: no derivative, so no joint LM fit."""
     if not isinstance(first, Extension):
         return ()
     triads = suspect_triads(residual, catalog)
@@ -1113,9 +1093,10 @@ def pair_partners(residual: DiscrepancyPicture, first: AnyExtension, mode: str,
         fams = plausible_families(residual, mode)
     else:
         fams = ("sensor",) if triads else ()
-    fams = tuple(f for f in fams if f != first.family and f not in INTEGER_FAMILIES
-                 and (f != "sensor" or triads))
-    return extensions(fams, joint_regions, cb_modes=cb_modes, sensor_locations=triads)
+    fams = tuple(f for f in fams if f != first.family and (f != "sensor" or triads))
+    return tuple(e for e in extensions(fams, joint_regions, cb_modes=cb_modes,
+                                       sensor_locations=triads)
+                 if not any(f.integer for f in e.factors))
 
 
 def _with_pair(explanation: Explanation, pair_fit: Any, cfg: DiagnosisConfig) -> Explanation:

@@ -63,19 +63,16 @@ def vehicle_plant(layout: RigLayout, mode: str, sample_rate: float, sim: object,
                   responses: tuple[str, ...], block_size: int = 128) -> ChainPlant:
     """Sensor channels ``responses`` of the coach for a drive: actuator chain, then the
     simulator from its static equilibrium (both reset per run, as the nodes do at seq 0)."""
-    from coach_rig_ros.simulation import simulate
-    from coach_rig_ros.timehistory import TimeHistory
+    from coach_rig_ros.simulation import play_on_rig
 
     names = tuple(sim.sensors.names)  # type: ignore[attr-defined]
     missing = [r for r in responses if r not in names]
     if missing:
         raise PlantError(f"plant 'vehicle' has no channels {missing}")
     cols = [names.index(r) for r in responses]
-    units = layout.drive_units(mode)
 
     def run(drive: np.ndarray) -> tuple[np.ndarray, LimitReport]:
-        y, report = ActuatorChain(layout, mode, sample_rate).actuated(drive)  # type: ignore[arg-type]
-        out = simulate(sim, TimeHistory(layout.names, units, sample_rate, y), block_size)
-        return out.data[:, cols], report
+        out, report = play_on_rig(sim, layout, mode, drive, sample_rate, block_size)
+        return out.data[:, cols], report  # type: ignore[return-value]
 
     return ChainPlant(run)

@@ -191,3 +191,19 @@ def test_catalog_units_in_bag(tmp_path: Path) -> None:
     th = random_channels(1.0, 512.0, cat.recorded_names(), seed=2)
     back = read_bag(write_bag(tmp_path / "m", {MEASURED_TOPIC: th}))
     assert back.units == cat.units_of(cat.recorded_names())
+
+
+def test_cached_read_follows_the_file_version(tmp_path: Path) -> None:
+    from coach_rig_ros.bags import read_bag_cached, write_bag
+    from coach_rig_ros.timehistory import TimeHistory
+
+    p = tmp_path / "b"
+    write_bag(p, {"/x": TimeHistory(("FL_Z",), ("m",), 512.0, np.zeros((256, 1)))})
+    first = read_bag_cached(p)
+    assert read_bag_cached(p) is first                  # one read per version
+    write_bag(p, {"/x": TimeHistory(("FL_Z",), ("m",), 512.0, np.ones((384, 1)))},
+              overwrite=True)
+    again = read_bag_cached(p)
+    assert again is not first and again.n_samples == 384
+    with pytest.raises(BagError, match="cannot read the bag"):
+        read_bag_cached(tmp_path / "missing")
