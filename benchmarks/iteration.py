@@ -1,22 +1,30 @@
-"""Benchmark: RPC drive iteration of the coach on the 10-channel rig (design.md section 9).
+"""Benchmark: RPC drive iteration of the coach on the rig (design.md section 9).
 
-Measured bag (until the proving-ground synthesizer lands): the coach itself driven by a known
-road-like drive (:mod:`coach_rig_ros.iteration.synthetic`: white velocity 0.5-30 Hz integrated,
-4 mm rms vertical, 1 mm rms longitudinal/lateral), its 54 recorded channels written to a
-rosbag2 bag and read back. Targets: the 32 recorded accelerations. For each control mode
-(``displacement``: all 10 actuators in displacement; ``pairwise``: RL_X, RR_X, RR_Y hold a
-force [N], their partners FL_X, FR_X, FR_Y the motion) the iteration runs from the
-identification to the stop (mean TDDI <= 0.05 or 10 iterations) and the benchmark reports
+Measured bag: ``--measured known-drive`` (default) -- the coach itself driven on the rig by a
+known road-like drive (:mod:`coach_rig_ros.iteration.synthetic`: white velocity 0.5-30 Hz
+integrated, 4 mm rms vertical, 1 mm rms longitudinal/lateral), its 54 recorded channels written
+to a rosbag2 bag and read back; ``--measured vpg`` -- the nominal coach driven over the virtual
+proving ground (``synth.synthesize``: tyres, track, sensor noise), where the rig cannot
+reproduce the free vehicle exactly. Targets: the 32 recorded accelerations. Variants
+(``--modes``): ``displacement`` (every actuator in displacement); ``pairwise`` (the layout's
+force pairs, ``config/rig.yaml``: 10ch -- RL_X, RR_X, RR_Y hold a force [N] against FL_X, FR_X,
+FR_Y; 11ch -- RL_X, RR_X against FL_X, FR_X and FL_Y against FR_Y, the opposing lateral pair
+on the front axle, RR_Y in displacement); ``<mode>+forces`` -- the lateral/longitudinal spindle
+forces of the driven directions join the targets (``response_scaling: target_rms``). For each
+variant the iteration runs from the identification to the stop (mean TDDI <= 0.05 or 10
+iterations) and the benchmark reports
 
 * iterations needed, final mean / max TDDI and mean Drel of the 32 target accelerations,
-* TDDI of the lateral/longitudinal spindle forces (non-target channels) of the final drive,
+* TDDI of the lateral/longitudinal spindle forces of the final drive (targets only in the
+  ``+forces`` variants),
 
 beside the thesis (rig iteration: mean TDDI 0.101 after 36 iterations, mean Drel 0.94) and the
 goals (mean TDDI <= 0.05, every channel <= 0.3, <= 10 iterations; Drel 0.9-1.1; spindle-force
 TDDI <= 0.3 with pairwise control). With ``--sysid`` it also prints the system-identification
 timing of ``benchmarks/sysid.py`` (ours vs naive per-pair ``csd``, same run).
 
-Run: ``python benchmarks/iteration.py`` (default coach: config body mesh, 170 CB modes);
+Run: ``python benchmarks/iteration.py`` (default coach: config body mesh, 170 CB modes, 10ch);
+``--rig 11ch --modes pairwise,pairwise+forces,displacement``; ``--measured vpg``;
 ``--element-length 1.0 --cb-modes 60`` for the coarse test model.
 """
 
@@ -42,48 +50,65 @@ from coach_rig_ros.iteration.synthetic import RoadLikeDrive, known_drive_targets
 from coach_rig_ros.rig.chain import ActuatorChain
 from coach_rig_ros.rig.layout import load_layout
 from coach_rig_ros.signals.tddi import tddi
-from coach_rig_ros.simulation import ModelSpec, build_simulator, simulate
+from coach_rig_ros.simulation import ModelSpec, build_simulator, rig_inputs_for, simulate
 from coach_rig_ros.timehistory import TimeHistory
 
 FS = 512.0
 THESIS = {"mean_tddi": 0.101, "iterations": 36, "mean_drel": 0.94}
-SPINDLE_FORCES = ("FFAVX", "FFAHX", "FFAHY", "FDAVX", "FDAHX", "FDAHY")
-"""Lateral/longitudinal spindle forces at the driven spindle directions (the undriven FL/RL
-lateral forces are ~0 in the target and have no meaningful TDDI)."""
+WHEEL_PREFIX = {"FL": "FFAV", "FR": "FFAH", "RL": "FDAV", "RR": "FDAH"}
 
 
-def run_mode(sim: object, measured: TimeHistory, mode: str, noise_rms: float,
+def horizontal_spindle_forces(layout_name: str) -> tuple[str, ...]:
+    """Lateral/longitudinal spindle forces in the driven spindle directions of the layout
+    (10ch: FFAVX FFAHX FFAHY FDAVX FDAHX FDAHY; an undriven direction's force is ~0 on the
+    rig and has no meaningful TDDI)."""
+    return tuple(WHEEL_PREFIX[n[:2]] + n[-1] for n in load_layout(layout_name).names
+                 if n[-1] in "XY")
+
+
+def run_mode(sim: object, measured: TimeHistory, variant: str, noise_rms: float,
              force_noise_rms: float, max_iterations: int,
-             overrides: dict[str, object] | None = None) -> dict[str, object]:
-    layout = load_layout("10ch")
+             overrides: dict[str, object] | None = None, rig: str = "10ch",
+             ) -> dict[str, object]:
+    """One iteration run. ``variant`` is a control mode, optionally ``+forces``: the six
+    lateral/longitudinal spindle forces join the 32 accelerations as targets (responses
+    scaled by their target RMS, as mixed units need)."""
+    mode, _, extra = variant.partition("+")
+    if extra not in ("", "forces"):
+        raise SystemExit(f"--modes: unknown variant {variant!r} (<control>[+forces])")
+    layout = load_layout(rig)
+    forces = horizontal_spindle_forces(rig)
     acc = list(load_catalog().resolve("accelerations"))
-    target = measured.select(acc)
+    target = measured.select(acc + (list(forces) if extra else []))
     units = layout.drive_units(mode)
     rms = [force_noise_rms if u == "N" else noise_rms for u in units]
     cfg = load_iteration_config(None, deep_update(
         dict(overrides or {}), {"n_drives": layout.n_channels, "noise": {"rms": rms},
-                                "max_iterations": max_iterations}))
+                                "max_iterations": max_iterations,
+                                **({"response_scaling": "target_rms"} if extra else {})}))
     plant = vehicle_plant(layout, mode, FS, sim, target.names)
     t0 = time.perf_counter()
     it = RPCIteration(plant, target.data, cfg, channels=target.names, drel=relative_damage)
     res = it.run()
     wall = time.perf_counter() - t0
     best = min((r for r in res.history.records if r.accepted), key=lambda r: r.mean_tddi)
+    n_acc = len(acc)  # statistics of the 32 accelerations (the first targets)
+    acc_tddi = np.asarray(best.tddi[:n_acc])
     # all channels of the best drive (spindle forces are not targets)
     y, report = ActuatorChain(layout, mode, FS).actuated(res.drive)  # type: ignore[arg-type]
     out = simulate(sim, TimeHistory(layout.names, units, FS, y))
-    cols_m = [measured.names.index(c) for c in SPINDLE_FORCES]
-    cols_s = [out.names.index(c) for c in SPINDLE_FORCES]
+    cols_m = [measured.names.index(c) for c in forces]
+    cols_s = [out.names.index(c) for c in forces]
     band = cfg.inverse.band
     g_force = tddi(band_limit(measured.data[:, cols_m], FS, band),
                    band_limit(out.data[:, cols_s], FS, band))
-    return {"mode": mode, "status": res.status, "iterations": best.iteration,
-            "runs": len(res.history.records), "mean_tddi": best.mean_tddi,
-            "max_tddi": best.max_tddi,
-            "max_channel": target.names[int(np.nanargmax(best.tddi))],
-            "mean_drel": float(np.mean(best.drel)) if best.drel else math.nan,
+    return {"mode": variant, "status": res.status, "iterations": best.iteration,
+            "runs": len(res.history.records), "mean_tddi": float(np.mean(acc_tddi)),
+            "max_tddi": float(np.max(acc_tddi)),
+            "max_channel": acc[int(np.nanargmax(acc_tddi))],
+            "mean_drel": float(np.mean(best.drel[:n_acc])) if best.drel else math.nan,
             "coherence": res.history.mean_coherence, "force_tddi": dict(
-                zip(SPINDLE_FORCES, (float(v) for v in g_force), strict=True)),
+                zip(forces, (float(v) for v in g_force), strict=True)),
             "limit_violations": len(report.violations), "seconds": wall, "_out": out,
             "drive_rms": dict(zip(layout.names, (float(v) for v in res.drive.std(axis=0)),
                                   strict=True)),
@@ -103,6 +128,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="measured bag: the coach on the rig with a known road-like drive, or "
                         "the nominal coach on the virtual proving ground (synth.synthesize)")
     p.add_argument("--max-iterations", type=int, default=10)
+    p.add_argument("--rig", choices=("10ch", "11ch"), default="10ch", help="rig layout")
     p.add_argument("--config-overrides", default="{}",
                    help="JSON merged into the iteration config (e.g. inverse.epsilon)")
     p.add_argument("--modes", default="displacement,pairwise")
@@ -110,10 +136,11 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
 
     t0 = time.perf_counter()
-    sim = build_simulator(ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes))
+    sim = build_simulator(ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes,
+                                    rig_inputs=rig_inputs_for(a.rig)))
     print(f"model: element length {a.element_length or 'config'}, {a.cb_modes} CB modes, "
           f"{sim.assembly.n_dof} dof, built in {time.perf_counter() - t0:.1f} s")  # type: ignore[attr-defined]
-    layout = load_layout("10ch")
+    layout = load_layout(a.rig)
     with tempfile.TemporaryDirectory() as tmp:
         if a.measured == "vpg":
             from coach_rig_ros.synth.synthesize import synthesize
@@ -129,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         measured = read_bag(bag)
     print(f"measured bag: {len(measured.names)} channels, {a.duration:g} s, {what}")
     results = [run_mode(sim, measured, m.strip(), a.noise_rms, a.force_noise_rms,
-                        a.max_iterations, json.loads(a.config_overrides))
+                        a.max_iterations, json.loads(a.config_overrides), a.rig)
                for m in a.modes.split(",") if m.strip()]
 
     print("\n32 target accelerations (best accepted iteration):")
@@ -144,10 +171,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['coherence']:5.3f} {r['seconds']:6.0f}s   max at {r['max_channel']}")
     print("\nlateral/longitudinal spindle forces (not targets), TDDI of the final drive "
           "(goal <= 0.3 with pairwise control):")
-    print(f"{'':14s}" + "".join(f"{c:>8s}" for c in SPINDLE_FORCES))
+    forces = horizontal_spindle_forces(a.rig)
+    print(f"{'':14s}" + "".join(f"{c:>8s}" for c in forces))
     for r in results:
         ft = r["force_tddi"]
-        print(f"{r['mode']:14s}" + "".join(f"{ft[c]:8.3f}" for c in SPINDLE_FORCES)  # type: ignore[index]
+        print(f"{r['mode']:14s}" + "".join(f"{ft[c]:8.3f}" for c in forces)  # type: ignore[index]
               + f"   (mean {np.mean(list(ft.values())):.3f})")  # type: ignore[attr-defined]
     for r in results:
         print(f"{r['mode']} drive rms: " + ", ".join(

@@ -176,7 +176,12 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
     from coach_rig_ros.iteration.job import load_iteration_config, run_job
     from coach_rig_ros.iteration.plants import PlantError, rig_plant, vehicle_plant
     from coach_rig_ros.rig.layout import load_layout
-    from coach_rig_ros.simulation import ModelSpec, build_simulator, parse_damping
+    from coach_rig_ros.simulation import (
+        ModelSpec,
+        build_simulator,
+        parse_damping,
+        rig_inputs_for,
+    )
 
     layout = load_layout(a.rig)
     measured = read_bag(a.measured, topic=a.topic or None)
@@ -198,29 +203,33 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
     out = Path(a.out)
     units = layout.drive_units(a.control)
     spec = ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes,
-                     damping=parse_damping(a.damping))
+                     damping=parse_damping(a.damping), cache_dir=a.cache_dir,
+                     rig_inputs=rig_inputs_for(a.rig))
     if a.graph:
-        from coach_rig_ros.graph import Graph, NodeSpec
+        from coach_rig_ros.graph import Graph, iteration_specs
 
         out.mkdir(parents=True, exist_ok=True)
         tbag = write_bag(out / "target", {"/measured/sensors": target}, overwrite=True)
-        rig = ("--layout", a.rig, "--control", a.control)
-        specs = [NodeSpec("rig", rig)]
-        if a.plant == "vehicle":
-            specs.append(NodeSpec("simulator", (
-                "--cb-modes", str(a.cb_modes), "--damping", str(a.damping),
-                *(["--element-length", str(a.element_length)] if a.element_length else []))))
-        specs += [NodeSpec("iteration", (
-            "--out-dir", str(out), "--response-topic",
-            "/rig/spindle" if a.plant == "rig" else "/coach/sensors", *rig,
-            "--config-overrides", _json.dumps(overrides), "--lockstep-ack", "true",
-            *(["--config", a.config] if a.config else []))),
-            NodeSpec("replay", ("--bag", str(tbag), "--rate", "0", "--lockstep", "true"))]
-        with Graph(specs, echo=True, startup_timeout=600) as g:
-            codes = g.wait(nodes=["iteration", "replay"])
+        sim_args = ("--cb-modes", str(a.cb_modes), "--damping", str(a.damping),
+                    *(("--element-length", str(a.element_length)) if a.element_length else ()),
+                    *(("--cache-dir", a.cache_dir) if a.cache_dir else ()))
+        specs = iteration_specs(tbag, out, _json.dumps(overrides), layout=a.rig,
+                                control=a.control, plant=a.plant, simulator_args=sim_args,
+                                config=a.config)
+        with Graph(specs, echo=False, startup_timeout=600) as g:
+            from coach_rig_ros.nodes.inspect import StatusFollower
+
+            bar = _IterationBar(cfg.max_iterations)
+            with StatusFollower("/iteration/status", bar.on_status):
+                try:
+                    codes = g.wait(nodes=["iteration", "replay", "analyzer"])
+                finally:
+                    bar.close()
         if any(codes.values()):
             raise CoachRigError(f"iterate: nodes failed: {codes}")
         status = _json.loads((out / "iteration.json").read_text())["status"]
+        summary = _json.loads((out / "report" / "report.json").read_text())["summary"]
+        report_html = out / "report" / "report.html"
     else:
         from tqdm import tqdm
 
@@ -238,16 +247,38 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
                       after_step=lambda it: bar.update(1))
         bar.close()
         status = job.result.status
+        res = analyze(target, read_bag(out / "response").select(list(target.names)), None,
+                      None, out / "report")
+        summary, report_html = res.result.to_dict()["summary"], res.report_html
     drive = read_bag(out / "drive")
     export(drive, out / "drive.drv")
-    res = analyze(target, read_bag(out / "response").select(list(target.names)), None, None,
-                  out / "report")
-    s = res.result.summary
-    print(f"{status}: mean TDDI {s.mean_tddi:.4f} (max {s.max_tddi:.4f} {s.max_tddi_channel}), "
-          f"mean Drel {s.mean_drel:.3f}")
+    print(f"{status}: mean TDDI {summary['mean_tddi']:.4f} (max {summary['max_tddi']:.4f} "
+          f"{summary['max_tddi_channel']}), mean Drel {summary['mean_drel']:.3f}")
     print(f"drive: {out / 'drive'} and {out / 'drive.drv'}; history: {out / 'iteration.json'}; "
-          f"report: {res.report_html}")
+          f"report: {report_html}")
     return 0
+
+
+class _IterationBar:
+    """tqdm bar of a graph iteration, fed by the iteration node's status topic."""
+
+    def __init__(self, max_iterations: int) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=max_iterations + 1, desc="waiting", unit="it")
+        self.shown = -1
+
+    def on_status(self, st: Any) -> None:
+        self.bar.set_description(st.phase)
+        if st.phase == "iterating" and st.channels and st.iteration > self.shown:
+            self.bar.update(st.iteration - self.shown)
+            self.shown = st.iteration
+            self.bar.set_postfix(mean_tddi=f"{st.mean_tddi:.4f}", gain=f"{st.gain:.2f}")
+        elif st.message:
+            self.bar.set_postfix_str(st.message[:60])
+
+    def close(self) -> None:
+        self.bar.close()
 
 
 def _cmd_diagnose(a: argparse.Namespace) -> int:
@@ -466,6 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
     s.add_argument("--cb-modes", type=int, default=170)
     s.add_argument("--damping", default="adams_default", help="body damping law or ratio")
+    s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
     s.add_argument("--rig", default="10ch", help="10ch | 11ch")
     s.add_argument("--control", choices=("displacement", "pairwise"), default="displacement")
     s.add_argument("--max-iterations", type=int, default=None)

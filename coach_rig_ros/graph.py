@@ -278,3 +278,36 @@ class Graph:
             node.destroy_node()
         self._threads.clear()
 
+
+
+def iteration_specs(target_bag: str | Path, out_dir: str | Path, config_overrides: str, *,
+                    layout: str = "10ch", control: str = "displacement",
+                    plant: str = "vehicle", simulator_args: tuple[str, ...] = (),
+                    config: str | None = None) -> list[NodeSpec]:
+    """The drive-iteration graph of ``coach-rig iterate --graph`` (thesis 2.9, design.md 6).
+
+    ``replay`` plays the target bag once, lock-step, to the ``iteration`` node (and the
+    ``analyzer``); the iteration node plays every drive through ``rig`` (and ``simulator`` for
+    the vehicle plant: ``/rig/drive -> rig -> /rig/spindle -> simulator -> /coach/sensors``),
+    checkpointing in ``out_dir``, and at the end publishes the final drive's response on
+    ``/iteration/response``, which the ``analyzer`` correlates against the targets into
+    ``out_dir/report``. ``config_overrides`` is the iteration config's JSON overrides.
+    """
+    rig = ("--layout", layout, "--control", control)
+    specs = [NodeSpec("rig", rig)]
+    if plant == "vehicle":
+        specs.append(NodeSpec("simulator", (*simulator_args, "--rig-layout", layout)))
+    elif plant != "rig":
+        raise GraphError(f"plant must be 'vehicle' or 'rig', got {plant!r}")
+    specs += [
+        NodeSpec("iteration", (
+            "--out-dir", str(out_dir),
+            "--response-topic", "/rig/spindle" if plant == "rig" else "/coach/sensors", *rig,
+            "--config-overrides", config_overrides, "--lockstep-ack", "true",
+            "--result-topic", "/iteration/response",
+            *(("--config", config) if config else ()))),
+        NodeSpec("analyzer", ("--simulated-topic", "/iteration/response", "--out-dir",
+                              str(Path(out_dir) / "report"), "--lockstep-ack", "true")),
+        NodeSpec("replay", ("--bag", str(target_bag), "--rate", "0", "--lockstep", "true",
+                            "--min-subscribers", "2", "--ack-consumers", "2"))]
+    return specs

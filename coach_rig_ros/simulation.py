@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import numpy as np
 
@@ -57,6 +58,9 @@ class ModelSpec:
             ``thesis_nested_if``) or a constant ratio.
         vehicle_config: vehicle YAML (None = bundled ``config/vehicle.yaml``).
         cache_dir: reduction cache (None = user cache dir).
+        rig_inputs: driven spindle directions (actuator rods, e.g. ``FL_y``) instead of the
+            vehicle config's ``rig.inputs`` (None); :func:`rig_inputs_for` gives them for a rig
+            layout (the 11-channel rig drives ``FL_y`` too).
     """
 
     body_config: str | None = None
@@ -65,6 +69,11 @@ class ModelSpec:
     damping: str | float = "adams_default"
     vehicle_config: str | None = None
     cache_dir: str | None = None
+    rig_inputs: tuple[str, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.rig_inputs is not None:  # from JSON: a list
+            object.__setattr__(self, "rig_inputs", tuple(self.rig_inputs))
 
 
 def parse_damping(text: str | float) -> str | float:
@@ -100,10 +109,33 @@ def build_flexbody(spec: ModelSpec) -> FlexBody:
 
 def build_simulator(spec: ModelSpec, mode: str = "rig") -> object:
     """Assembled, levelled coach simulator with all catalog channels as sensors."""
+    import dataclasses
+
+    from coach_rig_ros.vehicle.assembly import load_vehicle_config
     from coach_rig_ros.vehicle.coach import coach_simulator
 
-    return coach_simulator(build_flexbody(spec), spec.vehicle_config, damping=spec.damping,
-                           mode=mode)
+    vehicle: Any = spec.vehicle_config
+    if spec.rig_inputs is not None:
+        vehicle = load_vehicle_config(spec.vehicle_config)
+        vehicle = dataclasses.replace(vehicle, rig=dataclasses.replace(
+            vehicle.rig, inputs=spec.rig_inputs))
+    body = build_flexbody(dataclasses.replace(spec, rig_inputs=None))  # one body for any rig
+    return coach_simulator(body, vehicle, damping=spec.damping, mode=mode)
+
+
+def rig_inputs_for(layout_name: str, vehicle_config: str | None = None,
+                   ) -> tuple[str, ...] | None:
+    """Spindle inputs of the simulator for a rig layout: ``None`` when the vehicle config's
+    ``rig.inputs`` already are the layout's directions, else those directions in the vehicle
+    order (wheels FL, FR, RL, RR; axes x, y, z)."""
+    from coach_rig_ros.rig.layout import load_layout
+    from coach_rig_ros.vehicle.assembly import load_vehicle_config
+
+    wanted = {_input_name(n) for n in load_layout(layout_name).names}
+    if wanted == set(load_vehicle_config(vehicle_config).rig.inputs):
+        return None
+    order = [f"{w}_{a}" for w in ("FL", "FR", "RL", "RR") for a in "xyz"]
+    return tuple(i for i in order if i in wanted)
 
 
 def _input_name(channel: str) -> str:

@@ -9,6 +9,7 @@ iteration:
   gain: 0.8                    # global gain alpha of u_{i+1} = u_i + alpha J (w - y_i)
   drive_gains: null            # per-drive gains (list of n_drives) or null = all 1
   response_weights: null       # W diagonal per target channel or null = all 1
+  response_scaling: unit       # unit | target_rms (W divided by each target's squared in-band RMS: mixed units)
   inverse:
     method: tikhonov           # tikhonov | tsvd
     epsilon: 1.0e-3            # lambda = epsilon * sigma_max^2 per line (tsvd: keep sigma > epsilon * sigma_max)

@@ -116,6 +116,12 @@ class IterationConfig:
             reverts and reduces the gain). Typical: 0.5-1.
         drive_gains: per-drive gains ``g`` (one per drive) or ``None`` for all 1.
         response_weights: ``W`` diagonal (one per response, >= 0) or ``None`` for all 1.
+        response_scaling: ``"unit"`` -- ``W`` acts on the responses in their own units;
+            ``"target_rms"`` -- each weight is divided by the squared RMS of its (in-band)
+            target, :math:`W_r = w_r / \\sigma_{w,r}^2`, so the inverse minimises the *relative*
+            error of every channel, as TDDI measures it. Needed when targets of different
+            units are iterated together (accelerations [m/s^2] beside spindle forces [N]:
+            unscaled, the forces' 1e4-times larger numbers decide the least-squares fit alone).
         inverse: regularisation method, epsilon and band (:class:`InverseConfig`).
         frf_update: re-estimate H1 from the accumulated iteration records (module docstring).
         frf_forgetting: weight (0, 1] of earlier spectra at each FRF update.
@@ -138,6 +144,7 @@ class IterationConfig:
     gain: float = 0.8
     drive_gains: tuple[float, ...] | None = None
     response_weights: tuple[float, ...] | None = None
+    response_scaling: Literal["unit", "target_rms"] = "unit"
     inverse: InverseConfig = field(default_factory=InverseConfig)
     frf_update: bool = False
     frf_forgetting: float = 1.0
@@ -173,6 +180,9 @@ class IterationConfig:
                 or not any(w > 0 for w in self.response_weights)):
             raise ValueError(f"response_weights must be >= 0 and not all 0, "
                              f"got {self.response_weights}")
+        if self.response_scaling not in ("unit", "target_rms"):
+            raise ValueError(f"response_scaling must be 'unit' or 'target_rms', "
+                             f"got {self.response_scaling!r}")
         if not (0 < self.frf_forgetting <= 1):
             raise ValueError(f"frf_forgetting must be in (0, 1], got {self.frf_forgetting}")
         if not (self.divergence_factor > 1):
@@ -499,12 +509,21 @@ class RPCIteration:
         self.target = w
         self.drel = drel
         self.callback = callback
-        self._weights = (np.ones(n) if config.response_weights is None
-                         else np.asarray(config.response_weights, dtype=np.float64))
         self._gains = (np.ones(config.n_drives) if config.drive_gains is None
                        else np.asarray(config.drive_gains, dtype=np.float64))
         self._w_eval = (band_limit(w, config.sample_rate, config.inverse.band)
                         if config.evaluate_in_band else w)
+        self._weights = (np.ones(n) if config.response_weights is None
+                         else np.asarray(config.response_weights, dtype=np.float64))
+        if config.response_scaling == "target_rms":
+            rms = np.sqrt(np.mean(self._w_eval ** 2, axis=0))
+            if not (rms[self._weights > 0] > 0).all():
+                flat = [(channels or ())[i] if channels else i for i in
+                        np.flatnonzero((rms <= 0) & (self._weights > 0))]
+                raise IterationError(f"response_scaling target_rms: target channel(s) {flat} "
+                                     "have no content in the band (RMS 0); weight them 0")
+            self._weights = np.divide(self._weights, rms ** 2, out=np.zeros(n),
+                                      where=self._weights > 0)
         digest = target_digest(w)
         if state is None:
             names = channels if channels is not None else tuple(f"r{i}" for i in range(n))

@@ -147,3 +147,35 @@ def hz(topic: str, out: TextIO, duration: float = 5.0) -> dict[str, float]:
         return res
     finally:
         probe.close()
+
+
+class StatusFollower:
+    """Calls ``on_status(msg)`` for every ``coach_rig_msgs/IterationStatus`` on ``topic``,
+    from a background thread, while the ``with`` block runs (``coach-rig iterate --graph``
+    drives its progress bar with it). The status QoS is latched: the last status published
+    before the follower started is delivered too."""
+
+    def __init__(self, topic: str, on_status: Callable[[Any], None]) -> None:
+        import threading
+
+        from coach_rig_msgs.msg import IterationStatus
+
+        from coach_rig_ros.nodes.common import STATUS_QOS
+
+        self.probe = _Probe()
+        self.probe.node.create_subscription(IterationStatus, topic, on_status, STATUS_QOS)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True, name="status")
+
+    def _spin(self) -> None:
+        while not self._stop.is_set():
+            rclpy.spin_once(self.probe.node, timeout_sec=0.1)
+
+    def __enter__(self) -> StatusFollower:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.probe.close()

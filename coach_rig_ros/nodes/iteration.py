@@ -11,18 +11,32 @@
    phase change and iteration, checkpoints after every iteration (``<out_dir>/checkpoint``),
    resumes from it after a restart, and writes the job's files (drive and response bags,
    ``iteration.json``, ``convergence.png``).
+4. With ``action:=true`` the node serves the ``~/run`` action (``coach_rig_msgs/RunIteration``)
+   instead: each goal names the measured bag (targets read from the file), the job directory
+   and the stopping criteria; feedback is the :class:`IterationStatus` of every iteration,
+   cancelling ends the run after the current iteration (checkpoint kept, a later goal with
+   ``resume`` continues it), the result carries the final numbers and the drive bag. Goals
+   run one at a time; a goal for another rig layout or control mode than the node's is
+   rejected (the rig node runs that one).
+5. Publishes the response of the final drive as one run on the result topic (when set, e.g.
+   ``/iteration/response``; run id ``response``; the same samples as the response bag), so
+   an ``analyzer`` node correlates it against the replayed targets -- the report of the run.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from coach_rig_msgs.action import RunIteration
 from coach_rig_msgs.msg import ChannelBlock, IterationStatus
 from coach_rig_msgs.srv import Command
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 
 from coach_rig_ros.blocks import BlockAssembler, BlockError, split
@@ -46,11 +60,17 @@ from coach_rig_ros.timehistory import TimeHistory
 
 PARAMS = (
     Param("target_topic", "/measured/sensors", "ChannelBlock topic of the target run"),
+    Param("action", False, "serve the ~/run action (targets from each goal's measured bag) "
+                           "instead of taking one target run from target_topic"),
     Param("targets", "", "target channels (catalog selection; empty = every target channel)"),
     Param("drive_topic", "/rig/drive", "output: drive ChannelBlocks to the rig"),
     Param("response_topic", "/coach/sensors", "input: response ChannelBlocks of the plant"),
     Param("status_topic", "/iteration/status", "IterationStatus output (latched)"),
-    Param("out_dir", "", "job directory: checkpoint, bags, iteration.json (required)"),
+    Param("result_topic", "", "output: response of the final drive as one run, e.g. "
+                              "/iteration/response for an analyzer (empty = not published)"),
+    Param("result_timeout", 60.0, "wait this long for a subscriber / delivery of the result [s]"),
+    Param("out_dir", "", "job directory: checkpoint, bags, iteration.json (required; with "
+                         "action:=true the default for goals without out_dir)"),
     Param("config", "", "iteration YAML (empty = bundled config/iteration.yaml)"),
     Param("config_overrides", "", "JSON object merged into the iteration config"),
     Param("layout", "10ch", "rig layout (drive channels): 10ch | 11ch"),
@@ -117,7 +137,7 @@ class IterationNode(ShellNode):
         super().__init__("iteration", parameter_overrides=[
             Parameter(k, value=v) for k, v in overrides.items()], **node_kwargs)
         self.cfg = declare(self, PARAMS)
-        if not self.cfg["out_dir"]:
+        if not self.cfg["out_dir"] and not self.cfg["action"]:
             raise ValueError("parameter 'out_dir' is required (job directory)")
         ov = json.loads(self.cfg["config_overrides"]) if self.cfg["config_overrides"] else {}
         self.layout = load_layout(self.cfg["layout"])
@@ -129,13 +149,24 @@ class IterationNode(ShellNode):
         self.drive_pub = GatedPublisher(self, ChannelBlock, self.cfg["drive_topic"], BLOCK_QOS)
         self.status_pub = self.create_publisher(IterationStatus, self.cfg["status_topic"],
                                                 STATUS_QOS)
-        self.inbox = RunInbox(self, [self.cfg["target_topic"]], self.cfg, lambda: None)
+        self.inbox = (None if self.cfg["action"] else
+                      RunInbox(self, [self.cfg["target_topic"]], self.cfg, lambda: None))
+        self.goals: list[Any] = []  # accepted RunIteration goals waiting to run
+        self.goal_handle: Any = None  # the goal running now
+        if self.cfg["action"]:
+            self.action_server = ActionServer(
+                self, RunIteration, "~/run", execute_callback=self._execute_goal,
+                goal_callback=self._on_goal, handle_accepted_callback=self.goals.append,
+                cancel_callback=lambda _gh: CancelResponse.ACCEPT)
         self.create_subscription(ChannelBlock, self.cfg["response_topic"], self._on_response,
                                  BLOCK_QOS)
+        self.result_pub = (GatedPublisher(self, ChannelBlock, self.cfg["result_topic"],
+                                          BLOCK_QOS) if self.cfg["result_topic"] else None)
         self.stop_requested = False
         self.last_status: dict[str, Any] = {}
         self.create_service(Command, "~/command", self._on_command)
-        self._status("idle", 0, {}, "waiting for the target run")
+        self._status("idle", 0, {}, "waiting for a RunIteration goal" if self.cfg["action"]
+                     else "waiting for the target run")
 
     # -- callbacks -----------------------------------------------------------------------
     def _on_response(self, msg: ChannelBlock) -> None:
@@ -192,43 +223,163 @@ class IterationNode(ShellNode):
         st.progress = min(1.0, (rec.iteration + 1) / (it.config.max_iterations + 1))
         st.message = "accepted" if rec.accepted else "reverted by the divergence guard"
         self.status_pub.publish(st)
+        if self.goal_handle is not None:
+            self.goal_handle.publish_feedback(RunIteration.Feedback(status=st))
         self.get_logger().info(f"iteration {rec.iteration}: mean TDDI {rec.mean_tddi:.4f}, "
                                f"max {rec.max_tddi:.4f} ({st.message})")
 
+    def _publish_result(self, response: TimeHistory) -> None:
+        """The final drive's response as one run on the result topic, delivered before the
+        node may exit (a subscriber must appear within ``result_timeout``)."""
+        if self.result_pub is None:
+            return
+        for block in split(response, int(self.cfg["block_size"]), run_id="response"):
+            self.result_pub.publish(block_to_ros(block))
+        timeout = float(self.cfg["result_timeout"])
+        t_end = time.monotonic() + timeout
+        pub = self.result_pub
+        while pub.queue or not pub.pub.wait_for_all_acked(Duration(seconds=0.5)):
+            if self.done.is_set():
+                raise KeyboardInterrupt
+            if time.monotonic() > t_end:
+                raise TimeoutError(
+                    f"iteration: the result run on {self.cfg['result_topic']} was not "
+                    f"delivered within {timeout:g} s (no analyzer subscribed?); the response "
+                    f"is in {self.cfg['out_dir']}/response")
+            self.spin_once(0.05)
+
     # -- main ----------------------------------------------------------------------------
     def run(self) -> None:
+        if self.cfg["action"]:
+            self._serve_goals()
+            return
+        assert self.inbox is not None
         while not self.inbox.complete:
             if self.done.is_set():
                 return
             self.spin_once(0.1)
-        target = self.inbox.result(self.cfg["target_topic"])
-        names = (load_catalog().resolve(self.cfg["targets"]) if self.cfg["targets"]
-                 else target.names)
+        job = self._iterate(self.inbox.result(self.cfg["target_topic"]), self.cfg["targets"],
+                            self.cfg["out_dir"], self.it_config, bool(self.cfg["resume"]))
+        res = job.result
+        if job.stopped:
+            self.finish(0, "iteration: stopped on request (checkpoint kept)")
+            return
+        self.finish(0, f"iteration: {res.status} after {len(res.history.records)} runs "
+                       f"(resumed after {job.resumed_from})")
+
+    def _iterate(self, target: TimeHistory, targets: str, out_dir: str, config: Any,
+                 resume: bool) -> Any:
+        """Select the target channels, run (or resume) the job through the graph, publish the
+        result run and the final status; returns the :class:`JobResult`."""
+        names = load_catalog().resolve(targets) if targets else target.names
         missing = [n for n in names if n not in target.names]
         if missing:
-            raise BlockError(f"topic {self.cfg['target_topic']}: target channels {missing} "
-                             "not in the target run")
+            raise BlockError(f"{target.source or self.cfg['target_topic']}: target channels "
+                             f"{missing} not in the target run")
         target = target.select(list(names))
         self.plant = GraphPlant(self, self.layout.names, self.drive_units, target.names,
                                 target.sample_rate)
-        job = run_job(self.plant, target, self.it_config, self.cfg["out_dir"], self.layout.names,
-                      self.drive_units, resume=bool(self.cfg["resume"]),
+        self.stop_requested = False
+        job = run_job(self.plant, target, config, out_dir, self.layout.names,
+                      self.drive_units, resume=resume,
                       callback=lambda ph, i, m: self._status(ph, i, m),
                       after_step=self._publish_record,
-                      should_stop=lambda: self.stop_requested)
+                      should_stop=lambda: self.stop_requested or (
+                          self.goal_handle is not None and self.goal_handle.is_cancel_requested))
         res = job.result
+        last = res.history.records[-1]
         if job.stopped:
-            self._status("stopped", res.history.records[-1].iteration,
-                         {"mean_tddi": res.history.records[-1].mean_tddi},
+            self._status("stopped", last.iteration, {"mean_tddi": last.mean_tddi},
                          f"stopped on request; resumable from {job.out_dir / 'checkpoint'}")
-            self.finish(0, "iteration: stopped on request (checkpoint kept)")
-            return
-        self._status("done", res.history.records[-1].iteration,
-                     {"converged": res.status == "converged",
-                      "mean_tddi": res.history.records[-1].mean_tddi},
+            return job
+        self._publish_result(TimeHistory(target.names, target.units, target.sample_rate,
+                                         res.response, target.start_time_ns))
+        self._status("done", last.iteration, {"converged": res.status == "converged",
+                                              "mean_tddi": last.mean_tddi},
                      f"{res.status}; outputs in {job.out_dir}")
-        self.finish(0, f"iteration: {res.status} after {len(res.history.records)} runs "
-                       f"(resumed after {job.resumed_from})")
+        return job
+
+    # -- action --------------------------------------------------------------------------
+    def _on_goal(self, goal: RunIteration.Goal) -> GoalResponse:
+        problems = []
+        if self.goal_handle is not None or self.goals:
+            problems.append("a run is in progress (goals run one at a time)")
+        if goal.rig_layout and goal.rig_layout != self.cfg["layout"]:
+            problems.append(f"rig_layout {goal.rig_layout!r}: this node drives "
+                            f"{self.cfg['layout']!r}")
+        if goal.control_mode and goal.control_mode != self.cfg["control"]:
+            problems.append(f"control_mode {goal.control_mode!r}: this node drives "
+                            f"{self.cfg['control']!r}")
+        if not (goal.out_dir or self.cfg["out_dir"]):
+            problems.append("no out_dir in the goal and no out_dir parameter")
+        if not goal.measured_bag:
+            problems.append("measured_bag is empty")
+        for p in problems:
+            self.get_logger().error(f"RunIteration goal rejected: {p}")
+        return GoalResponse.REJECT if problems else GoalResponse.ACCEPT
+
+    async def _execute_goal(self, goal_handle: Any) -> RunIteration.Result:
+        """Runs in the executor while the main loop works the goal: waits for its outcome."""
+        while goal_handle.goal_id.uuid.tobytes() not in self._outcomes:
+            await _NextSpin()
+        outcome, result = self._outcomes.pop(goal_handle.goal_id.uuid.tobytes())
+        getattr(goal_handle, outcome)()  # succeed | canceled | abort
+        return result
+
+    def _serve_goals(self) -> None:
+        self._outcomes: dict[bytes, tuple[str, RunIteration.Result]] = {}
+        while not self.done.is_set():
+            if not self.goals:
+                self.spin_once(0.1)
+                continue
+            gh = self.goals.pop(0)
+            self.goal_handle = gh
+            gh.execute()
+            result = RunIteration.Result()
+            outcome = "abort"
+            try:
+                outcome, result = self._run_goal(gh.request)
+            except Exception as exc:  # the node keeps serving; the goal reports why it failed
+                result.message = f"{type(exc).__name__}: {exc}"
+                self.get_logger().error(f"RunIteration failed: {result.message}")
+                self._status("failed", 0, {}, result.message)
+            self._outcomes[gh.goal_id.uuid.tobytes()] = (outcome, result)
+            while gh.goal_id.uuid.tobytes() in self._outcomes and not self.done.is_set():
+                self.spin_once(0.05)  # the execute callback collects it
+            self.goal_handle = None
+
+    def _run_goal(self, goal: RunIteration.Goal) -> tuple[str, RunIteration.Result]:
+        from coach_rig_ros.bags import read_bag
+
+        overrides = {}
+        if goal.max_iterations > 0:
+            overrides["max_iterations"] = int(goal.max_iterations)
+        if goal.target_tddi > 0:
+            overrides["target_tddi"] = float(goal.target_tddi)
+        config = dataclasses.replace(self.it_config, **overrides)
+        out_dir = goal.out_dir or self.cfg["out_dir"]
+        targets = ",".join(goal.targets) if goal.targets else self.cfg["targets"]
+        job = self._iterate(read_bag(goal.measured_bag), targets, out_dir, config,
+                            bool(goal.resume))
+        res = job.result
+        best = min((r for r in res.history.records if r.accepted),
+                   key=lambda r: r.mean_tddi)
+        result = RunIteration.Result(
+            converged=res.status == "converged", iterations=int(best.iteration),
+            mean_tddi=float(best.mean_tddi), max_tddi=float(best.max_tddi),
+            drive_bag=str(job.out_dir / "drive"),
+            message=("cancelled after the current iteration; resumable from "
+                     f"{job.out_dir / 'checkpoint'}" if job.stopped else
+                     f"{res.status} after {len(res.history.records)} runs (resumed after "
+                     f"{job.resumed_from})"))
+        return ("canceled" if job.stopped else "succeed"), result
+
+
+class _NextSpin:
+    """Awaitable that gives control back to the executor once (resumed at its next spin)."""
+
+    def __await__(self) -> Any:
+        yield
 
 
 NODE_CLASS = IterationNode

@@ -44,6 +44,7 @@ from coach_rig_ros.simulation import (
     build_simulator,
     configure_force_control,
     parse_damping,
+    rig_inputs_for,
     rig_to_spindle,
 )
 from coach_rig_ros.timehistory import TimeHistory
@@ -58,6 +59,8 @@ PARAMS = (
                                       "thesis_nested_if | a constant ratio"),
     Param("vehicle_config", "", "vehicle YAML (empty = bundled config/vehicle.yaml)"),
     Param("cache_dir", "", "reduction cache directory (empty = user cache)"),
+    Param("rig_layout", "", "rig layout whose spindle directions are driven, e.g. 11ch "
+                            "(empty = the vehicle config's rig.inputs)"),
     Param("spindle_topic", "/rig/spindle", "input: actuated spindle motion"),
     Param("sensors_topic", "/coach/sensors", "output: every sensor channel"),
     Param("publish_clock", True, "publish /clock with the simulation time"),
@@ -69,7 +72,9 @@ def spec_from(cfg: dict[str, Any]) -> ModelSpec:
                      element_length=cfg["element_length"] or None,
                      cb_modes=int(cfg["cb_modes"]), damping=parse_damping(cfg["damping"]),
                      vehicle_config=cfg["vehicle_config"] or None,
-                     cache_dir=cfg["cache_dir"] or None)
+                     cache_dir=cfg["cache_dir"] or None,
+                     rig_inputs=(rig_inputs_for(cfg["rig_layout"], cfg["vehicle_config"] or None)
+                                 if cfg["rig_layout"] else None))
 
 
 class SimulatorNode(ShellNode):

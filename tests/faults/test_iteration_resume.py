@@ -1,6 +1,6 @@
-"""Drive iteration survives a SIGKILL: the restarted iteration node resumes from its last
-checkpoint, no completed iteration is lost, and the result equals an uninterrupted run. A killed
-rig (the plant) is reported by the iteration node instead of hanging."""
+"""A killed plant (the rig node) is reported by the iteration node instead of hanging, and the
+completed work is kept. (A SIGKILLed *iteration* node resuming from its checkpoint with no
+iteration lost: tests/ros/test_iteration_e2e.py, with the coach in the loop.)"""
 
 from __future__ import annotations
 
@@ -14,10 +14,8 @@ import numpy as np
 import pytest
 from scipy import signal as sps
 
-from coach_rig_ros.bags import read_bag, write_bag
+from coach_rig_ros.bags import write_bag
 from coach_rig_ros.graph import Graph, NodeSpec
-from coach_rig_ros.iteration.job import load_iteration_config, run_job
-from coach_rig_ros.iteration.plants import rig_plant
 from coach_rig_ros.rig.layout import load_layout
 from coach_rig_ros.timehistory import TimeHistory
 
@@ -48,40 +46,6 @@ def _records(out: Path) -> int:
         return len(json.loads((out / "iteration.json").read_text())["history"]["records"])
     except (OSError, ValueError, KeyError):
         return 0
-
-
-def test_killed_iteration_node_resumes_without_losing_iterations(tmp_path: Path) -> None:
-    target = _target()
-    bag = write_bag(tmp_path / "target", {"/measured/sensors": target})
-    out = tmp_path / "job"
-    g = Graph(_specs(bag, out), echo=False)
-    with g:
-        t_end = time.monotonic() + 120
-        while _records(out) < 2 and time.monotonic() < t_end:
-            time.sleep(0.05)
-        done_before_kill = _records(out)
-        assert done_before_kill >= 2, "no iteration completed in time"
-        os.kill(g.pids()["iteration"], signal.SIGKILL)
-        time.sleep(0.5)
-    assert not (out / "drive").exists() or _records(out) < OVERRIDES["max_iterations"] + 1
-    # restart: the new node resumes from the checkpoint of the last completed iteration
-    with Graph(_specs(bag, out), echo=False) as g2:
-        codes = g2.wait(nodes=["iteration", "replay"], timeout=300)
-        log = "\n".join(g2.output("iteration"))
-    assert codes == {"iteration": 0, "replay": 0}
-    assert "resumed after" in log and "resumed after 0" not in log
-    hist = json.loads((out / "iteration.json").read_text())["history"]["records"]
-    assert [r["iteration"] for r in hist] == list(range(OVERRIDES["max_iterations"] + 1))
-
-    layout = load_layout("10ch")
-    ref = run_job(rig_plant(layout, "displacement", 512.0, layout.names), target,
-                  load_iteration_config(None, OVERRIDES), tmp_path / "ref", layout.names,
-                  layout.drive_units("displacement"))
-    assert [r["mean_tddi"] for r in hist] == pytest.approx(
-        [r.mean_tddi for r in ref.result.history.records], rel=1e-9)
-    ref_drive = read_bag(tmp_path / "ref" / "drive").data
-    np.testing.assert_allclose(read_bag(out / "drive").data, ref_drive, rtol=1e-9,
-                               atol=1e-9 * np.abs(ref_drive).max())
 
 
 def test_killed_plant_is_reported_by_the_iteration_node(tmp_path: Path) -> None:

@@ -138,6 +138,39 @@ def test_response_weights_and_drive_gains(plant: ModalPlant) -> None:
     assert r.mean_tddi == pytest.approx(np.mean(r.tddi[:5]))  # the unweighted one is excluded
 
 
+def test_target_rms_scaling_makes_the_iteration_unit_free(plant: ModalPlant) -> None:
+    """With ``response_scaling: target_rms`` a response measured in other units (here one
+    channel x 1e4, as newtons beside m/s^2) gives the same drive as before; with ``unit``
+    weights that channel takes over the least-squares fit and the others are left worse."""
+    u_true = true_drive()
+    scale = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 1e4])
+    w = plant(u_true)
+
+    def scaled(d: np.ndarray) -> np.ndarray:
+        return plant(d) * scale
+
+    # a plant that the 3 drives cannot reproduce exactly: the weighting decides the compromise
+    cfg = iteration_config(max_iterations=2, target_tddi=0.0, inverse={
+        "band": [0.5, 40.0], "epsilon": 1e-4})
+    w_off = w + 0.3 * np.roll(w, 97, axis=0)[:, ::-1]  # not in the plant's output space
+    rel = RPCIteration(plant, w_off, iteration_config(
+        max_iterations=2, target_tddi=0.0, response_scaling="target_rms"), drel=None).run()
+    rel_scaled = RPCIteration(scaled, w_off * scale, iteration_config(
+        max_iterations=2, target_tddi=0.0, response_scaling="target_rms"), drel=None).run()
+    np.testing.assert_allclose(rel_scaled.drive, rel.drive, rtol=1e-6,
+                               atol=1e-9 * np.abs(rel.drive).max())
+    unit = RPCIteration(scaled, w_off * scale, cfg, drel=None).run()
+    g_rel = np.asarray(rel_scaled.history.records[-1].tddi)
+    g_unit = np.asarray(unit.history.records[-1].tddi)
+    assert g_unit[5] < g_rel[5]  # unscaled, the big channel is fitted best ...
+    assert g_unit[:5].mean() > g_rel[:5].mean()  # ... at the others' expense
+    with pytest.raises(IterationError, match="no content in the band"):
+        RPCIteration(plant, np.column_stack([w[:, :5], np.zeros(len(w))]), iteration_config(
+            response_scaling="target_rms"), drel=None)
+    with pytest.raises(ConfigError, match="response_scaling"):
+        iteration_config(response_scaling="peak")
+
+
 def test_config_errors_name_the_key() -> None:
     with pytest.raises(ConfigError, match=r"unknown key welch\.segment"):
         iteration_config(welch={"segment": 512})

@@ -51,3 +51,29 @@ def test_coach_iteration_converges_on_known_drive(coarse_coach: object) -> None:
     assert means[-1] <= 0.1
     # the zero drive has TDDI 1 on every channel: all channels improved far beyond it
     assert recs[-1].max_tddi < 0.35
+
+
+def test_eleven_channel_rig_drives_the_left_front_lateral(tmp_path: Path) -> None:
+    """The 11-channel layout needs the FL_y rod in the model (``ModelSpec.rig_inputs``); with
+    pairwise control its FL_Y force actuator holds the front axle's lateral force against FR_Y.
+    """
+    from coach_rig_ros.simulation import rig_inputs_for
+
+    assert rig_inputs_for("10ch") is None  # the vehicle config's rods
+    inputs = rig_inputs_for("11ch")
+    assert inputs is not None and "FL_y" in inputs and len(inputs) == 11
+    sim = build_simulator(ModelSpec(element_length=1.0, cb_modes=60, rig_inputs=inputs,
+                                    cache_dir=str(tmp_path / "cb")))
+    layout = load_layout("11ch")
+    units = layout.drive_units("pairwise")
+    assert units[layout.index("FL_Y")] == "N" and units[layout.index("RR_Y")] == "m"
+    n = int(4 * FS)
+    drive = np.zeros((n, 11))
+    t = np.arange(n) / FS
+    drive[:, layout.index("FL_Y")] = 2000.0 * np.sin(2 * np.pi * 3.0 * t) * np.sin(
+        np.pi * t / 4.0) ** 2
+    out = vehicle_plant(layout, "pairwise", FS, sim, ("FFAVY", "FFAHY", "FDAVY"))(drive)
+    assert np.isfinite(out).all()
+    # the commanded lateral force reaches the left front spindle (servo-filtered)
+    assert 0.8 < np.std(out[:, 0]) / np.std(drive[:, layout.index("FL_Y")]) < 1.2
+    assert np.std(out[:, 2]) < 0.05 * np.std(out[:, 0])  # the rear left stays free laterally

@@ -1,23 +1,23 @@
-"""Drive iteration over real DDS (iteration node -> rig node -> back) equals the offline job.
+"""Stopping a drive iteration over real DDS through the node's ``~/command`` service.
 
 The plant here is the rig alone (servo + limits): the iteration finds the drive whose actuated
 displacement reproduces a target displacement -- the servo-compensation iteration a test lab
-runs on actuator feedback. The vehicle simulator joins the same chain once it exists.
+runs on actuator feedback. Graph == offline with the rig plant: tests/cli/test_iterate.py; the
+five-process run with the coach in the loop: tests/ros/test_iteration_e2e.py.
 """
 
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy import signal
 
-from coach_rig_ros.bags import read_bag, write_bag
+from coach_rig_ros.bags import write_bag
 from coach_rig_ros.graph import Graph, NodeSpec
-from coach_rig_ros.iteration.job import load_iteration_config, run_job
-from coach_rig_ros.rig.chain import ActuatorChain
 from coach_rig_ros.rig.layout import load_layout
 from coach_rig_ros.timehistory import TimeHistory
 
@@ -33,40 +33,6 @@ def _target() -> TimeHistory:
     sos = signal.butter(4, [0.5, 20.0], btype="bandpass", fs=512.0, output="sos")
     x = signal.sosfiltfilt(sos, rng.standard_normal((16 * 512, 10)), axis=0)
     return TimeHistory(layout.names, ("m",) * 10, 512.0, x * 0.005 / x.std(axis=0))
-
-
-def test_graph_iteration_equals_offline(tmp_path: Path) -> None:
-    layout = load_layout("10ch")
-    target = _target()
-    cfg = load_iteration_config(None, OVERRIDES)
-
-    def offline_plant(drive: np.ndarray) -> np.ndarray:
-        return ActuatorChain(layout, "displacement", 512.0).actuated(drive)[0]
-
-    off = run_job(offline_plant, target, cfg, tmp_path / "offline", layout.names,
-                  layout.drive_units("displacement"))
-    means = [r.mean_tddi for r in off.result.history.records]
-    print("offline mean TDDI per iteration:", means)
-    assert means[-1] < means[0] < 0.5  # the iteration improves on u0 = J w
-
-    bag = write_bag(tmp_path / "target", {"/measured/sensors": target})
-    specs = [NodeSpec("rig", ()),
-             NodeSpec("iteration", ("--out-dir", str(tmp_path / "graph"),
-                                    "--response-topic", "/rig/spindle",
-                                    "--config-overrides", json.dumps(OVERRIDES),
-                                    "--lockstep-ack", "true")),
-             NodeSpec("replay", ("--bag", str(bag), "--rate", "0", "--lockstep", "true"))]
-    with Graph(specs, echo=False) as g:
-        codes = g.wait(nodes=["iteration", "replay"], timeout=300)
-    assert codes == {"iteration": 0, "replay": 0}
-    online = read_bag(tmp_path / "graph" / "drive")
-    offline = read_bag(tmp_path / "offline" / "drive")
-    np.testing.assert_allclose(online.data, offline.data, rtol=1e-9,
-                               atol=1e-9 * np.abs(offline.data).max())
-    hist = json.loads((tmp_path / "graph" / "iteration.json").read_text())
-    assert [r["mean_tddi"] for r in hist["history"]["records"]] == pytest.approx(means,
-                                                                                rel=1e-9)
-    assert (tmp_path / "graph" / "convergence.png").stat().st_size > 1000
 
 
 def test_stop_on_request_then_resume(tmp_path: Path) -> None:
@@ -108,3 +74,73 @@ def test_stop_on_request_then_resume(tmp_path: Path) -> None:
                                                                        "replay": 0}
     records = json.loads((out / "iteration.json").read_text())["history"]["records"]
     assert [r["iteration"] for r in records] == list(range(overrides["max_iterations"] + 1))
+
+
+def test_run_iteration_action(tmp_path: Path) -> None:
+    """``action:=true``: a RunIteration goal names the measured bag and the job; feedback is
+    one IterationStatus per iteration, the result the numbers of iteration.json; a goal for
+    another layout is rejected; cancelling ends the run resumably and a second goal with
+    ``resume`` finishes it."""
+    import rclpy
+    from coach_rig_msgs.action import RunIteration
+    from rclpy.action import ActionClient
+    from rclpy.node import Node
+
+    bag = write_bag(tmp_path / "target", {"/measured/sensors": _target()})
+    out = tmp_path / "job"
+    specs = [NodeSpec("rig", ()),
+             NodeSpec("iteration", ("--action", "true", "--response-topic", "/rig/spindle",
+                                    "--config-overrides", json.dumps(OVERRIDES)))]
+    with Graph(specs, echo=False) as g:
+        if not rclpy.ok():
+            rclpy.init()
+        node = Node("action_client")
+        client = ActionClient(node, RunIteration, "/iteration/run")
+        assert client.wait_for_server(timeout_sec=30)
+
+        def send(goal: RunIteration.Goal, feedback: list, cancel_after: int = 0) -> object:
+            def on_feedback(fb: object) -> None:
+                feedback.append(fb.feedback.status)
+            fut = client.send_goal_async(goal, feedback_callback=on_feedback)
+            rclpy.spin_until_future_complete(node, fut, timeout_sec=30)
+            handle = fut.result()
+            if not handle.accepted:
+                return None
+            res = handle.get_result_async()
+            t_end = time.monotonic() + 120
+            cancelled = False
+            while not res.done() and time.monotonic() < t_end:
+                rclpy.spin_once(node, timeout_sec=0.05)
+                if cancel_after and len(feedback) >= cancel_after and not cancelled:
+                    handle.cancel_goal_async()
+                    cancelled = True
+            assert res.done(), "no result in time"
+            return res.result()
+
+        assert send(RunIteration.Goal(measured_bag=str(bag), out_dir=str(out),
+                                      rig_layout="11ch"), []) is None  # rejected
+        feedback: list = []
+        first = send(RunIteration.Goal(measured_bag=str(bag), out_dir=str(out),
+                                       max_iterations=4, target_tddi=1e-4), feedback,
+                     cancel_after=2)
+        assert first.status == 5  # GoalStatus.STATUS_CANCELED
+        assert "resumable" in first.result.message
+        done_first = len(json.loads((out / "iteration.json").read_text())["history"]["records"])
+        assert 2 <= done_first < 5
+        feedback2: list = []
+        second = send(RunIteration.Goal(measured_bag=str(bag), out_dir=str(out),
+                                        max_iterations=4, target_tddi=1e-4, resume=True),
+                      feedback2)
+        node.destroy_node()
+        assert g.returncodes()["iteration"] is None  # still serving
+    assert second.status == 4  # GoalStatus.STATUS_SUCCEEDED
+    r = second.result
+    records = json.loads((out / "iteration.json").read_text())["history"]["records"]
+    assert [x["iteration"] for x in records] == list(range(5))  # none lost, none redone
+    assert [f.iteration for f in feedback2] == list(range(done_first, 5))
+    assert [f.mean_tddi for f in feedback + feedback2] == pytest.approx(
+        [x["mean_tddi"] for x in records], rel=1e-12)
+    best = min((x for x in records if x["accepted"]), key=lambda x: x["mean_tddi"])
+    assert (r.iterations, r.mean_tddi) == (best["iteration"], pytest.approx(best["mean_tddi"]))
+    assert r.drive_bag == str(out / "drive") and (out / "drive").is_dir()
+    assert f"resumed after {done_first}" in r.message
