@@ -7,9 +7,9 @@ to a rosbag2 bag and read back; ``--measured vpg`` -- the nominal coach driven o
 proving ground (``synth.synthesize``: tyres, track, sensor noise), where the rig cannot
 reproduce the free vehicle exactly. Targets: the 32 recorded accelerations. Variants
 (``--modes``): ``displacement`` (every actuator in displacement); ``pairwise`` (the layout's
-force pairs, ``config/rig.yaml``: 10ch -- RL_X, RR_X, RR_Y hold a force [N] against FL_X, FR_X,
-FR_Y; 11ch -- RL_X, RR_X against FL_X, FR_X and FL_Y against FR_Y, the opposing lateral pair
-on the front axle, RR_Y in displacement); ``<mode>+forces`` -- the lateral/longitudinal spindle
+force pairs, ``config/rig.yaml``: 10ch -- RL_X, RR_X hold a force [N] against FL_X, FR_X, the
+lateral actuators stay in displacement; 11ch -- also FL_Y against FR_Y, the opposing lateral
+pair on the front axle); ``<mode>+forces`` -- the lateral/longitudinal spindle
 forces of the driven directions join the targets (``response_scaling: target_rms``). For each
 variant the iteration runs from the identification to the stop (mean TDDI <= 0.05 or 10
 iterations) and the benchmark reports

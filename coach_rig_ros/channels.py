@@ -140,29 +140,29 @@ class ChannelCatalog:
         return out
 
     def resolve(self, spec: str | list[str] | tuple[str, ...]) -> tuple[str, ...]:
-        """Channel selection: a quantity/group keyword or a comma list of names.
+        """Channel selection: a comma list of quantity/group keywords and channel names, in
+        order, each channel once (e.g. ``accelerations,FFAHX,FFAHY``: the 32 iteration targets
+        and two spindle forces).
 
         Keywords: ``all``, ``recorded``, ``accelerations`` (recorded accelerations, the thesis's 32
         iteration targets), ``strokes``, ``forces``, ``strains``. Unknown names -> ChannelError
         listing every unknown name.
         """
-        if isinstance(spec, str):
-            key = spec.strip()
-            keywords = {
-                "all": self.names,
-                "recorded": self.recorded_names(),
-                "accelerations": tuple(c.name for c in self.select("acceleration", True)),
-                "strokes": tuple(c.name for c in self.select("stroke")),
-                "forces": tuple(c.name for c in self.select("force")),
-                "strains": tuple(c.name for c in self.select("strain")),
-            }
-            if key in keywords:
-                return keywords[key]
-            spec = [s.strip() for s in key.split(",") if s.strip()]
-        unknown = [n for n in spec if n not in self]
+        keywords = {
+            "all": self.names,
+            "recorded": self.recorded_names(),
+            "accelerations": tuple(c.name for c in self.select("acceleration", True)),
+            "strokes": tuple(c.name for c in self.select("stroke")),
+            "forces": tuple(c.name for c in self.select("force")),
+            "strains": tuple(c.name for c in self.select("strain")),
+        }
+        items = ([s.strip() for s in spec.split(",") if s.strip()] if isinstance(spec, str)
+                 else list(spec))
+        unknown = [n for n in items if n not in keywords and n not in self]
         if unknown:
             raise ChannelError(f"unknown channels {unknown} (not in {self.source or 'catalog'})")
-        return tuple(spec)
+        names = [n for item in items for n in keywords.get(item, (item,))]
+        return tuple(dict.fromkeys(names))
 
 
 @cache

@@ -28,14 +28,16 @@ layouts:
     control_modes:
       displacement: []
       # Opposing pairs: the front actuator commands the motion, its partner on the same line
-      # holds the force (longitudinal: front/rear on each side; lateral: front/rear on the
-      # right side, the only lateral actuators of this layout). The force drive [N] acts at the
+      # holds the force (longitudinal: front/rear on each side). The force drive [N] acts at the
       # spindle through the force actuator's servo (simulator); kp/ki are the outer PI loop of
-      # rig.control for displacement-servo force actuators.
+      # rig.control for displacement-servo force actuators. The two lateral actuators (FR_Y,
+      # RR_Y) stay in displacement: they do not oppose each other (same side, two axles), and a
+      # force-held RR_Y leaves the coach's yaw about FR_Y to a force drive -- measured with
+      # benchmarks/iteration.py (known drive, 60 s): with that pair the iteration stalled at a
+      # mean TDDI of 0.085 with spindle forces to 0.56; without it 0.045, forces <= 0.23.
       pairwise:
         - {motion: FL_X, force: RL_X, kp: 0.5, ki: 100.0, integrator_limit: 0.02}
         - {motion: FR_X, force: RR_X, kp: 0.5, ki: 100.0, integrator_limit: 0.02}
-        - {motion: FR_Y, force: RR_Y, kp: 0.5, ki: 100.0, integrator_limit: 0.02}
   11ch:
     description: >-
       10-channel rig plus lateral at the left front spindle (independent front suspension).

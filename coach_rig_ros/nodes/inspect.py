@@ -45,11 +45,19 @@ class _Probe:
             rclpy.shutdown()
 
 
-def topics(out: TextIO, duration: float = 2.0) -> list[dict[str, Any]]:
-    """Topics with types, publisher/subscriber counts and measured rates (msg/s, samples/s)."""
+DISCOVERY_S = 3.5
+"""Discovery wait of ``topics``: a new participant finds an existing one either at once
+(~0.1 s) or at that one's next periodic announcement (Fast DDS: every 3 s); measured on this
+machine 0.1 s or 1.8-2.8 s, so 2.5 s missed a running node about one time in six."""
+
+
+def topics(out: TextIO, duration: float = 2.0, discovery: float = DISCOVERY_S,
+           ) -> list[dict[str, Any]]:
+    """Topics with types, publisher/subscriber counts and measured rates (msg/s, samples/s),
+    after ``discovery`` seconds of listening for the graph."""
     probe = _Probe()
     try:
-        probe.spin_for(2.5)  # discovery
+        probe.spin_for(discovery)
         rows = []
         counters: dict[str, list[int]] = {}
         for name, types in sorted(probe.node.get_topic_names_and_types()):

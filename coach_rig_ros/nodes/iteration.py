@@ -279,7 +279,6 @@ class IterationNode(ShellNode):
         target = target.select(list(names))
         self.plant = GraphPlant(self, self.layout.names, self.drive_units, target.names,
                                 target.sample_rate)
-        self.stop_requested = False
         job = run_job(self.plant, target, config, out_dir, self.layout.names,
                       self.drive_units, resume=resume,
                       callback=lambda ph, i, m: self._status(ph, i, m),
@@ -357,6 +356,7 @@ class IterationNode(ShellNode):
         if goal.target_tddi > 0:
             overrides["target_tddi"] = float(goal.target_tddi)
         config = dataclasses.replace(self.it_config, **overrides)
+        self.stop_requested = False  # a stop command ends one run; the next goal starts anew
         out_dir = goal.out_dir or self.cfg["out_dir"]
         targets = ",".join(goal.targets) if goal.targets else self.cfg["targets"]
         job = self._iterate(read_bag(goal.measured_bag), targets, out_dir, config,

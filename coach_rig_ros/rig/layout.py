@@ -12,8 +12,11 @@ Layouts (``config/rig.yaml``):
 * ``10ch`` — the thesis rig: Z and X at all four spindles, Y at the right front and right rear
   spindle only (a single lateral actuator per axle avoids the kinematic fight of two opposing
   lateral actuators on a rigid axle): ``FL_Z FL_X FR_Z FR_X FR_Y RL_Z RL_X RR_Z RR_X RR_Y``.
+  Its ``pairwise`` mode pairs the longitudinal actuators only (RL_X, RR_X hold the force
+  against FL_X, FR_X): its two lateral actuators are on different axles, not opposing.
 * ``11ch`` — adds ``FL_Y`` (lateral at both front spindles; possible because the front
-  suspension is independent).
+  suspension is independent); ``pairwise`` adds the opposing lateral pair FR_Y (motion) /
+  FL_Y (force) on the front axle.
 
 Each actuator carries its limits (:class:`~coach_rig_ros.rig.limits.ActuatorLimits`), servo
 model (:class:`~coach_rig_ros.rig.servo.ServoConfig`) and rod stiffness [N/m] (the stiff rod

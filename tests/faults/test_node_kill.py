@@ -33,7 +33,8 @@ def _wait_exit(g: Graph, label: str, timeout: float) -> int:
         if code is not None:
             return code
         time.sleep(0.1)
-    raise AssertionError(f"{label} still running after {timeout} s")
+    tail = "\n  ".join(g.output(label)[-15:])  # did it report and then hang in shut-down?
+    raise AssertionError(f"{label} still running after {timeout} s; its last output:\n  {tail}")
 
 
 def _gone(pids: dict[str, int]) -> bool:
@@ -88,7 +89,12 @@ def test_killed_simulator_is_reported_by_the_recorder(tmp_path: Path) -> None:
     out = tmp_path / "recorded"
     specs = [NodeSpec("recorder", ("--topics", "/coach/sensors", "--out", str(out),
                                    "--stall-timeout", "3")),
-             NodeSpec("simulator", ("--element-length", "1.0", "--cb-modes", "60")),
+             # 2 subscribers (recorder + the watcher below) before the first block goes out:
+             # discovery may pair the simulator with the watcher first (~0.1 s or up to the
+             # 3 s announcement period), and a recorder matched late would have no block and
+             # no publisher to lose when the simulator dies
+             NodeSpec("simulator", ("--element-length", "1.0", "--cb-modes", "60",
+                                    "--min-subscribers", "2")),
              NodeSpec("rig", ()),
              NodeSpec("replay", ("--bag", str(dbag), "--rate", "1", "--wait-timeout", "10"))]
     g = Graph(specs, echo=False, startup_timeout=120)

@@ -32,6 +32,8 @@ def test_catalog_has_the_thesis_channels() -> None:
 def test_catalog_resolve_names_every_unknown_channel() -> None:
     cat = load_catalog()
     assert cat.resolve("ACFNHZ, DFAVZ") == ("ACFNHZ", "DFAVZ")
+    mixed = cat.resolve("accelerations,FFAHX,ACFNHZ,FFAHY")  # keywords and names, each once
+    assert mixed == (*cat.resolve("accelerations"), "FFAHX", "FFAHY")
     with pytest.raises(ChannelError, match=r"\['NOPE', 'ALSO'\]"):
         cat.resolve("ACFNHZ,NOPE,ALSO")
 

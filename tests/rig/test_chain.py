@@ -36,7 +36,7 @@ def test_displacement_chain_block_invariant_and_clean() -> None:
 def test_pairwise_splits_force_channels_and_limits_report() -> None:
     lay = load_layout("10ch")
     chain = ActuatorChain(lay, "pairwise", FS)
-    assert chain.force_channels == ("RL_X", "RR_X", "RR_Y")
+    assert chain.force_channels == ("RL_X", "RR_X")
     d = _drive()
     d[:, lay.index("RR_X")] = 1500.0  # a force command in N, not a displacement
     d[1000:1010, lay.index("FL_Z")] = 0.3  # beyond the vertical stroke
@@ -44,7 +44,7 @@ def test_pairwise_splits_force_channels_and_limits_report() -> None:
     np.testing.assert_array_equal(out.force_command[:, 1], 1500.0)
     channels = {v.channel for v in out.report.violations}
     assert channels == {"FL_Z"}
-    assert out.command.shape == (2048, 7)
+    assert out.command.shape == (2048, 8)
     with pytest.raises(RigLimitError, match="FL_Z: stroke"):
         ActuatorChain(lay, "pairwise", FS, strict=True).process(d)
     with pytest.raises(LayoutError, match="samples x 10"):

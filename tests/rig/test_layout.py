@@ -18,7 +18,7 @@ def test_bundled_layouts() -> None:
     assert set(eleven.names) == {*TEN, "FL_Y"}
     assert ten.drive_units("displacement") == ("m",) * 10
     units = dict(zip(ten.names, ten.drive_units("pairwise"), strict=True))
-    assert [n for n, u in units.items() if u == "N"] == ["RL_X", "RR_X", "RR_Y"]
+    assert [n for n, u in units.items() if u == "N"] == ["RL_X", "RR_X"]  # no lateral pair
     pairs = eleven.force_pairs("pairwise")
     assert ("FR_Y", "FL_Y") in [(p.motion, p.force) for p in pairs]
     z = ten.actuators[ten.index("FL_Z")]
@@ -26,7 +26,7 @@ def test_bundled_layouts() -> None:
     assert z.servo.bandwidth_hz == 60.0
     assert z.rod_stiffness == 5e7
     assert ten.servo_bank(512.0).n_actuators == 10
-    assert ten.force_controller("pairwise", 512.0).n_pairs == 3
+    assert ten.force_controller("pairwise", 512.0).n_pairs == 2
 
 
 def _write(tmp_path: Path, text: str) -> Path:

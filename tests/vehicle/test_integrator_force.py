@@ -38,7 +38,7 @@ def _pairwise_stream(seconds: float = 3.0) -> tuple[TimeHistory, np.ndarray]:
     force = [i for i, u in enumerate(units) if u == "N"]
     d[:, force] = 0.0
     d[:, force[0]] = 4000.0 * np.sin(2 * np.pi * 3.0 * t)  # RL_X
-    d[:, force[2]] = 2000.0 * np.sin(2 * np.pi * 7.0 * t)  # RR_Y
+    d[:, force[1]] = 2000.0 * np.sin(2 * np.pi * 7.0 * t)  # RR_X
     y, _ = ActuatorChain(layout, "pairwise", FS).actuated(d)
     return TimeHistory(layout.names, units, FS, y), d[:, force]
 
@@ -47,7 +47,7 @@ def test_force_actuators_apply_the_servo_filtered_command(sim: object) -> None:
     s = sim  # Simulator
     stream, fcmd = _pairwise_stream()
     inputs = configure_force_control(s, stream.names, stream.units)
-    assert inputs == ("RL_x", "RR_x", "RR_y")
+    assert inputs == ("RL_x", "RR_x")
     u = rig_to_spindle(stream, tuple(s.assembly.input_names), inputs)  # type: ignore[attr-defined]
     s.reset()  # type: ignore[attr-defined]
     raw = s.step_raw(u)  # type: ignore[attr-defined]
