@@ -269,12 +269,14 @@ class _IterationBar:
         self.shown = -1
 
     def on_status(self, st: Any) -> None:
-        self.bar.set_description(st.phase)
-        if st.phase == "iterating" and st.channels and st.iteration > self.shown:
-            self.bar.update(st.iteration - self.shown)
-            self.shown = st.iteration
-            self.bar.set_postfix(mean_tddi=f"{st.mean_tddi:.4f}", gain=f"{st.gain:.2f}")
-        elif st.message:
+        if st.channels:  # the record of a completed iteration
+            if st.iteration > self.shown:
+                self.bar.update(st.iteration - self.shown)
+                self.shown = st.iteration
+                self.bar.set_postfix(mean_tddi=f"{st.mean_tddi:.4f}", gain=f"{st.gain:.2f}")
+            return
+        self.bar.set_description(st.phase)  # a phase change: idle, identification, ..., done
+        if st.phase in ("idle", "done", "stopped", "failed") and st.message:
             self.bar.set_postfix_str(st.message[:60])
 
     def close(self) -> None:

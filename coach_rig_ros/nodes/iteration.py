@@ -153,6 +153,7 @@ class IterationNode(ShellNode):
                       RunInbox(self, [self.cfg["target_topic"]], self.cfg, lambda: None))
         self.goals: list[Any] = []  # accepted RunIteration goals waiting to run
         self.goal_handle: Any = None  # the goal running now
+        self._outcomes: dict[bytes, tuple[str, Any]] = {}  # goal id -> (outcome, Result)
         if self.cfg["action"]:
             self.action_server = ActionServer(
                 self, RunIteration, "~/run", execute_callback=self._execute_goal,
@@ -326,7 +327,6 @@ class IterationNode(ShellNode):
         return result
 
     def _serve_goals(self) -> None:
-        self._outcomes: dict[bytes, tuple[str, RunIteration.Result]] = {}
         while not self.done.is_set():
             if not self.goals:
                 self.spin_once(0.1)
