@@ -279,7 +279,6 @@ class Graph:
         self._threads.clear()
 
 
-
 def iteration_specs(target_bag: str | Path, out_dir: str | Path, config_overrides: str, *,
                     layout: str = "10ch", control: str = "displacement",
                     plant: str = "vehicle", simulator_args: tuple[str, ...] = (),
