@@ -47,10 +47,9 @@ from coach_rig_ros.iteration.job import deep_update, load_iteration_config
 from coach_rig_ros.iteration.plants import vehicle_plant
 from coach_rig_ros.iteration.rpc import RPCIteration, relative_damage
 from coach_rig_ros.iteration.synthetic import RoadLikeDrive, known_drive_targets, road_like_drive
-from coach_rig_ros.rig.chain import ActuatorChain
 from coach_rig_ros.rig.layout import load_layout
 from coach_rig_ros.signals.tddi import tddi
-from coach_rig_ros.simulation import ModelSpec, build_simulator, rig_inputs_for, simulate
+from coach_rig_ros.simulation import ModelSpec, build_simulator, play_on_rig, rig_inputs_for
 from coach_rig_ros.timehistory import TimeHistory
 
 FS = 512.0
@@ -94,9 +93,8 @@ def run_mode(sim: object, measured: TimeHistory, variant: str, noise_rms: float,
     best = min((r for r in res.history.records if r.accepted), key=lambda r: r.mean_tddi)
     n_acc = len(acc)  # statistics of the 32 accelerations (the first targets)
     acc_tddi = np.asarray(best.tddi[:n_acc])
-    # all channels of the best drive (spindle forces are not targets)
-    y, report = ActuatorChain(layout, mode, FS).actuated(res.drive)  # type: ignore[arg-type]
-    out = simulate(sim, TimeHistory(layout.names, units, FS, y))
+    # all channels of the best drive (the spindle forces are targets only in +forces)
+    out, report = play_on_rig(sim, layout, mode, res.drive, FS)
     cols_m = [measured.names.index(c) for c in forces]
     cols_s = [out.names.index(c) for c in forces]
     band = cfg.inverse.band

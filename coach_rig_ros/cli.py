@@ -404,7 +404,7 @@ def _cmd_up(a: argparse.Namespace) -> int:
 def _cmd_topics(a: argparse.Namespace) -> int:
     from coach_rig_ros.nodes import inspect
 
-    inspect.topics(sys.stdout, a.duration, a.discovery)
+    inspect.topics(sys.stdout, a.duration, a.discovery or inspect.DISCOVERY_S)
     return 0
 
 
@@ -592,8 +592,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("topics", help="topics, types, publishers, rates")
     s.add_argument("--duration", type=float, default=2.0, help="rate measuring window [s]")
-    s.add_argument("--discovery", type=float, default=3.5,
-                   help="listen this long for the graph before listing [s]")
+    s.add_argument("--discovery", type=float, default=None,
+                   help="listen this long for the graph before listing [s] (default 3.5)")
     s.set_defaults(func=_cmd_topics)
     s = sub.add_parser("echo", help="decoded channel values of a ChannelBlock topic")
     s.add_argument("topic")

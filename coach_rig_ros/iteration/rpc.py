@@ -518,8 +518,8 @@ class RPCIteration:
         if config.response_scaling == "target_rms":
             rms = np.sqrt(np.mean(self._w_eval ** 2, axis=0))
             if not (rms[self._weights > 0] > 0).all():
-                flat = [(channels or ())[i] if channels else i for i in
-                        np.flatnonzero((rms <= 0) & (self._weights > 0))]
+                empty = np.flatnonzero((rms <= 0) & (self._weights > 0))
+                flat = [channels[i] if channels else int(i) for i in empty]
                 raise IterationError(f"response_scaling target_rms: target channel(s) {flat} "
                                      "have no content in the band (RMS 0); weight them 0")
             self._weights = np.divide(self._weights, rms ** 2, out=np.zeros(n),

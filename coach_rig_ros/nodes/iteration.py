@@ -39,6 +39,7 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 
+from coach_rig_ros.bags import read_bag
 from coach_rig_ros.blocks import BlockAssembler, BlockError, split
 from coach_rig_ros.channels import load_catalog
 from coach_rig_ros.iteration.job import load_iteration_config, run_job
@@ -348,8 +349,6 @@ class IterationNode(ShellNode):
             self.goal_handle = None
 
     def _run_goal(self, goal: RunIteration.Goal) -> tuple[str, RunIteration.Result]:
-        from coach_rig_ros.bags import read_bag
-
         overrides = {}
         if goal.max_iterations > 0:
             overrides["max_iterations"] = int(goal.max_iterations)
