@@ -5,7 +5,7 @@ actuator rods, all nonlinear elements active) driven block by block (128 samples
 as the simulator node does) with band-limited spindle noise, all catalog sensor channels
 computed. Baseline in the same run: ``scipy.signal.lsim`` of the *linearised* model about the
 static equilibrium (first-order state space, 2 n states, inputs = spindle displacements and
-velocities, outputs = the 36 body accelerations), as design.md §9 describes.
+velocities, outputs = the 36 body accelerations), as the README's performance table describes.
 
 Body: the structure package's Craig-Bampton body (``config/body.yaml``, 170 fixed-interface
 modes + constraint modes, cached on disk) when it can be built, and the synthetic 176-mode body

@@ -7,7 +7,7 @@ re-transforming both signals), then ``H = Syu Suu^-1`` per line. Ours:
 batched matrix products over the frequency lines. Both use Hann windows, 1024-sample segments,
 50 % overlap and mean removal; the two H are checked to agree.
 
-Goal (design.md section 9): <= 0.1 s (naive about 1.7 s). Run: ``python benchmarks/sysid.py``.
+Goal (README performance table): <= 0.1 s (naive about 1.7 s). Run: ``python benchmarks/sysid.py``.
 """
 
 from __future__ import annotations

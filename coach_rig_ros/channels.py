@@ -1,4 +1,5 @@
-"""Channel catalog: the one list of the coach's channels (design.md §3, thesis Appendix A).
+"""Channel catalog: the one list of the coach's channels (docs/architecture.md §2, thesis
+Appendix A).
 
 Loaded from ``config/channels.yaml``. Every other module asks the catalog for names, units,
 locations, directions and groups; no channel list is written twice.

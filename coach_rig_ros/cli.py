@@ -313,7 +313,8 @@ def _cmd_diagnose(a: argparse.Namespace) -> int:
     try:
         with _diagnosis_pool(a) as (map_fn, remote):
             d = diagnose(a.measured, spec, cfg, families=families, map_fn=map_fn,
-                         mode=a.mode, drive=a.drive, remote=remote, progress=progress)
+                         mode=a.mode, drive=a.drive, test_log=a.test_log, remote=remote,
+                         progress=progress)
     finally:
         bar.close()
     with atomic_write(out / "diagnosis.json", "w", encoding="utf-8") as f:
@@ -332,7 +333,7 @@ def _diagnosis_report(d: Any, spec: Any, cfg: Any, out: Path) -> Path:
     from coach_rig_ros.analysis import load_correlation_config
     from coach_rig_ros.bags import read_bag
     from coach_rig_ros.diagnosis.config import load_diagnosis_config
-    from coach_rig_ros.diagnosis.pipeline import ExtendedRuns
+    from coach_rig_ros.diagnosis.runs import ExtendedRuns
     from coach_rig_ros.report.diagnosis import write_diagnosis_report
 
     ccfg = load_correlation_config()
@@ -561,11 +562,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--measured", required=True, help="measured bag (e.g. from synthesize)")
     s.add_argument("--out", required=True, help="directory for diagnosis.json")
     s.add_argument("--mode", choices=("vpg", "rig"), default="vpg",
-                   help="vpg: measured on the proving ground (track from the bag's sidecar); "
-                        "rig: measured on the rig playing a known drive")
+                   help="vpg: measured on the proving ground (track, speed and duration from "
+                        "the bag's metadata test.* keys or --test-log); rig: measured on the "
+                        "rig playing a known drive")
     s.add_argument("--drive", default=None,
                    help="rig mode: the drive bag the rig played (layout actuator channels, "
-                        "e.g. coach-rig iterate's drive; default: the bag's sidecar)")
+                        "e.g. coach-rig iterate's drive; default: test.drive in the bag's "
+                        "metadata or the test log)")
+    s.add_argument("--test-log", default=None,
+                   help="YAML test log with the test conditions (mode, track, speed_kmh, "
+                        "duration_s, drive) when the bag's metadata has none")
     s.add_argument("--families", default="",
                    help="effect families to try (default: the plausible ones)")
     s.add_argument("--workers", type=int, default=1,

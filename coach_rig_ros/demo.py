@@ -30,7 +30,9 @@ from pathlib import Path
 import numpy as np
 
 from coach_rig_ros.bags import MEASURED_TOPIC, write_bag
+from coach_rig_ros.diagnosis.result import before_after_table
 from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.jsonio import json_value
 
 DEFAULT_EFFECT = "damping"
 SIMULATED_TOPIC = "/coach/sensors"
@@ -68,7 +70,8 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
     from coach_rig_ros import cli
     from coach_rig_ros.analysis import load_correlation_config
     from coach_rig_ros.diagnosis.discrepancy import discrepancy_picture
-    from coach_rig_ros.diagnosis.pipeline import ExtendedRuns, resolve_setup
+    from coach_rig_ros.diagnosis.runs import ExtendedRuns
+    from coach_rig_ros.diagnosis.setup import resolve_setup
     from coach_rig_ros.simulation import ModelSpec
     from coach_rig_ros.synth.synthesize import synthesize
 
@@ -82,13 +85,15 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
                   "--cb-modes", str(cb_modes)]
 
     t0 = time.perf_counter()
+    # the closed world (truth = model + the hidden effect) until the diagnosis weighs the
+    # realistic world's model-form error (README: what the diagnosis can and cannot tell)
     measured = synthesize(out / "measured", duration_s=duration, effects=[effect],
-                          model_spec=spec, overwrite=True)
+                          model_spec=spec, overwrite=True, fidelity="exact")
     _step(1, f"measured bag {measured} from the truth coach (hidden effect: {effect}; "
              f"{time.perf_counter() - t0:.0f} s)")
 
     t0 = time.perf_counter()
-    # the setup diagnose resolves (the sidecar's road): shared simulation cache
+    # the setup diagnose resolves (the bag metadata's road): shared simulation cache
     runs = ExtendedRuns(None, spec, resolve_setup(measured, None),  # type: ignore[arg-type]
                         load_correlation_config())
     before = runs.simulate(())
@@ -106,7 +111,7 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
     print(_group_table(result))
     print(picture.summary_text())
     (out / "discrepancy.json").write_text(json.dumps(picture.to_dict(), indent=1,
-                                                     default=_jsonable))
+                                                     default=json_value))
 
     t0 = time.perf_counter()
     _step(4, f"rig iteration over the ROS graph (replay -> iteration <-> rig <-> simulator, "
@@ -127,7 +132,7 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
     _step(5, f"diagnosis done in {time.perf_counter() - t0:.0f} s: cause {doc['cause']}")
 
     if doc["cause"] != "none":
-        from coach_rig_ros.synth.effects import effect_from_dict
+        from coach_rig_ros.families import effect_from_dict
 
         t0 = time.perf_counter()
         extended = runs.simulate(tuple(effect_from_dict(e) for e in doc["effects"]))
@@ -150,44 +155,6 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
           + (f"; extended model: {out / 'report_extended' / 'report.html'})"
              if doc["cause"] != "none" else ")"))
     return 0
-
-
-TABLE_ROWS = (("mean_tddi", "mean TDDI"), ("max_tddi", "max TDDI"), ("mean_drel", "mean Drel"),
-              ("n_drel_in_band", "Drel in 0.53-1.8"),
-              ("band_energy_error", "mean \\|ln E ratio\\|"),
-              ("median_abs_log_drel", "median \\|ln Drel\\|"))
-"""Rows of :func:`before_after_table` (Markdown: the pipes inside names escaped)."""
-
-
-def before_after_table(doc: dict) -> str:
-    """The before -> after table of a ``diagnosis.json`` dict (Markdown, so the README can
-    carry it verbatim)."""
-    if doc["cause"] == "none":
-        head = f"cause: none ({doc['reason']})"
-    else:
-        ps = ", ".join(f"{k} = {v['value']:.4g} +- {v['std']:.2g}"
-                       for k, v in doc["parameters"].items())
-        head = f"cause: {doc['cause']} ({ps})"
-    lines = [head, "", "| set | metric | before | after | gain |", "|---|---|---:|---:|---:|"]
-    for s, label in (("targets", "targets"), ("non_targets", "non-targets")):
-        b, a, g = doc["before"][s], doc["after"][s], doc["gain"][s]
-        for key, name in TABLE_ROWS:
-            if key == "n_drel_in_band":
-                vals = f"{b[key]}/{b['n_channels']} | {a[key]}/{a['n_channels']}"
-            else:
-                vals = f"{b[key]:.3f} | {a[key]:.3f}"
-            gain = g.get(key)
-            gs = f"{100 * gain:.0f} %" if gain is not None else ""
-            lines.append(f"| {label} | {name} | {vals} | {gs} |")
-    return "\n".join(lines)
-
-
-def _jsonable(x: object) -> object:
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    raise TypeError(type(x).__name__)
 
 
 def _group_table(result: object) -> str:

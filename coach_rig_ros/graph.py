@@ -283,7 +283,8 @@ def iteration_specs(target_bag: str | Path, out_dir: str | Path, config_override
                     layout: str = "10ch", control: str = "displacement",
                     plant: str = "vehicle", simulator_args: tuple[str, ...] = (),
                     config: str | None = None) -> list[NodeSpec]:
-    """The drive-iteration graph of ``coach-rig iterate --graph`` (thesis 2.9, design.md 6).
+    """The drive-iteration graph of ``coach-rig iterate --graph`` (thesis 2.9,
+    docs/architecture.md §4).
 
     ``replay`` plays the target bag once, lock-step, to the ``iteration`` node (and the
     ``analyzer``); the iteration node plays every drive through ``rig`` (and ``simulator`` for

@@ -56,10 +56,11 @@ def simulate_band_energies(args: dict[str, Any]) -> dict[str, Any]:
 
 def extended_model_correlation(args: dict[str, Any]) -> dict[str, Any]:
     from coach_rig_ros.bags import read_bag_cached
-    from coach_rig_ros.diagnosis.pipeline import ExtendedRuns, PipelineError, setup_from_dict
+    from coach_rig_ros.diagnosis.runs import ExtendedRuns
+    from coach_rig_ros.diagnosis.setup import PipelineError, setup_from_dict
+    from coach_rig_ros.families import effect_from_dict
     from coach_rig_ros.signals.correlation import CorrelationConfig
     from coach_rig_ros.simulation import ModelSpec
-    from coach_rig_ros.synth.effects import effect_from_dict
 
     try:
         spec = ModelSpec(**args["model"])

@@ -3,7 +3,7 @@
 # centre. SI units (m, kg). Tube sections: b along the member's local y, h along local z, wall t.
 # Section sizes are typical of welded steel-tube coach bodies (40x40..60x80 mm, 2-3 mm walls
 # in the superstructure; 80x120 mm rails in the underframe); they were tuned so the loaded body's
-# first torsion (~7 Hz) and first vertical bending (~11 Hz) fall in the bands design.md asks for.
+# first torsion (~7 Hz) and first vertical bending (~11 Hz) fall in the plausible bands (docs/architecture.md §3).
 
 element_length: 0.25         # [m] max beam element length (mesh size: 1.0 ≈ 3.7k dof, 0.25 ≈ 19.5k dof, 0.05 ≈ 103k dof)
 shear_deformation: true      # Timoshenko (true) or Euler-Bernoulli (false) stiffness

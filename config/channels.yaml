@@ -1,4 +1,4 @@
-# Channel catalog: every channel of the coach (thesis Appendix A + strain gauges), design.md §3.
+# Channel catalog: every channel of the coach (thesis Appendix A + strain gauges), docs/architecture.md §2.
 # The one place channels are listed; everything else reads coach_rig_ros.channels.
 # Vehicle axes: x rearwards, y rightwards, z upwards; origin on the ground below the front-axle
 # centre. location [m] is the nominal sensor position (snapped to the nearest body node).

@@ -1,4 +1,4 @@
-# Diagnosis settings (design.md §8, issue 7): fitting hidden-effect hypotheses to the measured
+# Diagnosis settings (docs/architecture.md §8): fitting hidden-effect hypotheses to the measured
 # data and naming the cause. Schema: coach_rig_ros/diagnosis/config.py (DiagnosisConfig).
 diagnosis:
   # Fitting route: lsq = sensitivities + Levenberg-Marquardt; ccf = thesis 3.4 central-composite

@@ -1,4 +1,4 @@
-# RPC-style drive-signal iteration (thesis 2.9.1, design.md section 6).
+# RPC-style drive-signal iteration (thesis 2.9.1, docs/architecture.md §4).
 # Schema: coach_rig_ros.iteration.rpc.IterationConfig (unknown keys are rejected).
 # Units: Hz, s; noise rms in drive units (m for displacement actuators, N for force actuators).
 iteration:

@@ -1,4 +1,4 @@
-# Spindle-coupled virtual test rig: actuator layouts (thesis 3.2, Figure 19; design.md section 6).
+# Spindle-coupled virtual test rig: actuator layouts (thesis 3.2, Figure 19; docs/architecture.md §4).
 # Schema: coach_rig_ros.rig.layout.RigFile (unknown keys are rejected).
 # Actuator names: <spindle>_<axis>; spindle FL/FR (front axle left/right), RL/RR (rear = drive
 # axle left/right); axis Z up, X rearwards, Y rightwards (vehicle coordinates).

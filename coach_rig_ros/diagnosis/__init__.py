@@ -1,6 +1,6 @@
 """Diagnosis: what the simulation gets wrong, which model extension explains it, how well.
 
-Model-independent statistics and design-of-experiments core (design.md §8, thesis 3.4):
+Model-independent statistics and design-of-experiments core (docs/architecture.md §8, thesis 3.4):
 
 * :mod:`.doe` -- central-composite face-centred (CCF), full-factorial and Latin-hypercube
   designs in coded units, linear/log coding to physical ranges (:class:`~.doe.Factor`).

@@ -32,7 +32,7 @@ strokes; spindle forces, also by direction (``forces Z``); strains. Groups overl
 ``facet`` saying which partition it belongs to.
 
 **Bands**: a band whose upper edge is at most ``rigid_body_hz`` (3 Hz) is the *rigid-body* band,
-the others *structural* (design.md: 0-3 rigid body, 3-8, 8-12, 12-20, 20-45).
+the others *structural* (docs/architecture.md §5: 0-3 rigid body, 3-8, 8-12, 12-20, 20-45).
 
 **Cell statistics** per group and band: number of channels, mean and spread (sample std) of
 :math:`\rho`, min/max, fraction of channels with the sign of the mean. Verdict ``over``
@@ -72,6 +72,7 @@ import numpy as np
 
 from coach_rig_ros.channels import Channel, ChannelCatalog, load_catalog
 from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.jsonio import json_value
 from coach_rig_ros.signals.bands import band_label
 from coach_rig_ros.signals.correlation import CorrelationResult
 
@@ -232,8 +233,8 @@ class Cell:
         return math.exp(self.mean) if math.isfinite(self.mean) else math.nan
 
     def to_dict(self) -> dict[str, Any]:
-        d = {k: _num(v) for k, v in vars(self).items()}
-        d["ratio"] = _num(self.ratio)
+        d = {k: json_value(v) for k, v in vars(self).items()}
+        d["ratio"] = json_value(self.ratio)
         return d
 
 
@@ -250,8 +251,8 @@ class WorstChannel:
     target: bool
 
     def to_dict(self) -> dict[str, Any]:
-        d = {k: _num(v) for k, v in vars(self).items()}
-        d["ratio"] = _num(math.exp(self.log_ratio))
+        d = {k: json_value(v) for k, v in vars(self).items()}
+        d["ratio"] = json_value(math.exp(self.log_ratio))
         return d
 
 
@@ -268,16 +269,10 @@ class SetSummary:
 
     def to_dict(self) -> dict[str, Any]:
         return {"n_channels": len(self.channels), "channels": list(self.channels),
-                "mean_log_ratio": [_num(v) for v in self.mean_log_ratio],
-                "mean_abs_log_ratio": [_num(v) for v in self.mean_abs_log_ratio],
-                "mean_tddi": _num(self.mean_tddi),
-                "median_abs_log_drel": _num(self.median_abs_log_drel)}
-
-
-def _num(v: Any) -> Any:
-    if isinstance(v, float | np.floating):
-        return float(v) if math.isfinite(v) else None
-    return v
+                "mean_log_ratio": [json_value(v) for v in self.mean_log_ratio],
+                "mean_abs_log_ratio": [json_value(v) for v in self.mean_abs_log_ratio],
+                "mean_tddi": json_value(self.mean_tddi),
+                "median_abs_log_drel": json_value(self.median_abs_log_drel)}
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==
@@ -326,14 +321,15 @@ class DiscrepancyPicture:
             "threshold_ratio": self.threshold,
             "bands": list(self.bands), "band_kinds": list(self.band_kinds),
             "channels": list(self.channels),
-            "log_ratio": [[_num(float(v)) for v in row] for row in self.log_ratio],
+            "log_ratio": [[json_value(float(v)) for v in row] for row in self.log_ratio],
             "groups": [{"name": g.name, "facet": g.facet, "channels": list(g.channels)}
                        for g in self.groups],
             "cells": [c.to_dict() for c in self.cells],
             "findings": [c.to_dict() for c in self.findings],
             "targets": self.targets.to_dict(), "non_targets": self.non_targets.to_dict(),
             "worst_channels": [w.to_dict() for w in self.worst],
-            "band_kind_mean_abs_log_ratio": {k: _num(v) for k, v in self.kind_mean_abs.items()},
+            "band_kind_mean_abs_log_ratio": {k: json_value(v)
+                                             for k, v in self.kind_mean_abs.items()},
         }
 
     def summary_text(self, max_findings: int = 5) -> str:

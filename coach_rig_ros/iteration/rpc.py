@@ -75,6 +75,7 @@ from coach_rig_ros.iteration.inverse import (
     inverse_frf,
 )
 from coach_rig_ros.iteration.noise import NoiseConfig, fade_window, noise_drive
+from coach_rig_ros.jsonio import from_json_float, json_float
 from coach_rig_ros.signals.damage import relative_pseudo_damage
 from coach_rig_ros.signals.rainflow import pseudo_damage
 from coach_rig_ros.signals.tddi import tddi
@@ -244,14 +245,6 @@ def _plain(obj: Any) -> Any:
     return obj
 
 
-def _json_float(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
-
-
-def _from_json_float(x: float | None) -> float:
-    return math.nan if x is None else float(x)
-
-
 @dataclass(frozen=True)
 class IterationRecord:
     """Metrics of one iteration (one plant run).
@@ -285,9 +278,9 @@ class IterationRecord:
         d = dataclasses.asdict(self)
         for k in ("tddi", "rms_error", "drel"):
             if d[k] is not None:
-                d[k] = [_json_float(v) for v in d[k]]
-        d["mean_tddi"] = _json_float(self.mean_tddi)
-        d["max_tddi"] = _json_float(self.max_tddi)
+                d[k] = [json_float(v) for v in d[k]]
+        d["mean_tddi"] = json_float(self.mean_tddi)
+        d["max_tddi"] = json_float(self.max_tddi)
         return d
 
     @classmethod
@@ -296,11 +289,11 @@ class IterationRecord:
         try:
             return cls(
                 iteration=int(d["iteration"]),
-                tddi=tuple(_from_json_float(v) for v in d["tddi"]),
-                mean_tddi=_from_json_float(d["mean_tddi"]),
-                max_tddi=_from_json_float(d["max_tddi"]),
-                rms_error=tuple(_from_json_float(v) for v in d["rms_error"]),
-                drel=None if d["drel"] is None else tuple(_from_json_float(v)
+                tddi=tuple(from_json_float(v) for v in d["tddi"]),
+                mean_tddi=from_json_float(d["mean_tddi"]),
+                max_tddi=from_json_float(d["max_tddi"]),
+                rms_error=tuple(from_json_float(v) for v in d["rms_error"]),
+                drel=None if d["drel"] is None else tuple(from_json_float(v)
                                                           for v in d["drel"]),
                 gain=None if d["gain"] is None else float(d["gain"]),
                 accepted=bool(d["accepted"]),
@@ -337,7 +330,7 @@ class IterationHistory:
         """JSON-able mapping (``iteration.json`` content)."""
         return {"channels": list(self.channels),
                 "mean_coherence": (None if self.mean_coherence is None
-                                   else _json_float(self.mean_coherence)),
+                                   else json_float(self.mean_coherence)),
                 "records": [r.to_dict() for r in self.records]}
 
     @classmethod

@@ -98,7 +98,7 @@ def write_diagnosis_report(diagnosis: Any, measured: TimeHistory, before: TimeHi
                       for c in cands]), d.cause, margin, doc["criterion"].upper()),
              "diagnosis_candidates.png", "Candidate ranking")
     chans = most_changed(d.picture, d.picture_after, n_psd) if d.effects else \
-        [w.channel for w in d.picture.worst][:n_psd]
+        list(dict.fromkeys(w.name for w in d.picture.worst))[:n_psd]
     chans = [c for c in chans if c in measured.names and c in before.names]
     if chans:
         pb = prepare(measured, before, config, chans)

@@ -26,6 +26,7 @@ from typing import Any, Literal
 import numpy as np
 
 from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.jsonio import from_json_value, json_value, schema_errors
 from coach_rig_ros.signals._config import reject_unknown
 from coach_rig_ros.signals.bands import (
     DEFAULT_BANDS,
@@ -230,8 +231,8 @@ class CorrelationResult:
             "simulated_source": self.simulated_source,
             "bands": [list(b) for b in self.bands],
             "config": self.config.to_dict(),
-            "summary": {k: _num(v) for k, v in vars(self.summary).items()},
-            "channels": [{k: _num(v) for k, v in vars(c).items()} for c in self.channels],
+            "summary": {k: json_value(v) for k, v in vars(self.summary).items()},
+            "channels": [{k: json_value(v) for k, v in vars(c).items()} for c in self.channels],
         }
 
     def to_json(self, indent: int | None = 2) -> str:
@@ -241,9 +242,9 @@ class CorrelationResult:
     def from_dict(cls, d: dict[str, Any]) -> CorrelationResult:
         """Inverse of :meth:`to_dict` (validated against the schema first)."""
         validate_result_dict(d)
-        chans = tuple(ChannelCorrelation(**{k: _from_num(v) for k, v in c.items()})
+        chans = tuple(ChannelCorrelation(**{k: from_json_value(v) for k, v in c.items()})
                       for c in d["channels"])
-        summ = CorrelationSummary(**{k: _from_num(v) for k, v in d["summary"].items()})
+        summ = CorrelationSummary(**{k: from_json_value(v) for k, v in d["summary"].items()})
         return cls(chans, summ, tuple(tuple(b) for b in d["bands"]),  # type: ignore[misc]
                    float(d["sample_rate"]), int(d["n_samples"]),
                    CorrelationConfig.from_dict(d["config"]), d["measured_source"],
@@ -252,27 +253,6 @@ class CorrelationResult:
     @classmethod
     def from_json(cls, text: str) -> CorrelationResult:
         return cls.from_dict(json.loads(text))
-
-
-def _num(v: Any) -> Any:
-    """JSON form: non-finite floats -> None, tuples -> lists, numpy scalars -> Python."""
-    if isinstance(v, tuple):
-        return [_num(x) for x in v]
-    if isinstance(v, bool | np.bool_):
-        return bool(v)
-    if isinstance(v, int | np.integer):
-        return int(v)
-    if isinstance(v, float | np.floating):
-        return float(v) if math.isfinite(v) else None
-    return v
-
-
-def _from_num(v: Any) -> Any:
-    if v is None:
-        return math.nan
-    if isinstance(v, list):
-        return tuple(_from_num(x) for x in v)
-    return v
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==
@@ -394,60 +374,6 @@ def load_schema() -> dict[str, Any]:
     return dict(json.loads(text))
 
 
-_TYPES: dict[str, tuple[type, ...]] = {
-    "object": (dict,), "array": (list,), "string": (str,), "boolean": (bool,),
-    "integer": (int,), "number": (int, float), "null": (type(None),)}
-
-
-def _is_type(v: Any, t: str) -> bool:
-    if t in ("integer", "number") and isinstance(v, bool):
-        return False
-    return isinstance(v, _TYPES[t])
-
-
-def _check(v: Any, sch: dict[str, Any], root: dict[str, Any], path: str,
-           errors: list[str]) -> None:
-    """Interpret the subset of JSON Schema the correlation schema uses."""
-    if "$ref" in sch:
-        ref = sch["$ref"].removeprefix("#/$defs/")
-        sch = root["$defs"][ref]
-    if "type" in sch:
-        types = sch["type"] if isinstance(sch["type"], list) else [sch["type"]]
-        if not any(_is_type(v, t) for t in types):
-            errors.append(f"{path}: expected {' or '.join(types)}, got {type(v).__name__}")
-            return
-    if "const" in sch and v != sch["const"]:
-        errors.append(f"{path}: must be {sch['const']!r}, got {v!r}")
-    if "enum" in sch and v not in sch["enum"]:
-        errors.append(f"{path}: {v!r} not one of {sch['enum']}")
-    if isinstance(v, int | float) and not isinstance(v, bool):
-        if "minimum" in sch and v < sch["minimum"]:
-            errors.append(f"{path}: {v} < minimum {sch['minimum']}")
-        if "exclusiveMinimum" in sch and v <= sch["exclusiveMinimum"]:
-            errors.append(f"{path}: {v} <= exclusive minimum {sch['exclusiveMinimum']}")
-    if isinstance(v, dict):
-        for k in sch.get("required", []):
-            if k not in v:
-                errors.append(f"{path}: missing required key {k!r}")
-        props = sch.get("properties", {})
-        extra = sch.get("additionalProperties", True)
-        for k, item in v.items():
-            if k in props:
-                _check(item, props[k], root, f"{path}.{k}", errors)
-            elif extra is False:
-                errors.append(f"{path}: unknown key {k!r}")
-            elif isinstance(extra, dict):
-                _check(item, extra, root, f"{path}.{k}", errors)
-    if isinstance(v, list):
-        if "minItems" in sch and len(v) < sch["minItems"]:
-            errors.append(f"{path}: fewer than {sch['minItems']} items")
-        if "maxItems" in sch and len(v) > sch["maxItems"]:
-            errors.append(f"{path}: more than {sch['maxItems']} items")
-        if "items" in sch:
-            for i, item in enumerate(v):
-                _check(item, sch["items"], root, f"{path}[{i}]", errors)
-
-
 def validate_result_dict(d: Any) -> None:
     """Check a ``report.json`` dict against the schema; :class:`CorrelationError` lists faults.
 
@@ -461,7 +387,7 @@ def validate_result_dict(d: Any) -> None:
     try:
         import jsonschema  # optional dependency
     except ImportError:
-        _check(d, schema, schema, "$", errors)
+        errors = schema_errors(d, schema)
     else:
         validator = jsonschema.Draft202012Validator(schema)
         errors = [f"$.{'.'.join(map(str, e.absolute_path))}: {e.message}"

@@ -17,7 +17,7 @@ from typing import Any
 
 
 def _cmd_synthesize(a: argparse.Namespace) -> int:
-    from coach_rig_ros.synth.effects import list_effects_text, parse_effect
+    from coach_rig_ros.families import list_effects_text, parse_effect
     from coach_rig_ros.synth.synthesize import SynthError, synthesize, truth_path
 
     if a.list_effects:
@@ -32,7 +32,7 @@ def _cmd_synthesize(a: argparse.Namespace) -> int:
                      damping=parse_damping(a.damping), vehicle_config=a.vehicle)
     out = synthesize(a.out, track=a.track, speed_kmh=a.speed, duration_s=a.duration,
                      seed=a.seed, effects=effects, model_spec=spec, overwrite=a.overwrite,
-                     drive=a.drive)
+                     drive=a.drive, fidelity=a.fidelity, world_seed=a.world_seed)
     print(f"wrote {out} (topic /measured/sensors) and {truth_path(out)}; "
           f"{len(effects)} hidden effect(s)")
     return 0
@@ -53,7 +53,14 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                                                  "config/synth.yaml's)")
     s.add_argument("--speed", type=float, default=None, help="speed [km/h] (default: track's)")
     s.add_argument("--duration", type=float, default=None, help="recorded duration [s]")
-    s.add_argument("--seed", type=int, default=None, help="sensor-noise seed")
+    s.add_argument("--seed", type=int, default=None,
+                   help="sensor-noise seed (and the world's nuisance draws, unless --world-seed)")
+    s.add_argument("--fidelity", choices=("realistic", "exact"), default=None,
+                   help="realistic: the truth differs from the model in form (scatter, finer "
+                        "body, another road, sensor installation, DAQ; config/synth.yaml "
+                        "world:); exact: the closed world (model + hidden effects only)")
+    s.add_argument("--world-seed", type=int, default=None,
+                   help="seed of the world's nuisance draws (default: --seed)")
     s.add_argument("--effect", action="append", default=[], metavar="FAMILY[:PARAM=VALUE,...]",
                    help="hidden effect (repeatable); see --list-effects")
     s.add_argument("--list-effects", action="store_true",

@@ -28,7 +28,7 @@ import numpy as np
 
 from coach_rig_ros.structure.flexbody import FlexBody
 
-# Attachment points of geometry.md (right side; mirrored) and the accelerometer positions.
+# Attachment points of docs/geometry.md (right side; mirrored) and the accelerometer positions.
 _RIGHT_POINTS: dict[str, tuple[float, float, float]] = {
     "FS_{s}_airspring": (0.00, 0.80, 0.95), "FS_{s}_damper": (0.15, 0.70, 1.00),
     "FS_{s}_lca_front": (-0.20, 0.45, 0.55), "FS_{s}_lca_rear": (0.25, 0.45, 0.55),
@@ -42,8 +42,9 @@ _RIGHT_POINTS: dict[str, tuple[float, float, float]] = {
 
 
 def coach_points() -> dict[str, tuple[float, float, float]]:
-    """Named interface points of ``geometry.md`` plus accelerometer points ``AC{F,D,B}{N,O}{H,V}``
-    (sections F x 0.3, D x 6.1, B x 8.9; N z 0.8, O z 3.3; H y +1.2, V y -1.2)."""
+    """Named interface points of ``docs/geometry.md`` plus accelerometer points
+    ``AC{F,D,B}{N,O}{H,V}`` (sections F x 0.3, D x 6.1, B x 8.9; N z 0.8, O z 3.3; H y +1.2,
+    V y -1.2)."""
     pts: dict[str, tuple[float, float, float]] = {}
     for name, (x, y, z) in _RIGHT_POINTS.items():
         pts[name.format(s="L")] = (x, -y, z)
@@ -59,7 +60,7 @@ def coach_points() -> dict[str, tuple[float, float, float]]:
 
 
 def coach_gauges() -> dict[str, tuple[float, float, float]]:
-    """Strain gauge positions of ``geometry.md`` [m]."""
+    """Strain gauge positions of ``docs/geometry.md`` [m]."""
     return {"TCX03_HB": (3.5, 1.275, 1.6), "TCX04_VB": (4.5, -1.275, 1.6),
             "TCX04_VF": (2.0, -1.275, 1.6), "TCX09_BAK": (8.5, 1.275, 1.3)}
 

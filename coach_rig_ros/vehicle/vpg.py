@@ -80,7 +80,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -99,7 +99,13 @@ from coach_rig_ros.vehicle.driver import (
     driver_step,
     load_driver,
 )
-from coach_rig_ros.vehicle.road import DEFAULT_TRACKS_FILE, Track, bilinear, load_tracks
+from coach_rig_ros.vehicle.road import (
+    DEFAULT_TRACKS_FILE,
+    Track,
+    TrackConfig,
+    bilinear,
+    load_tracks,
+)
 from coach_rig_ros.vehicle.tyre import (
     N_OUT,
     OUT_FX,
@@ -524,6 +530,13 @@ def load_default_track(name: str | None = None, path: str | Path = DEFAULT_TRACK
 
 @cache
 def _track_cached(name: str, path: str) -> Track:
+    return track_from_config(load_tracks(path).get(name))
+
+
+@lru_cache(maxsize=8)
+def track_from_config(cfg: TrackConfig) -> Track:
+    """The track of ``cfg`` (cached per process by the config: a realised road, e.g. another
+    random seed, is built once)."""
     from coach_rig_ros.vehicle.road import build_track
 
-    return build_track(load_tracks(path).get(name))
+    return build_track(cfg)

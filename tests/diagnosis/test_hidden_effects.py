@@ -126,17 +126,23 @@ def rig_noise_drive(path: Path, duration_s: float = DURATION_S) -> Path:
 
 
 def run_case(case: Case, root: str) -> dict[str, Any]:
-    """Synthesize the case's measured bag and diagnose it (in a worker process)."""
+    """Synthesize the case's measured bag and diagnose it (in a worker process) with its truth
+    file deleted: the test conditions travel in the bag's metadata, the answer is only for
+    scoring. The no-effect case is also diagnosed with the truth file present first
+    (``with_truth_file``), to show the answer is the same."""
     from coach_rig_ros.diagnosis.pipeline import diagnose
     from coach_rig_ros.simulation import ModelSpec
-    from coach_rig_ros.synth.synthesize import synthesize
+    from coach_rig_ros.synth.synthesize import synthesize, truth_path
 
     spec = ModelSpec(element_length=1.0, cb_modes=60, cache_dir=str(Path(root) / "cb"))
     drive = rig_noise_drive(Path(root) / f"{case.id}-drive") if case.mode == "rig" else None
     bag = synthesize(Path(root) / case.id, duration_s=DURATION_S, seed=case.seed,
                      model_spec=spec, effects=case.effect.split(";") if case.effect else [],
-                     drive=drive)
-    return diagnose(bag, spec, mode=case.mode).to_dict()
+                     drive=drive, fidelity="exact")
+    before = diagnose(bag, spec, mode=case.mode).to_dict() if case.id == "no-effect" else None
+    truth_path(bag).unlink()
+    out = diagnose(bag, spec, mode=case.mode).to_dict()
+    return out if before is None else {"without": out, "with_truth_file": before}
 
 
 @pytest.fixture(scope="module")
@@ -148,6 +154,8 @@ def diagnoses(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict[str, A
         order = sorted(CASES, key=lambda c: c.cause.split(":")[0] != "modes" and "+" not in c.cause)
         futures = {c.id: ex.submit(run_case, c, root) for c in order}
         out = {k: f.result() for k, f in futures.items()}
+    both = out.pop("no-effect")
+    out["no-effect"], out["no-effect/with-truth-file"] = both["without"], both["with_truth_file"]
     dump = os.environ.get("COACH_RIG_HIDDEN_DUMP")   # the README table is made from this
     if dump:
         Path(dump).write_text(json.dumps(out, indent=1))
@@ -192,6 +200,10 @@ def test_the_extension_gains_at_least_30_percent(case: Case,
 def test_no_effect_gives_none_and_keeps_the_model(diagnoses: dict[str, dict[str, Any]]
                                                    ) -> None:
     d = diagnoses["no-effect"]
+    with_truth = diagnoses["no-effect/with-truth-file"]
+    # the same answer with and without the synthesizer's truth file next to the bag
+    assert {k: v for k, v in with_truth.items() if k != "cost"} == \
+        {k: v for k, v in d.items() if k != "cost"}
     assert d["cause"] == "none" and d["parameters"] == {} and d["effect"] is None
     assert d["effects"] == []
     assert d["after"] == d["before"]
@@ -233,7 +245,7 @@ def test_damping_is_fitted_by_the_thesis_ccf_route(diagnoses: dict[str, dict[str
 def test_the_demo_table_is_diagnosis_json(diagnoses: dict[str, dict[str, Any]]) -> None:
     """``make demo`` prints :func:`~coach_rig_ros.demo.before_after_table` of its
     diagnosis.json: every number in it is the dict's."""
-    from coach_rig_ros.demo import before_after_table
+    from coach_rig_ros.diagnosis.result import before_after_table
 
     d = diagnoses["damper-worn"]
     text = before_after_table(d)

@@ -12,16 +12,15 @@ import numpy as np
 import pytest
 
 from coach_rig_ros.diagnosis.discrepancy import Cell
-from coach_rig_ros.diagnosis.pipeline import (
+from coach_rig_ros.diagnosis.hypotheses import (
     EXTENSION_FAMILIES,
-    ExtendedRuns,
-    PipelineError,
-    RunSetup,
     accelerometer_triads,
     extensions,
     plausible_families,
     suspect_triads,
 )
+from coach_rig_ros.diagnosis.runs import ExtendedRuns
+from coach_rig_ros.diagnosis.setup import PipelineError, RunSetup
 from coach_rig_ros.simulation import ModelSpec
 
 SPEC = ModelSpec(element_length=1.0, cb_modes=60)
@@ -135,7 +134,9 @@ def test_nested_extensions_are_the_nominal_model_at_their_nominal_parameters() -
 
 
 def test_banded_damping_refinement_rule() -> None:
-    from coach_rig_ros.diagnosis.pipeline import BANDED_DAMPING, _lacks_fit, banded_damping
+    from coach_rig_ros.diagnosis.pipeline import _lacks_fit
+    from coach_rig_ros.families.damping import BANDED as BANDED_DAMPING
+    from coach_rig_ros.families.damping import banded_damping
 
     ext = banded_damping()
     assert ext.name == BANDED_DAMPING and ext.parameter_names == ("r1", "r2", "r3", "r4")
@@ -153,16 +154,16 @@ def test_banded_damping_refinement_rule() -> None:
 
 
 def test_rig_setup_resolution_and_round_trip(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    import json
-
     from coach_rig_ros.bags import write_bag
-    from coach_rig_ros.diagnosis.pipeline import RigSetup, resolve_setup, setup_from_dict
-    from coach_rig_ros.synth.synthesize import truth_path
+    from coach_rig_ros.conditions import TestConditions
+    from coach_rig_ros.diagnosis.setup import RigSetup, resolve_setup, setup_from_dict
     from coach_rig_ros.timehistory import TimeHistory
 
     drive = tmp_path / "drive"
     write_bag(drive, {"/rig/drive": TimeHistory(("FL_Z",), ("m",), 512.0, np.zeros((1024, 1)))})
     bag = tmp_path / "measured"
+    meas = {"/measured/sensors": TimeHistory(("ACFNHZ",), ("g",), 512.0, np.zeros((512, 1)))}
+    write_bag(bag, meas)
     with pytest.raises(PipelineError, match="rig mode needs the drive"):
         resolve_setup(bag, None, mode="rig")  # type: ignore[arg-type]
     s = resolve_setup(bag, None, mode="rig", drive=drive)  # type: ignore[arg-type]
@@ -173,16 +174,49 @@ def test_rig_setup_resolution_and_round_trip(tmp_path) -> None:  # type: ignore[
     assert setup_from_dict(pg.to_dict()) == pg and pg.mode == "vpg"
     with pytest.raises(PipelineError, match="mode must be one of"):
         setup_from_dict({"mode": "track", "duration_s": 1.0, "source": "x"})
-    truth_path(bag).write_text(json.dumps({
-        "mode": "rig", "drive": str(drive.resolve()), "duration_s": 2.0, "effects": [],
-        "seed": 1, "model": {}, "run": {}}))
-    assert resolve_setup(bag, None, mode="rig").source == "sidecar"  # type: ignore[arg-type]
+    # the conditions travel with the measurement: in the bag's metadata
+    rigm = tmp_path / "rigm"
+    write_bag(rigm, meas, custom_data=TestConditions(
+        mode="rig", drive=str(drive.resolve())).to_custom_data())
+    got = resolve_setup(rigm, None, mode="rig")  # type: ignore[arg-type]
+    assert got.drive == str(drive.resolve()) and "bag metadata" in got.source
     with pytest.raises(PipelineError, match="measured in rig mode, not vpg"):
-        resolve_setup(bag, None)  # type: ignore[arg-type]
+        resolve_setup(rigm, None)  # type: ignore[arg-type]
     with pytest.raises(PipelineError, match="measured with drive"):
-        resolve_setup(bag, None, mode="rig", drive=tmp_path / "other")  # type: ignore[arg-type]
+        resolve_setup(rigm, None, mode="rig", drive=tmp_path / "other")  # type: ignore[arg-type]
     assert plausible_families(_picture(), "rig") == tuple(  # type: ignore[arg-type]
         f for f in EXTENSION_FAMILIES if f not in ("sensor", "tyre_long"))
+
+
+def test_proving_ground_conditions_from_metadata_test_log_and_arguments(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Metadata conditions, a lab's test log (relative drive path), arguments overriding
+    fields, and bad logs named by file and key."""
+    from coach_rig_ros.bags import write_bag
+    from coach_rig_ros.conditions import TestConditions
+    from coach_rig_ros.diagnosis.setup import resolve_setup
+    from coach_rig_ros.timehistory import TimeHistory
+
+    th = TimeHistory(("ACFNHZ",), ("g",), 512.0, np.zeros((2048, 1)))
+    bag = tmp_path / "pg"
+    write_bag(bag, {"/measured/sensors": th}, custom_data=TestConditions(
+        track="rough", speed_kmh=45.0, duration_s=3.5).to_custom_data())
+    s = resolve_setup(bag, th)
+    assert (s.track, s.speed_kmh, s.duration_s) == ("rough", 45.0, 3.5)
+    assert resolve_setup(bag, th, speed_kmh=30.0).speed_kmh == 30.0
+    plain = tmp_path / "plain"
+    write_bag(plain, {"/measured/sensors": th})
+    s = resolve_setup(plain, th)           # nothing recorded: the bag's length, default road
+    assert (s.track, s.speed_kmh, s.duration_s, s.source) == (None, None, 4.0, "arguments")
+    log = tmp_path / "run7.yaml"
+    log.write_text("mode: vpg\ntrack: rough\nspeed_kmh: 50\nduration_s: 2\n")
+    s = resolve_setup(plain, th, test_log=log)
+    assert (s.track, s.speed_kmh, s.duration_s, s.source) == ("rough", 50.0, 2.0, str(log))
+    log.write_text("mode: vpg\nroad: rough\n")
+    with pytest.raises(PipelineError, match=r"run7.yaml: unknown test-condition keys \['road'\]"):
+        resolve_setup(plain, th, test_log=log)
+    log.write_text("mode: vpg\nspeed_kmh: fast\n")
+    with pytest.raises(PipelineError, match=r"run7\.yaml: speed_kmh must be a number"):
+        resolve_setup(plain, th, test_log=log)
 
 
 def test_a_rig_drive_must_fit_a_layout() -> None:
@@ -201,7 +235,8 @@ def test_a_rig_drive_must_fit_a_layout() -> None:
 
 
 def test_paired_extension_names_parameters_and_drops_members_at_rest() -> None:
-    from coach_rig_ros.diagnosis.pipeline import PairedExtension, pair_partners
+    from coach_rig_ros.diagnosis.hypotheses import pair_partners
+    from coach_rig_ros.families import PairedExtension
 
     damper, = extensions(("damper",))
     dov, = extensions(("sensor",), sensor_locations=("ACDOV",))

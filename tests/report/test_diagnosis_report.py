@@ -20,7 +20,7 @@ pytestmark = pytest.mark.slow
 def test_cli_diagnose_writes_json_and_report(tmp_path: Path) -> None:
     spec = ModelSpec(element_length=1.0, cb_modes=60, cache_dir=str(tmp_path / "cb"))
     bag = synthesize(tmp_path / "measured", duration_s=6.0, seed=3, model_spec=spec,
-                     effects=["mounts:scale=0.5"])
+                     effects=["mounts:scale=0.5"], fidelity="exact")
     out = tmp_path / "out"
     out.mkdir()
     (out / "report.html").write_text("<html><body><h1>Correlation report</h1></body></html>",
@@ -59,6 +59,7 @@ def test_cli_diagnose_a_rig_measurement(tmp_path: Path) -> None:
     drive = rig_noise_drive(tmp_path / "drive", duration_s=4.0)
     res = subprocess.run([exe, "synthesize", "--out", str(tmp_path / "rigm"), "--drive",
                           str(drive), "--effect", "damper:rebound=0.5,compression=0.7",
+                          "--fidelity", "exact",
                           "--seed", "5", *small], capture_output=True, text=True, timeout=600,
                          env=env)
     assert res.returncode == 0, res.stdout + res.stderr
@@ -78,3 +79,25 @@ def test_cli_diagnose_a_rig_measurement(tmp_path: Path) -> None:
     res = subprocess.run([exe, "diagnose", "--measured", str(tmp_path / "rigm"), "--out",
                           str(out), "--quiet", *small], capture_output=True, text=True)
     assert res.returncode == 2 and "measured in rig mode, not vpg" in res.stderr
+
+
+def test_cli_diagnose_reports_a_none_verdict(tmp_path: Path) -> None:
+    """A bag with no hidden effect: ``none`` in diagnosis.json, the table and the HTML page
+    (PSD of the worst channels, no 'after' heat map), and the CLI exits 0."""
+    spec = ModelSpec(element_length=1.0, cb_modes=60, cache_dir=str(tmp_path / "cb"))
+    bag = synthesize(tmp_path / "measured", duration_s=6.0, seed=11, model_spec=spec,
+                     fidelity="exact")
+    out = tmp_path / "out"
+    res = subprocess.run(
+        [str(Path(sys.executable).with_name("coach-rig")), "diagnose", "--measured", str(bag),
+         "--out", str(out), "--families", "mounts", "--element-length", "1.0",
+         "--cb-modes", "60", "--cache-dir", str(tmp_path / "cb"), "--quiet"],
+        capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    doc = json.loads((out / "diagnosis.json").read_text("utf-8"))
+    assert doc["cause"] == "none" and doc["effects"] == []
+    assert res.stdout.startswith("cause: none (")
+    page = (out / "diagnosis.html").read_text("utf-8")
+    assert "<b>none</b>" in page
+    assert (out / "diagnosis_psd.png").stat().st_size > 5000
+    assert not (out / "diagnosis_heatmap_after.png").exists()

@@ -13,7 +13,8 @@ from typing import Any
 import pytest
 
 from coach_rig_ros.diagnosis.config import load_diagnosis_config
-from coach_rig_ros.diagnosis.pipeline import SimulationCache, diagnose
+from coach_rig_ros.diagnosis.pipeline import diagnose
+from coach_rig_ros.diagnosis.runs import SimulationCache
 from coach_rig_ros.graph import Graph, NodeSpec
 from coach_rig_ros.simulation import ModelSpec
 from coach_rig_ros.synth.synthesize import synthesize
@@ -45,7 +46,7 @@ def _numbers(doc: dict[str, Any]) -> dict[str, Any]:
 def case(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, dict[str, Any]]:
     tmp = tmp_path_factory.mktemp("diagpool")
     bag = synthesize(tmp / "measured", duration_s=4.0, seed=21, model_spec=_spec(tmp),
-                     effects=["mounts:scale=0.5"])
+                     effects=["mounts:scale=0.5"], fidelity="exact")
     cfg = load_diagnosis_config(_config_file(tmp))
     serial = diagnose(bag, _spec(tmp), cfg, families=FAMILIES, cache=SimulationCache())
     assert serial.cause == "mounts", serial.explanation.selection.reason
@@ -91,9 +92,10 @@ def test_pool_task_equals_local_correlation(case: tuple[Path, Path, dict[str, An
     """The task's JSON round trip is exact (the premise of pooled == serial)."""
     from coach_rig_ros.analysis import load_correlation_config
     from coach_rig_ros.bags import read_bag
-    from coach_rig_ros.diagnosis.pipeline import ExtendedRuns, resolve_setup
+    from coach_rig_ros.diagnosis.runs import ExtendedRuns
+    from coach_rig_ros.diagnosis.setup import resolve_setup
+    from coach_rig_ros.families import make_effect
     from coach_rig_ros.signals.correlation import CorrelationResult
-    from coach_rig_ros.synth.effects import make_effect
     from coach_rig_ros.tasks import run_task
 
     tmp, bag, _ = case

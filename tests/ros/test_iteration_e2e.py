@@ -1,4 +1,4 @@
-"""The drive iteration end to end over real DDS, five processes (design.md section 6):
+"""The drive iteration end to end over real DDS, five processes (docs/architecture.md §4):
 
 ``replay`` (target bag) -> ``iteration`` <-> ``rig`` -> ``simulator`` (coarse coach), and the
 ``analyzer`` correlating the final drive's response against the replayed targets.

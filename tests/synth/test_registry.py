@@ -8,16 +8,16 @@ import math
 import numpy as np
 import pytest
 
-from coach_rig_ros.simulation import ModelSpec
-from coach_rig_ros.synth.cli import register
-from coach_rig_ros.synth.effects import (
-    FAMILIES,
+from coach_rig_ros.families import (
     EffectError,
     effect_from_dict,
+    families,
     list_effects_text,
     make_effect,
     parse_effect,
 )
+from coach_rig_ros.simulation import ModelSpec
+from coach_rig_ros.synth.cli import register
 from coach_rig_ros.synth.truth import TruthError, apply_effects, truth_tyres, truth_vehicle
 
 SPEC = ModelSpec(element_length=1.0, cb_modes=60)
@@ -47,7 +47,7 @@ def test_bad_effects_are_named(text: str, match: str) -> None:
 
 def test_list_effects_documents_every_family_and_parameter() -> None:
     text = list_effects_text()
-    for f in FAMILIES:
+    for f in families():
         assert f"{f.name}  [{f.level}]" in text
         for p in f.params:
             assert p.name in text and f"[{p.unit}]" in text

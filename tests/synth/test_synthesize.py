@@ -10,8 +10,8 @@ import pytest
 
 from coach_rig_ros.bags import MEASURED_TOPIC, bag_info, read_bag
 from coach_rig_ros.channels import load_catalog
+from coach_rig_ros.families import make_effect
 from coach_rig_ros.simulation import ModelSpec
-from coach_rig_ros.synth.effects import make_effect
 from coach_rig_ros.synth.synthesize import (
     NoiseConfig,
     SynthError,

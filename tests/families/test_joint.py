@@ -1,0 +1,13 @@
+"""The ``joint`` family: the channels its effect changes, and those it leaves alone."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.families.signature import assert_signature
+
+
+@pytest.mark.slow
+def test_joint_changes_expected_channels_only() -> None:
+    assert_signature("joint", {"TCX03_HB": "-", "ACDNHX": "-", "ACBOVX": "-"},
+                     ("FDAHZ", "FFAHX", "DDAVBZ", "FFAHZ"))
