@@ -15,6 +15,7 @@ from typing import Any, Literal
 
 from coach_rig_ros.channels import config_dir
 from coach_rig_ros.config import build, load
+from coach_rig_ros.diagnosis.budget import BudgetConfig
 from coach_rig_ros.diagnosis.discrepancy import DiscrepancyConfig
 from coach_rig_ros.diagnosis.screening import ScreenConfig
 from coach_rig_ros.diagnosis.selection import SelectionConfig
@@ -42,6 +43,8 @@ class DiagnosisConfig:
             (:mod:`.pipeline` step 7); 0 = single families only.
         selection: model selection and its significance guard;
         discrepancy: the discrepancy picture and the residual vector.
+        budget: the model-form error budget (:mod:`.budget`): nuisance ensemble and its
+            covariance in the residual weights.
     """
 
     method: Literal["ccf", "lsq"] = "lsq"
@@ -56,6 +59,7 @@ class DiagnosisConfig:
     pair_partners: int = 1
     selection: SelectionConfig = field(default_factory=SelectionConfig)
     discrepancy: DiscrepancyConfig = field(default_factory=DiscrepancyConfig)
+    budget: BudgetConfig = field(default_factory=BudgetConfig)
 
 
 def load_diagnosis_config(path: str | Path | None = None) -> DiagnosisConfig:

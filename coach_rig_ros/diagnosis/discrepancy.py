@@ -595,6 +595,9 @@ class BandResidualEvaluator:
         reference: the nominal model's correlation; fixes the residual cells and the measured
             energies every evaluation must share.
         catalog, config, channels, channel_weights: as in :func:`band_residuals`.
+        budget: a :class:`~coach_rig_ros.diagnosis.budget.ModelFormBudget` on the reference
+            cells: the residuals are whitened by its covariance instead of the noise-only
+            weights (None: noise-only).
     """
 
     simulate: Callable[[Mapping[str, float]], CorrelationResult]
@@ -603,6 +606,7 @@ class BandResidualEvaluator:
     config: DiscrepancyConfig | None = None
     channels: tuple[str, ...] | None = None
     channel_weights: Mapping[str, float] | None = None
+    budget: Any = None
 
     def residual_vector(self, result: CorrelationResult) -> ResidualVector:
         """Residuals of ``result`` on the reference cells (checks the measured side)."""
@@ -613,8 +617,15 @@ class BandResidualEvaluator:
                 f"band residual evaluator: {result.simulated_source or 'simulation'} was "
                 f"correlated against other measured data than the reference "
                 f"({self.reference.measured_source or 'measured'})")
-        return band_residuals(result, self.catalog, self.config, self.channels,
-                              self.channel_weights, reference=self.reference)
+        rv = band_residuals(result, self.catalog, self.config, self.channels,
+                            self.channel_weights, reference=self.reference)
+        if self.budget is None:
+            return rv
+        if rv.labels != self.budget.labels:
+            raise DiscrepancyError("band residual evaluator: the model-form budget was built "
+                                   "on other cells than the residuals")
+        return ResidualVector(self.budget.whiten(rv.log_ratio), rv.log_ratio, rv.weights,
+                              rv.labels)
 
     def nominal(self) -> ResidualVector:
         """The nominal model's residual vector (the ``"none"`` candidate)."""

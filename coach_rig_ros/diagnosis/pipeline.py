@@ -43,13 +43,17 @@ parallel and serial give the same numbers.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from coach_rig_ros.channels import ChannelCatalog, load_catalog
+from coach_rig_ros.diagnosis.budget import ModelFormBudget, build_budget
 from coach_rig_ros.diagnosis.config import DiagnosisConfig, load_diagnosis_config
 from coach_rig_ros.diagnosis.discrepancy import (
     BandResidualEvaluator,
@@ -71,15 +75,28 @@ from coach_rig_ros.diagnosis.metrics import metrics, relative_gain
 from coach_rig_ros.diagnosis.result import (
     Diagnosis,
     FittedParameter,
+    Outcome,
     before_after_table,
     validate_diagnosis_dict,
 )
 from coach_rig_ros.diagnosis.runs import SIMULATION_CACHE, ExtendedRuns, RemoteFn, SimulationCache
 from coach_rig_ros.diagnosis.screening import kept, screen
-from coach_rig_ros.diagnosis.selection import NONE, score, select, select_combination
+from coach_rig_ros.diagnosis.selection import (
+    NONE,
+    Candidate,
+    score,
+    select,
+    select_combination,
+)
 from coach_rig_ros.diagnosis.sensitivity import EvaluatedHypothesis, MapFn, Method
 from coach_rig_ros.diagnosis.sensitivity import fit as fit_hypothesis
-from coach_rig_ros.diagnosis.setup import MODES, PipelineError, Setup, resolve_setup
+from coach_rig_ros.diagnosis.setup import (
+    MODES,
+    NuisanceSetup,
+    PipelineError,
+    Setup,
+    resolve_setup,
+)
 from coach_rig_ros.families import AnyExtension, Effect, PairedExtension
 from coach_rig_ros.signals.correlation import CorrelationConfig, CorrelationResult
 from coach_rig_ros.simulation import ModelSpec
@@ -102,9 +119,27 @@ class DiagnosisRun:
     map_fn: MapFn
     methods: Mapping[str, Method]
     joint_regions: tuple[str, ...]
+    budget: ModelFormBudget | None = None
+    ensemble: tuple[ExtendedRuns, ...] = ()
     by_name: dict[str, AnyExtension] = field(default_factory=dict)
     tried: list[AnyExtension] = field(default_factory=list)
     started: float = field(default_factory=time.perf_counter)
+
+    @property
+    def n_runs(self) -> int:
+        return self.runs.n_runs + sum(r.n_runs for r in self.ensemble)
+
+    @property
+    def run_seconds(self) -> float:
+        return self.runs.run_seconds + sum(r.run_seconds for r in self.ensemble)
+
+    def evaluator(self, simulate: Callable[[Mapping[str, float]], CorrelationResult]
+                  ) -> BandResidualEvaluator:
+        """Band residuals of ``simulate``'s correlations on the nominal cells, whitened by the
+        budget when there is one."""
+        return BandResidualEvaluator(simulate=simulate, reference=self.nominal,
+                                     catalog=self.catalog, config=self.config.discrepancy,
+                                     budget=self.budget)
 
     @property
     def mode(self) -> str:
@@ -126,9 +161,7 @@ class DiagnosisRun:
                    name: str | None = None) -> EvaluatedHypothesis:
         """``ext`` as a hypothesis whose residuals are band residuals against the nominal
         picture's cells."""
-        ev = BandResidualEvaluator(
-            simulate=lambda p, e=ext: self.extended(e, p, fixed), reference=self.nominal,
-            catalog=self.catalog, config=self.config.discrepancy)
+        ev = self.evaluator(lambda p, e=ext: self.extended(e, p, fixed))
         return EvaluatedHypothesis(name or ext.name, ext.factors, ev, nominal=ext.nominal)
 
     def adopted(self, explanation: Explanation, name: str
@@ -179,6 +212,8 @@ def start(measured_bag: str | Path, spec: ModelSpec, config: DiagnosisConfig,
                             "(proving-ground mode only)")
     run = DiagnosisRun(str(measured_bag), spec, config, cat, setup, runs, nominal, picture,
                        fams, map_fn, dict(methods or {}), tuple(joint_regions), started=t0)
+    if config.budget.members > 0:
+        run.ensemble, run.budget = nuisance_budget(runs, nominal, config, cat, map_fn)
     triads = suspect_triads(picture, cat) if sensor_locations is None else sensor_locations
     for ext in extensions(fams, joint_regions, cb_modes=spec.cb_modes,
                           sensor_locations=triads, mode=mode):
@@ -186,11 +221,50 @@ def start(measured_bag: str | Path, spec: ModelSpec, config: DiagnosisConfig,
     return run
 
 
+ENSEMBLE_SEED0 = 7_000_001
+"""Seed of the first nuisance draw of the budget's ensemble (draws ``ENSEMBLE_SEED0 + k``): a
+fixed stream, so the ensemble of a test is the same in every diagnosis (and cached)."""
+
+
+def nuisance_budget(runs: ExtendedRuns, nominal: CorrelationResult, config: DiagnosisConfig,
+                    catalog: ChannelCatalog, map_fn: MapFn
+                    ) -> tuple[tuple[ExtendedRuns, ...], ModelFormBudget]:
+    """Stage 1b: the model-form error budget (:mod:`.budget`) -- the nominal model over
+    ``budget.members`` nuisance draws of the setup, correlated against the measured bag, and
+    the covariance of their residuals on the nominal cells."""
+    b = config.budget
+    if config.discrepancy.weighting != "band_dof":
+        raise PipelineError("diagnosis: the model-form budget needs discrepancy.weighting "
+                            "band_dof (the noise variances); set budget.members: 0 otherwise")
+    members = tuple(runs.in_setup(NuisanceSetup(runs.setup, b.world, ENSEMBLE_SEED0 + k))
+                    for k in range(b.members))
+    results = list(map_fn(lambda r: r.correlation(()), members))
+    ref = BandResidualEvaluator(simulate=runs.correlation, reference=nominal, catalog=catalog,
+                                config=config.discrepancy)
+    vectors = [ref.residual_vector(res) for res in results]
+    nominal_rv = ref.nominal()
+    budget = build_budget(nominal_rv.labels, 1.0 / nominal_rv.weights,
+                          np.array([v.log_ratio for v in vectors]), b.inflation)
+    return members, budget
+
+
+def within_budget(run: DiagnosisRun) -> Explanation | None:
+    """With a model-form budget: the nominal model alone, when its whitened RSS per residual
+    is within ``budget.consistency`` (no fit is needed to answer ``none``); else None."""
+    if run.budget is None:
+        return None
+    r0 = run.evaluator(run.runs.correlation).nominal().values
+    nominal = Candidate(NONE, 0, int(r0.size), float(r0 @ r0))
+    if nominal.rss / nominal.n > run.config.budget.consistency:
+        return None
+    run.families = ()
+    run.tried.clear()
+    return Explanation(nominal, (), select(nominal, [], run.config.selection))
+
+
 def screen_singles(run: DiagnosisRun) -> Explanation:
     """Stage 2: screen and fit every single hypothesis, select the cause."""
-    r0 = BandResidualEvaluator(simulate=run.runs.correlation, reference=run.nominal,
-                               catalog=run.catalog, config=run.config.discrepancy
-                               ).nominal().values
+    r0 = run.evaluator(run.runs.correlation).nominal().values
     return explain(r0, [run.hypothesis(e) for e in run.tried], config=run.config,
                    methods=run.methods, map_fn=run.map_fn)
 
@@ -204,8 +278,10 @@ def _lacks_fit(explanation: Explanation, threshold: float) -> bool:
 
 
 def refine_lack_of_fit(run: DiagnosisRun, explanation: Explanation) -> Explanation:
-    """Stage 3: fit the cause's refinement when the cause lacks fit; reselect."""
-    if not _lacks_fit(explanation, run.config.lack_of_fit):
+    """Stage 3: fit the cause's refinement when the cause lacks fit (RSS per residual above
+    ``lack_of_fit``, or above ``budget.consistency`` with the model-form budget); reselect."""
+    limit = run.config.lack_of_fit if run.budget is None else run.config.budget.consistency
+    if not _lacks_fit(explanation, limit):
         return explanation
     ext = refinement(explanation.cause)
     assert ext is not None   # _lacks_fit checked it
@@ -255,11 +331,98 @@ def try_pairs(run: DiagnosisRun, explanation: Explanation) -> Explanation:
     return explanation
 
 
-def adopt(run: DiagnosisRun, explanation: Explanation) -> Diagnosis:
-    """Stage 5: the cause's extension re-run, metrics before -> after."""
-    cause = explanation.cause
+def _where(run: DiagnosisRun, n_cells: int = 5) -> tuple[str, ...]:
+    r"""Where the nominal model's discrepancy sits: the picture's findings (group, band,
+    over/under, geometric-mean ratio), else the cells furthest outside the budget (marginal
+    z-score :math:`\rho_c / \sqrt{\Sigma_{cc}}`)."""
+    if run.picture.findings:
+        return tuple(f"{c.group} {c.band}: {c.verdict} ({c.ratio:.2f}x)"
+                     for c in run.picture.findings[:n_cells])
+    if run.budget is None:
+        return ()
+    rv = run.evaluator(run.runs.correlation).nominal()
+    z = rv.log_ratio / np.sqrt(np.diag(run.budget.covariance()))
+    order = np.argsort(-np.abs(z))[:n_cells]
+    return tuple(f"{rv.labels[i][0]} {rv.labels[i][1]}: {'over' if z[i] > 0 else 'under'} "
+                 f"({math.exp(rv.log_ratio[i]):.2f}x, z = {z[i]:+.1f})" for i in order)
+
+
+def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
+    """Stage 5: which answer (:class:`~.result.Outcome`). Without a budget (noise-only
+    weights, the closed world) the selection's cause or ``none``. With the model-form budget
+    (:mod:`.budget`; whitened residuals, RSS per degree of freedom about 1 for a correct
+    model):
+
+    * ``none`` -- the nominal model is within the budget (RSS/n <= ``budget.consistency``);
+    * otherwise the candidates that pass the significance guard **and** leave a misfit within
+      the budget (RSS/(n - k) <= ``consistency``) explain it: none of them -> ``unexplained``
+      (with where the discrepancy sits and the closest candidates and their shares); the best
+      and every other one within ``ambiguity_delta`` of its criterion -> ``ambiguous``; else
+      the best is the ``cause``, with the share of the excess misfit (RSS above its expected
+      n) it explains.
+    """
+    sel = explanation.selection
+    nominal = explanation.nominal
+    n, rss0 = nominal.n, float(nominal.rss or 0.0)
+    excess = rss0 - n
+
+    def share(fit: Any) -> float:
+        return float(np.clip((rss0 - fit.rss) / excess, 0.0, 1.0)) if excess > 0 else 0.0
+
+    if run.budget is None:
+        if sel.cause == NONE:
+            return Outcome("none", sel.reason)
+        fit = explanation.fit_of(sel.cause)
+        return Outcome("cause", sel.reason, share(fit), (sel.cause,), (share(fit),))
+    b = run.config.budget
+
+    def per_dof(rss: float, k: int) -> float:
+        return rss / max(n - k, 1)
+
+    if per_dof(rss0, 0) <= b.consistency:
+        return Outcome("none", f"the nominal model is within the model-form budget (whitened "
+                               f"RSS/n = {per_dof(rss0, 0):.2f} <= {b.consistency:g})")
+    scores = {s.name: s for s in sel.scores}
+    ranked = sorted(explanation.fits, key=lambda f: scores[f.name].criterion)
+    good = [f for f in ranked if scores[f.name].significant
+            and per_dof(f.rss, f.k) <= b.consistency]
+    if not good:
+        closest = ranked[:3]
+        best = ranked[0] if ranked else None
+        tail = (f"; the closest, {best.name}, leaves RSS/dof {per_dof(best.rss, best.k):.2f}"
+                if best is not None else "")
+        return Outcome("unexplained",
+                       f"the discrepancy exceeds the model-form budget (whitened RSS/n = "
+                       f"{per_dof(rss0, 0):.2f} > {b.consistency:g}) and no extension explains "
+                       f"it within the budget{tail}",
+                       None, tuple(f.name for f in closest),
+                       tuple(share(f) for f in closest), _where(run))
+    best = good[0]
+    tied = [f for f in good[1:]
+            if scores[f.name].criterion - scores[best.name].criterion < b.ambiguity_delta]
+    if tied:
+        names = (best, *tied)
+        return Outcome("ambiguous",
+                       f"{len(names)} extensions explain the discrepancy within the budget "
+                       f"and within {b.ambiguity_delta:g} {sel.criterion.upper()} of each "
+                       f"other", None, tuple(f.name for f in names),
+                       tuple(share(f) for f in names), _where(run))
+    gain = scores[best.name].delta_vs_null
+    return Outcome("cause",
+                   f"{best.name} explains {100 * share(best):.0f} % of the excess misfit and "
+                   f"leaves it within the budget (RSS/dof {per_dof(best.rss, best.k):.2f} <= "
+                   f"{b.consistency:g}; {sel.criterion.upper()} {gain:.1f} better than the "
+                   f"nominal model)", share(best), (best.name,), (share(best),))
+
+
+def adopt(run: DiagnosisRun, explanation: Explanation, outcome: Outcome | None = None
+          ) -> Diagnosis:
+    """Stage 6: the cause's extension re-run, metrics before -> after (nothing is adopted
+    unless the outcome names a cause)."""
+    outcome = outcome or verdict(run, explanation)
+    cause = outcome.candidates[0] if outcome.kind == "cause" else outcome.kind
     before = metrics(run.nominal, run.picture)
-    if cause == NONE:
+    if outcome.kind != "cause":
         params: tuple[FittedParameter, ...] = ()
         effects: tuple[Effect, ...] = ()
         after_result, picture_after = run.nominal, run.picture
@@ -273,8 +436,8 @@ def adopt(run: DiagnosisRun, explanation: Explanation) -> Diagnosis:
     return Diagnosis(run.measured_bag, run.setup, run.families,
                      tuple(e.name for e in run.tried), run.picture, picture_after,
                      explanation, cause, params, effects, before, after,
-                     relative_gain(before, after), run.runs.n_runs,
-                     time.perf_counter() - run.started, run.runs.run_seconds)
+                     relative_gain(before, after), run.n_runs,
+                     time.perf_counter() - run.started, run.run_seconds, run.budget, outcome)
 
 
 def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
@@ -320,10 +483,13 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
                 correlation_config=correlation_config, methods=methods,
                 joint_regions=joint_regions, sensor_locations=sensor_locations,
                 catalog=catalog, remote=remote, cache=cache, progress=progress)
+    within = within_budget(run)
+    if within is not None:     # nothing beyond the budget: no extension to look for
+        return adopt(run, within, verdict(run, within))
     explanation = screen_singles(run)
     explanation = refine_lack_of_fit(run, explanation)
     explanation = try_pairs(run, explanation)
-    return adopt(run, explanation)
+    return adopt(run, explanation, verdict(run, explanation))
 
 
 __all__ = ["DEFAULT_JOINT_REGIONS", "EXTENSION_FAMILIES", "MODES", "SIMULATION_CACHE",

@@ -33,6 +33,10 @@ TABLE_ROWS = (("mean_tddi", "mean TDDI"), ("max_tddi", "max TDDI"), ("mean_drel"
 """Rows of :func:`before_after_table`: metric key and label."""
 
 
+def _share_text(share: float | None) -> str:
+    return "share n/a" if share is None else f"explains {100 * share:.0f} %"
+
+
 def _std_text(std: float | None) -> str:
     return "nan" if std is None else f"{std:.2g}"
 
@@ -42,12 +46,19 @@ def before_after_table(doc: dict[str, Any], markdown: bool = True) -> str:
     parameters, then per set (targets, non-targets) and metric (:data:`TABLE_ROWS`) the value
     before, after and the relative gain. ``markdown``: a Markdown table (pipes inside labels
     escaped) so the README can carry it verbatim; else aligned plain text."""
-    if doc["cause"] == NONE:
+    outcome = doc.get("outcome") or {"kind": "cause"}
+    if outcome["kind"] in ("unexplained", "ambiguous"):
+        names = ", ".join(f"{c['name']} ({_share_text(c['share'])})"
+                          for c in outcome["candidates"])
+        head = f"outcome: {outcome['kind']} ({outcome['reason']}); candidates: {names or '-'}"
+    elif doc["cause"] == NONE:
         head = f"cause: none ({doc['reason']})"
     else:
         ps = ", ".join(f"{k} = {v['value']:.4g} +- {_std_text(v['std'])}"
                        for k, v in doc["parameters"].items())
         head = f"cause: {doc['cause']} ({ps})"
+        if doc.get("budget") and outcome.get("share") is not None:
+            head += f" -- {_share_text(outcome['share'])} of the excess misfit"
     if markdown:
         lines = [head, "", "| set | metric | before | after | gain |",
                  "|---|---|---:|---:|---:|"]
@@ -75,6 +86,42 @@ def before_after_table(doc: dict[str, Any], markdown: bool = True) -> str:
                 gs = f"{100 * gain:6.0f}%" if ok else ""
                 lines.append(f"  {s:12s} {name:22s} {vals} {gs}")
     return "\n".join(lines)
+
+
+OUTCOMES = ("cause", "none", "unexplained", "ambiguous")
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """Which answer the diagnosis reached, and why (:func:`~.pipeline.verdict`).
+
+    Attributes:
+        kind: ``cause`` (a named cause that explains the discrepancy within the budget),
+            ``none`` (nothing beyond the budget, or no significant improvement),
+            ``unexplained`` (beyond the budget, and no extension explains it within it) or
+            ``ambiguous`` (several explain it within the budget equally well).
+        reason: one sentence.
+        share: share of the nominal model's excess misfit (whitened RSS above its expected
+            value) the named cause explains (None when nothing is named).
+        candidates: the names: the cause; the equally good ones; the closest ones.
+        shares: each candidate's share.
+        where: where the unexplained discrepancy sits (findings: group, band, over/under,
+            ratio).
+    """
+
+    kind: str
+    reason: str
+    share: float | None = None
+    candidates: tuple[str, ...] = ()
+    shares: tuple[float, ...] = ()
+    where: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "reason": self.reason,
+                "share": None if self.share is None else json_float(self.share),
+                "candidates": [{"name": n, "share": json_float(s)}
+                               for n, s in zip(self.candidates, self.shares, strict=True)],
+                "where": list(self.where)}
 
 
 @dataclass(frozen=True)
@@ -122,6 +169,8 @@ class Diagnosis:
     n_runs: int
     seconds: float
     run_seconds: float = field(default=0.0)
+    budget: Any = None
+    outcome: Outcome | None = None
 
     @property
     def effect(self) -> Effect | None:
@@ -178,6 +227,10 @@ class Diagnosis:
             "gain": {s: {k: json_float(v) for k, v in d.items()} for s, d in self.gain.items()},
             "cost": {"simulations": self.n_runs, "seconds": self.seconds,
                      "simulation_seconds": self.run_seconds},
+            "budget": None if self.budget is None else self.budget.to_dict(),
+            "outcome": (Outcome("cause" if self.cause != NONE else "none",
+                                sel.reason) if self.outcome is None else self.outcome
+                        ).to_dict(),
         }
 
 

@@ -109,6 +109,14 @@ class ExtendedRuns:
         self.n_runs = 0
         self.run_seconds = 0.0
 
+    def in_setup(self, setup: Setup) -> ExtendedRuns:
+        """Runs of the same model against the same measured history in another ``setup`` (e.g.
+        a nuisance draw of this one), sharing the cache, the remote function and the progress
+        callback."""
+        return ExtendedRuns(self.measured, self.spec, setup, self.config, cache=self.cache,
+                            remote=self.remote, measured_bag=self.measured_bag,
+                            progress=self.progress)
+
     def simulate(self, effects: Sequence[Effect] = ()) -> TimeHistory:
         """The extended model's history in the setup (all catalog channels). Output-only
         effects (e.g. a rotated sensor, :func:`~coach_rig_ros.synth.truth.output_only`) are applied

@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,13 +48,24 @@ class RunSetup:
         """What a simulation depends on besides model and effects."""
         return ("vpg", self.track, self.speed_kmh, self.duration_s)
 
-    def run(self, truth: Any) -> TimeHistory:
+    def run(self, truth: Any, world: Any = None) -> TimeHistory:
         """``truth`` (a :class:`~coach_rig_ros.synth.truth.TruthModel`) on the proving
-        ground."""
-        from coach_rig_ros.vehicle.vpg import ProvingGround, load_default_track
+        ground; with a drawn ``world`` (:class:`~coach_rig_ros.synth.world.WorldDraw`) on its
+        realisation of the road at its speed."""
+        from coach_rig_ros.vehicle.road import load_tracks
+        from coach_rig_ros.vehicle.vpg import (
+            ProvingGround,
+            load_default_track,
+            track_from_config,
+        )
 
-        vpg = ProvingGround(truth.simulator("road"), load_default_track(self.track),
-                            speed_kmh=self.speed_kmh, tyres=truth.tyres())
+        if world is None:
+            track, speed = load_default_track(self.track), self.speed_kmh
+        else:
+            track = track_from_config(world.track_config(load_tracks().get(self.track)))
+            speed = (self.speed_kmh or track.config.speed_kmh) * world.speed_factor
+        vpg = ProvingGround(truth.simulator("road"), track, speed_kmh=speed,
+                            tyres=truth.tyres())
         return vpg.run(self.duration_s).history
 
     def to_dict(self) -> dict[str, Any]:
@@ -80,8 +92,9 @@ class RigSetup:
     def key(self) -> tuple[Any, ...]:
         return ("rig", self.drive, *bag_version(self.drive))
 
-    def run(self, truth: Any) -> TimeHistory:
-        """``truth`` on the rig, driven by the drive (read once per file version)."""
+    def run(self, truth: Any, world: Any = None) -> TimeHistory:
+        """``truth`` on the rig, driven by the drive (read once per file version); a drawn
+        ``world`` changes nothing here (its model and sensor nuisances are in ``truth``)."""
         from coach_rig_ros.simulation import drive_rig
 
         return drive_rig(truth.simulator("rig"), read_bag_cached(self.drive))
@@ -91,7 +104,54 @@ class RigSetup:
                 "source": self.source}
 
 
-Setup = RunSetup | RigSetup
+@dataclass(frozen=True)
+class NuisanceSetup:
+    """The test of ``base`` in one drawn nuisance world (:mod:`.budget`'s ensemble member):
+    draw ``seed`` of the tolerances ``world`` (:class:`~coach_rig_ros.synth.world.WorldConfig`;
+    the model's own mesh, so no finer truth body) -- its scatter and sensor effects join the
+    model's, the proving ground runs on its road realisation and speed, and the DAQ's skews
+    apply to the record."""
+
+    base: RunSetup | RigSetup
+    world: Any
+    seed: int
+
+    @property
+    def mode(self) -> str:
+        return self.base.mode
+
+    @property
+    def duration_s(self) -> float:
+        return self.base.duration_s
+
+    @property
+    def source(self) -> str:
+        return self.base.source
+
+    def key(self) -> tuple[Any, ...]:
+        return ("nuisance", self.base.key(), self.world, self.seed)
+
+    def draw(self) -> Any:
+        from coach_rig_ros.synth.world import draw_world
+        from coach_rig_ros.vehicle.road import load_tracks
+
+        track_cfg = (load_tracks().get(self.base.track) if isinstance(self.base, RunSetup)
+                     else None)
+        return draw_world(self.world, self.seed, track_cfg, truth_body=False)
+
+    def run(self, truth: Any, world: Any = None) -> TimeHistory:
+        from coach_rig_ros.synth.truth import TruthModel
+
+        draw = self.draw()
+        inner = TruthModel(truth.spec, (*truth.effects, *draw.effects))
+        return draw.daq(self.base.run(inner, draw))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"mode": "nuisance", "base": self.base.to_dict(),
+                "world": dataclasses.asdict(self.world), "seed": self.seed}
+
+
+Setup = RunSetup | RigSetup | NuisanceSetup
 MODES = ("vpg", "rig")
 
 
@@ -100,6 +160,15 @@ def setup_from_dict(d: Mapping[str, Any], source: str | None = None) -> Setup:
     the recorded one)."""
     try:
         mode = d.get("mode", "vpg")
+        if mode == "nuisance":
+            from coach_rig_ros import config as cfgmod
+            from coach_rig_ros.synth.world import WorldConfig
+
+            base = setup_from_dict(d["base"], source)
+            if isinstance(base, NuisanceSetup):
+                raise PipelineError("run setup: a nuisance setup cannot nest another")
+            return NuisanceSetup(base, cfgmod.build(WorldConfig, dict(d["world"]),
+                                                    "run setup", "world"), int(d["seed"]))
         src = str(source if source is not None else d["source"])
         if mode == "rig":
             return RigSetup(str(d["drive"]), float(d["duration_s"]), src)

@@ -186,6 +186,8 @@ class Family:
             loading the body config).
         road_only: acts on the tyres; not in rig mode.
         diagnosable: the diagnosis has extensions for it (False: truth-only effect).
+        after_run: its effects act on the whole recorded history after the run
+            (:meth:`apply_to_outputs`), not inside it (:meth:`sensors`).
     """
 
     name: ClassVar[str]
@@ -197,6 +199,7 @@ class Family:
     edits_body: ClassVar[bool] = False
     road_only: ClassVar[bool] = False
     diagnosable: ClassVar[bool] = True
+    after_run: ClassVar[bool] = False
 
     # ---------------------------------------------------------------- the effect
     def param(self, name: str) -> EffectParam:

@@ -121,6 +121,30 @@ def write_diagnosis_report(diagnosis: Any, measured: TimeHistory, before: TimeHi
     return target
 
 
+def _budget_text(b: dict[str, Any]) -> str:
+    return (f"{b['members']} nuisance draws, {b['factors']} common factor(s), inflation "
+            f"{b['inflation']:g}; median std of ln E ratio: model-form "
+            f"{b['median_model_std']:.3f}, estimation noise {b['median_noise_std']:.3f}")
+
+
+def _percent(share: float | None) -> str:
+    return "-" if share is None else f"{100 * share:.0f} %"
+
+
+def _outcome_rows(o: dict[str, Any]) -> list[str]:
+    esc = html.escape
+    rows = []
+    if o["candidates"] and o["kind"] != "cause":
+        label = "equally good" if o["kind"] == "ambiguous" else "closest candidates"
+        text = ", ".join(f"{c['name']} (explains {_percent(c['share'])})"
+                         for c in o["candidates"])
+        rows.append(f"<tr><th>{label}</th><td>{esc(text)}</td></tr>")
+    if o["where"]:
+        rows.append("<tr><th>where it sits</th><td>" + "<br>".join(esc(w) for w in o["where"])
+                    + "</td></tr>")
+    return rows
+
+
 def _html(d: Any, doc: dict[str, Any], images: list[tuple[str, str, bytes]]) -> str:
     esc = html.escape
     parts = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
@@ -129,8 +153,13 @@ def _html(d: Any, doc: dict[str, Any], images: list[tuple[str, str, bytes]]) -> 
              "<table class='meta'>",
              f"<tr><th>measured</th><td>{esc(doc['measured'])}</td></tr>",
              f"<tr><th>setup</th><td>{esc(str(doc['setup']))}</td></tr>",
+             f"<tr><th>outcome</th><td><b>{esc(doc['outcome']['kind'])}</b>: "
+             f"{esc(doc['outcome']['reason'])}</td></tr>",
              f"<tr><th>cause</th><td><b>{esc(doc['cause'])}</b></td></tr>",
-             f"<tr><th>reason</th><td>{esc(doc['reason'])}</td></tr>",
+             f"<tr><th>selection</th><td>{esc(doc['reason'])}</td></tr>",
+             *_outcome_rows(doc["outcome"]),
+             *([f"<tr><th>model-form budget</th><td>{esc(_budget_text(doc['budget']))}"
+                f"</td></tr>"] if doc.get("budget") else []),
              f"<tr><th>families tried</th><td>"
              f"{esc(', '.join(doc['evidence']['families_tried']))}</td></tr>",
              f"<tr><th>cost</th><td>{doc['cost']['simulations']} simulations, "

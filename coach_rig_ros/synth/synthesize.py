@@ -261,7 +261,7 @@ def synthesize(out: str | Path, track: str | None = None, speed_kmh: float | Non
                     "rms_steer_rate_rad_s": a.rms_steer_rate,
                     "max_lift_off_fraction": float(np.max(res.lift_off_fraction)),
                     "newton_failures": res.newton_failures}}
-    history = world.daq(history)
+    history = world.daq(truth.record(history))
     th = recorded_only(add_noise(history, cfg.noise, seed_v))
     th = dataclasses.replace(th, source=str(out_p))
     conditions = (TestConditions(mode="rig", drive=sidecar["drive"], source=str(out_p))

@@ -120,6 +120,12 @@ class TruthModel:
     def tyres(self, base: TyreSet | None = None) -> TyreSet:
         return truth_tyres(self.effects, base)
 
+    def record(self, history: Any) -> Any:
+        """The recorded history of a run: ``history`` with the effects of the families that
+        act on the whole record after the run (``after_run``, e.g. a clipped channel)."""
+        late = [e for e in self.effects if family(e.family).after_run]
+        return apply_to_outputs(history, late) if late else history
+
 
 def apply_effects(model_spec: ModelSpec, effects: Iterable[Effect | str] = (),
                   mode: str = "rig") -> Any:

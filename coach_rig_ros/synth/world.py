@@ -211,11 +211,12 @@ def _n_obstacles(track_cfg: Any) -> int:
 
 
 def draw_world(cfg: WorldConfig, seed: int, track_cfg: Any | None = None,
-               triads: tuple[str, ...] | None = None, *, body: bool = True) -> WorldDraw:
+               triads: tuple[str, ...] | None = None, *, truth_body: bool = True
+               ) -> WorldDraw:
     """Draw a world from ``seed`` (module docstring). ``track_cfg``: the road to realise (its
     obstacle count sizes the obstacle draws; None: no road changes); ``triads``: the
-    accelerometer triads to misplace (default the catalog's); ``body``: include the finer
-    truth body (the diagnosis's nuisance ensemble leaves it out: it simulates the model)."""
+    accelerometer triads to misplace (default the catalog's); ``truth_body``: the finer truth
+    body (the diagnosis's nuisance ensemble leaves it out: it simulates the model)."""
     if cfg.fidelity == "exact":
         return WorldDraw(int(seed), "exact", 1.0, 1.0, (), None, (), (), 1.0, {}, 0.0, 1)
     from coach_rig_ros.families.sensor import accelerometer_triads
@@ -225,7 +226,7 @@ def draw_world(cfg: WorldConfig, seed: int, track_cfg: Any | None = None,
     if any(v > 0 for v in (sc.stiffness, sc.damping, sc.mass, sc.tyre)):
         effects.append(make_effect("scatter", seed=float(seed), stiffness=sc.stiffness,
                                    damping=sc.damping, mass=sc.mass, tyre=sc.tyre))
-    if body and (sc.body_stiffness > 0 or sc.body_mass > 0):
+    if sc.body_stiffness > 0 or sc.body_mass > 0:
         effects.append(make_effect("body_scatter", seed=float(seed),
                                    stiffness=sc.body_stiffness, mass=sc.body_mass))
     if se.placement_m > 0 or se.orientation_deg > 0:
@@ -246,8 +247,8 @@ def draw_world(cfg: WorldConfig, seed: int, track_cfg: Any | None = None,
     skew = {q: float(rs.uniform(-dq.group_skew_s, dq.group_skew_s)) if dq.group_skew_s > 0
             else 0.0 for q in GROUP_QUANTITIES}
     return WorldDraw(int(seed), "realistic",
-                     cfg.body.element_length_factor if body else 1.0,
-                     cfg.body.modes_factor if body else 1.0, tuple(effects), road_seed,
+                     cfg.body.element_length_factor if truth_body else 1.0,
+                     cfg.body.modes_factor if truth_body else 1.0, tuple(effects), road_seed,
                      shifts, scales, speed, skew, dq.antialias_hz, dq.antialias_order)
 
 

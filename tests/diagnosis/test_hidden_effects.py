@@ -1,5 +1,10 @@
-"""The hidden-effect suite (issue 7, acceptance 1 and 2): every extension family hidden in
-synthesized proving-ground data at two magnitudes, different seeds, plus a no-effect case.
+"""The closed-world hidden-effect suite: every extension family hidden in synthesized
+proving-ground data at two magnitudes, different seeds, plus a no-effect case.
+
+The closed world (``fidelity="exact"``, and the diagnosis without the model-form budget,
+``budget.members: 0``): the measured bag is the model's own output plus one effect, on the VPG
+road itself. That proves the fitting machinery (the fits recover the hidden parameters), not
+the diagnosis on data the model did not make -- that is ``test_open_world.py``.
 
 For each case ``diagnose`` runs as the CLI does -- plausible families from the discrepancy
 picture, screening, fits, selection -- on the small coach (element 1 m, 60 modes) over 8 s of
@@ -139,10 +144,22 @@ def run_case(case: Case, root: str) -> dict[str, Any]:
     bag = synthesize(Path(root) / case.id, duration_s=DURATION_S, seed=case.seed,
                      model_spec=spec, effects=case.effect.split(";") if case.effect else [],
                      drive=drive, fidelity="exact")
-    before = diagnose(bag, spec, mode=case.mode).to_dict() if case.id == "no-effect" else None
+    cfg = closed_world_config()
+    before = (diagnose(bag, spec, cfg, mode=case.mode).to_dict() if case.id == "no-effect"
+              else None)
     truth_path(bag).unlink()
-    out = diagnose(bag, spec, mode=case.mode).to_dict()
+    out = diagnose(bag, spec, cfg, mode=case.mode).to_dict()
     return out if before is None else {"without": out, "with_truth_file": before}
+
+
+def closed_world_config() -> Any:
+    """The bundled diagnosis config with noise-only weights (no model-form budget)."""
+    import dataclasses
+
+    from coach_rig_ros.diagnosis.budget import BudgetConfig
+    from coach_rig_ros.diagnosis.config import load_diagnosis_config
+
+    return dataclasses.replace(load_diagnosis_config(), budget=BudgetConfig(members=0))
 
 
 @pytest.fixture(scope="module")

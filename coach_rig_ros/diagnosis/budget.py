@@ -1,0 +1,206 @@
+r"""The model-form error budget: how far the model's own band energies scatter under nuisances.
+
+A measurement is not the model's output plus a cause: its road is another realisation of the
+road's spectra, its speed differs a little, every part of the coach is within a production
+tolerance of its drawing, its sensors sit a little off. Weighing residuals by the transducer
+noise alone calls any of these a significant model error. This module estimates how much the
+nominal model's log band energies :math:`\ln E_{cb}` move under the nuisances the user cannot
+control, and turns it into the residual covariance the fits, the selection, the significance
+guard and the lack-of-fit test use.
+
+**Ensemble.** The nominal model is simulated over :math:`K` nuisance draws
+(:func:`coach_rig_ros.synth.world.draw_world` with the diagnosis's own tolerances,
+``budget.world`` of ``config/diagnosis.yaml``: road realisations consistent with the track
+description, obstacle tolerances, speed, manufacturing scatter, sensor installation; never the
+synthesizer's truth file) and correlated against the measured bag. Their residuals on the
+nominal run's cells differ from each other only through the simulated side, so the
+deviations :math:`d_k = \rho_k - \bar\rho` are draws of the model's nuisance scatter
+(:math:`\bar\rho` the ensemble mean). The draws do not depend on the measured bag (only the
+mask does), so they are shared and cached across diagnoses of the same test.
+
+**Covariance.** The nominal run is one draw (the VPG road as modelled), the measurement another,
+so a correct model's residual :math:`\rho = \ln E_{sim} - \ln E_{meas}` has the covariance
+
+.. math:: \Sigma = \operatorname{diag}(1/w) + \kappa\,\hat S
+
+with :math:`1/w = 2/(B T)` the estimation variance of a log band-energy ratio (the noise-only
+weights of :mod:`.discrepancy`), :math:`\kappa` = ``inflation`` (2: model and measurement are
+both draws) and :math:`\hat S` the ensemble's covariance as an approximate factor model
+(:func:`factor_covariance`): with :math:`K \ll n` cells the sample covariance is singular and
+its off-diagonal terms noisy, but a road realisation moves whole bands together (a few strong
+common factors, which the estimate keeps) on top of each cell's own scatter (kept as a
+diagonal). Residuals are whitened, :math:`r = L^{-1}\rho` with :math:`\Sigma = L L^T`, so a
+correct model's whitened residuals are roughly unit-variance and independent -- the premise of
+the AICc selection, the F-test and the lack-of-fit threshold (:mod:`.selection`), now with the
+model-form scatter in it. This is the discrepancy term of a Bayesian calibration (Kennedy and
+O'Hagan 2001) estimated from the model's own response to the nuisances, not fitted.
+
+**What it does not hold**: discretisation and truncation error of the model's mesh is a fixed
+bias, not a draw, so the ensemble (which simulates the model) does not contain it; nor do
+effects the world's nuisances do not name.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.synth.world import WorldConfig
+
+
+class BudgetError(CoachRigError):
+    """An ensemble that cannot make a budget (message says why)."""
+
+
+@dataclass(frozen=True)
+class BudgetConfig:
+    r"""``budget`` of ``config/diagnosis.yaml``: ensemble ``members`` (0: noise-only weights,
+    the closed world), the ``inflation`` :math:`\kappa`, and the nuisance tolerances
+    ``world`` the ensemble draws from (:class:`~coach_rig_ros.synth.world.WorldConfig`; its
+    ``body`` factors are not used: the ensemble simulates the model's own mesh);
+    ``consistency``: the whitened RSS per degree of freedom up to which a model is within the
+    budget (a correct model's is about 1, and scatters by about 30 % with a covariance
+    estimated from 8 draws); ``ambiguity_delta``: criterion difference below which two
+    hypotheses that both explain the data within the budget are called equally good
+    (Burnham and Anderson's 2 AICc units)."""
+
+    members: int = 8
+    inflation: float = 2.0
+    consistency: float = 1.5
+    ambiguity_delta: float = 2.0
+    world: WorldConfig = field(default_factory=WorldConfig)
+
+    def validate(self) -> None:
+        if self.members < 0 or self.members == 1:
+            raise ValueError(f"budget.members must be 0 (off) or >= 2, got {self.members}")
+        if not (math.isfinite(self.inflation) and self.inflation >= 0):
+            raise ValueError(f"budget.inflation must be >= 0, got {self.inflation}")
+        if not self.consistency >= 1.0:
+            raise ValueError(f"budget.consistency must be >= 1, got {self.consistency}")
+        if not self.ambiguity_delta >= 0.0:
+            raise ValueError(f"budget.ambiguity_delta must be >= 0, got "
+                             f"{self.ambiguity_delta}")
+        if self.world.fidelity != "realistic":
+            raise ValueError("budget.world.fidelity must be 'realistic' (members: 0 for none)")
+
+
+def factor_covariance(deviations: np.ndarray) -> tuple[np.ndarray, int]:
+    r"""The approximate-factor-model estimate of the covariance of ``deviations`` ``(K, n)``
+    (rows: centred draws) and its number of factors :math:`r`.
+
+    The sample correlation matrix :math:`R` of :math:`K \ll n` draws has rank :math:`K - 1`;
+    its eigenvalues above the Marchenko-Pastur edge :math:`(1 + \sqrt{n/(K-1)})^2` (what pure
+    noise of :math:`n` independent cells reaches with :math:`K - 1` degrees of freedom) are
+    common factors -- a rougher road realisation, another speed lift whole bands together --
+    and are kept; the rest is idiosyncratic and kept only as the diagonal:
+
+    .. math:: \hat S = D^{1/2} \big(V_r \Lambda_r V_r^T + \operatorname{diag}(1 - \sum_{l \le r}
+              \lambda_l v_{il}^2)\big) D^{1/2}
+
+    (:math:`D` the sample variances; POET after Fan, Liao and Mincheva 2013, with the factor
+    count from the random-matrix edge). The idiosyncratic variances are estimated from
+    :math:`K - 1` degrees of freedom, and whitening divides by them: since
+    :math:`E[1/\hat\sigma^2] = \frac{K-1}{K-3}\,\sigma^{-2}` for a
+    :math:`\chi^2_{K-1}` estimate, they are scaled by :math:`(K-1)/(K-3)` so that a correct
+    model's whitened squares stay unbiased. Unlike shrinking the whole sample covariance towards
+    its diagonal, the common factors keep their full variance and the directions the ensemble
+    did not span keep the idiosyncratic variance of each cell."""
+    k, n = deviations.shape
+    var = (deviations ** 2).sum(axis=0) / max(k - 1, 1)
+    sd = np.sqrt(var)
+    ok = sd > 0
+    x = np.zeros_like(deviations)
+    x[:, ok] = deviations[:, ok] / sd[ok]
+    corr = x.T @ x / max(k - 1, 1)
+    lam, vec = np.linalg.eigh(corr)
+    edge = (1.0 + math.sqrt(n / max(k - 1, 1))) ** 2
+    keep = lam > edge
+    r = int(keep.sum())
+    low = (vec[:, keep] * lam[keep]) @ vec[:, keep].T
+    idio = np.clip(1.0 - np.diag(low), 0.0, None) * ok
+    if k > 3:   # 1/variance from K - 1 degrees of freedom is biased by (K - 1)/(K - 3)
+        idio *= (k - 1) / (k - 3)
+    s = sd[:, None] * (low + np.diag(idio)) * sd[None, :]
+    return s, r
+
+
+@dataclass(frozen=True, eq=False)
+class ModelFormBudget:
+    """The budget of one measured bag's residual cells (module docstring).
+
+    Attributes:
+        labels: ``(channel, band label)`` of each cell, in residual order.
+        noise_var: ``(n,)`` estimation variance :math:`1/w` per cell.
+        deviations: ``(K, n)`` ensemble deviations :math:`\\rho_k - \\bar\\rho`.
+        inflation: :math:`\\kappa`.
+        factors: common factors :math:`r` of :func:`factor_covariance`.
+        chol: the lower Cholesky factor :math:`L` of :math:`\\Sigma`.
+    """
+
+    labels: tuple[tuple[str, str], ...]
+    noise_var: np.ndarray
+    deviations: np.ndarray
+    inflation: float
+    factors: int
+    chol: np.ndarray
+
+    @property
+    def members(self) -> int:
+        return int(self.deviations.shape[0])
+
+    @property
+    def model_std(self) -> np.ndarray:
+        """Per cell the model-form standard deviation :math:`\\sqrt{\\kappa S_{ii}}` of
+        :math:`\\rho` (log units)."""
+        k = max(self.members - 1, 1)
+        return np.sqrt(self.inflation * (self.deviations ** 2).sum(axis=0) / k)
+
+    def covariance(self) -> np.ndarray:
+        return self.chol @ self.chol.T
+
+    def whiten(self, log_ratio: np.ndarray) -> np.ndarray:
+        """:math:`L^{-1}\\rho` (forward substitution)."""
+        from scipy.linalg import solve_triangular
+
+        return solve_triangular(self.chol, np.asarray(log_ratio, float), lower=True)
+
+    def to_dict(self) -> dict[str, object]:
+        std = self.model_std
+        return {"members": self.members, "inflation": self.inflation,
+                "factors": self.factors,
+                "median_model_std": float(np.median(std)),
+                "median_noise_std": float(np.median(np.sqrt(self.noise_var)))}
+
+
+def build_budget(labels: Sequence[tuple[str, str]], noise_var: np.ndarray,
+                 ensemble_log_ratios: np.ndarray, inflation: float = 2.0) -> ModelFormBudget:
+    """The budget from the ensemble's log ratios ``(K, n)`` on the cells ``labels`` (module
+    docstring)."""
+    rho = np.asarray(ensemble_log_ratios, dtype=np.float64)
+    nv = np.asarray(noise_var, dtype=np.float64)
+    if rho.ndim != 2 or rho.shape[1] != len(labels) or nv.shape != (len(labels),):
+        raise BudgetError(f"budget: ensemble {rho.shape} and noise {nv.shape} do not match "
+                          f"{len(labels)} cells")
+    if rho.shape[0] < 2:
+        raise BudgetError(f"budget: {rho.shape[0]} ensemble member(s); at least 2 are needed")
+    if not np.all(np.isfinite(rho)):
+        bad = [labels[j] for j in np.where(~np.all(np.isfinite(rho), axis=0))[0][:5]]
+        raise BudgetError(f"budget: ensemble residuals not finite at cells {bad}")
+    if not (math.isfinite(inflation) and inflation >= 0):
+        raise BudgetError(f"budget: inflation must be >= 0, got {inflation}")
+    dev = rho - rho.mean(axis=0)
+    s, r = factor_covariance(dev)
+    sigma = np.diag(nv) + inflation * s
+    try:
+        chol = np.linalg.cholesky(sigma)
+    except np.linalg.LinAlgError:   # numerically semi-definite: lift by a tiny ridge
+        chol = np.linalg.cholesky(sigma + 1e-12 * np.trace(sigma) / len(nv) * np.eye(len(nv)))
+    return ModelFormBudget(tuple(labels), nv, dev, float(inflation), r, chol)
+
+
+__all__ = ["BudgetConfig", "BudgetError", "ModelFormBudget", "build_budget",
+           "factor_covariance"]

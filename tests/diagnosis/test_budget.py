@@ -1,0 +1,61 @@
+"""The model-form budget: shrinkage towards the diagonal, whitening that makes a correct
+model's residuals unit-variance, errors that say why."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from coach_rig_ros.diagnosis.budget import BudgetError, build_budget, factor_covariance
+
+
+def _factor_draws(rng: np.random.Generator, k: int, n: int, load: float) -> np.ndarray:
+    """``k`` draws of n cells: one common factor (a rougher or smoother road lifts every
+    cell together) with loading ``load``, plus independent unit noise."""
+    return load * rng.standard_normal((k, 1)) + rng.standard_normal((k, n))
+
+
+def test_common_factors_are_found_above_the_random_matrix_edge() -> None:
+    rng = np.random.default_rng(1)
+    indep = rng.standard_normal((8, 60))
+    strong = _factor_draws(rng, 8, 60, 4.0)
+    s0, r0 = factor_covariance(indep - indep.mean(0))
+    s1, r1 = factor_covariance(strong - strong.mean(0))
+    assert r0 == 0 and r1 == 1
+    # no factor: the diagonal of the sample variances; a factor: its correlations kept
+    np.testing.assert_allclose(s0, np.diag(np.diag(s0)))
+    np.testing.assert_allclose(np.diag(s0), 7 / 5 * indep.var(0, ddof=1))   # (K-1)/(K-3)
+    corr = s1 / np.sqrt(np.outer(np.diag(s1), np.diag(s1)))
+    assert np.median(corr[np.triu_indices(60, 1)]) > 0.8
+
+
+def test_whitened_residuals_of_a_correct_model_are_unit_variance() -> None:
+    """Ensemble of 8 draws of a factor model; fresh residuals (model draw minus measurement
+    draw, both from the same law, plus estimation noise) whitened by the budget: mean square
+    about 1, where the noise-only weighting overstates it by the factor's variance."""
+    rng = np.random.default_rng(2)
+    n, k, load, noise = 80, 8, 0.3, 0.05
+    labels = tuple((f"c{i}", "b") for i in range(n))
+    nv = np.full(n, noise ** 2)
+    ens = 0.1 * _factor_draws(rng, k, n, load / 0.1 * 1.0)
+    b = build_budget(labels, nv, ens, inflation=2.0)
+    ms_budget, ms_noise = [], []
+    for _ in range(400):
+        a, m = (0.1 * _factor_draws(rng, 1, n, load / 0.1)[0] for _ in range(2))
+        rho = a - m + noise * rng.standard_normal(n)
+        ms_budget.append(np.mean(b.whiten(rho) ** 2))
+        ms_noise.append(np.mean(rho ** 2 / nv))
+    assert 0.8 < np.median(ms_budget) < 1.3
+    assert np.median(ms_noise) > 5.0
+    assert b.members == 8 and b.factors == 1
+    np.testing.assert_allclose(b.covariance(), b.covariance().T, atol=1e-12)
+
+
+def test_bad_ensembles_are_refused() -> None:
+    labels = (("a", "b"), ("c", "d"))
+    with pytest.raises(BudgetError, match="at least 2"):
+        build_budget(labels, np.ones(2), np.zeros((1, 2)))
+    with pytest.raises(BudgetError, match="do not match"):
+        build_budget(labels, np.ones(3), np.zeros((3, 2)))
+    with pytest.raises(BudgetError, match=r"not finite at cells \[\('c', 'd'\)\]"):
+        build_budget(labels, np.ones(2), np.array([[0.0, np.nan], [0.0, 1.0]]))

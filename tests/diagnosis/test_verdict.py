@@ -1,0 +1,78 @@
+"""The verdict stage: which answer -- a cause, none, unexplained or ambiguous -- from the fits
+and the model-form budget, with the share of the excess misfit a cause explains."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from coach_rig_ros.diagnosis.budget import BudgetConfig
+from coach_rig_ros.diagnosis.pipeline import verdict
+
+N = 200
+
+
+def _run(budget: bool = True) -> SimpleNamespace:
+    cfg = SimpleNamespace(budget=BudgetConfig(consistency=1.5, ambiguity_delta=2.0))
+    picture = SimpleNamespace(findings=(SimpleNamespace(group="acc Z", band="0-3 Hz",
+                                                        verdict="over", ratio=1.8),))
+    return SimpleNamespace(budget=object() if budget else None, config=cfg, picture=picture)
+
+
+def _explanation(rss0: float, fits: dict[str, tuple[float, int, float, bool]],
+                 cause: str = "none") -> SimpleNamespace:
+    """fits: name -> (rss, k, criterion, significant); the nominal's criterion is 0."""
+    scores = [SimpleNamespace(name="none", criterion=0.0, significant=False, delta_vs_null=0.0)]
+    fit_objs = []
+    for name, (rss, k, crit, sig) in fits.items():
+        scores.append(SimpleNamespace(name=name, criterion=crit, significant=sig,
+                                      delta_vs_null=-crit))
+        fit_objs.append(SimpleNamespace(name=name, rss=rss, k=k))
+    sel = SimpleNamespace(cause=cause, scores=tuple(scores), criterion="aicc",
+                          reason="selection's reason")
+    by = {f.name: f for f in fit_objs}
+    return SimpleNamespace(selection=sel, nominal=SimpleNamespace(n=N, rss=rss0),
+                           fits=tuple(fit_objs), fit_of=lambda n: by[n])
+
+
+def test_within_the_budget_is_none() -> None:
+    o = verdict(_run(), _explanation(1.3 * N, {"damper": (1.0 * N, 2, -40.0, True)}))  # type: ignore[arg-type]
+    assert o.kind == "none" and "within the model-form budget" in o.reason
+
+
+def test_a_cause_that_explains_within_the_budget_is_named_with_its_share() -> None:
+    e = _explanation(5.0 * N, {"damper": (1.1 * N, 2, -300.0, True),
+                               "mounts": (3.0 * N, 1, -100.0, True)})
+    o = verdict(_run(), e)  # type: ignore[arg-type]
+    assert o.kind == "cause" and o.candidates == ("damper",)
+    # share of the excess misfit (RSS above its expected n) explained
+    assert np.isclose(o.share, (5.0 - 1.1) / (5.0 - 1.0))
+
+
+def test_beyond_the_budget_with_no_extension_explaining_it_is_unexplained() -> None:
+    e = _explanation(5.0 * N, {"damper": (2.5 * N, 2, -300.0, True),      # helps, leaves too much
+                               "mounts": (4.0 * N, 1, -100.0, True)})
+    o = verdict(_run(), e)  # type: ignore[arg-type]
+    assert o.kind == "unexplained" and o.candidates[0] == "damper"
+    assert np.isclose(o.shares[0], (5.0 - 2.5) / 4.0)
+    assert "exceeds the model-form budget" in o.reason
+    assert o.where == ("acc Z 0-3 Hz: over (1.80x)",)
+
+
+def test_insignificant_or_equal_candidates() -> None:
+    e = _explanation(5.0 * N, {"damper": (1.1 * N, 2, -300.0, False)})    # fails the guard
+    assert verdict(_run(), e).kind == "unexplained"  # type: ignore[arg-type]
+    e = _explanation(5.0 * N, {"damper": (1.10 * N, 2, -300.0, True),
+                               "joint:roof": (1.11 * N, 1, -299.0, True),
+                               "mounts": (1.2 * N, 1, -280.0, True)})
+    o = verdict(_run(), e)  # type: ignore[arg-type]
+    assert o.kind == "ambiguous" and o.candidates == ("damper", "joint:roof")
+
+
+def test_without_a_budget_the_selection_decides() -> None:
+    e = _explanation(5.0 * N, {"damper": (2.5 * N, 2, -300.0, True)}, cause="damper")
+    o = verdict(_run(budget=False), e)  # type: ignore[arg-type]
+    assert o.kind == "cause" and o.candidates == ("damper",)
+    e = _explanation(5.0 * N, {"damper": (2.5 * N, 2, -3.0, False)})
+    assert verdict(_run(budget=False), e).kind == "none"  # type: ignore[arg-type]
