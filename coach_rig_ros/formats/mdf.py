@@ -1,31 +1,59 @@
 """ASAM MDF (v3/v4, ``.mf4``/``.mdf``) import through :mod:`asammdf`.
 
-Channels are selected by name (``channels=None``: every numeric, non-master channel of every
-channel group). A name that occurs in several channel groups is taken from its first occurrence
-(lowest group index). Values are the physical values (asammdf applies the channel conversion);
-units are the MDF channel units as stored.
+Which channels are read
+-----------------------
+A *signal channel* is a non-master channel of a channel group that is neither a VLSD group
+(MDF4 ``cg_flags`` bit 0) nor a bus-event group (``cg_flags`` bit 1: raw CAN/LIN/... frames
+of a bus logger). Channels are known by their MDF channel name (``cn_tx_name``); CANape's
+display-name aliases (``DI.*``, kept by asammdf as extra names of the same channel) are not
+channels of their own and are never imported twice. A name that occurs in several channel
+groups is taken from its first occurrence (lowest group index).
 
-Common time base. MDF channel groups have their own (not necessarily equidistant) time stamps
-:math:`\\tau_i`. The result covers the overlap of all selected channels,
+* ``channels`` given (e.g. the channels a mapping names): exactly those are read, in that order
+  (a display-name alias is accepted and returned under the name asked for). A missing or
+  unusable one raises :class:`MdfError` naming file, channel and the reason.
+* ``select`` given (a predicate on channel names): only the signal channels it accepts are
+  read; the others are listed in :attr:`MdfRead.unselected`, unread. An accepted channel that is
+  unusable raises :class:`MdfError` as above.
+* neither (all-channels mode): every signal channel is read; unusable ones are skipped and
+  listed in :attr:`MdfRead.skipped` with the reason, and the import continues.
+
+A channel is unusable when it cannot be decoded, is not a numeric scalar (text from a
+value-to-text conversion, byte arrays, structures), has fewer than 2 samples, has NaN/inf
+samples (e.g. a rational conversion dividing by zero), or its time stamps do not increase.
+
+A file whose only channels are bus-event groups is an undecoded bus log (e.g. a CANedge
+``.MF4``): it holds raw frames (ID, DLC, data bytes), not physical signals, and is refused with
+a message saying so; its signals first need decoding with the bus's DBC file.
+
+Common time base
+----------------
+MDF channel groups have their own (not necessarily equidistant) time stamps
+:math:`\\tau_i` [s]. The result covers the overlap of all selected channels,
 :math:`[t_a, t_b] = [\\max_c \\tau_{c,0}, \\min_c \\tau_{c,end}]`:
 
 * ``rate=None``: allowed only when every selected channel shares one equidistant raster (same
   time stamps); those samples are returned unchanged. Otherwise :class:`MdfError` lists the
   channels and their rates and asks for ``rate``.
-* ``rate`` given: the grid is :math:`t_k = t_a + k/f_s`, :math:`k = 0 \\ldots
+* ``rate`` [Hz] given: the grid is :math:`t_k = t_a + k/f_s`, :math:`k = 0 \\ldots
   \\lfloor (t_b - t_a) f_s \\rfloor`, and each channel is linearly interpolated onto it
   (:func:`numpy.interp`). A channel whose native rate (median of :math:`1/\\Delta\\tau`) exceeds
   :math:`1.25 f_s` is first low-pass filtered — 8th-order Butterworth, cut-off
   :math:`0.4 f_s`, applied forward and backward (:func:`scipy.signal.sosfiltfilt`, zero phase)
   on its own samples — so down-sampling does not alias.
 
-``start_time_ns`` = MDF header start time (ns since the Unix epoch) + :math:`t_a`.
+Values are the physical values (asammdf applies the channel conversion); units are the MDF
+channel units as stored. ``start_time_ns`` = MDF header start time (ns since the Unix epoch)
++ :math:`t_a`.
 """
 
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy import signal
@@ -38,12 +66,63 @@ ANTIALIAS_RATIO = 1.25
 ANTIALIAS_CUTOFF = 0.4
 ANTIALIAS_ORDER = 8
 
+CG_FLAG_VLSD = 0x01
+"""MDF4 ``cg_flags`` bit 0: the group holds variable-length signal data of another group."""
+CG_FLAG_BUS_EVENT = 0x02
+"""MDF4 ``cg_flags`` bit 1: the group's records are bus events (raw frames of a bus logger)."""
+BUS_TYPES = {2: "CAN", 3: "LIN", 4: "MOST", 5: "FlexRay", 6: "K-Line", 7: "Ethernet",
+             8: "USB"}
+"""MDF4 source information ``si_bus_type`` codes."""
+MASTER_CHANNEL_TYPES = (2, 3)
+"""MDF4 ``cn_type`` master (2) and virtual master (3)."""
+
 
 class MdfError(CoachRigError):
-    """Unreadable MDF file, missing or unusable channel, or no common time base."""
+    """Unreadable MDF file, missing or unusable channel, bus log, or no common time base."""
 
 
-def _load(path: str | Path):  # type: ignore[no-untyped-def]
+@dataclass(frozen=True)
+class SkippedChannel:
+    """A channel left out of an all-channels import, and why."""
+
+    source: str
+    channel: str
+    reason: str
+
+    def __str__(self) -> str:
+        return f"{self.channel}: {self.reason}"
+
+
+@dataclass(frozen=True)
+class MdfRead:
+    """Outcome of :func:`read_mdf_report`.
+
+    ``history`` is ``None`` only when ``select`` accepted no channel of the file.
+    """
+
+    history: TimeHistory | None
+    skipped: tuple[SkippedChannel, ...] = ()
+    """All-channels mode: unusable channels left out, each with the reason."""
+    unselected: tuple[str, ...] = ()
+    """``select`` mode: signal channels of the file that were not selected (not read)."""
+
+
+@dataclass(frozen=True)
+class _Entry:
+    """A signal channel of the file: MDF channel name and its (group, index)."""
+
+    name: str
+    group: int
+    index: int
+
+
+class _Unusable(Exception):  # noqa: N818 - internal signal, always turned into MdfError/skip
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+def _load(path: str | Path) -> Any:
     try:
         from asammdf import MDF
     except ImportError as exc:  # pragma: no cover - asammdf is a dependency
@@ -64,60 +143,185 @@ def _native_rate(t: np.ndarray) -> float:
     return float(1.0 / np.median(d)) if d.size else 0.0
 
 
-def read_mdf(path: str | Path, channels: list[str] | tuple[str, ...] | None = None,
-             rate: float | None = None) -> TimeHistory:
-    """Read channels of an MDF file onto a common time base (method: module docstring).
+def _bus_group(group: Any) -> str | None:
+    """``"CAN"``, ``"LIN"``, ... for a bus-event channel group, else ``None``."""
+    cg = group.channel_group
+    if not int(getattr(cg, "flags", 0) or 0) & CG_FLAG_BUS_EVENT:
+        return None
+    source = getattr(cg, "acq_source", None)
+    bus = BUS_TYPES.get(int(getattr(source, "bus_type", 0) or 0))
+    if bus is None:
+        name = str(getattr(cg, "acq_name", "") or "")
+        bus = next((b for b in BUS_TYPES.values() if name.upper().startswith(b.upper())),
+                   "bus")
+    return bus
+
+
+def _inventory(mdf: Any) -> tuple[list[_Entry], dict[str, tuple[str, int]], list[str]]:
+    """Signal channels (file order, first occurrence of each name), bus groups, duplicates.
+
+    Returns ``(entries, bus_groups, duplicates)`` with ``bus_groups`` mapping the acquisition
+    name of every bus-event group to (bus type, number of frames) and ``duplicates`` naming
+    later occurrences of a channel name that are not read.
+    """
+    entries: list[_Entry] = []
+    seen: set[str] = set()
+    bus_groups: dict[str, tuple[str, int]] = {}
+    duplicates: list[str] = []
+    for g, group in enumerate(mdf.groups):
+        cg = group.channel_group
+        if int(getattr(cg, "flags", 0) or 0) & CG_FLAG_VLSD:
+            continue
+        bus = _bus_group(group)
+        if bus is not None:
+            label = str(getattr(cg, "acq_name", "") or "") or f"group {g}"
+            n_frames = int(getattr(cg, "cycles_nr", 0) or 0)
+            old = bus_groups.get(label, (bus, 0))
+            bus_groups[label] = (bus, old[1] + n_frames)
+            continue
+        master = mdf.masters_db.get(g)
+        for i, ch in enumerate(group.channels):
+            if i == master or int(getattr(ch, "channel_type", 0) or 0) in MASTER_CHANNEL_TYPES:
+                continue
+            name = str(ch.name)
+            if name in seen:
+                duplicates.append(name)
+                continue
+            seen.add(name)
+            entries.append(_Entry(name, g, i))
+    return entries, bus_groups, duplicates
+
+
+def _bus_log_error(src: str, bus_groups: dict[str, tuple[str, int]]) -> MdfError:
+    buses = sorted({b for b, _ in bus_groups.values()})
+    groups = ", ".join(f"{name} ({n} frames)" for name, (_, n) in bus_groups.items())
+    return MdfError(
+        f"{src}: undecoded {'/'.join(buses)} bus log: it holds raw bus frames (channel groups "
+        f"{groups}), no physical signals; decode it with the bus's DBC file first (e.g. "
+        f"asammdf MDF.extract_bus_logging) and import the decoded file")
+
+
+def _read_channel(mdf: Any, entry: _Entry) -> tuple[np.ndarray, np.ndarray, str]:
+    """Time stamps [s], values (float64) and unit of one channel; :class:`_Unusable` if bad."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sig = mdf.get(group=entry.group, index=entry.index)
+    except Exception as exc:  # asammdf raises many types for undecodable channels
+        raise _Unusable(f"cannot be read: {exc}") from None
+    samples = np.asarray(sig.samples)
+    if samples.dtype.kind in "SUO":
+        raise _Unusable(f"text, not numbers (dtype {samples.dtype.str.lstrip('|<>')}; e.g. a "
+                        f"value-to-text conversion)")
+    if samples.ndim != 1 or samples.dtype.names is not None:
+        raise _Unusable(f"not a scalar channel (samples of shape {samples.shape[1:]})")
+    if not np.issubdtype(samples.dtype, np.number) or np.iscomplexobj(samples):
+        raise _Unusable(f"not a real numeric channel (dtype {samples.dtype})")
+    t = np.asarray(sig.timestamps, dtype=np.float64)
+    if t.size < 2:
+        raise _Unusable(f"{t.size} samples")
+    x = samples.astype(np.float64)
+    bad = ~np.isfinite(x)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise _Unusable(f"{int(bad.sum())} of {x.size} samples are NaN/inf (first at "
+                        f"t = {t[k]:.6g} s)")
+    if not np.isfinite(t).all() or np.any(np.diff(t) <= 0):
+        raise _Unusable("time stamps not increasing")
+    return t, x, str(sig.unit or "").strip()
+
+
+def read_mdf_report(path: str | Path, channels: list[str] | tuple[str, ...] | None = None,
+                    rate: float | None = None, *,
+                    select: Callable[[str], bool] | None = None) -> MdfRead:
+    """Read channels of an MDF file onto a common time base, with a report of what was left out.
+
+    Selection modes, unusable channels and the time base: module docstring.
+
+    Args:
+        path: the ``.mf4``/``.mdf`` file.
+        channels: channel names to read, in that order (explicit mode).
+        rate: common output rate [Hz]; ``None`` = the channels' own common raster.
+        select: predicate on channel names (select mode); not together with ``channels``.
 
     Raises:
-        MdfError: file unreadable, channel missing (message names file and channel),
-            non-numeric channel, no time overlap, differing rasters without ``rate``.
+        MdfError: file unreadable; undecoded bus log; channel missing or unusable (explicit or
+            select mode; names file, channel and reason); no usable channel; no time overlap;
+            differing rasters without ``rate``.
     """
     src = str(path)
     if rate is not None and not (np.isfinite(rate) and rate > 0):
         raise MdfError(f"{src}: rate must be > 0, got {rate}")
+    if channels is not None and select is not None:
+        raise MdfError(f"{src}: give either channels or select, not both")
     mdf = _load(path)
+    skipped: list[SkippedChannel] = []
+    unselected: list[str] = []
     try:
-        db = mdf.channels_db
-        masters = set(mdf.masters_db.items())
-        if channels is None:
-            names = []
-            for name, occ in db.items():
-                if all((g, i) in masters for g, i in occ) or name in names:
-                    continue
-                names.append(name)
-        else:
-            missing = [c for c in channels if c not in db]
+        entries, bus_groups, duplicates = _inventory(mdf)
+        if not entries and bus_groups:
+            raise _bus_log_error(src, bus_groups)
+        by_name = {e.name: e for e in entries}
+        strict = True
+        if channels is not None:
+            wanted = []
+            missing = []
+            for c in channels:
+                entry = by_name.get(c) or _alias(mdf, c, entries)
+                if entry is None:
+                    missing.append(c)
+                else:
+                    wanted.append((c, entry))
             if missing:
+                bus_fields = [c for c in missing if c in mdf.channels_db]
+                if bus_fields:
+                    raise MdfError(f"{src}: channel(s) {bus_fields} are fields of raw bus "
+                                   f"frames (undecoded bus log), not signals; decode the file "
+                                   f"with the bus's DBC file first")
                 raise MdfError(f"{src}: no channel(s) {missing} in the MDF file")
-            names = list(channels)
-        sigs = {}
-        for name in names:
-            group, index = next(((g, i) for g, i in db[name] if (g, i) not in masters),
-                                db[name][0])
+        elif select is not None:
+            wanted = [(e.name, e) for e in entries if select(e.name)]
+            unselected = [e.name for e in entries if not select(e.name)]
+            if not wanted:
+                return MdfRead(None, (), tuple(unselected))
+        else:
+            strict = False
+            wanted = [(e.name, e) for e in entries]
+            skipped += [SkippedChannel(src, label, f"raw {bus} bus frames, undecoded (needs a "
+                                                   f"DBC file)")
+                        for label, (bus, _) in bus_groups.items()]
+            skipped += [SkippedChannel(src, d, "name repeats a channel of an earlier channel "
+                                               "group (first occurrence taken)")
+                        for d in dict.fromkeys(duplicates)]
+        sigs: dict[str, tuple[np.ndarray, np.ndarray, str]] = {}
+        for name, entry in wanted:
             try:
-                sig = mdf.get(name, group=group, index=index)
-            except Exception as exc:
-                raise MdfError(f"{src}: channel {name!r}: cannot read: {exc}") from None
-            samples = np.asarray(sig.samples)
-            if samples.ndim != 1 or not np.issubdtype(samples.dtype, np.number) \
-                    or np.iscomplexobj(samples):
-                if channels is None:
-                    continue
-                raise MdfError(f"{src}: channel {name!r} is not a numeric scalar channel")
-            t = np.asarray(sig.timestamps, dtype=np.float64)
-            if t.size < 2:
-                raise MdfError(f"{src}: channel {name!r} has {t.size} samples")
-            x = samples.astype(np.float64)
-            if not np.isfinite(x).all():
-                raise MdfError(f"{src}: channel {name!r} contains NaN/inf samples")
-            if np.any(np.diff(t) <= 0):
-                raise MdfError(f"{src}: channel {name!r}: time stamps not increasing")
-            sigs[name] = (t, x, str(sig.unit or "").strip())
+                sigs[name] = _read_channel(mdf, entry)
+            except _Unusable as exc:
+                if strict:
+                    raise MdfError(f"{src}: channel {name!r}: {exc.reason}") from None
+                skipped.append(SkippedChannel(src, name, exc.reason))
         start = mdf.header.start_time
     finally:
         mdf.close()
     if not sigs:
-        raise MdfError(f"{src}: no numeric channels")
+        why = "; ".join(str(s) for s in skipped)
+        raise MdfError(f"{src}: no usable numeric channel" + (f" (skipped: {why})" if why else ""))
+    return MdfRead(_common_time_base(src, sigs, rate, start), tuple(skipped), tuple(unselected))
+
+
+def _alias(mdf: Any, name: str, entries: list[_Entry]) -> _Entry | None:
+    """The signal channel a display-name alias (e.g. CANape ``DI.*``) stands for, if any."""
+    index = {(e.group, e.index): e for e in entries}
+    for g, i in mdf.channels_db.get(name, ()):
+        entry = index.get((g, i))
+        if entry is not None:
+            return entry
+    return None
+
+
+def _common_time_base(src: str, sigs: dict[str, tuple[np.ndarray, np.ndarray, str]],
+                      rate: float | None, start: Any) -> TimeHistory:
     t_a = max(t[0] for t, _, _ in sigs.values())
     t_b = min(t[-1] for t, _, _ in sigs.values())
     if t_b < t_a:
@@ -152,3 +356,15 @@ def read_mdf(path: str | Path, channels: list[str] | tuple[str, ...] | None = No
         cols.append(np.interp(grid, t, x))
     return TimeHistory(tuple(names), units, float(rate), np.column_stack(cols),
                        start_ns + round(t_a * 1e9), src)
+
+
+def read_mdf(path: str | Path, channels: list[str] | tuple[str, ...] | None = None,
+             rate: float | None = None) -> TimeHistory:
+    """Read channels of an MDF file onto a common time base (method: module docstring).
+
+    Like :func:`read_mdf_report` without ``select``, returning only the history (the report of
+    channels skipped in all-channels mode is dropped; use :func:`read_mdf_report` to see it).
+    """
+    history = read_mdf_report(path, channels, rate).history
+    assert history is not None  # only select mode can leave it empty
+    return history

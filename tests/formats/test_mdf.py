@@ -5,9 +5,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from asammdf import MDF, Signal
+from asammdf import MDF, Signal, Source
 
-from coach_rig_ros.formats.mdf import MdfError, read_mdf
+from coach_rig_ros.formats.mdf import MdfError, read_mdf, read_mdf_report
 
 
 def _write(path: Path, groups: list[list[tuple[str, str, float, np.ndarray]]],
@@ -82,3 +82,116 @@ def test_not_an_mdf(tmp_path: Path) -> None:
         read_mdf(p)
     with pytest.raises(MdfError, match=r"nope\.mf4: no such file"):
         read_mdf(tmp_path / "nope.mf4")
+
+
+# ---- what labs' files contain: aliases, unusable channels, raw bus logs ------------------
+
+T100 = np.arange(100) / 100.0
+CAN_FRAME = np.dtype([("CAN_DataFrame.BusChannel", "u1"), ("CAN_DataFrame.ID", "<u4"),
+                      ("CAN_DataFrame.DLC", "u1"), ("CAN_DataFrame.DataBytes", "u1", (8,))])
+
+
+def _can_frames(mdf: MDF, n: int = 20) -> None:
+    """A CAN bus-event group laid out as CAN loggers write it (ASAM MDF4 bus logging)."""
+    src = Source(name="CAN1", path="CAN1", comment="", source_type=Source.SOURCE_BUS,
+                 bus_type=Source.BUS_TYPE_CAN)
+    frames = np.zeros(n, dtype=CAN_FRAME)
+    frames["CAN_DataFrame.ID"] = 0x18FEF100
+    frames["CAN_DataFrame.DLC"] = 8
+    frames["CAN_DataFrame.DataBytes"] = np.arange(8, dtype=np.uint8)
+    mdf.append([Signal(frames, np.arange(n) / 10.0, name="CAN_DataFrame", source=src)],
+               acq_name="CAN_DataFrame", acq_source=src)
+
+
+def _lab_file(path: Path, *, bus: bool = False) -> Path:
+    """Good channel with a display-name alias, a NaN channel, a text channel, an empty group."""
+    mdf = MDF(version="4.10")
+    with_nan = np.sin(T100)
+    with_nan[[7, 8]] = np.nan
+    mdf.append([Signal(np.sin(T100), T100, name="GOOD", unit="g",
+                       display_names={"DI.GOOD": "display"}),
+                Signal(with_nan, T100, name="HAS_NAN", unit="g"),
+                Signal(np.array([b"on", b"off"] * 50), T100, name="STATE", encoding="latin-1"),
+                Signal(2.0 * np.cos(T100), T100, name="OTHER", unit="mm")])
+    mdf.append([Signal(np.array([], dtype=float), np.array([], dtype=float), name="EMPTY",
+                       unit="mm")])
+    if bus:
+        _can_frames(mdf)
+    mdf.save(path, overwrite=True)
+    mdf.close()
+    return path
+
+
+def test_all_channels_mode_skips_and_reports_unusable(tmp_path: Path) -> None:
+    p = _lab_file(tmp_path / "lab.mf4", bus=True)
+    res = read_mdf_report(p)
+    assert res.history is not None
+    assert res.history.names == ("GOOD", "OTHER")  # no DI.GOOD alias, unusable ones left out
+    np.testing.assert_array_equal(res.history.data, np.column_stack([np.sin(T100),
+                                                                     2.0 * np.cos(T100)]))
+    reasons = {s.channel: s.reason for s in res.skipped}
+    assert set(reasons) == {"HAS_NAN", "STATE", "EMPTY", "CAN_DataFrame"}
+    assert reasons["HAS_NAN"] == "2 of 100 samples are NaN/inf (first at t = 0.07 s)"
+    assert reasons["STATE"].startswith("text, not numbers (dtype S3")
+    assert reasons["EMPTY"] == "0 samples"
+    assert reasons["CAN_DataFrame"] == "raw CAN bus frames, undecoded (needs a DBC file)"
+    assert all(s.source == str(p) for s in res.skipped)
+    assert read_mdf(p).names == ("GOOD", "OTHER")
+
+
+@pytest.mark.parametrize(("channel", "match"), [
+    ("HAS_NAN", r"lab\.mf4: channel 'HAS_NAN': 2 of 100 samples are NaN/inf \(first at "
+                r"t = 0\.07 s\)"),
+    ("STATE", r"lab\.mf4: channel 'STATE': text, not numbers \(dtype S3"),
+    ("EMPTY", r"lab\.mf4: channel 'EMPTY': 0 samples"),
+    ("CAN_DataFrame.ID", r"lab\.mf4: channel\(s\) \['CAN_DataFrame\.ID'\] are fields of raw "
+                         r"bus frames \(undecoded bus log\)"),
+])
+def test_named_unusable_channel_is_an_error(tmp_path: Path, channel: str, match: str) -> None:
+    p = _lab_file(tmp_path / "lab.mf4", bus=True)
+    with pytest.raises(MdfError, match=match):
+        read_mdf(p, ["GOOD", channel])
+
+
+def test_display_name_alias_read_under_the_name_asked_for(tmp_path: Path) -> None:
+    p = _lab_file(tmp_path / "lab.mf4")
+    th = read_mdf(p, ["DI.GOOD"])
+    assert th.names == ("DI.GOOD",)
+    np.testing.assert_array_equal(th.data[:, 0], np.sin(T100))
+
+
+def test_select_reads_only_the_accepted_channels(tmp_path: Path) -> None:
+    p = _lab_file(tmp_path / "lab.mf4")
+    res = read_mdf_report(p, select=lambda n: n == "OTHER")
+    assert res.history is not None and res.history.names == ("OTHER",)
+    assert res.unselected == ("GOOD", "HAS_NAN", "STATE", "EMPTY")
+    assert res.skipped == ()  # unselected channels are not read, so not judged
+    none = read_mdf_report(p, select=lambda n: False)
+    assert none.history is None
+    assert none.unselected == ("GOOD", "HAS_NAN", "STATE", "OTHER", "EMPTY")
+    with pytest.raises(MdfError, match=r"lab\.mf4: channel 'HAS_NAN': 2 of 100 samples"):
+        read_mdf_report(p, select=lambda n: n in ("GOOD", "HAS_NAN"))
+
+
+def test_undecoded_bus_log_is_named_as_such(tmp_path: Path) -> None:
+    mdf = MDF(version="4.10")
+    _can_frames(mdf, 40)
+    mdf.save(tmp_path / "00000001.mf4", overwrite=True)
+    mdf.close()
+    p = (tmp_path / "00000001.mf4").rename(tmp_path / "00000001.MF4")  # as loggers name them
+    with pytest.raises(MdfError, match=r"00000001\.MF4: undecoded CAN bus log: it holds raw bus "
+                                       r"frames \(channel groups CAN_DataFrame \(40 frames\)\), "
+                                       r"no physical signals; decode it with the bus's DBC"):
+        read_mdf(p)
+    with pytest.raises(MdfError, match=r"00000001\.MF4: undecoded CAN bus log"):
+        read_mdf(p, ["CAN_DataFrame.ID"])
+
+
+def test_no_usable_channel_lists_the_reasons(tmp_path: Path) -> None:
+    mdf = MDF(version="4.10")
+    mdf.append([Signal(np.full(100, np.inf), T100, name="INF", unit="g")])
+    mdf.save(tmp_path / "bad.mf4", overwrite=True)
+    mdf.close()
+    with pytest.raises(MdfError, match=r"bad\.mf4: no usable numeric channel \(skipped: INF: "
+                                       r"100 of 100 samples are NaN/inf"):
+        read_mdf(tmp_path / "bad.mf4")
