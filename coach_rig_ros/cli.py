@@ -74,12 +74,11 @@ def _cmd_bag_noise(a: argparse.Namespace) -> int:
 def _cmd_import(a: argparse.Namespace) -> int:
     from coach_rig_ros.bags import MEASURED_TOPIC, write_bag
     from coach_rig_ros.channels import load_catalog
-    from coach_rig_ros.formats.importer import read_many
-    from coach_rig_ros.formats.mapping import apply_mapping, load_mapping
+    from coach_rig_ros.formats.importer import import_mapped, name_list
+    from coach_rig_ros.formats.mapping import load_mapping
     from coach_rig_ros.rig.layout import load_layout
 
     cat = load_catalog()
-    th = read_many(a.files, rate=a.rate)
     required = cat.resolve(a.require) if a.require else ()
     # known channels: the catalog's sensors and the rig's actuators (drive / displacement files)
     known = {c.name: c.unit for c in cat.channels}
@@ -87,10 +86,10 @@ def _cmd_import(a: argparse.Namespace) -> int:
         known.update(dict.fromkeys(load_layout(layout).names, "m"))
     directions = {c.name: "stroke" if c.quantity == "stroke" else c.direction
                   for c in cat.channels}
-    result = apply_mapping(th, load_mapping(a.map) if a.map else None, known,
-                           required=required, catalog_directions=directions)
+    result = import_mapped(a.files, load_mapping(a.map) if a.map else None, known,
+                           rate=a.rate, required=required, catalog_directions=directions)
     if result.unmapped:
-        print(f"unmapped source channels (not imported): {', '.join(result.unmapped)}")
+        print(f"unmapped source channels (not imported): {name_list(result.unmapped)}")
     out = result.history
     write_bag(a.out, {a.topic: out}, overwrite=a.overwrite,
               custom_data={"imported_from": ", ".join(str(f) for f in a.files)})
@@ -105,7 +104,8 @@ def _cmd_export(a: argparse.Namespace) -> int:
 
     th = read_bag(a.bag, topic=a.topic or None,
                   channels=[c for c in a.channels.split(",") if c] or None)
-    path = export(th, a.out, a.format)
+    path = export(th, a.out, a.format, data_type=a.rpc_data_type,
+                  byte_order=">" if a.rpc_format == "BINARY_IEEE_BIG_END" else "<")
     print(f"wrote {path}: {len(th.names)} channels x {th.n_samples} samples")
     return 0
 
@@ -475,6 +475,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="default: from the extension")
     s.add_argument("--topic", default="")
     s.add_argument("--channels", default="")
+    s.add_argument("--rpc-data-type", choices=("SHORT_INTEGER", "FLOATING_POINT"),
+                   default="SHORT_INTEGER",
+                   help="RPC III DATA_TYPE: int16 with per-channel scale, or IEEE real32")
+    s.add_argument("--rpc-format", choices=("BINARY_IEEE_LITTLE_END", "BINARY_IEEE_BIG_END"),
+                   default="BINARY_IEEE_LITTLE_END", help="RPC III FORMAT (byte order)")
     s.set_defaults(func=_cmd_export)
 
     s = sub.add_parser("analyze", help="correlate a simulated bag against a measured bag")

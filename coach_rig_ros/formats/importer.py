@@ -18,18 +18,28 @@ inputs are aligned on their ``start_time_ns``; the offset of each input from the
 must be a whole number of samples (within 1 % of a sample), and the merged history covers the
 common interval (later start, earlier end). Files without absolute time (RPC III) have start 0,
 i.e. they are aligned on their first sample.
+
+Mapped import (:func:`import_mapped`, what ``coach-rig import`` does): of an MDF file only the
+channels the mapping can use are read — those it names and, with passthrough, those named like a
+catalog channel — so unusable channels the mapping does not name (text, NaN/inf, empty) do not
+stop the import; a mapped channel that is unusable is an error naming file, channel and reason.
+RPC III, CSV and MAT files are read whole. An import in which no channel maps is refused
+(:class:`ImporterError` naming the unmapped source channels) instead of writing an empty bag.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.formats.csvfile import read_csv, write_csv
+from coach_rig_ros.formats.mapping import ChannelMapping, apply_mapping
 from coach_rig_ros.formats.matfile import read_mat, write_mat
-from coach_rig_ros.formats.mdf import read_mdf
+from coach_rig_ros.formats.mdf import SkippedChannel, read_mdf, read_mdf_report
 from coach_rig_ros.formats.resample import resample, same_rate
 from coach_rig_ros.formats.rpc3 import read_rpc3, write_rpc3
 from coach_rig_ros.timehistory import TimeHistory
@@ -37,10 +47,39 @@ from coach_rig_ros.timehistory import TimeHistory
 RPC3_EXTENSIONS = (".rsp", ".drv", ".tim", ".rpc")
 MDF_EXTENSIONS = (".mf4", ".mdf")
 EXPORT_FORMATS = ("rpc3", "csv", "mat")
+MAX_NAMED = 40
+"""At most this many channel names are spelled out in one message (then "... and N more")."""
 
 
 class ImporterError(CoachRigError):
-    """Unsupported file type, or files that cannot be merged."""
+    """Unsupported file type, files that cannot be merged, or an import in which nothing maps."""
+
+
+@dataclass(frozen=True)
+class ImportResult:
+    """Outcome of :func:`read_files`: the merged history and what was left out of it."""
+
+    history: TimeHistory
+    skipped: tuple[SkippedChannel, ...] = ()
+    """MDF all-channels mode: unusable channels left out, with the reason."""
+    unselected: tuple[str, ...] = ()
+    """MDF select mode: channels not selected (and not read), in file order."""
+
+
+@dataclass(frozen=True)
+class MappedImport:
+    """Outcome of :func:`import_mapped`."""
+
+    history: TimeHistory
+    """Catalog channels in catalog units."""
+    unmapped: tuple[str, ...]
+    """Source channels not imported (no mapping entry, not a catalog name)."""
+
+
+def name_list(names: list[str] | tuple[str, ...]) -> str:
+    """Comma-separated names, at most :data:`MAX_NAMED` of them, then ``... and N more``."""
+    shown = ", ".join(names[:MAX_NAMED])
+    return shown + (f" ... and {len(names) - MAX_NAMED} more" if len(names) > MAX_NAMED else "")
 
 
 def read_any(path: str | Path, rate: float | None = None,
@@ -128,30 +167,104 @@ def read_many(paths: list[str | Path] | tuple[str | Path, ...], rate: float | No
         channels: channel names to keep, in that order (all if ``None``).
         file_rate: sample rate of CSV/MAT files that carry no time base of their own.
     """
-    hs = []
+    merged = read_files(paths, rate, file_rate=file_rate).history
+    return merged if channels is None else merged.select(list(channels))
+
+
+def read_files(paths: list[str | Path] | tuple[str | Path, ...], rate: float | None = None, *,
+               file_rate: float | None = None,
+               select: Callable[[str], bool] | None = None) -> ImportResult:
+    """Read each file and :func:`merge` them, reporting what was left out.
+
+    Args:
+        paths, rate, file_rate: as for :func:`read_many`.
+        select: predicate on channel names; MDF files read only the channels it accepts
+            (:func:`~coach_rig_ros.formats.mdf.read_mdf_report` select mode), other formats
+            are read whole. ``None``: MDF files are read in all-channels mode, their unusable
+            channels skipped and reported.
+
+    Raises:
+        ImporterError: ``select`` accepted no channel of any file (names the channels), or
+            the files cannot be merged (see :func:`merge`).
+    """
+    hs: list[TimeHistory] = []
+    skipped: list[SkippedChannel] = []
+    unselected: list[str] = []
     for p in paths:
         ext = Path(p).suffix.lower()
         if ext in MDF_EXTENSIONS:
-            hs.append(read_mdf(p, None, rate))
+            res = read_mdf_report(p, None, rate, select=select)
+            skipped += res.skipped
+            unselected += res.unselected
+            if res.history is not None:
+                hs.append(res.history)
         elif ext in (".csv", ".mat"):
             hs.append(read_any(p, file_rate))
         else:
             hs.append(read_any(p))
-    merged = merge(hs, rate)
-    return merged if channels is None else merged.select(list(channels))
+    if not hs:
+        raise ImporterError(f"nothing to import: no channel of {', '.join(map(str, paths))} "
+                            f"is mapped (unmapped source channels: {name_list(unselected)})")
+    return ImportResult(merge(hs, rate), tuple(skipped), tuple(unselected))
+
+
+def import_mapped(paths: list[str | Path] | tuple[str | Path, ...],
+                  mapping: ChannelMapping | None, catalog_units: Mapping[str, str], *,
+                  rate: float | None = None, file_rate: float | None = None,
+                  required: list[str] | tuple[str, ...] = (),
+                  catalog_directions: Mapping[str, str] | None = None) -> MappedImport:
+    """Lab files -> catalog channels: read what the mapping uses, merge, map (module docstring).
+
+    Args:
+        paths: lab files; rate, file_rate: as for :func:`read_many`.
+        mapping: the channel mapping (``None``: passthrough of catalog names only).
+        catalog_units, catalog_directions: as for
+            :func:`~coach_rig_ros.formats.mapping.apply_mapping`.
+        required: catalog channels that must be present afterwards.
+
+    Raises:
+        ImporterError: no source channel maps to a catalog channel (names the unmapped ones);
+            a required catalog channel is missing (names it and the unmapped channels).
+        MappingError, MdfError, Rpc3Error, ...: from mapping and the readers.
+    """
+    m = mapping or ChannelMapping((), True)
+
+    def wanted(name: str) -> bool:
+        return m.get(name) is not None or (m.passthrough and name in catalog_units)
+
+    read = read_files(paths, rate, file_rate=file_rate, select=wanted)
+    result = apply_mapping(read.history, m, catalog_units,
+                           catalog_directions=catalog_directions)
+    unmapped = read.unselected + result.unmapped
+    files = ", ".join(map(str, paths))
+    if not result.history.names:
+        raise ImporterError(f"nothing to import: no channel of {files} maps to a catalog "
+                            f"channel (unmapped source channels: {name_list(unmapped)})")
+    missing = [r for r in required if r not in result.history.names]
+    if missing:
+        absent = [c.source for c in m.channels
+                  if c.source not in read.history.names and c.source not in read.unselected]
+        hint = f"; mapping entries without data: {absent}" if absent else ""
+        raise ImporterError(f"{files}: required catalog channels missing after mapping: "
+                            f"{missing} (unmapped source channels: {name_list(unmapped)}){hint}")
+    return MappedImport(result.history, unmapped)
 
 
 def export(th: TimeHistory, path: str | Path, format: str | None = None, *,
-           data_type: str = "SHORT_INTEGER", time_type: str | None = None) -> Path:
+           data_type: str = "SHORT_INTEGER", time_type: str | None = None,
+           byte_order: str = "<") -> Path:
     """Write ``th`` atomically as ``rpc3``, ``csv`` or ``mat``.
 
-    ``format=None`` takes it from the extension. ``data_type``/``time_type`` apply to RPC III
+    ``format=None`` takes it from the extension. ``data_type`` (``SHORT_INTEGER`` int16 with
+    per-channel scale, or ``FLOATING_POINT`` IEEE real32), ``time_type`` and ``byte_order``
+    (``"<"`` FORMAT BINARY_IEEE_LITTLE_END, ``">"`` BINARY_IEEE_BIG_END) apply to RPC III
     (TIME_TYPE defaults from the extension: ``.drv`` -> DRIVE, else RESPONSE).
     """
     ext = Path(path).suffix.lower()
     fmt = format or ("rpc3" if ext in RPC3_EXTENSIONS else ext.lstrip("."))
     if fmt == "rpc3":
-        return write_rpc3(th, path, data_type=data_type, time_type=time_type)
+        return write_rpc3(th, path, data_type=data_type, time_type=time_type,
+                          byte_order=byte_order)
     if fmt == "csv":
         return write_csv(th, path)
     if fmt == "mat":

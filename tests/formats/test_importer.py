@@ -4,11 +4,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from asammdf import MDF, Signal
 
 from coach_rig_ros.formats.csvfile import write_csv
-from coach_rig_ros.formats.importer import ImporterError, export, merge, read_any, read_many
+from coach_rig_ros.formats.importer import (
+    ImporterError,
+    export,
+    import_mapped,
+    merge,
+    read_any,
+    read_files,
+    read_many,
+)
+from coach_rig_ros.formats.mapping import ChannelMapping
+from coach_rig_ros.formats.mdf import MdfError
 from coach_rig_ros.formats.resample import ResampleError, resample
-from coach_rig_ros.formats.rpc3 import Rpc3Error, read_rpc3_header
+from coach_rig_ros.formats.rpc3 import Rpc3Error, read_rpc3_header, write_rpc3
 from coach_rig_ros.timehistory import TimeHistory
 
 
@@ -112,3 +123,80 @@ def test_read_many(tmp_path: Path) -> None:
     m = read_many([tmp_path / "a.rsp", tmp_path / "b.csv"], rate=256.0, channels=["B", "A"])
     assert m.names == ("B", "A")
     assert m.sample_rate == 256.0
+
+
+# ---- mapped import (coach-rig import) ------------------------------------------------------
+
+CATALOG = {"ACFNHX": "g", "DFAVZ": "mm", "FFAVZ": "N"}
+
+
+def _mdf(path: Path) -> Path:
+    """1 kHz lab file: two good channels and the kinds of channel that used to stop an import."""
+    t = np.arange(2000) / 1000.0
+    inf = np.sin(t)
+    inf[100] = np.inf
+    mdf = MDF(version="4.10")
+    mdf.append([Signal(np.sin(t), t, name="acc_fl", unit="m/s^2"),
+                Signal(np.cos(t), t, name="DFAVZ", unit="mm"),
+                Signal(inf, t, name="Hyperbolic", unit="km/h"),
+                Signal(np.array([b"ok"] * t.size), t, name="Status", encoding="latin-1")])
+    mdf.append([Signal(np.array([], dtype=float), np.array([], dtype=float), name="Empty")])
+    mdf.save(path, overwrite=True)
+    mdf.close()
+    return path
+
+
+def test_mapped_import_reads_only_what_maps(tmp_path: Path) -> None:
+    p = _mdf(tmp_path / "lab.mf4")
+    mapping = ChannelMapping.from_dict({"channels": {"acc_fl": "ACFNHX"}})
+    res = import_mapped([p], mapping, CATALOG)
+    assert res.history.names == ("ACFNHX", "DFAVZ")  # DFAVZ by passthrough
+    t = np.arange(2000) / 1000.0
+    np.testing.assert_allclose(res.history.channel("ACFNHX"), np.sin(t) / 9.80665, rtol=1e-12)
+    assert res.unmapped == ("Hyperbolic", "Status", "Empty")
+    # the same file in all-channels mode: unusable channels skipped, each with its reason
+    whole = read_files([p])
+    assert whole.history.names == ("acc_fl", "DFAVZ")
+    assert [str(s) for s in whole.skipped] == [
+        "Hyperbolic: 1 of 2000 samples are NaN/inf (first at t = 0.1 s)",
+        "Status: text, not numbers (dtype S2; e.g. a value-to-text conversion)",
+        "Empty: 0 samples"]
+
+
+def test_mapped_unusable_channel_is_an_error(tmp_path: Path) -> None:
+    p = _mdf(tmp_path / "lab.mf4")
+    mapping = ChannelMapping.from_dict({"channels": {"Hyperbolic": {"to": "FFAVZ",
+                                                                    "unit": "N"}}})
+    with pytest.raises(MdfError, match=r"lab\.mf4: channel 'Hyperbolic': 1 of 2000 samples are "
+                                       r"NaN/inf \(first at t = 0\.1 s\)"):
+        import_mapped([p], mapping, CATALOG)
+
+
+def test_nothing_maps_is_refused_naming_the_channels(tmp_path: Path) -> None:
+    p = _mdf(tmp_path / "lab.mf4")
+    mapping = ChannelMapping.from_dict({"passthrough": False, "channels": {"acc_rr": "ACFNHX"}})
+    with pytest.raises(ImporterError, match=r"nothing to import: no channel of .*lab\.mf4 is "
+                                            r"mapped \(unmapped source channels: acc_fl, DFAVZ, "
+                                            r"Hyperbolic, Status, Empty\)"):
+        import_mapped([p], mapping, CATALOG)
+    rsp = write_rpc3(_sine("temp", 512.0, 600), tmp_path / "t.rsp")
+    with pytest.raises(ImporterError, match=r"nothing to import: no channel of .*t\.rsp maps to "
+                                            r"a catalog channel \(unmapped source channels: "
+                                            r"temp\)"):
+        import_mapped([rsp], None, CATALOG)
+
+
+def test_required_channel_missing_names_all_unmapped(tmp_path: Path) -> None:
+    p = _mdf(tmp_path / "lab.mf4")
+    with pytest.raises(ImporterError, match=r"required catalog channels missing after mapping: "
+                                            r"\['FFAVZ'\] \(unmapped source channels: acc_fl, "
+                                            r"Hyperbolic, Status, Empty\)"):
+        import_mapped([p], None, CATALOG, required=["DFAVZ", "FFAVZ"])
+
+
+def test_long_channel_lists_are_cut(tmp_path: Path) -> None:
+    names = tuple(f"c{i}" for i in range(45))
+    th = TimeHistory(names, ("g",) * 45, 100.0, np.zeros((200, 45)))
+    rsp = write_rpc3(th, tmp_path / "wide.rsp")
+    with pytest.raises(ImporterError, match=r"c38, c39 \.\.\. and 5 more\)$"):
+        import_mapped([rsp], None, CATALOG)
