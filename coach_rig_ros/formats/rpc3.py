@@ -24,10 +24,14 @@ LOWER_LIMIT.CHAN_n. Other keywords are kept in :attr:`Rpc3Header.params`.
 
 Values:
 
-* ``SHORT_INTEGER``: 16-bit two's complement integers ``q``; engineering value
-  :math:`x = q \\cdot \\mathrm{SCALE}_n` in ``UNITS.CHAN_n``.
-* ``FLOATING_POINT``: IEEE 754 32-bit values already in engineering units; ``SCALE.CHAN_n`` is
-  not applied (this writer stores 1.0 there).
+* ``SHORT_INTEGER``: 16-bit two's complement integers ``q`` (2 bytes a sample); engineering
+  value :math:`x = q \\cdot \\mathrm{SCALE}_n` in ``UNITS.CHAN_n``.
+* ``FLOATING_POINT``: IEEE 754 binary32 ("real32", 4 bytes a sample) already in engineering
+  units; ``SCALE.CHAN_n`` is not applied (this writer stores 1.0 there).
+
+Both in the byte order FORMAT names: ``BINARY`` and ``BINARY_IEEE_LITTLE_END`` little endian,
+``BINARY_IEEE_BIG_END`` big endian; the reader never guesses it from the data. The writer
+writes both byte orders (``byte_order``) and both data types.
 
 Sample count: the data hold ``FRAMES * PTS_PER_FRAME`` samples per channel; the last frame is
 padded. This writer pads by repeating each channel's last value (a drive file played out to the

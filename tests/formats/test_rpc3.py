@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,7 @@ from coach_rig_ros.formats.rpc3 import (
 )
 from coach_rig_ros.timehistory import TimeHistory
 
-from .rpc_builder import build_rpc, demux_body, int16_params
+from .rpc_builder import STRUCT_CODES, build_rpc, demux_body, header_records, int16_params
 
 
 @pytest.mark.parametrize("ext", [".rsp", ".drv", ".tim"])
@@ -211,3 +212,78 @@ def test_nan_rejected(tmp_path: Path, history: TimeHistory) -> None:
     with pytest.raises(Rpc3Error, match=r"n\.rsp: channel\(s\) \['DFAHZ'\] contain NaN"):
         write_rpc3(bad, tmp_path / "n.rsp")
     assert not (tmp_path / "n.rsp").exists()
+
+
+# ---- data types and byte orders, oracle: bytes laid out by the spec ------------------------
+
+VARIANTS = [("BINARY_IEEE_LITTLE_END", "SHORT_INTEGER"), ("BINARY_IEEE_BIG_END", "SHORT_INTEGER"),
+            ("BINARY", "FLOATING_POINT"), ("BINARY_IEEE_LITTLE_END", "FLOATING_POINT"),
+            ("BINARY_IEEE_BIG_END", "FLOATING_POINT")]
+
+
+def _samples(data_type: str, n: int, n_ch: int) -> np.ndarray:
+    """int16 codes, or float32-exact values with awkward bit patterns (sign, tiny, huge)."""
+    rng = np.random.default_rng(11)
+    if data_type == "SHORT_INTEGER":
+        return rng.integers(-32752, 32753, size=(n, n_ch))
+    x = (rng.normal(size=(n, n_ch)) * 10.0 ** rng.integers(-6, 7, size=(n, n_ch)))
+    x[:4, 0] = [-0.0, 1e-40, -3.0e38, 123.456]  # signed zero, subnormal, near float32 max
+    return x.astype(np.float32).astype(np.float64)
+
+
+@pytest.mark.parametrize(("fmt", "data_type"), VARIANTS)
+@pytest.mark.parametrize("pad_last_group", [True, False])
+def test_reads_hand_built_variants(fmt: str, data_type: str, pad_last_group: bool) -> None:
+    n, ppf, ppg = 700, 128, 256  # 6 frames (the last one partly), 3 groups, last one half full
+    frames = -(-n // ppf)
+    values = _samples(data_type, frames * ppf, 2)
+    scales = [2.5e-3, 4.0] if data_type == "SHORT_INTEGER" else [1.0, 1.0]
+    params = int16_params(["Fz", "Acc"], ["N", "g"], scales, 1 / 256.0, ppf, ppg, frames,
+                          data_type=data_type) + [("SAMPLES", str(n))]
+    body = demux_body(values, ppg, pad_last_group=pad_last_group,
+                      code=STRUCT_CODES[fmt, data_type])
+    th = decode_rpc3(build_rpc(params, body, fmt=fmt), "v.rsp")
+    assert th.names == ("Fz", "Acc") and th.units == ("N", "g")
+    assert th.sample_rate == 256.0 and th.n_samples == n
+    expected = values[:n] * np.array(scales) if data_type == "SHORT_INTEGER" else values[:n]
+    np.testing.assert_array_equal(th.data, expected)
+    if data_type == "FLOATING_POINT":
+        assert np.signbit(th.data[0, 0]) and th.data[1, 0] == np.float32(1e-40)
+
+
+@pytest.mark.parametrize("byte_order", ["<", ">"])
+@pytest.mark.parametrize("data_type", ["SHORT_INTEGER", "FLOATING_POINT"])
+def test_writer_lays_out_bytes_by_spec(history: TimeHistory, byte_order: str,
+                                       data_type: str) -> None:
+    ppf, fpg = 256, 2
+    buf = encode_rpc3(history, data_type=data_type, pts_per_frame=ppf, frames_per_group=fpg,
+                      byte_order=byte_order)
+    recs = header_records(buf)
+    fmt = "BINARY_IEEE_BIG_END" if byte_order == ">" else "BINARY_IEEE_LITTLE_END"
+    assert [k for k, _ in recs[:3]] == ["FORMAT", "NUM_HEADER_BLOCKS", "NUM_PARAMS"]
+    params = dict(recs)
+    assert params["FORMAT"] == fmt and params["DATA_TYPE"] == data_type
+    assert int(params["NUM_PARAMS"]) == len(recs)
+    assert (params["PTS_PER_FRAME"], params["PTS_PER_GROUP"]) == (str(ppf), str(ppf * fpg))
+    n = history.n_samples
+    frames = -(-n // ppf)
+    assert (params["FRAMES"], params["SAMPLES"]) == (str(frames), str(n))
+    if data_type == "SHORT_INTEGER":
+        scales = np.array([float(params[f"SCALE.CHAN_{c}"]) for c in range(1, 5)])
+        values = np.rint(history.data / scales)
+    else:
+        values = history.data.astype(np.float32)
+    header_bytes = int(params["NUM_HEADER_BLOCKS"]) * 512
+    expected = demux_body(values, ppf * fpg, code=STRUCT_CODES[fmt, data_type])
+    assert buf[header_bytes:] == expected  # padded to whole groups with each last sample
+
+
+def test_byte_order_is_not_guessed() -> None:
+    """FORMAT decides the byte order: big-endian bytes labelled little endian read swapped."""
+    th = TimeHistory(("A",), ("N",), 100.0, np.full((300, 1), 1.0))
+    big = encode_rpc3(th, data_type="FLOATING_POINT", byte_order=">")
+    assert decode_rpc3(big, "b.rsp").data[0, 0] == 1.0
+    relabelled = bytearray(big)
+    relabelled[32:128] = b"BINARY_IEEE_LITTLE_END".ljust(96, b"\0")
+    swapped = struct.unpack("<f", struct.pack(">f", 1.0))[0]  # 0x0000803F, about 4.6e-41
+    np.testing.assert_array_equal(decode_rpc3(bytes(relabelled), "x.rsp").data, swapped)
