@@ -157,17 +157,22 @@ def _bus_group(group: Any) -> str | None:
     return bus
 
 
-def _inventory(mdf: Any) -> tuple[list[_Entry], dict[str, tuple[str, int]], list[str]]:
-    """Signal channels (file order, first occurrence of each name), bus groups, duplicates.
+@dataclass(frozen=True)
+class _Inventory:
+    """What a file holds, found from its blocks without reading any samples."""
 
-    Returns ``(entries, bus_groups, duplicates)`` with ``bus_groups`` mapping the acquisition
-    name of every bus-event group to (bus type, number of frames) and ``duplicates`` naming
-    later occurrences of a channel name that are not read.
-    """
-    entries: list[_Entry] = []
+    entries: list[_Entry]
+    """Signal channels in file order, the first occurrence of each name."""
+    bus_groups: dict[str, tuple[str, int]]
+    """Acquisition name of each bus-event group -> (bus type, number of frames)."""
+    bus_group_indices: set[int]
+    duplicates: list[str]
+    """Later occurrences of a channel name (not read)."""
+
+
+def _inventory(mdf: Any) -> _Inventory:
+    inv = _Inventory([], {}, set(), [])
     seen: set[str] = set()
-    bus_groups: dict[str, tuple[str, int]] = {}
-    duplicates: list[str] = []
     for g, group in enumerate(mdf.groups):
         cg = group.channel_group
         if int(getattr(cg, "flags", 0) or 0) & CG_FLAG_VLSD:
@@ -176,8 +181,8 @@ def _inventory(mdf: Any) -> tuple[list[_Entry], dict[str, tuple[str, int]], list
         if bus is not None:
             label = str(getattr(cg, "acq_name", "") or "") or f"group {g}"
             n_frames = int(getattr(cg, "cycles_nr", 0) or 0)
-            old = bus_groups.get(label, (bus, 0))
-            bus_groups[label] = (bus, old[1] + n_frames)
+            inv.bus_groups[label] = (bus, inv.bus_groups.get(label, (bus, 0))[1] + n_frames)
+            inv.bus_group_indices.add(g)
             continue
         master = mdf.masters_db.get(g)
         for i, ch in enumerate(group.channels):
@@ -185,11 +190,11 @@ def _inventory(mdf: Any) -> tuple[list[_Entry], dict[str, tuple[str, int]], list
                 continue
             name = str(ch.name)
             if name in seen:
-                duplicates.append(name)
+                inv.duplicates.append(name)
                 continue
             seen.add(name)
-            entries.append(_Entry(name, g, i))
-    return entries, bus_groups, duplicates
+            inv.entries.append(_Entry(name, g, i))
+    return inv
 
 
 def _bus_log_error(src: str, bus_groups: dict[str, tuple[str, int]]) -> MdfError:
@@ -213,8 +218,11 @@ def _read_channel(mdf: Any, entry: _Entry) -> tuple[np.ndarray, np.ndarray, str]
     if samples.dtype.kind in "SUO":
         raise _Unusable(f"text, not numbers (dtype {samples.dtype.str.lstrip('|<>')}; e.g. a "
                         f"value-to-text conversion)")
-    if samples.ndim != 1 or samples.dtype.names is not None:
-        raise _Unusable(f"not a scalar channel (samples of shape {samples.shape[1:]})")
+    if samples.dtype.names is not None:
+        raise _Unusable(f"structure channel (fields {', '.join(samples.dtype.names)}), not a "
+                        f"scalar")
+    if samples.ndim != 1:
+        raise _Unusable(f"array channel (samples of shape {samples.shape[1:]}), not a scalar")
     if not np.issubdtype(samples.dtype, np.number) or np.iscomplexobj(samples):
         raise _Unusable(f"not a real numeric channel (dtype {samples.dtype})")
     t = np.asarray(sig.timestamps, dtype=np.float64)
@@ -258,7 +266,8 @@ def read_mdf_report(path: str | Path, channels: list[str] | tuple[str, ...] | No
     skipped: list[SkippedChannel] = []
     unselected: list[str] = []
     try:
-        entries, bus_groups, duplicates = _inventory(mdf)
+        inv = _inventory(mdf)
+        entries, bus_groups = inv.entries, inv.bus_groups
         if not entries and bus_groups:
             raise _bus_log_error(src, bus_groups)
         by_name = {e.name: e for e in entries}
@@ -273,7 +282,9 @@ def read_mdf_report(path: str | Path, channels: list[str] | tuple[str, ...] | No
                 else:
                     wanted.append((c, entry))
             if missing:
-                bus_fields = [c for c in missing if c in mdf.channels_db]
+                bus_fields = [c for c in missing if mdf.channels_db.get(c)
+                              and all(g in inv.bus_group_indices
+                                      for g, _ in mdf.channels_db[c])]
                 if bus_fields:
                     raise MdfError(f"{src}: channel(s) {bus_fields} are fields of raw bus "
                                    f"frames (undecoded bus log), not signals; decode the file "
@@ -292,7 +303,7 @@ def read_mdf_report(path: str | Path, channels: list[str] | tuple[str, ...] | No
                         for label, (bus, _) in bus_groups.items()]
             skipped += [SkippedChannel(src, d, "name repeats a channel of an earlier channel "
                                                "group (first occurrence taken)")
-                        for d in dict.fromkeys(duplicates)]
+                        for d in dict.fromkeys(inv.duplicates)]
         sigs: dict[str, tuple[np.ndarray, np.ndarray, str]] = {}
         for name, entry in wanted:
             try:

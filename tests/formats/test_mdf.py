@@ -146,6 +146,7 @@ def test_all_channels_mode_skips_and_reports_unusable(tmp_path: Path) -> None:
     ("EMPTY", r"lab\.mf4: channel 'EMPTY': 0 samples"),
     ("CAN_DataFrame.ID", r"lab\.mf4: channel\(s\) \['CAN_DataFrame\.ID'\] are fields of raw "
                          r"bus frames \(undecoded bus log\)"),
+    ("time", r"lab\.mf4: no channel\(s\) \['time'\] in the MDF file"),  # a master channel
 ])
 def test_named_unusable_channel_is_an_error(tmp_path: Path, channel: str, match: str) -> None:
     p = _lab_file(tmp_path / "lab.mf4", bus=True)
