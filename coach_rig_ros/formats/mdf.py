@@ -348,8 +348,13 @@ def _common_time_base(src: str, sigs: dict[str, tuple[np.ndarray, np.ndarray, st
         equidistant = np.max(np.abs(d - d.mean())) <= 0.01 * d.mean()
         if not (same and equidistant):
             rates = {n: round(_native_rate(sigs[n][0]), 6) for n in names}
-            raise MdfError(f"{src}: channels have different or non-equidistant time rasters "
-                           f"(rates {rates} Hz); give a common rate")
+            if same or len(set(rates.values())) > 1:
+                raise MdfError(f"{src}: channels have different or non-equidistant time "
+                               f"rasters (rates {rates} Hz); give a common rate")
+            starts = {n: round(float(sigs[n][0][0]), 9) for n in names}
+            raise MdfError(f"{src}: channels are sampled at {rates[names[0]]:g} Hz but at "
+                           f"different time stamps (channel groups of their own; first samples "
+                           f"at {starts} s); give a common rate")
         fs = float((t0.size - 1) / (t0[-1] - t0[0]))
         return TimeHistory(tuple(names), units, snap_rate(fs),
                            np.column_stack([sigs[n][1] for n in names]),

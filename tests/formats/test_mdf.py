@@ -196,3 +196,17 @@ def test_no_usable_channel_lists_the_reasons(tmp_path: Path) -> None:
     with pytest.raises(MdfError, match=r"bad\.mf4: no usable numeric channel \(skipped: INF: "
                                        r"100 of 100 samples are NaN/inf"):
         read_mdf(tmp_path / "bad.mf4")
+
+
+def test_same_rate_different_groups_says_so(tmp_path: Path) -> None:
+    mdf = MDF(version="4.10")
+    mdf.append([Signal(np.sin(T100), T100, name="A", unit="g")])
+    mdf.append([Signal(np.cos(T100), T100 + 0.004, name="B", unit="g")])
+    mdf.save(tmp_path / "two.mf4", overwrite=True)
+    mdf.close()
+    with pytest.raises(MdfError, match=r"two\.mf4: channels are sampled at 100 Hz but at "
+                                       r"different time stamps .*first samples at \{'A': 0\.0, "
+                                       r"'B': 0\.004\} s\); give a common rate"):
+        read_mdf(tmp_path / "two.mf4")
+    th = read_mdf(tmp_path / "two.mf4", rate=100.0)
+    assert th.n_samples == 99  # overlap 0.004 ... 0.99 s
