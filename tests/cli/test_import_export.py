@@ -14,7 +14,7 @@ from coach_rig_ros.formats.rpc3 import read_rpc3, read_rpc3_header, write_rpc3
 from coach_rig_ros.sample_data import random_channels
 from coach_rig_ros.timehistory import TimeHistory
 
-from ..formats.lab_files import lab_file
+from ..lab_data import lab_file
 
 CANAPE_DEMO = ("ASAP2_Demo_V171.mf4",
                "40bb473c464f4ec6eda5f6dfc503b7695f3440031553c89f135298e0b0192be9")

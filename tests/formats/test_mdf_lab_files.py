@@ -8,7 +8,7 @@ from asammdf import MDF
 
 from coach_rig_ros.formats.mdf import MdfError, read_mdf, read_mdf_report
 
-from .lab_files import lab_file
+from ..lab_data import lab_file
 
 CANAPE_DEMO = ("ASAP2_Demo_V171.mf4",
                "40bb473c464f4ec6eda5f6dfc503b7695f3440031553c89f135298e0b0192be9")
