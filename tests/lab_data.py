@@ -4,37 +4,78 @@ Third-party files (measurement files, road files, model decks) are not generated
 and not kept in the repository, so they are looked up, in this order, in
 ``$COACH_RIG_LAB_DATA/<kind>/`` and ``<repo>/../shared/lab-data/<kind>/`` (the shared folder
 laid beside a clone). ``tests/data/<kind>/README.md`` names each file's source repository,
-path, commit, licence and SHA-256. A file that is absent skips its test with the reason; a
-present file with another SHA-256 fails it.
+path, commit, licence and SHA-256; where a kind has many files their SHA-256s are also in
+``tests/data/<kind>/sha256.json`` (:func:`lab_manifest`). A file that is absent skips its test
+with the reason; a present file with another SHA-256 fails it.
+
+Scripts outside pytest (``tests/data/*/compare_*.py``, ``benchmarks/``) use
+:func:`find_lab_file`, which returns ``None`` for an absent file instead of skipping.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 from pathlib import Path
 
-import pytest
-
 REPO = Path(__file__).resolve().parents[1]
+
+
+class LabFileError(Exception):
+    """A lab file is present but is not the expected file (its SHA-256 differs)."""
+
+
+def lab_dirs(kind: str) -> list[Path]:
+    """The folders searched for lab files of ``kind``, in order."""
+    dirs = [REPO.parent / "shared" / "lab-data" / kind]
+    if os.environ.get("COACH_RIG_LAB_DATA"):
+        dirs.insert(0, Path(os.environ["COACH_RIG_LAB_DATA"]) / kind)
+    return dirs
+
+
+def lab_manifest(kind: str) -> dict[str, str]:
+    """SHA-256 by relative path of the lab files of ``kind`` (``tests/data/<kind>/sha256.json``)."""
+    doc = json.loads((REPO / "tests" / "data" / kind / "sha256.json").read_text())
+    return dict(doc["files"])
+
+
+def find_lab_file(kind: str, name: str, sha256: str) -> Path | None:
+    """Path of the lab file ``name`` of ``kind``, or ``None`` if it is in none of :func:`lab_dirs`.
+
+    ``name`` may be a relative path inside the kind's folder (e.g. ``mods/nan_default.crg``).
+    Raises :class:`LabFileError` if the first file found has another SHA-256.
+    """
+    for d in lab_dirs(kind):
+        p = d / name
+        if p.is_file():
+            digest = hashlib.sha256(p.read_bytes()).hexdigest()
+            if digest != sha256:
+                raise LabFileError(f"{p}: SHA-256 {digest} is not the expected {sha256} (see "
+                                   f"tests/data/{kind}/README.md)")
+            return p
+    return None
+
+
+def missing_reason(kind: str, name: str) -> str:
+    """Why the lab file ``name`` of ``kind`` is not used (it is in none of :func:`lab_dirs`)."""
+    env = "" if os.environ.get("COACH_RIG_LAB_DATA") else "; COACH_RIG_LAB_DATA is not set"
+    return (f"third-party lab file {kind}/{name} not present in "
+            f"{', '.join(map(str, lab_dirs(kind)))}{env} (sources: tests/data/{kind}/README.md)")
 
 
 def lab_file(kind: str, name: str, sha256: str) -> Path:
     """Path of the real file ``name`` of ``kind`` (e.g. ``mdf``); skips the test if absent.
 
     ``name`` may be a relative path inside the kind's folder (e.g. ``mods/nan_default.crg``).
+    A present file with another SHA-256 fails the test.
     """
-    dirs = [REPO.parent / "shared" / "lab-data" / kind]
-    if os.environ.get("COACH_RIG_LAB_DATA"):
-        dirs.insert(0, Path(os.environ["COACH_RIG_LAB_DATA"]) / kind)
-    for d in dirs:
-        p = d / name
-        if p.is_file():
-            digest = hashlib.sha256(p.read_bytes()).hexdigest()
-            if digest != sha256:
-                pytest.fail(f"{p}: SHA-256 {digest} is not the expected {sha256} (see "
-                            f"tests/data/{kind}/README.md)")
-            return p
-    env = "" if os.environ.get("COACH_RIG_LAB_DATA") else "; COACH_RIG_LAB_DATA is not set"
-    pytest.skip(f"third-party lab file {kind}/{name} not present in "
-                f"{', '.join(map(str, dirs))}{env} (sources: tests/data/{kind}/README.md)")
+    import pytest
+
+    try:
+        p = find_lab_file(kind, name, sha256)
+    except LabFileError as e:
+        pytest.fail(str(e))
+    if p is None:
+        pytest.skip(missing_reason(kind, name))
+    return p
