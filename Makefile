@@ -17,8 +17,9 @@ $(STAMP)/venv:
 	$(VENV)/bin/pip install -q --upgrade pip
 	@mkdir -p $(STAMP) && touch $@
 
-$(STAMP)/deps: $(STAMP)/venv requirements.txt requirements-ros.txt
+$(STAMP)/deps: $(STAMP)/venv requirements.txt requirements-ros.txt requirements-nastran.txt
 	$(VENV)/bin/pip install -q -r requirements.txt -r requirements-ros.txt
+	$(VENV)/bin/pip install -q --no-deps -r requirements-nastran.txt
 	@touch $@
 
 # The interface package, compiled into the venv with plain CMake (no colcon), per the recipe.

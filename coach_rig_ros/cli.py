@@ -166,6 +166,44 @@ def _cmd_model_info(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_model_import(a: argparse.Namespace) -> int:
+    from coach_rig_ros.structure import nastran
+
+    if a.bdf.lower().endswith((".yaml", ".yml")):  # a body YAML written by --out
+        model, cfg = nastran.load_nastran_body(a.bdf)
+        print(nastran.import_report(model, n_modes=a.modes))
+        for name, gid in cfg.interface.items():
+            print(f"interface {name}: GRID {gid}")
+        for name, g in cfg.gauges.items():
+            print(f"gauge {name}: element {g.element} {g.surface}")
+        return 0
+    interface = {}
+    for item in filter(None, (a.interface or "").split(",")):
+        name, _, gid = item.partition("=")
+        if not gid.strip().isdigit():
+            raise CoachRigError(f"--interface: {item!r} is not NAME=GRID")
+        interface[name.strip()] = int(gid)
+    model = nastran.import_bdf(a.bdf, units=a.units, mass=a.mass)
+    nastran.interface_nodes(model, interface.values())
+    print(nastran.import_report(model, n_modes=a.modes))
+    if a.out:
+        out = nastran.write_nastran_body(a.out, a.bdf, a.units, a.mass, interface)
+        print(f"body YAML: {out}")
+    return 0
+
+
+def _cmd_model_export(a: argparse.Namespace) -> int:
+    from coach_rig_ros.structure.bodyinwhite import build_body, load_body_config
+    from coach_rig_ros.structure.nastran import export_body_bdf
+
+    overrides = {} if a.element_length is None else {"element_length": a.element_length}
+    body = build_body(load_body_config(a.body, **overrides))
+    out = export_body_bdf(body, a.out)
+    print(f"{out}: {body.n_nodes} GRID, {body.n_elements} CBEAM, {body.mass:.1f} kg, "
+          f"{len(body.point_names)} attachment points (listed as comments)")
+    return 0
+
+
 def _cmd_iterate(a: argparse.Namespace) -> int:
     import json as _json
 
@@ -557,6 +595,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--modes", type=int, default=26, help="rows of the mode table")
     s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
     s.set_defaults(func=_cmd_model_info)
+    s = model.add_parser("import", help="read your own body from Nastran bulk data (BDF): "
+                                        "sizes, mass, CoG, constraints, skipped cards, modes")
+    s.add_argument("bdf", help="bulk-data deck (INCLUDE files are followed), or a body YAML")
+    s.add_argument("--units", default="m-kg-s", choices=["m-kg-s", "mm-t-s"],
+                   help="unit system of the deck")
+    s.add_argument("--mass", default="deck", choices=["deck", "lumped", "consistent"],
+                   help="mass matrix (deck: lumped unless PARAM,COUPMASS > 0, as Nastran)")
+    s.add_argument("--modes", type=int, default=12, help="natural frequencies to list")
+    s.add_argument("--interface", default=None,
+                   help="interface points NAME=GRID,NAME=GRID,… (checked, written to --out)")
+    s.add_argument("--out", default=None, help="write a body YAML (deck, units, mass, "
+                                               "interface); `model import BODY.yaml` reads it")
+    s.set_defaults(func=_cmd_model_import)
+    s = model.add_parser("export", help="write the generated beam body as Nastran bulk data")
+    s.add_argument("--format", default="bdf", choices=["bdf"], help="output format")
+    s.add_argument("--out", required=True, help="output deck")
+    s.add_argument("--body", default=None, help="body YAML (default: bundled config/body.yaml)")
+    s.add_argument("--element-length", type=float, default=None, help="mesh size [m]")
+    s.set_defaults(func=_cmd_model_export)
 
     from coach_rig_ros.synth.cli import register as register_synth
 

@@ -49,19 +49,48 @@ def find_lab_file(kind: str, name: str, sha256: str) -> Path | None:
     for d in lab_dirs(kind):
         p = d / name
         if p.is_file():
-            digest = hashlib.sha256(p.read_bytes()).hexdigest()
-            if digest != sha256:
-                raise LabFileError(f"{p}: SHA-256 {digest} is not the expected {sha256} (see "
-                                   f"tests/data/{kind}/README.md)")
-            return p
+            return _checked(kind, p, sha256)
     return None
 
 
-def missing_reason(kind: str, name: str) -> str:
-    """Why the lab file ``name`` of ``kind`` is not used (it is in none of :func:`lab_dirs`)."""
+def _checked(kind: str, p: Path, sha256: str) -> Path:
+    digest = hashlib.sha256(p.read_bytes()).hexdigest()
+    if digest != sha256:
+        raise LabFileError(f"{p}: SHA-256 {digest} is not the expected {sha256} (see "
+                           f"tests/data/{kind}/README.md)")
+    return p
+
+
+def find_lab_folder(kind: str, folder: str) -> Path | None:
+    """The lab folder ``folder`` of ``kind`` (e.g. a Nastran deck and its INCLUDE files).
+
+    The first of :func:`lab_dirs` that holds every file :func:`lab_manifest` lists under
+    ``folder/``; ``None`` if none holds them all. Raises :class:`LabFileError` on a SHA-256
+    mismatch.
+    """
+    want = {n: h for n, h in lab_manifest(kind).items() if n.startswith(f"{folder}/")}
+    if not want:
+        raise LabFileError(f"tests/data/{kind}/sha256.json lists no files in {folder}/")
+    for d in lab_dirs(kind):
+        if all((d / n).is_file() for n in want):
+            for n, h in want.items():
+                _checked(kind, d / n, h)
+            return d / folder
+    return None
+
+
+def missing_reason(kind: str, name: str, *, folder: bool = False) -> str:
+    """Why the lab file (or, with ``folder``, lab folder) ``name`` of ``kind`` is not used: it
+    is in none of :func:`lab_dirs`."""
+    if folder:
+        files = [n.removeprefix(f"{name}/") for n in lab_manifest(kind)
+                 if n.startswith(f"{name}/")]
+        what = f"third-party lab files {kind}/{name}/ ({', '.join(files)}) not all"
+    else:
+        what = f"third-party lab file {kind}/{name} not"
     env = "" if os.environ.get("COACH_RIG_LAB_DATA") else "; COACH_RIG_LAB_DATA is not set"
-    return (f"third-party lab file {kind}/{name} not present in "
-            f"{', '.join(map(str, lab_dirs(kind)))}{env} (sources: tests/data/{kind}/README.md)")
+    return (f"{what} present in {', '.join(map(str, lab_dirs(kind)))}{env} "
+            f"(sources: tests/data/{kind}/README.md)")
 
 
 def lab_file(kind: str, name: str, sha256: str) -> Path:
@@ -78,4 +107,18 @@ def lab_file(kind: str, name: str, sha256: str) -> Path:
         pytest.fail(str(e))
     if p is None:
         pytest.skip(missing_reason(kind, name))
+    return p
+
+
+def lab_folder(kind: str, folder: str) -> Path:
+    """:func:`find_lab_folder` for a test: skips it if a file of the folder is absent, fails it
+    on a SHA-256 mismatch."""
+    import pytest
+
+    try:
+        p = find_lab_folder(kind, folder)
+    except LabFileError as e:
+        pytest.fail(str(e))
+    if p is None:
+        pytest.skip(missing_reason(kind, folder, folder=True))
     return p

@@ -3,6 +3,10 @@
 * :mod:`.sections` — thin-walled rectangular tube sections, material.
 * :mod:`.beam` — 3-D Timoshenko beam elements, consistent mass, sparse assembly, point masses,
   strain recovery.
+* :mod:`.shell` — flat MITC4/QM6 quadrilateral and MITC3/CST triangle shells, consistent or
+  lumped mass, Z1/Z2 surface strain recovery.
+* :mod:`.nastran` — Nastran bulk-data import (pyNastran reads the cards), verification
+  eigen-solve, Craig-Bampton body of an imported model, BDF export of the beam body.
 * :mod:`.bodyinwhite` — procedural body-in-white from ``config/body.yaml`` (regions, doors,
   attachment points, gauges, mass tuning, joint-stiffness scaling).
 * :mod:`.modeshapes` — free-free modes and automatic mode-type labels.
