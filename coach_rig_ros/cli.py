@@ -74,12 +74,11 @@ def _cmd_bag_noise(a: argparse.Namespace) -> int:
 def _cmd_import(a: argparse.Namespace) -> int:
     from coach_rig_ros.bags import MEASURED_TOPIC, write_bag
     from coach_rig_ros.channels import load_catalog
-    from coach_rig_ros.formats.importer import read_many
-    from coach_rig_ros.formats.mapping import apply_mapping, load_mapping
+    from coach_rig_ros.formats.importer import import_mapped, name_list
+    from coach_rig_ros.formats.mapping import load_mapping
     from coach_rig_ros.rig.layout import load_layout
 
     cat = load_catalog()
-    th = read_many(a.files, rate=a.rate)
     required = cat.resolve(a.require) if a.require else ()
     # known channels: the catalog's sensors and the rig's actuators (drive / displacement files)
     known = {c.name: c.unit for c in cat.channels}
@@ -87,10 +86,10 @@ def _cmd_import(a: argparse.Namespace) -> int:
         known.update(dict.fromkeys(load_layout(layout).names, "m"))
     directions = {c.name: "stroke" if c.quantity == "stroke" else c.direction
                   for c in cat.channels}
-    result = apply_mapping(th, load_mapping(a.map) if a.map else None, known,
-                           required=required, catalog_directions=directions)
+    result = import_mapped(a.files, load_mapping(a.map) if a.map else None, known,
+                           rate=a.rate, required=required, catalog_directions=directions)
     if result.unmapped:
-        print(f"unmapped source channels (not imported): {', '.join(result.unmapped)}")
+        print(f"unmapped source channels (not imported): {name_list(result.unmapped)}")
     out = result.history
     write_bag(a.out, {a.topic: out}, overwrite=a.overwrite,
               custom_data={"imported_from": ", ".join(str(f) for f in a.files)})
@@ -105,7 +104,8 @@ def _cmd_export(a: argparse.Namespace) -> int:
 
     th = read_bag(a.bag, topic=a.topic or None,
                   channels=[c for c in a.channels.split(",") if c] or None)
-    path = export(th, a.out, a.format)
+    path = export(th, a.out, a.format, data_type=a.rpc_data_type,
+                  byte_order=">" if a.rpc_format == "BINARY_IEEE_BIG_END" else "<")
     print(f"wrote {path}: {len(th.names)} channels x {th.n_samples} samples")
     return 0
 
@@ -163,6 +163,44 @@ def _cmd_model_info(a: argparse.Namespace) -> int:
 
     print(model_info_text(a.body, a.element_length, a.cb_modes or None, a.cache_dir,
                           n_modes=a.modes))
+    return 0
+
+
+def _cmd_model_import(a: argparse.Namespace) -> int:
+    from coach_rig_ros.structure import nastran
+
+    if a.bdf.lower().endswith((".yaml", ".yml")):  # a body YAML written by --out
+        model, cfg = nastran.load_nastran_body(a.bdf)
+        print(nastran.import_report(model, n_modes=a.modes))
+        for name, gid in cfg.interface.items():
+            print(f"interface {name}: GRID {gid}")
+        for name, g in cfg.gauges.items():
+            print(f"gauge {name}: element {g.element} {g.surface}")
+        return 0
+    interface = {}
+    for item in filter(None, (a.interface or "").split(",")):
+        name, _, gid = item.partition("=")
+        if not gid.strip().isdigit():
+            raise CoachRigError(f"--interface: {item!r} is not NAME=GRID")
+        interface[name.strip()] = int(gid)
+    model = nastran.import_bdf(a.bdf, units=a.units, mass=a.mass)
+    nastran.interface_nodes(model, interface.values())
+    print(nastran.import_report(model, n_modes=a.modes))
+    if a.out:
+        out = nastran.write_nastran_body(a.out, a.bdf, a.units, a.mass, interface)
+        print(f"body YAML: {out}")
+    return 0
+
+
+def _cmd_model_export(a: argparse.Namespace) -> int:
+    from coach_rig_ros.structure.bodyinwhite import build_body, load_body_config
+    from coach_rig_ros.structure.nastran import export_body_bdf
+
+    overrides = {} if a.element_length is None else {"element_length": a.element_length}
+    body = build_body(load_body_config(a.body, **overrides))
+    out = export_body_bdf(body, a.out)
+    print(f"{out}: {body.n_nodes} GRID, {body.n_elements} CBEAM, {body.mass:.1f} kg, "
+          f"{len(body.point_names)} attachment points (listed as comments)")
     return 0
 
 
@@ -476,6 +514,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="default: from the extension")
     s.add_argument("--topic", default="")
     s.add_argument("--channels", default="")
+    s.add_argument("--rpc-data-type", choices=("SHORT_INTEGER", "FLOATING_POINT"),
+                   default="SHORT_INTEGER",
+                   help="RPC III DATA_TYPE: int16 with per-channel scale, or IEEE real32")
+    s.add_argument("--rpc-format", choices=("BINARY_IEEE_LITTLE_END", "BINARY_IEEE_BIG_END"),
+                   default="BINARY_IEEE_LITTLE_END", help="RPC III FORMAT (byte order)")
     s.set_defaults(func=_cmd_export)
 
     s = sub.add_parser("analyze", help="correlate a simulated bag against a measured bag")
@@ -552,6 +595,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--modes", type=int, default=26, help="rows of the mode table")
     s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
     s.set_defaults(func=_cmd_model_info)
+    s = model.add_parser("import", help="read your own body from Nastran bulk data (BDF): "
+                                        "sizes, mass, CoG, constraints, skipped cards, modes")
+    s.add_argument("bdf", help="bulk-data deck (INCLUDE files are followed), or a body YAML")
+    s.add_argument("--units", default="m-kg-s", choices=["m-kg-s", "mm-t-s"],
+                   help="unit system of the deck")
+    s.add_argument("--mass", default="deck", choices=["deck", "lumped", "consistent"],
+                   help="mass matrix (deck: lumped unless PARAM,COUPMASS > 0, as Nastran)")
+    s.add_argument("--modes", type=int, default=12, help="natural frequencies to list")
+    s.add_argument("--interface", default=None,
+                   help="interface points NAME=GRID,NAME=GRID,… (checked, written to --out)")
+    s.add_argument("--out", default=None, help="write a body YAML (deck, units, mass, "
+                                               "interface); `model import BODY.yaml` reads it")
+    s.set_defaults(func=_cmd_model_import)
+    s = model.add_parser("export", help="write the generated beam body as Nastran bulk data")
+    s.add_argument("--format", default="bdf", choices=["bdf"], help="output format")
+    s.add_argument("--out", required=True, help="output deck")
+    s.add_argument("--body", default=None, help="body YAML (default: bundled config/body.yaml)")
+    s.add_argument("--element-length", type=float, default=None, help="mesh size [m]")
+    s.set_defaults(func=_cmd_model_export)
 
     from coach_rig_ros.synth.cli import register as register_synth
 
