@@ -412,6 +412,15 @@ def _diagnosis_pool(a: argparse.Namespace) -> Iterator[tuple[Any, Any]]:
             print(f"pool: {line}")
 
 
+def _cb_modes_arg(s: argparse.ArgumentParser) -> None:
+    """``--cb-modes``: the nominal model's fixed-interface mode count (one default)."""
+    from coach_rig_ros.simulation import ModelSpec
+
+    s.add_argument("--cb-modes", type=int, default=ModelSpec().cb_modes,
+                   help="fixed-interface Craig-Bampton modes of the body (default: "
+                        f"{ModelSpec().cb_modes})")
+
+
 def _node_specs(items: Sequence[str], namespace: str) -> list:
     from coach_rig_ros.graph import NodeSpec
 
@@ -486,14 +495,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("bag")
     s.set_defaults(func=_cmd_bag_info)
     s = bag.add_parser("noise", help="write a bag of seeded band-limited noise (test input)")
-    s.add_argument("--out", required=True)
+    s.add_argument("--out", required=True, help="bag directory to write")
     s.add_argument("--duration", type=float, default=60.0, help="[s]")
     s.add_argument("--rate", type=float, default=512.0, help="[Hz]")
-    s.add_argument("--channels", default="all")
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--topic", default="")
-    s.add_argument("--block-size", type=int, default=128)
-    s.add_argument("--overwrite", action="store_true")
+    s.add_argument("--channels", default="all", help="catalog selection (keywords or names)")
+    s.add_argument("--seed", type=int, default=0, help="noise seed")
+    s.add_argument("--topic", default="", help="topic to write (default: /measured/sensors)")
+    s.add_argument("--block-size", type=int, default=128, help="samples per bag message")
+    s.add_argument("--overwrite", action="store_true", help="replace an existing bag")
     s.set_defaults(func=_cmd_bag_noise)
 
     s = sub.add_parser("import", help="lab files (RPC III, MDF4, CSV, MAT) -> measured bag")
@@ -504,16 +513,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="common sample rate [Hz] (required when the files' rates differ)")
     s.add_argument("--require", default="",
                    help="channels that must be present: accelerations | recorded | A,B,...")
-    s.add_argument("--topic", default="/measured/sensors")
-    s.add_argument("--overwrite", action="store_true")
+    s.add_argument("--topic", default="/measured/sensors", help="topic to write")
+    s.add_argument("--overwrite", action="store_true", help="replace an existing bag")
     s.set_defaults(func=_cmd_import)
     s = sub.add_parser("export", help="bag topic -> RPC III / CSV / MAT file")
     s.add_argument("bag")
     s.add_argument("--out", required=True, help="file (.rsp/.drv/.tim, .csv, .mat)")
     s.add_argument("--format", choices=("rpc3", "csv", "mat"), default=None,
                    help="default: from the extension")
-    s.add_argument("--topic", default="")
-    s.add_argument("--channels", default="")
+    s.add_argument("--topic", default="", help="topic to export (default: the only one)")
+    s.add_argument("--channels", default="", help="catalog selection (default: all)")
     s.add_argument("--rpc-data-type", choices=("SHORT_INTEGER", "FLOATING_POINT"),
                    default="SHORT_INTEGER",
                    help="RPC III DATA_TYPE: int16 with per-channel scale, or IEEE real32")
@@ -522,13 +531,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_export)
 
     s = sub.add_parser("analyze", help="correlate a simulated bag against a measured bag")
-    s.add_argument("--measured", required=True)
-    s.add_argument("--simulated", required=True)
+    s.add_argument("--measured", required=True, help="bag of the measured channels")
+    s.add_argument("--simulated", required=True, help="bag of the simulated channels")
     s.add_argument("--out", required=True, help="report directory")
     s.add_argument("--channels", default="", help="catalog selection (default: common channels)")
     s.add_argument("--config", default=None, help="correlation YAML (default: bundled)")
-    s.add_argument("--measured-topic", default="")
-    s.add_argument("--simulated-topic", default="")
+    s.add_argument("--measured-topic", default="", help="topic in the measured bag "
+                   "(default: the only one)")
+    s.add_argument("--simulated-topic", default="", help="topic in the simulated bag "
+                   "(default: the only one)")
     s.set_defaults(func=_cmd_analyze)
 
     s = sub.add_parser("iterate", help="RPC-style drive-signal iteration against a measured bag")
@@ -541,13 +552,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="target channels (default: accelerations for vehicle, the actuators "
                         "for rig)")
     s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
-    s.add_argument("--cb-modes", type=int, default=170)
+    _cb_modes_arg(s)
     s.add_argument("--damping", default="adams_default", help="body damping law or ratio")
     s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
     s.add_argument("--rig", default="10ch", help="10ch | 11ch")
-    s.add_argument("--control", choices=("displacement", "pairwise"), default="displacement")
-    s.add_argument("--max-iterations", type=int, default=None)
-    s.add_argument("--target-tddi", type=float, default=None)
+    s.add_argument("--control", choices=("displacement", "pairwise"), default="displacement",
+                   help="rig control: displacement, or pairwise force/displacement")
+    s.add_argument("--max-iterations", type=int, default=None,
+                   help="stop after this many iterations (default: iteration.yaml)")
+    s.add_argument("--target-tddi", type=float, default=None,
+                   help="stop at this mean TDDI of the targets (default: iteration.yaml)")
     s.add_argument("--config", default=None, help="iteration YAML (default: bundled)")
     s.add_argument("--config-overrides", default="", help="JSON merged into the config")
     s.add_argument("--topic", default="", help="target topic in the bag")
@@ -561,14 +575,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, help="bag to write (topic /coach/sensors)")
     s.add_argument("--body", default=None, help="body YAML (default: bundled)")
     s.add_argument("--element-length", type=float, default=None, help="mesh size [m]")
-    s.add_argument("--cb-modes", type=int, default=170)
+    _cb_modes_arg(s)
     s.add_argument("--damping", default="adams_default",
                    help="adams_default | thesis_step | thesis_nested_if | a constant ratio")
     s.add_argument("--vehicle", default=None, help="vehicle YAML (default: bundled)")
     s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
-    s.add_argument("--block-size", type=int, default=128)
-    s.add_argument("--topic", default="")
-    s.add_argument("--overwrite", action="store_true")
+    s.add_argument("--block-size", type=int, default=128, help="samples per bag message")
+    s.add_argument("--topic", default="", help="topic to write (default: /coach/sensors)")
+    s.add_argument("--overwrite", action="store_true", help="replace an existing bag")
     s.set_defaults(func=_cmd_simulate)
 
     study = sub.add_parser("study", help="model studies").add_subparsers(dest="study_verb",
@@ -576,11 +590,11 @@ def build_parser() -> argparse.ArgumentParser:
     s = study.add_parser("modes", help="mode truncation: PSDs of the responses that differ "
                                        "most between body mode counts (thesis 3.3)")
     s.add_argument("--modes", default="100,170,290", help="fixed-interface mode counts")
-    s.add_argument("--out", required=True)
+    s.add_argument("--out", required=True, help="directory for the study's figures and JSON")
     s.add_argument("--duration", type=float, default=60.0, help="[s] of coloured noise")
     s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
-    s.add_argument("--damping", default="adams_default")
-    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--damping", default="adams_default", help="body damping law or ratio")
+    s.add_argument("--seed", type=int, default=0, help="noise seed")
     s.add_argument("--plot", type=int, default=4, help="channels to plot")
     s.set_defaults(func=_cmd_study_modes)
 
@@ -644,7 +658,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "on other hosts of the ROS domain; the bag path must be valid there)")
     s.add_argument("--config", default=None, help="diagnosis YAML (default: bundled)")
     s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
-    s.add_argument("--cb-modes", type=int, default=170)
+    _cb_modes_arg(s)
     s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_diagnose)
@@ -666,24 +680,26 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("echo", help="decoded channel values of a ChannelBlock topic")
     s.add_argument("topic")
     s.add_argument("--channels", default="", help="comma list (default: all)")
-    s.add_argument("--count", type=int, default=1)
-    s.add_argument("--timeout", type=float, default=10.0)
+    s.add_argument("--count", type=int, default=1, help="messages to print")
+    s.add_argument("--timeout", type=float, default=10.0, help="give up after [s]")
     s.set_defaults(func=_cmd_echo)
     s = sub.add_parser("hz", help="message and sample rate of a ChannelBlock topic")
     s.add_argument("topic")
-    s.add_argument("--duration", type=float, default=5.0)
+    s.add_argument("--duration", type=float, default=5.0, help="measuring window [s]")
     s.set_defaults(func=_cmd_hz)
 
     s = sub.add_parser("demo", help="run the main job end to end on the bundled default")
-    s.add_argument("--out", default="out/demo")
+    s.add_argument("--out", default="out/demo", help="directory of the demo's bags and reports")
     s.add_argument("--duration", type=float, default=30.0, help="[s]")
-    s.add_argument("--domain", type=int, default=None)
+    s.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: "
+                   "a free one)")
     s.add_argument("--workers", type=int, default=2, help="diagnosis worker nodes")
-    s.add_argument("--rig-iterations", type=int, default=3)
+    s.add_argument("--rig-iterations", type=int, default=3,
+                   help="drive iterations of the rig step")
     s.add_argument("--effect", default="damping",
                    help="hidden effect of the truth coach (see synthesize --list-effects)")
     s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
-    s.add_argument("--cb-modes", type=int, default=170)
+    _cb_modes_arg(s)
     s.set_defaults(func=_cmd_demo)
     return p
 

@@ -66,7 +66,7 @@ def _correlate_in_graph(measured: Path, simulated: Path, report_dir: Path, run_i
 
 def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
              effect: str = DEFAULT_EFFECT, element_length: float | None = None,
-             cb_modes: int = 170, workers: int = 2, rig_iterations: int = 3) -> int:
+             cb_modes: int | None = None, workers: int = 2, rig_iterations: int = 3) -> int:
     from coach_rig_ros import cli
     from coach_rig_ros.analysis import load_correlation_config
     from coach_rig_ros.diagnosis.discrepancy import discrepancy_picture
@@ -80,6 +80,7 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
     if domain_id is None:
         domain_id = 1 + os.getpid() % 100
     os.environ["ROS_DOMAIN_ID"] = str(domain_id)   # every graph and pool below
+    cb_modes = ModelSpec().cb_modes if cb_modes is None else cb_modes
     spec = ModelSpec(element_length=element_length, cb_modes=cb_modes)
     model_args = [*(["--element-length", str(element_length)] if element_length else []),
                   "--cb-modes", str(cb_modes)]

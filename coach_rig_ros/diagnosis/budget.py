@@ -35,9 +35,15 @@ the AICc selection, the F-test and the lack-of-fit threshold (:mod:`.selection`)
 model-form scatter in it. This is the discrepancy term of a Bayesian calibration (Kennedy and
 O'Hagan 2001) estimated from the model's own response to the nuisances, not fitted.
 
-**What it does not hold**: discretisation and truncation error of the model's mesh is a fixed
-bias, not a draw, so the ensemble (which simulates the model) does not contain it; nor do
-effects the world's nuisances do not name.
+**Discretisation bias.** The model's mesh and mode truncation are a fixed error, not a draw, so
+the ensemble (which simulates the model) does not contain it. One run of the nominal model on a
+finer mesh (element length x ``refinement[0]``, kept modes x ``refinement[1]``) estimates it:
+:math:`b = \rho_{fine} - \rho_{nominal}`, added to the covariance as the rank-one term
+:math:`b b^T` -- the direction the mesh error points in, at the size one refinement step
+shows (no Richardson extrapolation: the convergence order of the response is not known).
+
+**What it does not hold**: effects the world's nuisances do not name -- which is what the
+verdict's ``unexplained`` is for.
 """
 
 from __future__ import annotations
@@ -66,12 +72,14 @@ class BudgetConfig:
     budget (a correct model's is about 1, and scatters by about 30 % with a covariance
     estimated from 8 draws); ``ambiguity_delta``: criterion difference below which two
     hypotheses that both explain the data within the budget are called equally good
-    (Burnham and Anderson's 2 AICc units)."""
+    (Burnham and Anderson's 2 AICc units); ``refinement``: element-length and mode-count
+    factors of the one finer-mesh run that estimates the discretisation bias ((1, 1): none)."""
 
     members: int = 8
     inflation: float = 2.0
     consistency: float = 1.5
     ambiguity_delta: float = 2.0
+    refinement: tuple[float, float] = (0.75, 1.4)
     world: WorldConfig = field(default_factory=WorldConfig)
 
     def validate(self) -> None:
@@ -81,6 +89,10 @@ class BudgetConfig:
             raise ValueError(f"budget.inflation must be >= 0, got {self.inflation}")
         if not self.consistency >= 1.0:
             raise ValueError(f"budget.consistency must be >= 1, got {self.consistency}")
+        el, md = self.refinement
+        if not (0 < el <= 1 and md >= 1):
+            raise ValueError(f"budget.refinement must be (element factor in (0, 1], mode "
+                             f"factor >= 1), got {self.refinement}")
         if not self.ambiguity_delta >= 0.0:
             raise ValueError(f"budget.ambiguity_delta must be >= 0, got "
                              f"{self.ambiguity_delta}")
@@ -136,6 +148,7 @@ class ModelFormBudget:
         labels: ``(channel, band label)`` of each cell, in residual order.
         noise_var: ``(n,)`` estimation variance :math:`1/w` per cell.
         deviations: ``(K, n)`` ensemble deviations :math:`\\rho_k - \\bar\\rho`.
+        bias: ``(n,)`` the discretisation-bias estimate :math:`b` (None: not estimated).
         inflation: :math:`\\kappa`.
         factors: common factors :math:`r` of :func:`factor_covariance`.
         chol: the lower Cholesky factor :math:`L` of :math:`\\Sigma`.
@@ -147,6 +160,7 @@ class ModelFormBudget:
     inflation: float
     factors: int
     chol: np.ndarray
+    bias: np.ndarray | None = None
 
     @property
     def members(self) -> int:
@@ -172,14 +186,17 @@ class ModelFormBudget:
         std = self.model_std
         return {"members": self.members, "inflation": self.inflation,
                 "factors": self.factors,
+                "bias_rms": (None if self.bias is None
+                             else float(np.sqrt(np.mean(self.bias ** 2)))),
                 "median_model_std": float(np.median(std)),
                 "median_noise_std": float(np.median(np.sqrt(self.noise_var)))}
 
 
 def build_budget(labels: Sequence[tuple[str, str]], noise_var: np.ndarray,
-                 ensemble_log_ratios: np.ndarray, inflation: float = 2.0) -> ModelFormBudget:
-    """The budget from the ensemble's log ratios ``(K, n)`` on the cells ``labels`` (module
-    docstring)."""
+                 ensemble_log_ratios: np.ndarray, inflation: float = 2.0,
+                 bias: np.ndarray | None = None) -> ModelFormBudget:
+    """The budget from the ensemble's log ratios ``(K, n)`` on the cells ``labels`` and the
+    optional discretisation-bias estimate ``bias`` ``(n,)`` (module docstring)."""
     rho = np.asarray(ensemble_log_ratios, dtype=np.float64)
     nv = np.asarray(noise_var, dtype=np.float64)
     if rho.ndim != 2 or rho.shape[1] != len(labels) or nv.shape != (len(labels),):
@@ -195,11 +212,18 @@ def build_budget(labels: Sequence[tuple[str, str]], noise_var: np.ndarray,
     dev = rho - rho.mean(axis=0)
     s, r = factor_covariance(dev)
     sigma = np.diag(nv) + inflation * s
+    if bias is not None:
+        b = np.asarray(bias, dtype=np.float64)
+        if b.shape != nv.shape or not np.all(np.isfinite(b)):
+            raise BudgetError(f"budget: the bias estimate has shape {b.shape} for "
+                              f"{len(labels)} cells or is not finite")
+        sigma += np.outer(b, b)
     try:
         chol = np.linalg.cholesky(sigma)
     except np.linalg.LinAlgError:   # numerically semi-definite: lift by a tiny ridge
         chol = np.linalg.cholesky(sigma + 1e-12 * np.trace(sigma) / len(nv) * np.eye(len(nv)))
-    return ModelFormBudget(tuple(labels), nv, dev, float(inflation), r, chol)
+    return ModelFormBudget(tuple(labels), nv, dev, float(inflation), r, chol,
+                           None if bias is None else np.asarray(bias, dtype=np.float64))
 
 
 __all__ = ["BudgetConfig", "BudgetError", "ModelFormBudget", "build_budget",

@@ -83,7 +83,6 @@ FACETS = ("accelerations", "acc_direction", "acc_level", "acc_section", "acc_dir
           "acc_direction_level_section", "strokes", "forces", "forces_direction", "strains")
 """Group facets, broadest first (order of groups in the picture; among groups with the same
 channels the broader facet explains the narrower)."""
-SECTIONS = {"F": "front axle", "D": "drive axle", "B": "back section"}
 LEVELS = {"N": "lower", "O": "upper"}
 
 

@@ -238,14 +238,23 @@ def nuisance_budget(runs: ExtendedRuns, nominal: CorrelationResult, config: Diag
                             "band_dof (the noise variances); set budget.members: 0 otherwise")
     members = tuple(runs.in_setup(NuisanceSetup(runs.setup, b.world, ENSEMBLE_SEED0 + k))
                     for k in range(b.members))
-    results = list(map_fn(lambda r: r.correlation(()), members))
+    fine = None
+    if b.refinement != (1.0, 1.0):
+        from coach_rig_ros.synth.world import finer_spec
+
+        fine = runs.with_spec(finer_spec(runs.spec, *b.refinement))
+    results = list(map_fn(lambda r: r.correlation(()), (*members, *(() if fine is None
+                                                                    else (fine,)))))
     ref = BandResidualEvaluator(simulate=runs.correlation, reference=nominal, catalog=catalog,
                                 config=config.discrepancy)
     vectors = [ref.residual_vector(res) for res in results]
     nominal_rv = ref.nominal()
+    bias = None
+    if fine is not None:
+        bias = vectors.pop().log_ratio - nominal_rv.log_ratio
     budget = build_budget(nominal_rv.labels, 1.0 / nominal_rv.weights,
-                          np.array([v.log_ratio for v in vectors]), b.inflation)
-    return members, budget
+                          np.array([v.log_ratio for v in vectors]), b.inflation, bias)
+    return (*members, *(() if fine is None else (fine,))), budget
 
 
 def within_budget(run: DiagnosisRun) -> Explanation | None:

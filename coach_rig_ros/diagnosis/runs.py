@@ -109,6 +109,13 @@ class ExtendedRuns:
         self.n_runs = 0
         self.run_seconds = 0.0
 
+    def with_spec(self, spec: ModelSpec) -> ExtendedRuns:
+        """Runs of another model ``spec`` (e.g. a finer mesh) in the same setup against the
+        same measured history, sharing cache, remote function and progress callback."""
+        return ExtendedRuns(self.measured, spec, self.setup, self.config, cache=self.cache,
+                            remote=self.remote, measured_bag=self.measured_bag,
+                            progress=self.progress)
+
     def in_setup(self, setup: Setup) -> ExtendedRuns:
         """Runs of the same model against the same measured history in another ``setup`` (e.g.
         a nuisance draw of this one), sharing the cache, the remote function and the progress

@@ -19,7 +19,7 @@ from rclpy.parameter import Parameter
 
 from coach_rig_ros.analysis import Analysis, analyze, load_correlation_config
 from coach_rig_ros.blocks import BlockError
-from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.errors import CoachRigError, ExitCode
 from coach_rig_ros.nodes.common import (
     INBOX_PARAMS,
     STATUS_QOS,
@@ -79,10 +79,10 @@ class AnalyzerNode(ShellNode):
         try:
             self._report()
         except CoachRigError as exc:
-            self.finish(4, f"analyzer: {exc}")
+            self.finish(ExitCode.REPORT_FAILED, f"analyzer: {exc}")
             return
         if self.cfg["exit_on_report"]:
-            self.finish(0, "analyzer: report published")
+            self.finish(ExitCode.OK, "analyzer: report published")
         else:
             self.inbox.reset()
 

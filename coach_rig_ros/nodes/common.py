@@ -22,6 +22,7 @@ import numpy as np
 
 from coach_rig_ros import ros_env
 from coach_rig_ros.blocks import Block, BlockAssembler, BlockError
+from coach_rig_ros.errors import ExitCode
 
 ros_env.apply_defaults()
 
@@ -131,7 +132,7 @@ class ShellNode(Node):
         self._executor.shutdown(timeout_sec=1.0)
         super().destroy_node()
 
-    def finish(self, code: int = 0, message: str = "") -> None:
+    def finish(self, code: int = ExitCode.OK, message: str = "") -> None:
         if message:
             (self.get_logger().error if code else self.get_logger().info)(message)
         self.exit_code = code
@@ -186,7 +187,8 @@ class StreamWatch:
     ended, (a) no publisher left on its topic -> the producer died; (b) no block for
     ``stall_timeout`` seconds -> stalled; and for a stream that has not started, (c) no first
     block within ``start_timeout`` seconds of the watch starting (0 = wait for ever). Each
-    calls ``node.finish(5, message)`` naming the topic and the last ``seq`` received.
+    calls ``node.finish(ExitCode.STREAM_LOST, message)`` naming the topic and the last ``seq``
+    received.
     """
 
     def __init__(self, node: ShellNode, assemblers: dict[str, Any], stall_timeout: float,
@@ -200,6 +202,9 @@ class StreamWatch:
         self.publisher_seen: set[str] = set()
         node.create_timer(1.0, self._check)
 
+    def _lost(self, what: str) -> None:
+        self.node.finish(ExitCode.STREAM_LOST, f"{self.node.get_name()}: {what}")
+
     def arrived(self, topic: str) -> None:
         self.last_arrival[topic] = time.monotonic()
 
@@ -210,7 +215,7 @@ class StreamWatch:
         for topic, asm in self.assemblers.items():
             if asm.n_blocks == 0 and not self.last_arrival and self.start_timeout > 0 \
                     and now - self.started > self.start_timeout:
-                self.node.finish(5, f"{self.node.get_name()}: no block on {topic} within "
+                self._lost(f"no block on {topic} within "
                                     f"{self.start_timeout:g} s (start timeout): is its "
                                     "producer running?")
                 return
@@ -219,7 +224,7 @@ class StreamWatch:
                 self.publisher_seen.add(topic)
             if asm.n_blocks == 0 and not asm.finished and n_pub == 0 and \
                     topic in self.publisher_seen:
-                self.node.finish(5, f"{self.node.get_name()}: publisher of {topic} disappeared "
+                self._lost(f"publisher of {topic} disappeared "
                                     "before the first block (nothing written)")
                 return
             if asm.finished or asm.n_blocks == 0:
@@ -228,12 +233,12 @@ class StreamWatch:
             # gone = seen in the graph before and no longer there (data can arrive before the
             # graph cache knows the publisher, so an unseen publisher is not a dead one)
             if n_pub == 0 and topic in self.publisher_seen:
-                self.node.finish(5, f"{self.node.get_name()}: publisher of {topic} disappeared "
+                self._lost(f"publisher of {topic} disappeared "
                                     f"after seq {last} (run incomplete, nothing written)")
                 return
             idle = now - self.last_arrival.get(topic, now)
             if self.stall_timeout > 0 and idle > self.stall_timeout:
-                self.node.finish(5, f"{self.node.get_name()}: no block on {topic} for "
+                self._lost(f"no block on {topic} for "
                                     f"{idle:.0f} s after seq {last} (stall timeout "
                                     f"{self.stall_timeout:g} s)")
                 return
@@ -260,7 +265,8 @@ class RunInbox:
     seq / first_sample continuity, channel set, rate, NaN/Inf), watches liveliness
     (:class:`StreamWatch`), acknowledges each checked block when ``cfg['lockstep_ack']``, and
     calls ``on_complete()`` once every topic has delivered its ``end_of_run`` block. A fault
-    stops the node (``finish(3, ...)``) naming topic, seq and channel. ``cfg`` holds the
+    stops the node (``finish(ExitCode.BAD_INPUT, ...)``) naming topic, seq and channel.
+    ``cfg`` holds the
     :data:`INBOX_PARAMS` values.
     """
 
@@ -301,7 +307,7 @@ class RunInbox:
         try:
             self.assemblers[topic].add(ros_to_block(msg, f"topic {topic}"))
         except BlockError as exc:
-            self.node.finish(3, f"{self.node.get_name()}: {exc}")
+            self.node.finish(ExitCode.BAD_INPUT, f"{self.node.get_name()}: {exc}")
             return
         if self.ack_pub is not None:
             ack = BlockAck(topic=self.cfg["ack_as"] or topic, run_id=msg.run_id,
@@ -337,7 +343,7 @@ def node_main(factory: Callable[[dict[str, Any]], ShellNode], prog: str, descrip
     except Exception as exc:
         name = prog if node is None else node.get_name()
         print(f"[{name}] error: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
-        return 2
+        return ExitCode.USAGE
     finally:
         if node is not None:
             node.destroy_node()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import time
 from collections.abc import Callable
 from typing import Any, TextIO
@@ -20,11 +19,6 @@ from rclpy.node import Node  # noqa: E402
 from coach_rig_ros.nodes.common import BLOCK_QOS, ros_to_block  # noqa: E402
 
 CHANNEL_BLOCK_TYPE = "coach_rig_msgs/msg/ChannelBlock"
-
-
-def _msg_class(type_name: str) -> Any:
-    pkg, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
 class _Probe:

@@ -42,6 +42,7 @@ from rclpy.parameter import Parameter
 from coach_rig_ros.bags import read_bag
 from coach_rig_ros.blocks import BlockAssembler, BlockError, split
 from coach_rig_ros.channels import load_catalog
+from coach_rig_ros.errors import ExitCode
 from coach_rig_ros.iteration.job import load_iteration_config, run_job
 from coach_rig_ros.nodes.common import (
     BLOCK_QOS,
@@ -176,7 +177,7 @@ class IterationNode(ShellNode):
             try:
                 self.plant.on_response(msg)
             except BlockError as exc:
-                self.finish(3, f"iteration: {exc}")
+                self.finish(ExitCode.BAD_INPUT, f"iteration: {exc}")
 
     def _status(self, phase: str, iteration: int, metrics: Mapping[str, Any],
                 message: str = "") -> None:
@@ -264,9 +265,9 @@ class IterationNode(ShellNode):
                             self.cfg["out_dir"], self.it_config, bool(self.cfg["resume"]))
         res = job.result
         if job.stopped:
-            self.finish(0, "iteration: stopped on request (checkpoint kept)")
+            self.finish(ExitCode.OK, "iteration: stopped on request (checkpoint kept)")
             return
-        self.finish(0, f"iteration: {res.status} after {len(res.history.records)} runs "
+        self.finish(ExitCode.OK, f"iteration: {res.status} after {len(res.history.records)} runs "
                        f"(resumed after {job.resumed_from})")
 
     def _iterate(self, target: TimeHistory, targets: str, out_dir: str, config: Any,

@@ -16,6 +16,7 @@ from rclpy.parameter import Parameter
 
 from coach_rig_ros.bags import BagWriter
 from coach_rig_ros.blocks import split
+from coach_rig_ros.errors import ExitCode
 from coach_rig_ros.nodes.common import (
     INBOX_PARAMS,
     Param,
@@ -61,7 +62,7 @@ class RecorderNode(ShellNode):
                                                   run_id=asm.run_id))
             self.get_logger().info(f"recorder: wrote {self.cfg['out']}")
         if self.cfg["exit_on_end"]:
-            self.finish(0, "recorder: all topics complete")
+            self.finish(ExitCode.OK, "recorder: all topics complete")
         else:
             self.inbox.reset()
 

@@ -22,6 +22,7 @@ from rosgraph_msgs.msg import Clock
 
 from coach_rig_ros.bags import iter_blocks
 from coach_rig_ros.blocks import Block
+from coach_rig_ros.errors import ExitCode
 from coach_rig_ros.nodes.common import (
     BLOCK_QOS,
     CONTROL_QOS,
@@ -114,7 +115,7 @@ class ReplayNode(ShellNode):
         while loops == 0 or k < loops:
             self._play_once(k)
             k += 1
-        self.finish(0, f"replayed {len(self.blocks)} blocks x {k} pass(es)")
+        self.finish(ExitCode.OK, f"replayed {len(self.blocks)} blocks x {k} pass(es)")
 
     def _play_once(self, loop_index: int) -> None:
         run_id = self.cfg["run_id"] + (f"-loop{loop_index}" if loop_index else "")

@@ -21,6 +21,7 @@ from coach_rig_msgs.srv import Command
 from rclpy.parameter import Parameter
 
 from coach_rig_ros.blocks import Block, BlockError
+from coach_rig_ros.errors import ExitCode
 from coach_rig_ros.nodes.common import (
     BLOCK_QOS,
     GatedPublisher,
@@ -84,7 +85,7 @@ class RigNode(ShellNode):
                                  f"not match layout {self.layout.name} {self.layout.names}")
             y, report = self.chain.actuated(block.data)
         except Exception as exc:
-            self.finish(3, f"rig: {exc}")
+            self.finish(ExitCode.BAD_INPUT, f"rig: {exc}")
             return
         self.report = report if self.report is None else self.report.merge(report)
         if not report.ok:

@@ -27,6 +27,7 @@ from rosgraph_msgs.msg import Clock
 
 from coach_rig_ros.blocks import Block, BlockError
 from coach_rig_ros.channels import load_catalog
+from coach_rig_ros.errors import ExitCode
 from coach_rig_ros.nodes.common import (
     BLOCK_QOS,
     CONTROL_QOS,
@@ -54,7 +55,8 @@ PARAMS = (
                                 "(no block lost to a late-joining downstream node)"),
     Param("body_config", "", "body YAML (empty = bundled config/body.yaml)"),
     Param("element_length", 0.0, "mesh size [m] (0 = the body config's)"),
-    Param("cb_modes", 170, "fixed-interface normal modes of the Craig-Bampton body"),
+    Param("cb_modes", ModelSpec().cb_modes,
+          "fixed-interface normal modes of the Craig-Bampton body"),
     Param("damping", "adams_default", "body damping law: adams_default | thesis_step | "
                                       "thesis_nested_if | a constant ratio"),
     Param("vehicle_config", "", "vehicle YAML (empty = bundled config/vehicle.yaml)"),
@@ -118,11 +120,11 @@ class SimulatorNode(ShellNode):
             y = self.sim.step_block(rig_to_spindle(th, tuple(self.sim.assembly.input_names),
                                                    self.sim.force_inputs))
         except SimulationDivergence as exc:
-            self.finish(4, f"simulator: {where} seq {msg.seq} run {msg.run_id!r}: {exc} "
-                           "(nothing published for this block)")
+            self.finish(ExitCode.DIVERGED, f"simulator: {where} seq {msg.seq} run "
+                           f"{msg.run_id!r}: {exc} (nothing published for this block)")
             return
         except Exception as exc:
-            self.finish(3, f"simulator: {exc}")
+            self.finish(ExitCode.BAD_INPUT, f"simulator: {exc}")
             return
         self.expected = (block.seq + 1, block.run_id)
         self.pub.publish(block_to_ros(Block(block.seq, block.first_sample, block.sample_rate,

@@ -127,13 +127,6 @@ def condition(data: np.ndarray, sample_rate: float, config: ConditioningConfig,
     return x
 
 
-def condition_history(th: TimeHistory, config: ConditioningConfig) -> TimeHistory:
-    """:func:`condition` applied to a :class:`TimeHistory` (names/units/rate kept)."""
-    return TimeHistory(th.names, th.units, th.sample_rate,
-                       condition(th.data, th.sample_rate, config, th.source or "time history"),
-                       th.start_time_ns, th.source)
-
-
 def check_alignment(measured: TimeHistory, simulated: TimeHistory,
                     channels: list[str] | tuple[str, ...] | None = None) -> tuple[str, ...]:
     """Check that the two histories can be compared sample by sample; return the channels.

@@ -352,10 +352,6 @@ def _content_checksum(arrays: Mapping[str, np.ndarray]) -> str:
     return h.hexdigest()
 
 
-_ARRAYS = ("frequencies_hz", "point_xyz", "point_modes", "gauge_strain_modes", "gravity_modes",
-           "cog", "inertia", "fixed_interface_hz", "point_snap_m")
-
-
 def _save(path: Path, fb: FlexBuild) -> None:
     f = fb.flex
     meta = {"n_rigid": f.n_rigid, "point_names": list(f.point_names),

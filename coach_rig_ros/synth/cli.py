@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from coach_rig_ros.simulation import ModelSpec
+
 
 def _cmd_synthesize(a: argparse.Namespace) -> int:
     from coach_rig_ros.families import list_effects_text, parse_effect
@@ -66,7 +68,8 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     s.add_argument("--list-effects", action="store_true",
                    help="print the effect families, their parameters and exit")
     s.add_argument("--element-length", type=float, default=None, help="mesh size [m]")
-    s.add_argument("--cb-modes", type=int, default=170, help="nominal fixed-interface modes")
+    s.add_argument("--cb-modes", type=int, default=ModelSpec().cb_modes,
+                   help="nominal fixed-interface modes")
     s.add_argument("--damping", default="adams_default",
                    help="nominal damping: adams_default | thesis_step | thesis_nested_if | a "
                         "constant ratio")

@@ -176,15 +176,7 @@ class WorldDraw:
 
     def truth_spec(self, spec: Any) -> Any:
         """The truth body's spec: finer mesh, more kept modes than ``spec``."""
-        if self.element_length_factor == 1.0 and self.modes_factor == 1.0:
-            return spec
-        from coach_rig_ros.structure.bodyinwhite import load_body_config
-
-        el = spec.element_length
-        if el is None:
-            el = load_body_config(spec.body_config).element_length
-        return dataclasses.replace(spec, element_length=float(el) * self.element_length_factor,
-                                   cb_modes=round(spec.cb_modes * self.modes_factor))
+        return finer_spec(spec, self.element_length_factor, self.modes_factor)
 
     def track_config(self, cfg: Any) -> Any:
         """The realised road of the track config ``cfg`` (:func:`realise_track`)."""
@@ -204,6 +196,20 @@ class WorldDraw:
                 "obstacle_scale": list(self.obstacle_scale),
                 "speed_factor": self.speed_factor, "skew_s": dict(self.skew_s),
                 "antialias_hz": self.antialias_hz, "antialias_order": self.antialias_order}
+
+
+def finer_spec(spec: Any, element_factor: float, modes_factor: float) -> Any:
+    """``spec`` with its body's element length x ``element_factor`` and kept modes x
+    ``modes_factor`` (``spec`` itself for factors 1, 1)."""
+    if element_factor == 1.0 and modes_factor == 1.0:
+        return spec
+    from coach_rig_ros.structure.bodyinwhite import load_body_config
+
+    el = spec.element_length
+    if el is None:
+        el = load_body_config(spec.body_config).element_length
+    return dataclasses.replace(spec, element_length=float(el) * element_factor,
+                               cb_modes=round(spec.cb_modes * modes_factor))
 
 
 def _n_obstacles(track_cfg: Any) -> int:
@@ -318,6 +324,18 @@ def apply_daq(history: TimeHistory, skew_s: dict[str, float], antialias_hz: floa
     return dataclasses.replace(history, data=data)
 
 
-__all__ = ["EXACT", "DAQConfig", "RoadTolerances", "ScatterTolerances", "SensorTolerances",
-           "TruthBodyConfig", "WorldConfig", "WorldDraw", "apply_daq", "draw_world",
-           "fractional_delay", "realise_track"]
+__all__ = [
+    "EXACT",
+    "DAQConfig",
+    "RoadTolerances",
+    "ScatterTolerances",
+    "SensorTolerances",
+    "TruthBodyConfig",
+    "WorldConfig",
+    "WorldDraw",
+    "apply_daq",
+    "draw_world",
+    "finer_spec",
+    "fractional_delay",
+    "realise_track",
+]

@@ -107,14 +107,6 @@ def iso8608_psd(n: np.ndarray | float, gd_n0: float, waviness: float = 2.0) -> n
         return gd_n0 * (n / N0) ** (-waviness)
 
 
-def class_gd_n0(iso_class: str) -> float:
-    """Geometric-mean Gd(n0) [m³] of an ISO 8608 class letter (``RoadError`` if unknown)."""
-    try:
-        return ISO8608_GD_N0[iso_class.upper()]
-    except (KeyError, AttributeError):
-        raise RoadError(f"unknown ISO 8608 class {iso_class!r}; allowed: A-H") from None
-
-
 # --------------------------------------------------------------------------------------------
 # configuration
 # --------------------------------------------------------------------------------------------

@@ -59,3 +59,21 @@ def test_bad_ensembles_are_refused() -> None:
         build_budget(labels, np.ones(3), np.zeros((3, 2)))
     with pytest.raises(BudgetError, match=r"not finite at cells \[\('c', 'd'\)\]"):
         build_budget(labels, np.ones(2), np.array([[0.0, np.nan], [0.0, 1.0]]))
+
+
+def test_the_discretisation_bias_is_a_rank_one_term() -> None:
+    """A residual along the bias direction, the size of the bias, costs about one unit of
+    chi-square; the same residual without the bias term costs its full weighted energy."""
+    rng = np.random.default_rng(3)
+    n = 40
+    labels = tuple((f"c{i}", "b") for i in range(n))
+    ens = 0.01 * rng.standard_normal((8, n))
+    bias = 0.3 * np.sign(rng.standard_normal(n))
+    nv = np.full(n, 0.01)
+    with_b = build_budget(labels, nv, ens, bias=bias)
+    without = build_budget(labels, nv, ens)
+    assert float(np.sum(with_b.whiten(bias) ** 2)) < 1.0
+    assert float(np.sum(without.whiten(bias) ** 2)) > 100.0
+    assert with_b.to_dict()["bias_rms"] == pytest.approx(0.3)
+    with pytest.raises(BudgetError, match="bias estimate"):
+        build_budget(labels, nv, ens, bias=np.ones(3))
