@@ -556,6 +556,22 @@ class RPCIteration:
         return self._state.done
 
     @property
+    def weights(self) -> np.ndarray:
+        """Response weights ``(n,)`` as ``J`` uses them (``target_rms`` scaling applied)."""
+        return self._weights.copy()
+
+    @property
+    def evaluation_target(self) -> np.ndarray:
+        """The target the TDDI is computed against (faded; band-limited when
+        ``evaluate_in_band``), samples x n."""
+        return self._w_eval
+
+    @property
+    def drive_scale(self) -> np.ndarray:
+        """Drive scales ``(m,)`` of the regularisation (identification noise RMS)."""
+        return self._drive_scale.copy()
+
+    @property
     def J(self) -> np.ndarray:
         """Current inverse ``(nf, m, n)``."""
         if self._state.frf is None:
