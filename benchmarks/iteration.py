@@ -44,6 +44,7 @@ from coach_rig_ros.bags import read_bag, write_bag
 from coach_rig_ros.channels import load_catalog
 from coach_rig_ros.iteration.inverse import band_limit
 from coach_rig_ros.iteration.job import deep_update, load_iteration_config
+from coach_rig_ros.iteration.limit import reachable_limit
 from coach_rig_ros.iteration.plants import vehicle_plant
 from coach_rig_ros.iteration.rpc import RPCIteration, relative_damage
 from coach_rig_ros.iteration.synthetic import RoadLikeDrive, known_drive_targets, road_like_drive
@@ -68,7 +69,7 @@ def horizontal_spindle_forces(layout_name: str) -> tuple[str, ...]:
 def run_mode(sim: object, measured: TimeHistory, variant: str, noise_rms: float,
              force_noise_rms: float, max_iterations: int,
              overrides: dict[str, object] | None = None, rig: str = "10ch",
-             ) -> dict[str, object]:
+             limit: bool = False) -> dict[str, object]:
     """One iteration run. ``variant`` is a control mode, optionally ``+forces``: the six
     lateral/longitudinal spindle forces join the 32 accelerations as targets (responses
     scaled by their target RMS, as mixed units need)."""
@@ -90,6 +91,11 @@ def run_mode(sim: object, measured: TimeHistory, variant: str, noise_rms: float,
     it = RPCIteration(plant, target.data, cfg, channels=target.names, drel=relative_damage)
     res = it.run()
     wall = time.perf_counter() - t0
+    lim = None
+    if limit:  # floors with the final FRF of the iteration (module docstring of limit.py)
+        t1 = time.perf_counter()
+        lim = reachable_limit(target.data, cfg, res.frf, plant=plant, channels=target.names)
+        lim_s = time.perf_counter() - t1
     best = min((r for r in res.history.records if r.accepted), key=lambda r: r.mean_tddi)
     n_acc = len(acc)  # statistics of the 32 accelerations (the first targets)
     acc_tddi = np.asarray(best.tddi[:n_acc])
@@ -110,7 +116,17 @@ def run_mode(sim: object, measured: TimeHistory, variant: str, noise_rms: float,
             "limit_violations": len(report.violations), "seconds": wall, "_out": out,
             "drive_rms": dict(zip(layout.names, (float(v) for v in res.drive.std(axis=0)),
                                   strict=True)),
-            "history": [(r.iteration, r.mean_tddi, r.accepted) for r in res.history.records]}
+            "history": [(r.iteration, r.mean_tddi, r.accepted) for r in res.history.records],
+            "limit": None if lim is None else {
+                "linear": float(np.mean(lim.linear[:n_acc])),
+                "linear_max": float(np.max(lim.linear[:n_acc])),
+                "plant": float(np.mean(lim.plant[:n_acc])) if lim.plant else math.nan,
+                "nonlinear": float(np.mean(lim.nonlinear[:n_acc])) if lim.nonlinear
+                else math.nan,
+                "nonlinear_max": float(np.max(lim.nonlinear[:n_acc])) if lim.nonlinear
+                else math.nan,
+                "runs": lim.nonlinear_runs, "converged": lim.converged, "seconds": lim_s,
+                "history": lim.nonlinear_history}}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -130,6 +146,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--config-overrides", default="{}",
                    help="JSON merged into the iteration config (e.g. inverse.epsilon)")
     p.add_argument("--modes", default="displacement,pairwise")
+    p.add_argument("--limit", action="store_true",
+                   help="also compute the reachable limit (linear least-squares drive and "
+                        "Gauss-Newton on the plant, iteration/limit.py) of every variant")
     p.add_argument("--sysid", action="store_true", help="also run benchmarks/sysid.py timing")
     a = p.parse_args(argv)
 
@@ -154,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
         measured = read_bag(bag)
     print(f"measured bag: {len(measured.names)} channels, {a.duration:g} s, {what}")
     results = [run_mode(sim, measured, m.strip(), a.noise_rms, a.force_noise_rms,
-                        a.max_iterations, json.loads(a.config_overrides), a.rig)
+                        a.max_iterations, json.loads(a.config_overrides), a.rig, a.limit)
                for m in a.modes.split(",") if m.strip()]
 
     print("\n32 target accelerations (best accepted iteration):")
@@ -167,6 +186,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r['mode'] + ' (' + str(r['status']) + ')':28s} {r['iterations']:5d} "
               f"{r['mean_tddi']:10.4f} {r['max_tddi']:9.3f} {r['mean_drel']:9.3f} "
               f"{r['coherence']:5.3f} {r['seconds']:6.0f}s   max at {r['max_channel']}")
+    for r in results:
+        lim = r["limit"]
+        if lim is None:
+            continue
+        print(f"{'  limit, linear (LS drive)':28s} {'':>5s} {lim['linear']:10.4f} "  # type: ignore[index]
+              f"{lim['linear_max']:9.3f}")  # type: ignore[index]
+        print(f"{'  LS drive through the plant':28s} {'':>5s} {lim['plant']:10.4f}")  # type: ignore[index]
+        print(f"{'  limit, nonlinear (GN)':28s} {lim['runs']:5d} {lim['nonlinear']:10.4f} "  # type: ignore[index]
+              f"{lim['nonlinear_max']:9.3f} {'':9s} {'':5s} {lim['seconds']:6.0f}s   "  # type: ignore[index]
+              f"{'converged' if lim['converged'] else 'NOT converged'}")  # type: ignore[index]
+        ratio = r["mean_tddi"] / lim["nonlinear"]  # type: ignore[index,operator]
+        print(f"  {r['mode']}: iteration / nonlinear limit = {ratio:.3f} (goal <= 1.1); GN "
+              "history: " + ", ".join(f"{g:.4f}" for g in lim["history"]))  # type: ignore[index]
     print("\nlateral/longitudinal spindle forces (not targets), TDDI of the final drive "
           "(goal <= 0.3 with pairwise control):")
     forces = horizontal_spindle_forces(a.rig)

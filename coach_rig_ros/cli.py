@@ -205,6 +205,10 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
     spec = ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes,
                      damping=parse_damping(a.damping), cache_dir=a.cache_dir,
                      rig_inputs=rig_inputs_for(a.rig))
+    if a.graph and a.limit:
+        raise CoachRigError("iterate --limit runs offline only (its Gauss-Newton solve plays "
+                            "the model in-process); drop --graph")
+    limit = None
     if a.graph:
         from coach_rig_ros.graph import Graph, iteration_specs
 
@@ -243,9 +247,15 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
             if "mean_tddi" in m:
                 bar.set_postfix(mean_tddi=f"{m['mean_tddi']:.4f}")
 
+        def limit_progress(run: int, mean_tddi: float) -> None:
+            bar.set_description(f"limit (Gauss-Newton run {run})")
+            bar.set_postfix(mean_tddi=f"{mean_tddi:.4f}")
+
         job = run_job(plant, target, cfg, out, layout.names, units, callback=progress,
-                      after_step=lambda it: bar.update(1))
+                      after_step=lambda it: bar.update(1), limit=a.limit,
+                      limit_callback=limit_progress)
         bar.close()
+        limit = job.limit
         status = job.result.status
         res = analyze(target, read_bag(out / "response").select(list(target.names)), None,
                       None, out / "report")
@@ -256,6 +266,17 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
           f"{summary['max_tddi_channel']}), mean Drel {summary['mean_drel']:.3f}")
     print(f"drive: {out / 'drive'} and {out / 'drive.drv'}; history: {out / 'iteration.json'}; "
           f"report: {report_html}")
+    if limit is not None:
+        print("reachable limit (TDDI floors per channel; linear: least-squares drive through "
+              "the FRF, plant: that drive played, nonlin: Gauss-Newton on the plant, "
+              f"{limit.nonlinear_runs} runs, {'converged' if limit.converged else 'NOT converged'}"
+              "):")
+        print(limit.table())
+        best = _json.loads((out / "iteration.json").read_text())["best_mean_tddi"]
+        nl = limit.mean_nonlinear
+        if best is not None and nl:
+            print(f"iteration best mean TDDI {best:.4f} = {best / nl:.3f} x the nonlinear limit "
+                  f"{nl:.4f} (iteration's share {best - nl:.4f}, rig's {nl:.4f})")
     return 0
 
 
@@ -510,6 +531,10 @@ def build_parser() -> argparse.ArgumentParser:
     g = s.add_mutually_exclusive_group()
     g.add_argument("--graph", action="store_true", help="run through the ROS graph's nodes")
     g.add_argument("--offline", action="store_true", help="run the cores in-process (default)")
+    s.add_argument("--limit", action="store_true",
+                   help="also compute the reachable limit (least-squares drive over the FRF, "
+                        "Gauss-Newton on the plant): TDDI floors per channel, printed, in "
+                        "iteration.json and as lines in convergence.png (offline only)")
     s.set_defaults(func=_cmd_iterate)
 
     s = sub.add_parser("simulate", help="drive the coach simulator with a spindle-motion bag")

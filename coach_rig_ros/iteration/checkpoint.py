@@ -54,7 +54,8 @@ FORMAT = "coach_rig_ros.iteration.checkpoint"
 VERSION = 1
 MANIFEST = "checkpoint.json"
 _FRF_FIELDS = ("freq", "H", "coherence", "Suu", "Syu", "Syy")
-_STATE_ARRAYS = ("drive", "response", "best_drive", "best_response")
+_STATE_ARRAYS = ("drive", "response", "best_drive", "best_response", "past_drives",
+                 "past_residuals")
 
 
 class CheckpointError(CoachRigError):
@@ -202,7 +203,8 @@ def _state_from(st: dict[str, Any], arrays: dict[str, np.ndarray],
         status=st["status"], frf=frf, drive=got["drive"], response=got["response"],
         mean_tddi=num(st["mean_tddi"]), best_drive=got["best_drive"],
         best_response=got["best_response"], best_mean_tddi=num(st["best_mean_tddi"]),
-        history=history, target_digest=str(st["target_digest"]))
+        history=history, target_digest=str(st["target_digest"]),
+        past_drives=got["past_drives"], past_residuals=got["past_residuals"])
 
 
 def resume(directory: str | Path, plant: Plant, target: np.ndarray, *,

@@ -9,7 +9,13 @@ any other changed setting is refused: :func:`resumed`) and writes, in ``out_dir`
 * ``drive/``     -- bag of the best drive signal (topic ``/rig/drive``, layout channels),
 * ``response/``  -- bag of the plant's response to it (topic ``/coach/sensors``),
 * ``iteration.json`` -- config, status and per-iteration history (TDDI, Drel, rms error, gain),
-* ``convergence.png`` -- mean and max TDDI per iteration with the target line.
+* ``convergence.png`` -- mean and max TDDI per iteration with the target line (and, with
+  ``limit``, the reachable limit's mean floors as lines).
+
+With ``limit=True`` the job also computes the reachable limit
+(:func:`~coach_rig_ros.iteration.limit.reachable_limit`: the least-squares drive over the
+job's final FRF through the linear model and the plant, and the Gauss-Newton optimum on the
+plant) and writes it into ``iteration.json`` (key ``limit``).
 
 Because both modes call the same function with the same target and config, graph mode and
 offline mode give the same drive signal (the DDS transport is bit-exact).
@@ -33,6 +39,7 @@ from coach_rig_ros.channels import config_dir
 from coach_rig_ros.config import ConfigError, build, load_section
 from coach_rig_ros.formats.atomic import atomic_write
 from coach_rig_ros.iteration.checkpoint import load_checkpoint, save_checkpoint
+from coach_rig_ros.iteration.limit import ReachableLimit, reachable_limit
 from coach_rig_ros.iteration.rpc import (
     IterationConfig,
     IterationResult,
@@ -113,17 +120,21 @@ class JobResult:
     out_dir: Path
     resumed_from: int  # iterations already done when the job started (0 = fresh)
     stopped: bool = False  # stopped on request before the iteration finished (resumable)
+    limit: ReachableLimit | None = None  # reachable limit (run_job(limit=True))
 
 
 def run_job(plant: Plant, target: TimeHistory, config: IterationConfig, out_dir: str | Path,
             drive_names: tuple[str, ...], drive_units: tuple[str, ...], *,
             resume: bool = True, callback: ProgressCallback | None = None,
             after_step: Callable[[RPCIteration], None] | None = None,
-            should_stop: Callable[[], bool] | None = None) -> JobResult:
+            should_stop: Callable[[], bool] | None = None, limit: bool = False,
+            limit_callback: Callable[[int, float], None] | None = None) -> JobResult:
     """Run (or resume) an iteration against ``target`` and write the job's files.
 
     ``should_stop()`` is asked after every iteration: when true the job ends there, writing the
     best drive so far; its checkpoint stays, so a later call resumes where it stopped.
+    ``limit``: afterwards compute the reachable limit on ``plant`` with the final FRF
+    (``limit_callback(run, mean_tddi)`` after each of its Gauss-Newton runs).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -158,7 +169,11 @@ def run_job(plant: Plant, target: TimeHistory, config: IterationConfig, out_dir:
             stopped = True
             break
     res = it.result()
-    _write_history(out / "iteration.json", it)
+    lim = None
+    if limit and not stopped:
+        lim = reachable_limit(target.data, it.config, res.frf, plant=plant,
+                              channels=target.names, callback=limit_callback)
+    _write_history(out / "iteration.json", it, lim)
     start = target.start_time_ns
     write_bag(out / "drive", {DRIVE_TOPIC: TimeHistory(drive_names, drive_units,
                                                        target.sample_rate, res.drive, start)},
@@ -166,21 +181,26 @@ def run_job(plant: Plant, target: TimeHistory, config: IterationConfig, out_dir:
     write_bag(out / "response", {RESPONSE_TOPIC: TimeHistory(
         target.names, target.units, target.sample_rate, res.response, start)},
         overwrite=True, run_id="response")
-    plot_convergence(it, out / "convergence.png")
-    return JobResult(res, out, done_before, stopped)
+    plot_convergence(it, out / "convergence.png", lim)
+    return JobResult(res, out, done_before, stopped, lim)
 
 
-def _write_history(path: Path, it: RPCIteration) -> None:
+def _write_history(path: Path, it: RPCIteration, limit: ReachableLimit | None = None) -> None:
     doc = {"status": it.state.status, "gain": it.state.gain,
            "best_mean_tddi": (it.state.best_mean_tddi
                               if math.isfinite(it.state.best_mean_tddi) else None),
            "config": it.config.to_dict(), "history": it.state.history.to_dict()}
+    if limit is not None:
+        doc["limit"] = limit.to_dict()
     with atomic_write(path, "w", encoding="utf-8") as f:
         f.write(json.dumps(doc, indent=1, allow_nan=False))
 
 
-def plot_convergence(it: RPCIteration, path: Path) -> None:
-    """Mean and max TDDI per iteration, target and the thesis's 0.3 line (log y)."""
+def plot_convergence(it: RPCIteration, path: Path, limit: ReachableLimit | None = None) -> None:
+    """Mean and max TDDI per iteration, target and the thesis's 0.3 line (log y); with
+    ``limit`` also its mean floors (linear least-squares drive, and the nonlinear optimum on
+    the plant) as horizontal lines: the gap from the mean curve down to the nonlinear line is
+    the iteration's, the gap below it the rig's."""
     from matplotlib.figure import Figure
 
     recs = it.state.history.records
@@ -198,6 +218,14 @@ def plot_convergence(it: RPCIteration, path: Path) -> None:
         ax.semilogy(i[~acc], mean[~acc], "rx", ms=10, label="reverted (divergence guard)")
     ax.axhline(it.config.target_tddi, color="g", lw=1, label=f"target {it.config.target_tddi:g}")
     ax.axhline(0.3, color="k", lw=0.8, ls=":", label="0.3 (thesis limit)")
+    if limit is not None:
+        ax.axhline(limit.mean_linear, color="tab:purple", lw=1.2, ls="-.",
+                   label=f"reachable limit, linear (mean {limit.mean_linear:.3g})")
+        nl = limit.mean_nonlinear
+        if nl is not None:
+            ax.axhline(nl, color="tab:red", lw=1.2, ls="--",
+                       label=f"reachable limit, nonlinear plant (mean {nl:.3g}"
+                             f"{'' if limit.converged else ', not converged'})")
     ax.set_xlabel("iteration")
     ax.set_ylabel("TDDI [-]")
     ax.set_title(f"Drive iteration: {it.state.status}")

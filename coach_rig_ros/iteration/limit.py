@@ -6,8 +6,7 @@ road moves all 24 spindle directions) part of the target lies outside what any d
 produce. This module computes that floor, so that the TDDI an iteration reaches splits into
 the iteration's fault (its distance to the limit) and the rig's (the limit's distance to 0).
 
-**Linear limit.** Per line :math:`f_k` of the record's fine grid (the grid of
-:class:`~coach_rig_ros.iteration.inverse.InverseFilter`: the zero-padded record, ``H``
+**Linear limit.** Per line :math:`f_k` of the record's own DFT grid (``rfftfreq(N)``, ``H``
 interpolated from the Welch grid) the least-squares drive with the iteration's response weights
 :math:`W = \mathrm{diag}(w_r)` is
 
@@ -27,30 +26,31 @@ iteration evaluates), the **TDDI floor** per channel ``r`` is
 
     G_r^{lin} = \sqrt{\frac{\sum_t (a_r - y^*_r)^2}{\sum_t (a_r - \bar a_r)^2}}.
 
-Since Parseval makes the time-domain sum of squares the sum over lines, :math:`u^*` minimises
-:math:`\sum_r w_r \sum_t (a_r - y_r)^2` over all drives *for the linear model*; it is what the
-iteration with an exact inverse (no regularisation) converges to on a linear plant. The same
-drive is also played through the plant (``plant`` TDDI): the gap to ``linear`` is the plant's
-nonlinearity (and the FRF's estimation error).
+By Parseval :math:`u^*` minimises :math:`\sum_r w_r \sum_t (a_r - y_r)^2` over every drive of
+the record *for the linear model taken periodic in the record*: no drive the rig plays does
+better through ``H`` except by record-end transients. It is a floor, not a playable drive:
+the weak singular directions of ``H`` get gains :math:`1/\sigma_{min}` (lightly damped poles
+of the inverse, ringing across the record end), so :math:`u^*` is large, wraps around and
+the plant clips it. The ``plant`` TDDI of :math:`u^*` played from rest shows how far that is
+from what the plant does with it.
 
-**Nonlinear limit.** The plant is a model, so its own best can be computed: Gauss-Newton on
-
-.. math::
-
-    \Phi(u) = \sum_r w_r \sum_t \big(a_r(t) - \mathcal P(u)_r(t)\big)^2,
-
-with the FRF as the Jacobian, re-estimated from every record played (H1 over the stacked
-records: the best linear approximation *about the current drive*, which is what the Jacobian
-of a nonlinear plant averaged over the record is), the unregularised least-squares inverse as
-the step, :math:`u_{k+1} = u_k + \alpha_k (W^{1/2}H_k)^+ W^{1/2} (a - \mathcal P(u_k))`, and
-the divergence guard of the RPC loop (a worse run is reverted and :math:`\alpha` halved). It
-starts from :math:`u^*` and stops when the best mean TDDI has improved by less than
-``rel_tol`` (relative) plus ``abs_tol`` over ``patience`` runs, or the guard has reduced the
-gain below ``min_gain`` (no step improves) -- converged -- or when ``max_runs`` is reached
-(then ``converged`` is False and the floor is an upper bound). At convergence the weighted
-residual is orthogonal to every reachable direction at the operating point,
-:math:`H_k^H W (a - \mathcal P(u))\approx 0`: the first-order condition of the least-squares
-problem on the plant.
+**Nonlinear limit.** The plant is a model, so its own best is computed by iterating on it to
+convergence with no cap on the iterations, starting from the better (on the plant) of
+:math:`u^*` and :math:`J w`: the RPC loop of
+:class:`~coach_rig_ros.iteration.rpc.RPCIteration` with the FRF re-estimated from every record
+(H1 over the stacked records: the best linear approximation about the current drive), gain
+and regularisation :data:`NONLINEAR_SOLVER` (gain 0.8, :math:`\varepsilon = 10^{-4}`) and its
+divergence guard (a worse run is reverted, the gain halved). Its fixed point does not depend
+on the gain or on :math:`\varepsilon`: :math:`J e = (H^HWH + \lambda I)^{-1}H^HW e = 0` iff
+:math:`H^H W e = 0`, the first-order condition of
+:math:`\min_u \Phi(u) = \sum_r w_r \sum_t (a_r - \mathcal P(u)_r)^2` with the local FRF as the
+Jacobian (Gauss-Newton); gain and :math:`\varepsilon` only set the speed. It stops when the
+best mean TDDI has improved by less than ``rel_tol`` (relative) plus ``abs_tol`` over
+``patience`` runs, or the guard has reduced the gain below ``min_gain`` (no step improves) --
+converged -- or when ``max_runs`` is reached (then ``converged`` is False and the floor is an
+upper bound). Weak directions with :math:`\sigma^2 \ll \lambda` contract by only
+:math:`1 - \sigma^2/\lambda` per run, so "converged" means: no further progress at the
+resolution the FRF allows.
 
 Functional core: no ROS. TDDI is dimensionless; drives in the plant's drive units (m, N).
 """
@@ -59,20 +59,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.fft
 
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.iteration.frf import FRFResult
 from coach_rig_ros.iteration.inverse import (
     InverseConfig,
-    InverseFilter,
-    apply_on_grid,
     band_limit,
     interpolate_lines,
+    inverse_frf,
 )
 from coach_rig_ros.iteration.rpc import IterationConfig, Plant, RPCIteration
 from coach_rig_ros.signals.tddi import tddi
@@ -80,6 +80,10 @@ from coach_rig_ros.signals.tddi import tddi
 
 class LimitError(CoachRigError, ValueError):
     """The reachable limit cannot be computed for these targets, FRF or plant."""
+
+
+NONLINEAR_SOLVER: Mapping[str, Any] = {"gain": 0.8, "inverse": {"epsilon": 1e-4}}
+"""Settings of the nonlinear solve over the iteration's (module docstring)."""
 
 
 @dataclass(frozen=True)
@@ -187,7 +191,8 @@ def least_squares_drive(frf: FRFResult, target: np.ndarray, config: IterationCon
                         weights: np.ndarray, drive_scale: np.ndarray | None = None,
                         rcond: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
     r"""The weighted least-squares drive :math:`u^* = \mathcal F^{-1}\{(W^{1/2}H)^+W^{1/2}A\}`
-    and its linear response :math:`y^* = \mathcal F^{-1}\{H U^*\}` (module docstring).
+    and its linear response :math:`y^* = \mathcal F^{-1}\{H U^*\} = \mathcal F^{-1}\{PA\}`
+    on the record's own DFT grid (module docstring).
 
     Args:
         frf: identified FRF (Welch grid, ``nf x n x m``).
@@ -199,7 +204,8 @@ def least_squares_drive(frf: FRFResult, target: np.ndarray, config: IterationCon
             non-zero ones).
 
     Returns:
-        ``(u_star, y_star)``: samples x m [drive units], samples x n [response units].
+        ``(u_star, y_star)``: samples x m [drive units], samples x n [response units]; both
+        periodic in the record length and without content outside ``config.inverse.band``.
     """
     a = np.asarray(target, dtype=np.float64)
     if a.ndim != 2 or a.shape[1] != frf.n_responses:
@@ -207,13 +213,16 @@ def least_squares_drive(frf: FRFResult, target: np.ndarray, config: IterationCon
                          f"{frf.n_responses} responses")
     if not (rcond >= 0):
         raise LimitError(f"least_squares_drive: rcond must be >= 0, got {rcond}")
-    inv = InverseFilter(frf.H, frf.freq, a.shape[0], config.sample_rate,
-                        InverseConfig(method="tsvd", epsilon=rcond, band=config.inverse.band),
-                        weights, drive_scale)
-    u = inv(a)
-    h_fine = interpolate_lines(frf.H, frf.freq, inv.freq)
-    y = apply_on_grid(h_fine, u, inv.n_fft)
-    return u, y
+    n = a.shape[0]
+    freq = np.fft.rfftfreq(n, 1.0 / config.sample_rate)
+    h = interpolate_lines(frf.H, frf.freq, freq)
+    j = inverse_frf(h, freq, InverseConfig(method="tsvd", epsilon=rcond,
+                                           band=config.inverse.band), weights, drive_scale)
+    spec = scipy.fft.rfft(a, axis=0)
+    u_spec = np.matmul(j, spec[:, :, None])
+    y_spec = np.matmul(h, u_spec)[:, :, 0]
+    return (scipy.fft.irfft(u_spec[:, :, 0], n=n, axis=0),
+            scipy.fft.irfft(y_spec, n=n, axis=0))
 
 
 def _tddi_eval(it: RPCIteration, y: np.ndarray) -> np.ndarray:
@@ -224,8 +233,9 @@ def _tddi_eval(it: RPCIteration, y: np.ndarray) -> np.ndarray:
 
 def reachable_limit(target: np.ndarray, config: IterationConfig, frf: FRFResult, *,
                     plant: Plant | None = None, channels: tuple[str, ...] | None = None,
-                    nonlinear: bool = True, rcond: float = 1e-9, rel_tol: float = 2e-3,
-                    abs_tol: float = 5e-4, patience: int = 3, max_runs: int = 40,
+                    nonlinear: bool = True, rcond: float = 1e-9,
+                    solver: Mapping[str, Any] | None = None, rel_tol: float = 2e-3,
+                    abs_tol: float = 5e-4, patience: int = 5, max_runs: int = 80,
                     callback: Callable[[int, float], None] | None = None) -> ReachableLimit:
     """Linear and (with a plant) nonlinear TDDI floors of ``target`` (module docstring).
 
@@ -239,30 +249,36 @@ def reachable_limit(target: np.ndarray, config: IterationConfig, frf: FRFResult,
         frf: identified FRF (e.g. the iteration's, after its updates).
         plant: the plant; ``None`` gives the linear floor only.
         channels: channel names (errors and table; default ``r0..``).
-        nonlinear: run the Gauss-Newton solve on the plant (needs ``plant``).
+        nonlinear: run the nonlinear solve on the plant (needs ``plant``).
         rcond: pseudo-inverse cut-off of :func:`least_squares_drive`.
+        solver: iteration settings of the nonlinear solve merged over ``config``
+            (default :data:`NONLINEAR_SOLVER`); FRF update, no stop on a target TDDI and
+            ``max_runs`` are always set.
         rel_tol: convergence: best mean TDDI improved by less than this fraction of it plus
             ``abs_tol`` (TDDI differences that small do not matter) ...
         patience: ... over this many consecutive runs.
-        max_runs: most plant runs of the Gauss-Newton solve (safety bound, reported).
-        callback: ``callback(run, mean_tddi)`` after every Gauss-Newton run.
+        max_runs: most plant runs of the nonlinear solve (safety bound, reported).
+        callback: ``callback(run, mean_tddi)`` after every run of the nonlinear solve.
     """
     if not (rel_tol > 0) or patience < 1 or max_runs < 1:
         raise LimitError(f"reachable_limit: need rel_tol > 0, patience >= 1, max_runs >= 1; "
                          f"got {rel_tol}, {patience}, {max_runs}")
     if nonlinear and plant is None:
         raise LimitError("reachable_limit: the nonlinear limit needs a plant")
-    gn_cfg = dataclasses.replace(
-        config, inverse=InverseConfig(method="tsvd", epsilon=rcond, band=config.inverse.band),
-        gain=1.0, min_gain=min(config.min_gain, 1.0), frf_update=True, frf_forgetting=1.0,
-        max_iterations=max_runs - 1, target_tddi=0.0, drive_gains=None)
+    settings = deep_merge(config.to_dict(), dict(NONLINEAR_SOLVER if solver is None else solver))
+    settings.update(frf_update=True, max_iterations=max_runs - 1, target_tddi=0.0)
+    settings["min_gain"] = min(settings["min_gain"], settings["gain"])
+    try:
+        nl_cfg = IterationConfig.from_dict(settings, source="reachable_limit solver")
+    except Exception as exc:  # config errors name the key
+        raise LimitError(f"reachable_limit: invalid solver settings: {exc}") from None
     names = channels if channels is not None else tuple(
         f"r{i}" for i in range(np.shape(target)[1]))
-    it = RPCIteration(_NoPlant() if plant is None else plant, target, gn_cfg, frf=frf,
+    it = RPCIteration(_NoPlant() if plant is None else plant, target, nl_cfg, frf=frf,
                       channels=names, drel=None)
     w = it.weights
     sel = w > 0
-    u_star, y_star = least_squares_drive(frf, it.target, gn_cfg, w, it.drive_scale, rcond)
+    u_star, y_star = least_squares_drive(frf, it.target, nl_cfg, w, it.drive_scale, rcond)
     g_lin = _tddi_eval(it, y_star)
     bad = [names[i] for i in np.flatnonzero(sel & ~np.isfinite(g_lin))]
     if bad:
@@ -273,21 +289,27 @@ def reachable_limit(target: np.ndarray, config: IterationConfig, frf: FRFResult,
     hist: list[float] = []
     nl_drive: np.ndarray | None = None
     converged: bool | None = None
-    if plant is not None and not nonlinear:
-        y = np.asarray(plant(u_star), dtype=np.float64)
-        if y.shape != it.target.shape or not np.isfinite(y).all():
-            raise LimitError(f"reachable_limit: the plant returned {y.shape} (finite: "
-                             f"{bool(np.isfinite(y).all())}) for the least-squares drive")
-        g_plant = tuple(float(v) for v in _tddi_eval(it, y))
-    elif plant is not None:
+    y_ls: np.ndarray | None = None
+    if plant is not None:
+        try:
+            y = np.asarray(plant(u_star), dtype=np.float64)
+            ok = y.shape == it.target.shape and bool(np.isfinite(y).all())
+        except CoachRigError:  # e.g. the simulator's divergence guard on a wild drive
+            ok = False
+        if ok:
+            y_ls = y
+        g_plant = (tuple(float(v) for v in _tddi_eval(it, y)) if ok
+                   else (math.inf,) * len(names))
+    if plant is not None and nonlinear:
         best = math.inf
         stale = 0
         converged = False
         while not it.done:
-            rec = it.step()  # iteration 0 plays J w = u_star (same inverse, same grid)
+            rec = it.step()
             hist.append(rec.mean_tddi)
-            if rec.iteration == 0:
-                g_plant = rec.tddi
+            if rec.iteration == 0 and y_ls is not None:
+                # start from the better of J w and the least-squares drive (both played)
+                it.rebase(u_star, y_ls)
             if callback is not None:
                 callback(rec.iteration, rec.mean_tddi)
             if rec.accepted and rec.mean_tddi < best * (1.0 - rel_tol) - abs_tol:
@@ -303,12 +325,25 @@ def reachable_limit(target: np.ndarray, config: IterationConfig, frf: FRFResult,
         best_rec = min((r for r in st.history.records if r.accepted),
                        key=lambda r: r.mean_tddi)
         g_nl = best_rec.tddi
+        assert g_plant is not None
+        if best_rec.mean_tddi > float(np.mean(np.asarray(g_plant)[sel])):
+            g_nl = g_plant  # the least-squares drive itself was the best the plant played
         nl_drive = st.best_drive
     return ReachableLimit(
         channels=names, weighted=tuple(bool(v) for v in sel),
         linear=tuple(float(v) for v in g_lin), plant=g_plant, nonlinear=g_nl,
         nonlinear_history=tuple(hist), nonlinear_runs=len(hist), converged=converged,
         drive=u_star, nonlinear_drive=nl_drive, rcond=rcond)
+
+
+def deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``over`` merged in, nested mappings key by key."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = (deep_merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k),
+                                                                                 Mapping)
+                  else v)
+    return out
 
 
 class _NoPlant:

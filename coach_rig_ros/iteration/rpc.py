@@ -19,6 +19,23 @@ responses (samples x n, response units) — the rig + coach simulation, or a tes
    response weights enter through ``W`` in ``J`` ("weighting added before the error
    back-calculation"). For a linear plant with an exact FRF the error contracts per line by
    :math:`(1 - \alpha)`: geometric convergence.
+4a. **Anderson acceleration** (``acceleration: anderson``, an option; the default is the
+   classic update above). The runs already played hold exact information the FRF lacks: for
+   the stored runs :math:`j` (drives :math:`u_j`, weighted in-band residuals
+   :math:`r_j = W^{1/2}\mathcal B(w - y_j)`) the differences to the base,
+   :math:`\Delta U = [u_j - u_b]` and :math:`\Delta R = [r_j - r_b]`, satisfy
+   :math:`\Delta R \approx -W^{1/2}\mathcal B\,T\,\Delta U` with ``T`` the plant's true
+   Jacobian (cross-frequency coupling of the nonlinear elements included, which no FRF has).
+   The combination :math:`\gamma = \arg\min_\gamma \lVert r_b - \Delta R\,\gamma\rVert^2`
+   (a k x k least-squares problem, Tikhonov-damped by :math:`10^{-6}` of its diagonal) gives
+   the drive :math:`\bar u = u_b - \Delta U\gamma` whose residual is predicted as
+   :math:`\bar r = r_b - \Delta R\gamma` (exact for a linear plant), and the next drive is
+   the RPC step from there: :math:`u = \bar u + \alpha\,\mathrm{diag}(g)\,J\,W^{-1/2}\bar r`
+   (channels of weight 0 keep their unweighted residual). Without stored runs (iteration 1)
+   this is the classic step; on a linear plant with an exact FRF it is a Krylov (GMRES-like)
+   acceleration of the Richardson iteration that RPC is, so slowly contracting directions
+   (weak singular values under Tikhonov, nonlinear distortion that shifts with the drive) are
+   removed by the combination instead of by ``1 - alpha phi`` per iteration.
 5. **Metrics** per iteration: TDDI per response channel (thesis eq. 55-57, in the iteration band
    when ``evaluate_in_band``), RMS error, optional :math:`D_{rel}` (pass a ``drel`` function),
    and the mean TDDI over the weighted (``w_r > 0``) responses.
@@ -125,6 +142,9 @@ class IterationConfig:
         inverse: regularisation method, epsilon and band (:class:`InverseConfig`).
         frf_update: re-estimate H1 from the accumulated iteration records (module docstring).
         frf_forgetting: weight (0, 1] of earlier spectra at each FRF update.
+        acceleration: ``"none"`` -- the classic RPC update; ``"anderson"`` -- multisecant
+            (Anderson) acceleration from the measured runs (module docstring, step 4a).
+        anderson_depth: most earlier runs the Anderson step combines (>= 1).
         divergence_factor: revert when the mean TDDI exceeds this factor times the best (> 1).
         gain_reduction: gain multiplier on a revert (0, 1).
         min_gain: stop as ``stalled`` when the gain falls below this.
@@ -148,6 +168,8 @@ class IterationConfig:
     inverse: InverseConfig = field(default_factory=InverseConfig)
     frf_update: bool = False
     frf_forgetting: float = 1.0
+    acceleration: Literal["none", "anderson"] = "none"
+    anderson_depth: int = 5
     divergence_factor: float = 1.2
     gain_reduction: float = 0.5
     min_gain: float = 0.02
@@ -183,6 +205,11 @@ class IterationConfig:
         if self.response_scaling not in ("unit", "target_rms"):
             raise ValueError(f"response_scaling must be 'unit' or 'target_rms', "
                              f"got {self.response_scaling!r}")
+        if self.acceleration not in ("none", "anderson"):
+            raise ValueError(f"acceleration must be 'none' or 'anderson', "
+                             f"got {self.acceleration!r}")
+        if self.anderson_depth < 1:
+            raise ValueError(f"anderson_depth must be >= 1, got {self.anderson_depth}")
         if not (0 < self.frf_forgetting <= 1):
             raise ValueError(f"frf_forgetting must be in (0, 1], got {self.frf_forgetting}")
         if not (self.divergence_factor > 1):
@@ -378,6 +405,9 @@ class IterationState:
         best_drive, best_response, best_mean_tddi: lowest mean TDDI so far.
         history: iteration records.
         target_digest: SHA-256 of the target, so a resume with other targets is refused.
+        past_drives, past_residuals: the last ``anderson_depth + 1`` finite runs' drives
+            ``(k, samples, m)`` and weighted evaluated residuals
+            :math:`W^{1/2}(w - y)` ``(k, samples, n)`` (``acceleration: anderson`` only).
     """
 
     next_iteration: int
@@ -392,6 +422,8 @@ class IterationState:
     best_mean_tddi: float
     history: IterationHistory
     target_digest: str
+    past_drives: np.ndarray | None = None
+    past_residuals: np.ndarray | None = None
 
     @property
     def done(self) -> bool:
@@ -655,8 +687,12 @@ class RPCIteration:
         else:
             assert st.drive is not None
             assert st.response is not None
-            corr = self.inverse(self.target - st.response)
-            drive = st.drive + st.gain * self._gains[None, :] * corr
+            if cfg.acceleration == "anderson":
+                base, err = self._anderson(st)
+            else:
+                base, err = st.drive, self.target - st.response
+            corr = self.inverse(err)
+            drive = base + st.gain * self._gains[None, :] * corr
             gain_used = st.gain
         t0 = time.perf_counter()
         y = _run_plant(self.plant, drive, self.target.shape[1], f"iteration {i}")
@@ -678,6 +714,7 @@ class RPCIteration:
         else:
             accepted = finite and mean_g <= cfg.divergence_factor * st.best_mean_tddi
         frf_updated = False
+        frf_new = None
         if accepted:
             new = dataclasses.replace(st, drive=drive, response=y, mean_tddi=mean_g)
             if mean_g < st.best_mean_tddi:
@@ -687,15 +724,19 @@ class RPCIteration:
                 assert st.frf is not None
                 spectra = st.frf.spectra.combine(
                     cross_spectra(drive, y, cfg.sample_rate, cfg.welch), cfg.frf_forgetting)
-                new = dataclasses.replace(new, frf=h1(spectra))
-                self._J = None
-                self._inverse = None
-                frf_updated = True
+                frf_new = h1(spectra)
             gain = st.gain
         else:
             new = dataclasses.replace(st, drive=st.best_drive, response=st.best_response,
                                       mean_tddi=st.best_mean_tddi)
             gain = st.gain * cfg.gain_reduction
+        if cfg.acceleration == "anderson" and finite:
+            new = self._remember(new, drive, y)
+        if frf_new is not None:
+            new = dataclasses.replace(new, frf=frf_new)
+            self._J = None
+            self._inverse = None
+            frf_updated = True
         record = IterationRecord(
             iteration=i, tddi=tuple(float(v) for v in g), mean_tddi=mean_g, max_tddi=max_g,
             rms_error=tuple(float(v) for v in rms),
@@ -717,6 +758,76 @@ class RPCIteration:
         if self.done:
             self._notify("done", i, {"best_mean_tddi": self._state.best_mean_tddi})
         return record
+
+    def _residual(self, y: np.ndarray) -> np.ndarray:
+        r"""Weighted evaluated residual :math:`W^{1/2}\mathcal B(w - y)`, samples x n."""
+        e = self.target - y
+        if self.config.evaluate_in_band:
+            e = band_limit(e, self.config.sample_rate, self.config.inverse.band)
+        return e * np.sqrt(self._weights)[None, :]
+
+    def _remember(self, st: IterationState, drive: np.ndarray, y: np.ndarray,
+                  ) -> IterationState:
+        """``st`` with the run ``(drive, residual(y))`` appended to the Anderson memory."""
+        keep = self.config.anderson_depth + 1
+        r = self._residual(y)[None]
+        if st.past_drives is None or st.past_residuals is None:
+            pu, pr = drive[None], r
+        else:
+            pu = np.concatenate([st.past_drives, drive[None]])[-keep:]
+            pr = np.concatenate([st.past_residuals, r])[-keep:]
+        return dataclasses.replace(st, past_drives=pu, past_residuals=pr)
+
+    def _anderson(self, st: IterationState) -> tuple[np.ndarray, np.ndarray]:
+        r"""Base drive :math:`\bar u` and the error to correct (step 4a of the module
+        docstring): the Anderson combination of the stored runs, or the classic
+        ``(u_b, w - y_b)`` while fewer than two runs are stored."""
+        assert st.drive is not None and st.response is not None
+        u_b = st.drive
+        e_raw = self.target - st.response
+        if st.past_drives is None or st.past_residuals is None or len(st.past_drives) < 2:
+            return u_b, e_raw
+        r_b = self._residual(st.response)
+        du = st.past_drives - u_b[None]
+        keep = np.sqrt(np.einsum("kij,kij->k", du, du)) > 0  # the base itself is no step
+        if not keep.any():
+            return u_b, e_raw
+        du = du[keep]
+        dr = st.past_residuals[keep] - r_b[None]
+        k = du.shape[0]
+        g = np.einsum("aij,bij->ab", dr, dr)
+        b = np.einsum("aij,ij->a", dr, r_b)
+        g = g + 1e-6 * np.diag(np.diag(g)) + 1e-300 * np.eye(k)
+        try:
+            gamma = np.linalg.solve(g, b)
+        except np.linalg.LinAlgError:
+            return u_b, e_raw
+        if not np.isfinite(gamma).all():
+            return u_b, e_raw
+        u_bar = u_b - np.einsum("a,aij->ij", gamma, du)
+        r_bar = r_b - np.einsum("a,aij->ij", gamma, dr)
+        sw = np.sqrt(self._weights)
+        e_bar = np.divide(r_bar, sw[None, :], out=e_raw.copy(), where=sw[None, :] > 0)
+        return u_bar, e_bar
+
+    def rebase(self, drive: np.ndarray, response: np.ndarray) -> tuple[np.ndarray, float]:
+        """Offer a drive played elsewhere (``response`` its plant response, samples x n) as the
+        base: when its mean TDDI beats the best so far it becomes base and best (no history
+        record, no FRF update). Returns its TDDI per channel and mean TDDI."""
+        if self._state.frf is None or self._state.next_iteration == 0:
+            raise IterationError("rebase: run the identification and iteration 0 first")
+        y = np.asarray(response, dtype=np.float64)
+        if y.shape != self.target.shape or not np.isfinite(y).all():
+            raise IterationError(f"rebase: response shape {y.shape} (finite: "
+                                 f"{bool(np.isfinite(y).all())}); need {self.target.shape}")
+        g, _rms, _drel = self._metrics(y)
+        mean_g = float(np.mean(g[self._weights > 0]))
+        if mean_g < self._state.best_mean_tddi:
+            d = np.asarray(drive, dtype=np.float64)
+            self._state = dataclasses.replace(
+                self._state, drive=d, response=y, mean_tddi=mean_g, best_drive=d,
+                best_response=y, best_mean_tddi=mean_g)
+        return g, mean_g
 
     def run(self, after_step: Callable[[RPCIteration], None] | None = None) -> IterationResult:
         """Step until done; ``after_step(self)`` runs after every iteration (e.g. checkpoint)."""

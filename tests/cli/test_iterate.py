@@ -69,3 +69,35 @@ def test_graph_iterate_equals_offline_and_rpc3_import_runs_the_same(tmp_path: Pa
     assert _iterate(imported, tmp_path / "from_rpc") == 0
     np.testing.assert_allclose(read_bag(tmp_path / "from_rpc" / "drive").data, off, rtol=1e-4,
                                atol=1e-5 * np.abs(off).max())  # float32 file
+
+
+def test_offline_iterate_limit_prints_and_records_the_reachable_limit(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--limit`` on the rig plant: actuator displacements as targets are reachable (10
+    drives, 10 responses, servo): the linear floor is 0 (P = I per line); the iteration's best
+    is not below the nonlinear limit by more than the solve's tolerance, and the table names
+    each channel."""
+    bag = write_bag(tmp_path / "m", {"/measured/sensors": _targets()})
+    assert _iterate(bag, tmp_path / "job", "--limit") == 0
+    printed = capsys.readouterr().out
+    assert "reachable limit" in printed
+    hist = json.loads((tmp_path / "job" / "iteration.json").read_text())
+    lim = hist["limit"]
+    names = list(load_layout("10ch").names)
+    assert lim["channels"] == names
+    for n in names:
+        assert n in printed
+    for key in ("linear", "plant", "nonlinear"):
+        assert len(lim[key]) == 10 and all(v is not None for v in lim[key])
+    assert lim["mean_linear"] < 1e-6  # square, full rank: P = I on every line in the band
+    assert lim["nonlinear_runs"] >= 1 and lim["converged"] is not None
+    assert lim["mean_nonlinear"] <= lim["mean_plant"] + 1e-12
+    assert lim["mean_nonlinear"] <= hist["best_mean_tddi"] * 1.05
+    assert (tmp_path / "job" / "convergence.png").exists()
+
+
+def test_iterate_limit_refuses_the_graph(tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    bag = write_bag(tmp_path / "m", {"/measured/sensors": _targets()})
+    assert _iterate(bag, tmp_path / "job", "--limit", "--graph") == 2
+    assert "offline only" in capsys.readouterr().err

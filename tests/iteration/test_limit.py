@@ -82,7 +82,7 @@ def test_reachable_target_has_a_zero_floor_and_the_nonlinear_limit_agrees(
     """A target the modal plant produced itself is reachable: floors ~0. The least-squares
     drive of the interpolated FRF plays at ~0.016 on the plant; Gauss-Newton with the FRF
     updated from its records reaches the 1e-3 level in two steps, then stops after
-    ``patience`` (3) runs without an improvement of at least 0.2 % + 5e-4."""
+    ``patience`` (5) runs without an improvement of at least 0.2 % + 5e-4."""
     target = plant(true_drive())
     cfg = iteration_config()
     frf = identify(plant, cfg)
@@ -90,7 +90,7 @@ def test_reachable_target_has_a_zero_floor_and_the_nonlinear_limit_agrees(
     assert lim.mean_linear < 0.01
     assert lim.mean_nonlinear is not None and lim.mean_nonlinear < 0.01
     assert lim.converged
-    assert lim.nonlinear_runs <= 2 + 1 + 3
+    assert lim.nonlinear_runs <= 2 + 1 + 5
     assert lim.nonlinear_history[-1] < 0.1 * lim.nonlinear_history[0]
 
 
@@ -109,7 +109,8 @@ def test_nonlinear_limit_lies_below_the_ls_drive_through_the_plant_and_the_itera
     assert lim.mean_nonlinear < lim.mean_plant
     best = min(r.mean_tddi for r in res.history.records if r.accepted)
     assert lim.mean_nonlinear <= best * 1.0001
-    assert lim.nonlinear_history[0] == pytest.approx(lim.mean_plant)
+    assert lim.mean_nonlinear == pytest.approx(min(lim.nonlinear_history))
+    assert lim.mean_nonlinear < 0.5 * lim.nonlinear_history[0]
 
 
 def test_limit_errors_name_the_problem() -> None:
