@@ -20,8 +20,15 @@ iterations) and the benchmark reports
 
 beside the thesis (rig iteration: mean TDDI 0.101 after 36 iterations, mean Drel 0.94) and the
 goals (mean TDDI <= 0.05, every channel <= 0.3, <= 10 iterations; Drel 0.9-1.1; spindle-force
-TDDI <= 0.3 with pairwise control). With ``--sysid`` it also prints the system-identification
+TDDI <= 0.3 with pairwise control). With ``--limit`` every variant is followed by its reachable limit
+(:mod:`coach_rig_ros.iteration.limit`, with the variant's own config and its final FRF): the
+linear floor (least-squares drive line by line through the FRF), that drive played through
+the plant, and the nonlinear limit (the RPC loop on the plant to convergence, no cap), and the
+ratio of the iteration's mean TDDI to the nonlinear limit (goal <= 1.1). With ``--sysid`` it
+also prints the system-identification
 timing of ``benchmarks/sysid.py`` (ours vs naive per-pair ``csd``, same run).
+The faster profile of the issue is ``--config-overrides '{"response_scaling": "target_rms",
+"inverse": {"epsilon": 1e-4}}'`` (README, drive-iteration table).
 
 Run: ``python benchmarks/iteration.py`` (default coach: config body mesh, 170 CB modes, 10ch);
 ``--rig 11ch --modes pairwise,pairwise+forces,displacement``; ``--measured vpg``;
@@ -193,11 +200,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'  limit, linear (LS drive)':28s} {'':>5s} {lim['linear']:10.4f} "  # type: ignore[index]
               f"{lim['linear_max']:9.3f}")  # type: ignore[index]
         print(f"{'  LS drive through the plant':28s} {'':>5s} {lim['plant']:10.4f}")  # type: ignore[index]
-        print(f"{'  limit, nonlinear (GN)':28s} {lim['runs']:5d} {lim['nonlinear']:10.4f} "  # type: ignore[index]
+        print(f"{'  limit, nonlinear (plant)':28s} {lim['runs']:5d} {lim['nonlinear']:10.4f} "  # type: ignore[index]
               f"{lim['nonlinear_max']:9.3f} {'':9s} {'':5s} {lim['seconds']:6.0f}s   "  # type: ignore[index]
               f"{'converged' if lim['converged'] else 'NOT converged'}")  # type: ignore[index]
         ratio = r["mean_tddi"] / lim["nonlinear"]  # type: ignore[index,operator]
-        print(f"  {r['mode']}: iteration / nonlinear limit = {ratio:.3f} (goal <= 1.1); GN "
+        print(f"  {r['mode']}: iteration / nonlinear limit = {ratio:.3f} (goal <= 1.1); limit runs "
               "history: " + ", ".join(f"{g:.4f}" for g in lim["history"]))  # type: ignore[index]
     print("\nlateral/longitudinal spindle forces (not targets), TDDI of the final drive "
           "(goal <= 0.3 with pairwise control):")

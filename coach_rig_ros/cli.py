@@ -248,7 +248,7 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
                 bar.set_postfix(mean_tddi=f"{m['mean_tddi']:.4f}")
 
         def limit_progress(run: int, mean_tddi: float) -> None:
-            bar.set_description(f"limit (Gauss-Newton run {run})")
+            bar.set_description(f"limit (run {run} on the plant)")
             bar.set_postfix(mean_tddi=f"{mean_tddi:.4f}")
 
         job = run_job(plant, target, cfg, out, layout.names, units, callback=progress,
@@ -268,7 +268,7 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
           f"report: {report_html}")
     if limit is not None:
         print("reachable limit (TDDI floors per channel; linear: least-squares drive through "
-              "the FRF, plant: that drive played, nonlin: Gauss-Newton on the plant, "
+              "the FRF, plant: that drive played, nonlin: iterated on the plant to convergence, "
               f"{limit.nonlinear_runs} runs, {'converged' if limit.converged else 'NOT converged'}"
               "):")
         print(limit.table())

@@ -219,13 +219,22 @@ def plot_convergence(it: RPCIteration, path: Path, limit: ReachableLimit | None 
     ax.axhline(it.config.target_tddi, color="g", lw=1, label=f"target {it.config.target_tddi:g}")
     ax.axhline(0.3, color="k", lw=0.8, ls=":", label="0.3 (thesis limit)")
     if limit is not None:
-        ax.axhline(limit.mean_linear, color="tab:purple", lw=1.2, ls="-.",
-                   label=f"reachable limit, linear (mean {limit.mean_linear:.3g})")
         nl = limit.mean_nonlinear
+        shown = [v for v in (*mean[np.isfinite(mean)], it.config.target_tddi, nl) if v and v > 0]
+        bottom = min(shown) / 3.0 if shown else None
+        lin = limit.mean_linear
+        if bottom is not None and lin < bottom:  # e.g. a square rig: 0 up to rounding
+            ax.axhline(bottom, color="tab:purple", lw=1.2, ls="-.",
+                       label=f"reachable limit, linear (mean {lin:.3g}: below the axis)")
+        else:
+            ax.axhline(lin, color="tab:purple", lw=1.2, ls="-.",
+                       label=f"reachable limit, linear (mean {lin:.3g})")
         if nl is not None:
             ax.axhline(nl, color="tab:red", lw=1.2, ls="--",
                        label=f"reachable limit, nonlinear plant (mean {nl:.3g}"
                              f"{'' if limit.converged else ', not converged'})")
+        if bottom is not None:
+            ax.set_ylim(bottom=bottom)
     ax.set_xlabel("iteration")
     ax.set_ylabel("TDDI [-]")
     ax.set_title(f"Drive iteration: {it.state.status}")
