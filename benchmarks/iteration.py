@@ -21,8 +21,8 @@ iterations) and the benchmark reports
 beside the thesis (rig iteration: mean TDDI 0.101 after 36 iterations, mean Drel 0.94) and the
 goals (mean TDDI <= 0.05, every channel <= 0.3, <= 10 iterations; Drel 0.9-1.1; spindle-force
 TDDI <= 0.3 with pairwise control). With ``--limit`` every variant is followed by its
-reachable limit (:mod:`coach_rig_ros.iteration.limit`, with the variant's own config and its final FRF): the
-linear floor (least-squares drive line by line through the FRF), that drive played through
+reachable limit (:mod:`coach_rig_ros.iteration.limit`, with the variant's own config and
+its final FRF): the linear floor (least-squares drive line by line through the FRF), that drive played through
 the plant, and the nonlinear limit (the RPC loop on the plant to convergence, no cap), and the
 ratio of the iteration's mean TDDI to the nonlinear limit (goal <= 1.1). With ``--sysid`` it
 also prints the system-identification
