@@ -22,13 +22,13 @@ beside the thesis (rig iteration: mean TDDI 0.101 after 36 iterations, mean Drel
 goals (mean TDDI <= 0.05, every channel <= 0.3, <= 10 iterations; Drel 0.9-1.1; spindle-force
 TDDI <= 0.3 with pairwise control). With ``--limit`` every variant is followed by its
 reachable limit (:mod:`coach_rig_ros.iteration.limit`, with the variant's own config and
-its final FRF): the linear floor (least-squares drive line by line through the FRF), that drive played through
-the plant, and the nonlinear limit (the RPC loop on the plant to convergence, no cap), and the
-ratio of the iteration's mean TDDI to the nonlinear limit (goal <= 1.1). With ``--sysid`` it
-also prints the system-identification
-timing of ``benchmarks/sysid.py`` (ours vs naive per-pair ``csd``, same run).
-The faster profile of the issue is ``--config-overrides '{"response_scaling": "target_rms",
-"inverse": {"epsilon": 1e-4}}'`` (README, drive-iteration table).
+its final FRF): the linear floor (least-squares drive line by line through the FRF), that
+drive played through the plant, the nonlinear limit (the RPC loop on the plant to
+convergence, no cap) and the ratio of the iteration's mean TDDI to the nonlinear limit
+(goal <= 1.1). With ``--sysid`` it also prints the system-identification timing of
+``benchmarks/sysid.py`` (ours vs naive per-pair ``csd``, same run). The faster profile of the
+README's drive-iteration table is ``--config-overrides '{"response_scaling": "target_rms",
+"inverse": {"epsilon": 1e-4}}'``.
 
 Run: ``python benchmarks/iteration.py`` (default coach: config body mesh, 170 CB modes, 10ch);
 ``--rig 11ch --modes pairwise,pairwise+forces,displacement``; ``--measured vpg``;
