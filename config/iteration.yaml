@@ -16,6 +16,8 @@ iteration:
     band: [0.5, 45.0]          # Hz, J = 0 outside; also the TDDI evaluation band
   frf_update: true             # re-estimate H1 from the accumulated iteration records
   frf_forgetting: 1.0          # weight of earlier spectra at each update (0, 1]
+  acceleration: none           # none (classic RPC) | anderson (multisecant combination of the stored runs)
+  anderson_depth: 5            # earlier runs the anderson step combines
   divergence_factor: 1.2       # revert when mean TDDI > factor * best
   gain_reduction: 0.5          # gain multiplier on a revert
   min_gain: 0.02               # stop ("stalled") below this gain
