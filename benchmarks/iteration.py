@@ -155,7 +155,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--modes", default="displacement,pairwise")
     p.add_argument("--limit", action="store_true",
                    help="also compute the reachable limit (linear least-squares drive and "
-                        "Gauss-Newton on the plant, iteration/limit.py) of every variant")
+                        "the RPC loop on the plant to convergence, iteration/limit.py) of "
+                        "every variant")
     p.add_argument("--sysid", action="store_true", help="also run benchmarks/sysid.py timing")
     a = p.parse_args(argv)
 

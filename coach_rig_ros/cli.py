@@ -206,7 +206,7 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
                      damping=parse_damping(a.damping), cache_dir=a.cache_dir,
                      rig_inputs=rig_inputs_for(a.rig))
     if a.graph and a.limit:
-        raise CoachRigError("iterate --limit runs offline only (its Gauss-Newton solve plays "
+        raise CoachRigError("iterate --limit runs offline only (its nonlinear solve plays "
                             "the model in-process); drop --graph")
     limit = None
     if a.graph:
@@ -533,8 +533,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--offline", action="store_true", help="run the cores in-process (default)")
     s.add_argument("--limit", action="store_true",
                    help="also compute the reachable limit (least-squares drive over the FRF, "
-                        "Gauss-Newton on the plant): TDDI floors per channel, printed, in "
-                        "iteration.json and as lines in convergence.png (offline only)")
+                        "the RPC loop on the plant to convergence): TDDI floors per channel, "
+                        "printed, in iteration.json and as lines in convergence.png (offline "
+                        "only)")
     s.set_defaults(func=_cmd_iterate)
 
     s = sub.add_parser("simulate", help="drive the coach simulator with a spindle-motion bag")

@@ -14,7 +14,7 @@ any other changed setting is refused: :func:`resumed`) and writes, in ``out_dir`
 
 With ``limit=True`` the job also computes the reachable limit
 (:func:`~coach_rig_ros.iteration.limit.reachable_limit`: the least-squares drive over the
-job's final FRF through the linear model and the plant, and the Gauss-Newton optimum on the
+job's final FRF through the linear model and the plant, and the nonlinear solve on the
 plant) and writes it into ``iteration.json`` (key ``limit``).
 
 Because both modes call the same function with the same target and config, graph mode and
@@ -134,7 +134,7 @@ def run_job(plant: Plant, target: TimeHistory, config: IterationConfig, out_dir:
     ``should_stop()`` is asked after every iteration: when true the job ends there, writing the
     best drive so far; its checkpoint stays, so a later call resumes where it stopped.
     ``limit``: afterwards compute the reachable limit on ``plant`` with the final FRF
-    (``limit_callback(run, mean_tddi)`` after each of its Gauss-Newton runs).
+    (``limit_callback(run, mean_tddi)`` after each run of its nonlinear solve).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -95,12 +95,13 @@ class ReachableLimit:
         weighted: ``True`` for the channels with response weight > 0 (the ones averaged).
         linear: TDDI of the least-squares drive through the linear model ``H``.
         plant: TDDI of the least-squares drive played through the plant (``None`` without one).
-        nonlinear: TDDI of the Gauss-Newton optimum on the plant (``None`` when not computed).
-        nonlinear_history: mean TDDI of every Gauss-Newton run (the first is ``plant``).
-        nonlinear_runs: plant runs of the Gauss-Newton solve.
-        converged: whether the Gauss-Newton solve met its stopping tolerance.
+        nonlinear: TDDI of the best drive of the nonlinear solve on the plant, or of
+            :math:`u^*` when that played better (``None`` when not computed).
+        nonlinear_history: mean TDDI of every run of the nonlinear solve (the first: ``J w``).
+        nonlinear_runs: plant runs of the nonlinear solve.
+        converged: whether the nonlinear solve met its stopping tolerance.
         drive: the least-squares drive :math:`u^*` (samples x m, drive units).
-        nonlinear_drive: the best drive of the Gauss-Newton solve (``None`` when not computed).
+        nonlinear_drive: the best drive of the nonlinear solve (``None`` when not computed).
         rcond: relative singular-value cut-off of the pseudo-inverse.
     """
 
