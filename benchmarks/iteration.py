@@ -1,4 +1,4 @@
-"""Benchmark: RPC drive iteration of the coach on the rig (design.md section 9).
+"""Benchmark: RPC drive iteration of the coach on the rig (README performance table).
 
 Measured bag: ``--measured known-drive`` (default) -- the coach itself driven on the rig by a
 known road-like drive (:mod:`coach_rig_ros.iteration.synthetic`: white velocity 0.5-30 Hz
@@ -171,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
             from coach_rig_ros.synth.synthesize import synthesize
 
             bag = synthesize(Path(tmp) / "measured", duration_s=a.duration, model_spec=ModelSpec(
-                element_length=a.element_length, cb_modes=a.cb_modes))
+                element_length=a.element_length, cb_modes=a.cb_modes), fidelity="exact")
             what = "nominal coach on the virtual proving ground (default track, tyres, noise)"
         else:
             drive = road_like_drive(layout, FS, RoadLikeDrive(duration=a.duration, seed=1))
