@@ -40,7 +40,11 @@ the ensemble (which simulates the model) does not contain it. One run of the nom
 finer mesh (element length x ``refinement[0]``, kept modes x ``refinement[1]``) estimates it:
 :math:`b = \rho_{fine} - \rho_{nominal}`, added to the covariance as the rank-one term
 :math:`b b^T` -- the direction the mesh error points in, at the size one refinement step
-shows (no Richardson extrapolation: the convergence order of the response is not known).
+shows, extrapolated to the converged mesh by Richardson's rule for a second-order
+discretisation: the step from :math:`h` to :math:`r h` removes :math:`1 - r^2` of the error, so
+the estimate is :math:`b = (\rho_{fine} - \rho_{nominal}) / (1 - r^2)` with :math:`r` the
+element-length factor (the order of beam/shell frequencies in the mesh size; mode truncation is
+not extrapolated).
 
 **What it does not hold**: effects the world's nuisances do not name -- which is what the
 verdict's ``unexplained`` is for.

@@ -250,8 +250,9 @@ def nuisance_budget(runs: ExtendedRuns, nominal: CorrelationResult, config: Diag
     vectors = [ref.residual_vector(res) for res in results]
     nominal_rv = ref.nominal()
     bias = None
-    if fine is not None:
-        bias = vectors.pop().log_ratio - nominal_rv.log_ratio
+    if fine is not None:    # Richardson, second order (module docstring of .budget)
+        r = b.refinement[0]
+        bias = (vectors.pop().log_ratio - nominal_rv.log_ratio) / (1.0 - r * r if r < 1 else 1.0)
     budget = build_budget(nominal_rv.labels, 1.0 / nominal_rv.weights,
                           np.array([v.log_ratio for v in vectors]), b.inflation, bias)
     return (*members, *(() if fine is None else (fine,))), budget
@@ -365,10 +366,11 @@ def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
     * ``none`` -- the nominal model is within the budget (RSS/n <= ``budget.consistency``);
     * otherwise the candidates that pass the significance guard **and** leave a misfit within
       the budget (RSS/(n - k) <= ``consistency``) explain it: none of them -> ``unexplained``
-      (with where the discrepancy sits and the closest candidates and their shares); the best
-      and every other one within ``ambiguity_delta`` of its criterion -> ``ambiguous``; else
-      the best is the ``cause``, with the share of the excess misfit (RSS above its expected
-      n) it explains.
+      (with where the discrepancy sits and the closest candidates and their shares); of the
+      ones with the fewest families (a pair only when no single family explains it within the
+      budget: parsimony), the best and every other one within ``ambiguity_delta`` of its
+      criterion -> ``ambiguous``; else the best is the ``cause``, with the share of the excess
+      misfit (RSS above its expected n) it explains.
     """
     sel = explanation.selection
     nominal = explanation.nominal
@@ -406,6 +408,11 @@ def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
                        f"it within the budget{tail}",
                        None, tuple(f.name for f in closest),
                        tuple(share(f) for f in closest), _where(run))
+    # the simplest explanation within the budget: a second family is named only when no single
+    # one explains the discrepancy within it (what a pair adds beyond that is model-form
+    # error the budget allows for, not a second cause)
+    fewest = min(f.name.count("+") for f in good)
+    good = [f for f in good if f.name.count("+") == fewest]
     best = good[0]
     tied = [f for f in good[1:]
             if scores[f.name].criterion - scores[best.name].criterion < b.ambiguity_delta]

@@ -188,6 +188,20 @@ def test_rig_setup_resolution_and_round_trip(tmp_path) -> None:  # type: ignore[
         f for f in EXTENSION_FAMILIES if f not in ("sensor", "tyre_long"))
 
 
+def test_a_nuisance_setup_round_trips_for_remote_runs() -> None:
+    """The budget's ensemble members go to DDS workers as task arguments."""
+    from coach_rig_ros.diagnosis.setup import NuisanceSetup, setup_from_dict
+    from coach_rig_ros.synth.world import WorldConfig
+
+    ns = NuisanceSetup(RunSetup("proving_ground", 40.0, 6.0, "arguments"), WorldConfig(), 7)
+    back = setup_from_dict(ns.to_dict())
+    assert back == ns and back.key() == ns.key() and back.mode == "vpg"
+    draw = ns.draw()
+    assert draw.element_length_factor == 1.0 and draw.road_seed is not None   # model's mesh
+    with pytest.raises(PipelineError, match="cannot nest"):
+        setup_from_dict({"mode": "nuisance", "base": ns.to_dict(), "world": {}, "seed": 1})
+
+
 def test_proving_ground_conditions_from_metadata_test_log_and_arguments(tmp_path) -> None:  # type: ignore[no-untyped-def]
     """Metadata conditions, a lab's test log (relative drive path), arguments overriding
     fields, and bad logs named by file and key."""

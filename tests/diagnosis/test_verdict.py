@@ -70,6 +70,19 @@ def test_insignificant_or_equal_candidates() -> None:
     assert o.kind == "ambiguous" and o.candidates == ("damper", "joint:roof")
 
 
+def test_a_single_within_the_budget_is_preferred_to_a_better_pair() -> None:
+    """Parsimony: a second family is named only when no single one explains the discrepancy
+    within the budget (the demo of the open-world suite: damper 1.30, damper+joint 0.88)."""
+    e = _explanation(1.78 * N, {"damper+joint:right_door_portals": (0.88 * N, 3, -182.0, True),
+                                "damper": (1.30 * N, 2, -80.0, True),
+                                "joint:right_door_portals": (1.49 * N, 1, -45.0, True)})
+    o = verdict(_run(), e)  # type: ignore[arg-type]
+    assert o.kind == "cause" and o.candidates == ("damper",)
+    e = _explanation(1.78 * N, {"damper+joint:right_door_portals": (0.88 * N, 3, -182.0, True),
+                                "damper": (1.60 * N, 2, -80.0, True)})
+    assert verdict(_run(), e).candidates == ("damper+joint:right_door_portals",)  # type: ignore[arg-type]
+
+
 def test_without_a_budget_the_selection_decides() -> None:
     e = _explanation(5.0 * N, {"damper": (2.5 * N, 2, -300.0, True)}, cause="damper")
     o = verdict(_run(budget=False), e)  # type: ignore[arg-type]

@@ -17,6 +17,14 @@ from coach_rig_ros.synth.synthesize import synthesize
 pytestmark = pytest.mark.slow
 
 
+def closed_world_config(tmp: Path) -> Path:
+    """A diagnosis config with noise-only weights (the closed world: the bag is the model's
+    own output plus the effect, so the CLI's fitting path runs)."""
+    p = tmp / "closed_world.yaml"
+    p.write_text("diagnosis:\n  budget: {members: 0}\n", encoding="utf-8")
+    return p
+
+
 def test_cli_diagnose_writes_json_and_report(tmp_path: Path) -> None:
     spec = ModelSpec(element_length=1.0, cb_modes=60, cache_dir=str(tmp_path / "cb"))
     bag = synthesize(tmp_path / "measured", duration_s=6.0, seed=3, model_spec=spec,
@@ -28,7 +36,8 @@ def test_cli_diagnose_writes_json_and_report(tmp_path: Path) -> None:
     res = subprocess.run(
         [str(Path(sys.executable).with_name("coach-rig")), "diagnose", "--measured", str(bag),
          "--out", str(out), "--families", "mounts", "--element-length", "1.0",
-         "--cb-modes", "60", "--cache-dir", str(tmp_path / "cb")],
+         "--cb-modes", "60", "--cache-dir", str(tmp_path / "cb"),
+         "--config", str(closed_world_config(tmp_path))],
         capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stdout + res.stderr
     doc = json.loads((out / "diagnosis.json").read_text("utf-8"))
@@ -65,7 +74,8 @@ def test_cli_diagnose_a_rig_measurement(tmp_path: Path) -> None:
     assert res.returncode == 0, res.stdout + res.stderr
     out = tmp_path / "out"
     res = subprocess.run([exe, "diagnose", "--measured", str(tmp_path / "rigm"), "--mode",
-                          "rig", "--out", str(out), "--families", "damper", "--quiet", *small],
+                          "rig", "--out", str(out), "--families", "damper", "--quiet", *small,
+                          "--config", str(closed_world_config(tmp_path))],
                          capture_output=True, text=True, timeout=600, env=env)
     assert res.returncode == 0, res.stdout + res.stderr
     doc = json.loads((out / "diagnosis.json").read_text("utf-8"))
@@ -82,8 +92,9 @@ def test_cli_diagnose_a_rig_measurement(tmp_path: Path) -> None:
 
 
 def test_cli_diagnose_reports_a_none_verdict(tmp_path: Path) -> None:
-    """A bag with no hidden effect: ``none`` in diagnosis.json, the table and the HTML page
-    (PSD of the worst channels, no 'after' heat map), and the CLI exits 0."""
+    """A bag with no hidden effect, the bundled config (model-form budget on): ``none`` in
+    diagnosis.json (within the budget, nothing fitted), the table and the HTML page (PSD of
+    the worst channels, no 'after' heat map), and the CLI exits 0."""
     spec = ModelSpec(element_length=1.0, cb_modes=60, cache_dir=str(tmp_path / "cb"))
     bag = synthesize(tmp_path / "measured", duration_s=6.0, seed=11, model_spec=spec,
                      fidelity="exact")
@@ -96,6 +107,10 @@ def test_cli_diagnose_reports_a_none_verdict(tmp_path: Path) -> None:
     assert res.returncode == 0, res.stdout + res.stderr
     doc = json.loads((out / "diagnosis.json").read_text("utf-8"))
     assert doc["cause"] == "none" and doc["effects"] == []
+    assert doc["outcome"]["kind"] == "none" and doc["budget"]["members"] == 8
+    from coach_rig_ros.diagnosis.result import validate_diagnosis_dict
+
+    validate_diagnosis_dict(doc)
     assert res.stdout.startswith("cause: none (")
     page = (out / "diagnosis.html").read_text("utf-8")
     assert "<b>none</b>" in page

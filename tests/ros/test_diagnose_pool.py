@@ -30,10 +30,12 @@ def _spec(tmp: Path) -> ModelSpec:
 
 
 def _config_file(tmp: Path) -> Path:
-    """Screening keeps one hypothesis: the design runs of all three go out as one batch."""
+    """Screening keeps one hypothesis: the design runs of all three go out as one batch; the
+    closed world's noise-only weights (no model-form budget), so the fits run."""
     p = tmp / "diagnosis.yaml"
     p.write_text("diagnosis:\n  screen: {keep: 1, levels: 5}\n"
-                 "  lsq: {ftol: 1.0e-3, max_iter: 10}\n", encoding="utf-8")
+                 "  lsq: {ftol: 1.0e-3, max_iter: 10}\n  budget: {members: 0}\n",
+                 encoding="utf-8")
     return p
 
 
