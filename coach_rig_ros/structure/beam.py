@@ -171,13 +171,15 @@ def mass_local(L: np.ndarray, beams: BeamSet) -> np.ndarray:
 
 
 def element_dofs(conn: np.ndarray) -> np.ndarray:
-    """Global dof indices (n_e, 12) of the elements' two nodes."""
-    c = np.arange(6)
-    return np.concatenate([6 * conn[:, :1] + c, 6 * conn[:, 1:2] + c], axis=1)
+    """Global dof indices (n_e, 6 n_n) of the elements' n_n nodes (node-major, 6 per node:
+    (n_e, 12) for beams, 18/24 for 3/4-node shells)."""
+    conn = np.asarray(conn, dtype=np.int64)
+    return (6 * conn[:, :, None] + np.arange(6)).reshape(conn.shape[0], -1)
 
 
 def assemble(n_nodes: int, conn: np.ndarray, mats: np.ndarray) -> sp.csr_matrix:
-    """Assemble global-axis element matrices (n_e, 12, 12) into a CSR matrix (COO → CSR)."""
+    """Assemble global-axis element matrices (n_e, 6 n_n, 6 n_n) into a (6 n_nodes)² CSR
+    matrix (COO → CSR; beams and shells alike)."""
     dofs = element_dofs(conn)
     rows = np.broadcast_to(dofs[:, :, None], mats.shape).ravel()
     cols = np.broadcast_to(dofs[:, None, :], mats.shape).ravel()

@@ -1168,7 +1168,7 @@ def gauge_operators(model: NastranModel, gauges: Iterable[StrainGauge]) -> tuple
         z = s.z1[k] if g.surface == "Z1" else s.z2[k]
         row = shellmod.surface_strain_operator(model.xyz, s, np.array([k]), np.array([z]),
                                                np.array([ang]))[0]
-        dofs = shellmod.element_dofs(s.conn[k:k + 1])[0]
+        dofs = beammod.element_dofs(s.conn[k:k + 1])[0]
         S_rows.append(np.pad(row, (0, 24 - row.size)))
         D_rows.append(np.pad(dofs, (0, 24 - dofs.size), constant_values=dofs[0]))
     if not S_rows:

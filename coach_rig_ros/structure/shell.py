@@ -77,6 +77,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.structure.beam import assemble
 
 DRILL_ALPHA = 1e-3
 """Drilling penalty factor ``α`` (stiffness ``α G t`` per unit area, see module docstring)."""
@@ -409,21 +410,6 @@ def element_matrices(xyz: np.ndarray, shells: ShellSet,
     T = _to_local(xyz, conn, R)
     Tt = T.transpose(0, 2, 1)
     return Tt @ Kl @ T, Tt @ Ml @ T
-
-
-def element_dofs(conn: np.ndarray) -> np.ndarray:
-    """Global dof indices (n_e, 6 n_n) of the elements' nodes (node-major, 6 per node)."""
-    conn = np.asarray(conn, dtype=np.int64)
-    return (6 * conn[:, :, None] + np.arange(6)).reshape(conn.shape[0], -1)
-
-
-def assemble(n_nodes: int, conn: np.ndarray, mats: np.ndarray) -> sp.csr_matrix:
-    """Assemble (n_e, k, k) global-axis element matrices into a (6 n_nodes)² CSR matrix."""
-    dofs = element_dofs(conn)
-    rows = np.broadcast_to(dofs[:, :, None], mats.shape).ravel()
-    cols = np.broadcast_to(dofs[:, None, :], mats.shape).ravel()
-    n = 6 * n_nodes
-    return sp.coo_matrix((mats.ravel(), (rows, cols)), shape=(n, n)).tocsr()
 
 
 def assemble_shells(xyz: np.ndarray, shells: ShellSet,

@@ -8,11 +8,10 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from coach_rig_ros.structure.beam import rigid_body_modes
+from coach_rig_ros.structure.beam import element_dofs, rigid_body_modes
 from coach_rig_ros.structure.shell import (
     ShellError,
     assemble_shells,
-    element_dofs,
     element_frames,
     element_matrices,
     shell_set,
