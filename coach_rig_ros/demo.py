@@ -125,8 +125,12 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
 
     t0 = time.perf_counter()
     _step(5, f"diagnosis on {workers} worker node(s) over DDS:")
+    # the closed world: noise-only weights (no model-form budget), as the bag above is the
+    # model's own output plus the hidden effect (README: On data the model did not make)
+    closed = out / "closed_world_diagnosis.yaml"
+    closed.write_text("diagnosis:\n  budget: {members: 0}\n", encoding="utf-8")
     rc = cli.main(["diagnose", "--measured", str(measured), "--out", str(report_dir),
-                   "--workers", str(workers), *model_args])
+                   "--workers", str(workers), "--config", str(closed), *model_args])
     if rc:
         raise CoachRigError(f"demo: diagnosis failed (exit {rc})")
     doc = json.loads((report_dir / "diagnosis.json").read_text("utf-8"))
