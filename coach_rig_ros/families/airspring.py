@@ -32,19 +32,13 @@ class AirSpring(base.Family):
                 "modes (0-3 Hz), vertical and pitch")
     params = (base.EffectParam("volume_scale", "-", 0.6, "factor on the gas volume", minimum=0.05),
               base.EffectParam("axle", "-", "both", "which air springs", kind="str",
-                               choices=("both", "front", "rear")))
+                               choices=base.AXLE_CHOICES))
     diagnosable = False
 
     def apply(self, parts: base.ModelParts, effect: base.Effect, index: int) -> base.ModelParts:
-        cfg = parts.vehicle
         s = float(effect["volume_scale"])
-        for axle in ("front", "rear"):
-            if effect["axle"] in ("both", axle):
-                susp = getattr(cfg, axle)
-                law = dataclasses.replace(susp.airspring, volume=susp.airspring.volume * s)
-                cfg = dataclasses.replace(cfg, **{axle: dataclasses.replace(susp,
-                                                                            airspring=law)})
-        return parts.replace(vehicle=cfg)
+        return parts.replace(vehicle=base.edit_axles(parts.vehicle, str(effect["axle"]), lambda q: {
+            "airspring": dataclasses.replace(q.airspring, volume=q.airspring.volume * s)}))
 
 
 FAMILY = AirSpring()

@@ -27,7 +27,7 @@ given, so for "last one wins" parameters (a damping law, a mode count) the last 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -162,6 +162,21 @@ def overlaps(label: str, lo: float, hi: float) -> bool:
     """The band ``label`` overlaps the open interval (lo, hi) [Hz]."""
     a, b = band_edges(label)
     return a < hi and b > lo
+
+
+AXLES = ("front", "rear")
+AXLE_CHOICES = ("both", *AXLES)
+
+
+def edit_axles(vehicle: Any, which: str, edit: Callable[[Any], dict[str, Any]]) -> Any:
+    """``vehicle`` with the suspension of each axle in ``which`` (``both``, ``front``,
+    ``rear``) replaced by ``edit(suspension)``'s field changes."""
+    for axle in AXLES:
+        if which in ("both", axle):
+            susp = getattr(vehicle, axle)
+            vehicle = dataclasses.replace(vehicle, **{axle: dataclasses.replace(susp,
+                                                                                **edit(susp))})
+    return vehicle
 
 
 def log_factor(name: str, lo: float, hi: float) -> Factor:

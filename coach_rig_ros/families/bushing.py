@@ -11,8 +11,6 @@ suspension's, longitudinal compliance): an out-of-family effect for the open-wor
 
 from __future__ import annotations
 
-import dataclasses
-
 from coach_rig_ros.families import base
 
 
@@ -27,19 +25,13 @@ class Bushing(base.Family):
     params = (base.EffectParam("scale", "-", 0.3, "factor on the link stiffness and damping",
                                minimum=1e-3),
               base.EffectParam("axle", "-", "rear", "which axle's links", kind="str",
-                               choices=("both", "front", "rear")))
+                               choices=base.AXLE_CHOICES))
     diagnosable = False
 
     def apply(self, parts: base.ModelParts, effect: base.Effect, index: int) -> base.ModelParts:
-        cfg = parts.vehicle
         s = float(effect["scale"])
-        for axle in ("front", "rear"):
-            if effect["axle"] in ("both", axle):
-                susp = getattr(cfg, axle)
-                cfg = dataclasses.replace(cfg, **{axle: dataclasses.replace(
-                    susp, link_stiffness=susp.link_stiffness * s,
-                    link_damping=susp.link_damping * s)})
-        return parts.replace(vehicle=cfg)
+        return parts.replace(vehicle=base.edit_axles(parts.vehicle, str(effect["axle"]), lambda q: {
+            "link_stiffness": q.link_stiffness * s, "link_damping": q.link_damping * s}))
 
 
 FAMILY = Bushing()

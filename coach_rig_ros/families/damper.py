@@ -40,18 +40,12 @@ class Damper(base.Family):
     params = (base.EffectParam("rebound", "-", 0.5, "rebound force factor", minimum=1e-3),
               base.EffectParam("compression", "-", 0.7, "compression force factor", minimum=1e-3),
               base.EffectParam("axle", "-", "both", "which dampers", kind="str",
-                               choices=("both", "front", "rear")))
+                               choices=base.AXLE_CHOICES))
 
     def apply(self, parts: base.ModelParts, effect: base.Effect, index: int) -> base.ModelParts:
-        cfg = parts.vehicle
         r, c = float(effect["rebound"]), float(effect["compression"])
-        if effect["axle"] in ("both", "front"):
-            cfg = dataclasses.replace(cfg, front=dataclasses.replace(
-                cfg.front, damper=scaled_curve(cfg.front.damper, r, c)))
-        if effect["axle"] in ("both", "rear"):
-            cfg = dataclasses.replace(cfg, rear=dataclasses.replace(
-                cfg.rear, damper=scaled_curve(cfg.rear.damper, r, c)))
-        return parts.replace(vehicle=cfg)
+        return parts.replace(vehicle=base.edit_axles(parts.vehicle, str(effect["axle"]), lambda q: {
+            "damper": scaled_curve(q.damper, r, c)}))
 
     def extensions(self, ctx: base.ExtensionContext) -> tuple[base.Extension, ...]:
         return (base.Extension("damper", self.name, (base.log_factor("rebound", 0.3, 3.0),
