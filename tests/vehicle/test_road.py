@@ -6,7 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
-from scipy import signal
+from scipy import signal, special
 
 from coach_rig_ros.config import ConfigError
 from coach_rig_ros.vehicle import road
@@ -148,18 +148,59 @@ def test_pave_blocks() -> None:
     assert z[i, 5] == z[i + 2, 5]
 
 
+def _increment_rms(gd_n0: float, ds: float, band: tuple[float, float]) -> float:
+    r"""Analytic rms [m] of the sample increment :math:`\Delta z = z(s + \Delta s) - z(s)` of a
+    stationary profile with the ISO 8608 PSD :math:`G(n) = G_d(n_0)(n/n_0)^{-2}` on
+    ``band`` = :math:`[n_1, n_2]` [cycles/m] (the difference filter has gain
+    :math:`|e^{i 2\pi n \Delta s} - 1|^2 = 4\sin^2(\pi n \Delta s)`):
+
+    .. math::
+
+        \sigma_\Delta^2 = 4 G_d(n_0) n_0^2 \int_{n_1}^{n_2} \frac{\sin^2(a n)}{n^2}\,dn
+        = 4 G_d(n_0) n_0^2 \left[F(n_2) - F(n_1)\right],\quad
+        F(n) = -\frac{\sin^2(a n)}{n} + a\,\mathrm{Si}(2 a n),\ a = \pi\Delta s
+
+    (:math:`F' = \sin^2(an)/n^2`; Si the sine integral). Class E, Δs = 0.05 m, band 0.05-5
+    cycles/m: :math:`\sigma_\Delta` = 4.32 mm.
+    """
+    a = np.pi * ds
+
+    def prim(n: float) -> float:
+        return float(-np.sin(a * n) ** 2 / n + a * special.sici(2.0 * a * n)[0])
+
+    lo, hi = band
+    return float(np.sqrt(4.0 * gd_n0 * road.N0**2 * (prim(hi) - prim(lo))))
+
+
 def test_sections_blend_roughness() -> None:
+    """Two sections A | E: the rms ratio is sqrt(4096/16) = 16, and there is no step at the
+    boundary, judged against the analytic increment rms of the rougher class
+    (:func:`_increment_rms`): in the 6 m window around s = 300 m (120 increments) a Gaussian
+    increment of rms <= sigma_E exceeds 4.5 sigma_E with probability <= 120 x 2 Phi(-4.5)
+    = 8e-4, while a step of height h adds h to one increment. The same road without the
+    cross-fade (``blend = 0``: the envelope jumps from sqrt(Gd_A) to sqrt(Gd_E), a step of
+    (sqrt(Gd_E) - sqrt(Gd_A)) x the unit field there, ~7 sigma_E on this seed) must fail the
+    check, so the check can catch the step it is there for."""
+    band = (0.05, 5.0)
     cfg = road.TrackConfig(name="two", sections=(road.Section(length=300.0, iso_class="A"),
                                                  road.Section(length=300.0, iso_class="E")),
-                           ds=0.05, dy=0.5, width=1.0, seed=2, band=(0.05, 5.0))
+                           ds=DS, dy=0.5, width=1.0, seed=2, band=band)
     tr = road.build_track(cfg)
     z = tr.grid.z[:, 1]
     s = tr.grid.s
     ratio = z[(s > 320) & (s < 600)].std() / z[(s > 0) & (s < 280)].std()
     assert ratio == pytest.approx(np.sqrt(256.0), rel=0.35)
-    d = np.abs(np.diff(z))
-    near = (s[1:] > 297.0) & (s[1:] < 303.0)
-    assert d[near].max() <= d[s[1:] > 303.0].max()  # no step at the boundary
+    sig = {c: _increment_rms(road.ISO8608_GD_N0[c], DS, band) for c in "AE"}
+    dz = np.diff(z)
+    s1 = s[1:]
+    # the oracle's scale holds away from the boundary: increment rms of each class
+    for c, m in (("A", (s1 > 5.0) & (s1 < 295.0)), ("E", (s1 > 305.0) & (s1 < 595.0))):
+        assert np.sqrt(np.mean(dz[m] ** 2)) == pytest.approx(sig[c], rel=0.05), c
+    near = (s1 > 297.0) & (s1 < 303.0)
+    limit = 4.5 * sig["E"]
+    assert np.abs(dz[near]).max() <= limit  # no step at the boundary
+    stepped = road.build_track(road.TrackConfig(**{**cfg.__dict__, "blend": 0.0})).grid.z[:, 1]
+    assert np.abs(np.diff(stepped)[near]).max() > limit  # ... which catches a step
     assert tr.section_at(310.0) == ""
     assert tr.section_start[1] == 300.0
 
