@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy import integrate, optimize
 
 from coach_rig_ros.config import ConfigError
 from coach_rig_ros.vehicle import road, tyre
@@ -31,20 +32,66 @@ def test_config_values_are_plausible_for_295_80r22_5(tyres: tyre.TyreSet) -> Non
         tyres.get("rear")
 
 
-def test_static_deflection_equals_load_over_stiffness(front: tyre.TyreParams) -> None:
-    t = tyre.Tyre(front)
+@pytest.mark.parametrize("position", ["front", "drive"])
+def test_static_deflection_is_the_equilibrium_of_the_force_law(tyres: tyre.TyreSet,
+                                                               position: str) -> None:
+    """``static_deflection(load)`` is where the tyre carries ``load``: the root of
+    F_z(z_w = r0 - rho) - load [N], bracketed on the force law itself (scipy brentq, not the
+    formula load / (count k)), for a single tyre and a twin. The force law is a linear spring
+    from zero: the quasi-static work over the deflection, int_0^rho F_z d rho' [J], is
+    1/2 load rho (Clapeyron), which a progressive, preloaded or offset law would violate."""
+    p = tyres.get(position)
+    t = tyre.Tyre(p)
+    r0 = p.unloaded_radius
     load = 27.5e3
-    rho = front.static_deflection(load)
-    assert rho == pytest.approx(load / front.radial_stiffness)
-    out = t.evaluate(z_w=front.unloaded_radius - rho)
-    assert out.fz == pytest.approx(load, rel=1e-12)
-    assert out.deflection == pytest.approx(rho)
-    assert out.rolling_radius == pytest.approx(front.unloaded_radius - rho / 3.0)
+
+    def fz(rho: float) -> float:
+        return t.evaluate(z_w=r0 - rho).fz
+
+    rho = p.static_deflection(load)
+    root = optimize.brentq(lambda r: fz(r) - load, 1e-9, 0.5 * r0, xtol=1e-15, rtol=1e-14)
+    assert rho == pytest.approx(root, rel=1e-9)
+    assert integrate.quad(fz, 0.0, rho)[0] == pytest.approx(0.5 * load * rho, rel=1e-9)
+    assert t.evaluate(z_w=r0 - rho).deflection == pytest.approx(rho)
     # on a raised road the same deflection gives the same force
-    out2 = t.evaluate(z_w=0.1 + front.unloaded_radius - rho, road=(0.1, 0.0, 0.0))
-    assert out2.fz == pytest.approx(load)
-    twin = tyre.Tyre(tyre.load_tyres().get("drive"))
-    assert twin.evaluate(z_w=front.unloaded_radius - rho).fz == pytest.approx(2 * load)
+    assert t.evaluate(z_w=0.1 + r0 - rho, road=(0.1, 0.0, 0.0)).fz == pytest.approx(load)
+
+
+def test_twin_tyres_act_in_parallel(tyres: tyre.TyreSet) -> None:
+    """Two tyres of a twin at the deflection of one single tyre carry twice its load."""
+    front = tyres.get("front")
+    rho = 0.02
+    single = tyre.Tyre(front).evaluate(z_w=front.unloaded_radius - rho).fz
+    twin = tyre.Tyre(tyres.get("drive")).evaluate(z_w=front.unloaded_radius - rho).fz
+    assert twin == pytest.approx(2.0 * single)
+
+
+def test_rolling_radius_is_the_free_rolling_kinematics_of_the_flattened_tread(
+        front: tyre.TyreParams) -> None:
+    r"""The effective rolling radius from the contact geometry (Rajamani, *Vehicle Dynamics and
+    Control*, effective tyre radius): a tread element crosses the contact chord
+    :math:`2 r_0 \sin\varphi` while the wheel turns :math:`2\varphi`,
+    :math:`\cos\varphi = (r_0 - \rho)/r_0`, so
+
+    .. math:: r_e = V/\Omega = r_0 \frac{\sin\varphi}{\varphi}
+              = r_0 - \frac{\rho}{3} - \frac{r_0 \varphi^4}{180} + O(\varphi^6)
+
+    (the radial-tyre rule r0 - rho/3; 0.036 mm apart at the 29 mm static deflection of the front
+    tyre, tolerance twice that). Measured kinematically, not read from the model's formula: the
+    spin Omega [rad/s] at which the longitudinal slip state stays zero when free rolling
+    (brentq on d kappa'/dt), r_e = V / Omega; it lies between the loaded and unloaded radii,
+    and the reported ``rolling_radius`` is that radius."""
+    t = tyre.Tyre(front)
+    r0 = front.unloaded_radius
+    rho = front.static_deflection(27.5e3)
+    z_w, v = r0 - rho, 10.0
+    omega = optimize.brentq(lambda om: t.evaluate(z_w=z_w, omega=om, v_fwd=v).dkappa,
+                            v / r0, v / (r0 - rho), xtol=1e-14, rtol=1e-15)
+    r_e = v / omega
+    phi = math.acos((r0 - rho) / r0)
+    assert r_e == pytest.approx(r0 * math.sin(phi) / phi, abs=r0 * phi**4 / 90.0)
+    assert r0 - rho < r_e < r0
+    assert t.evaluate(z_w=z_w).rolling_radius == pytest.approx(r_e, rel=1e-12)
 
 
 def test_lift_off_no_tensile_force(front: tyre.TyreParams) -> None:
