@@ -20,6 +20,7 @@ def _loaders() -> dict[str, Callable[[Path], Any]]:
     from coach_rig_ros.iteration.job import load_iteration_config
     from coach_rig_ros.rig.layout import load_rig_file
     from coach_rig_ros.structure.bodyinwhite import load_body_config
+    from coach_rig_ros.synth.synthesize import load_synth_config
     from coach_rig_ros.vehicle.assembly import load_vehicle_config
     from coach_rig_ros.vehicle.road import load_tracks
     from coach_rig_ros.vehicle.tyre import load_tyres
@@ -34,7 +35,7 @@ def _loaders() -> dict[str, Callable[[Path], Any]]:
             "vehicle.yaml": load_vehicle_config, "rig.yaml": load_rig_file,
             "iteration.yaml": load_iteration_config, "tracks.yaml": load_tracks,
             "tyre.yaml": load_tyres, "correlation.yaml": load_correlation_config,
-            "diagnosis.yaml": load_diagnosis_config}
+            "diagnosis.yaml": load_diagnosis_config, "synth.yaml": load_synth_config}
 
 
 #: where to put an unknown key: the first mapping below the top level, unless a file's
@@ -45,8 +46,7 @@ INJECT_AT = {"tracks.yaml": ("tracks", "*"), "tyre.yaml": ("tyres", "*")}
 def test_every_config_file_has_a_loader() -> None:
     bundled = {p.name for p in config_dir().glob("*.yaml")}
     missing = bundled - set(_loaders())
-    synth_pending = {"synth.yaml"}  # its loader lands with the synthesizer
-    assert not (missing - synth_pending), f"config files without a schema loader: {missing}"
+    assert not missing, f"config files without a schema loader: {missing}"
 
 
 @pytest.mark.parametrize("name", sorted(_loaders()))
@@ -101,3 +101,14 @@ def test_driver_section_of_tracks_is_validated(tmp_path: Path) -> None:
     p.write_text(yaml.safe_dump(doc))
     with pytest.raises(CoachRigError, match="not_a_key"):
         load_driver(p)
+
+
+def test_nested_world_section_of_synth_is_validated(tmp_path: Path) -> None:
+    from coach_rig_ros.synth.synthesize import load_synth_config
+
+    doc = yaml.safe_load((config_dir() / "synth.yaml").read_text())
+    doc["world"]["road"]["not_a_key"] = 1
+    p = tmp_path / "synth.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    with pytest.raises(CoachRigError, match=r"world\.road\.not_a_key"):
+        load_synth_config(p)
