@@ -9,7 +9,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE := 1
 MSG_SRC := $(wildcard msg_defs/msg/*.msg msg_defs/srv/*.srv msg_defs/action/*.action) msg_defs/CMakeLists.txt msg_defs/package.xml
 
-.PHONY: all setup demo test lint soak bench clean distclean
+.PHONY: all setup demo test test-fast lint soak bench clean distclean
 all: setup
 
 $(STAMP)/venv:
@@ -50,6 +50,10 @@ demo: setup
 
 test: setup
 	$(PY) -m pytest -q -p no:cacheprovider
+
+# The quick subset: no slow tests and nothing that needs ROS processes / DDS.
+test-fast: setup
+	$(PY) -m pytest -q -p no:cacheprovider -m "not slow and not ros"
 
 lint: setup
 	$(VENV)/bin/ruff check coach_rig_ros tests benchmarks

@@ -21,6 +21,7 @@ from coach_rig_ros.iteration.synthetic import RoadLikeDrive, known_drive_targets
 from coach_rig_ros.rig.layout import load_layout
 from coach_rig_ros.simulation import ModelSpec, build_simulator
 
+pytestmark = pytest.mark.slow  # builds the coarse coach and runs an 8-iteration RPC loop
 FS = 512.0
 
 

@@ -35,7 +35,7 @@ from coach_rig_ros.iteration.synthetic import RoadLikeDrive, known_drive_targets
 from coach_rig_ros.rig.layout import load_layout
 from coach_rig_ros.simulation import ModelSpec, build_simulator
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]  # five ROS processes, several iterations
 FS = 512.0
 MAX_ITERATIONS = 5
 OVERRIDES = {"welch": {"nperseg": 1024}, "noise": {"duration": 40.0},
