@@ -18,20 +18,29 @@ deviations :math:`d_k = \rho_k - \bar\rho` are draws of the model's nuisance sca
 (:math:`\bar\rho` the ensemble mean). The draws do not depend on the measured bag (only the
 mask does), so they are shared and cached across diagnoses of the same test.
 
-**Covariance.** The nominal run is one draw (the VPG road as modelled), the measurement another,
-so a correct model's residual :math:`\rho = \ln E_{sim} - \ln E_{meas}` has the covariance
+**Prediction and covariance.** The nominal run is one draw (the VPG road as modelled), the
+measurement another. Predicting with the nominal run alone, a correct model's residual
+:math:`\rho = \ln E_{sim} - \ln E_{meas}` carries the scatter twice. With ``centre`` (the
+default) the prediction is the **ensemble mean** instead: every residual -- the nominal
+model's and every extension's -- is taken relative to :math:`\bar\rho`, i.e. shifted by the
+nominal draw's own deviation :math:`o = \rho_{nominal} - \bar\rho` (a control variate: an
+extension changes the log band energies by nearly the same amount on every road draw, so the
+nominal run's draw-specific part cancels to first order). The mean of :math:`K` draws scatters
+by :math:`S/K`, so
 
-.. math:: \Sigma = \operatorname{diag}(1/w) + \kappa\,\hat S
+.. math:: \Sigma = \operatorname{diag}(1/w) + \kappa\,\hat S, \qquad
+          \kappa = 1 + 1/K \;(\text{centred}), \quad \kappa = 2 \;(\text{nominal draw})
 
 with :math:`1/w = 2/(B T)` the estimation variance of a log band-energy ratio (the noise-only
-weights of :mod:`.discrepancy`), :math:`\kappa` = ``inflation`` (2: model and measurement are
-both draws) and :math:`\hat S` the ensemble's covariance as an approximate factor model
-(:func:`factor_covariance`): with :math:`K \ll n` cells the sample covariance is singular and
-its off-diagonal terms noisy, but a road realisation moves whole bands together (a few strong
-common factors, which the estimate keeps) on top of each cell's own scatter (kept as a
-diagonal). Residuals are whitened, :math:`r = L^{-1}\rho` with :math:`\Sigma = L L^T`, so a
-correct model's whitened residuals are roughly unit-variance and independent -- the premise of
-the AICc selection, the F-test and the lack-of-fit threshold (:mod:`.selection`), now with the
+weights of :mod:`.discrepancy`) and :math:`\hat S` the ensemble's covariance as an approximate
+factor model (:func:`factor_covariance`): with :math:`K \ll n` cells the sample covariance is
+singular and its off-diagonal terms noisy, but a road realisation moves whole bands together (a
+few strong common factors, which the estimate keeps) on top of each cell's own scatter (kept as
+a diagonal). The centring also removes what every nuisance draw shares and the nominal run
+lacks (the DAQ's anti-alias filter, the mean effect of the sensors' misalignment). Residuals
+are whitened, :math:`r = L^{-1}(\rho - o)` with :math:`\Sigma = L L^T`, so a correct model's
+whitened residuals are roughly unit-variance and independent -- the premise of the AICc
+selection, the F-test and the lack-of-fit threshold (:mod:`.selection`), now with the
 model-form scatter in it. This is the discrepancy term of a Bayesian calibration (Kennedy and
 O'Hagan 2001) estimated from the model's own response to the nuisances, not fitted.
 
@@ -69,7 +78,8 @@ class BudgetError(CoachRigError):
 @dataclass(frozen=True)
 class BudgetConfig:
     r"""``budget`` of ``config/diagnosis.yaml``: ensemble ``members`` (0: noise-only weights,
-    the closed world), the ``inflation`` :math:`\kappa`, and the nuisance tolerances
+    the closed world); ``centre``: predict with the ensemble mean (:math:`\kappa = 1 + 1/K`)
+    rather than the nominal run alone (:math:`\kappa = 2`); the nuisance tolerances
     ``world`` the ensemble draws from (:class:`~coach_rig_ros.synth.world.WorldConfig`; its
     ``body`` factors are not used: the ensemble simulates the model's own mesh);
     ``consistency``: the whitened RSS per degree of freedom up to which a model is within the
@@ -80,7 +90,7 @@ class BudgetConfig:
     factors of the one finer-mesh run that estimates the discretisation bias ((1, 1): none)."""
 
     members: int = 8
-    inflation: float = 2.0
+    centre: bool = True
     consistency: float = 1.5
     ambiguity_delta: float = 2.0
     refinement: tuple[float, float] = (0.75, 1.4)
@@ -89,8 +99,6 @@ class BudgetConfig:
     def validate(self) -> None:
         if self.members < 0 or self.members == 1:
             raise ValueError(f"budget.members must be 0 (off) or >= 2, got {self.members}")
-        if not (math.isfinite(self.inflation) and self.inflation >= 0):
-            raise ValueError(f"budget.inflation must be >= 0, got {self.inflation}")
         if not self.consistency >= 1.0:
             raise ValueError(f"budget.consistency must be >= 1, got {self.consistency}")
         el, md = self.refinement
@@ -153,6 +161,8 @@ class ModelFormBudget:
         noise_var: ``(n,)`` estimation variance :math:`1/w` per cell.
         deviations: ``(K, n)`` ensemble deviations :math:`\\rho_k - \\bar\\rho`.
         bias: ``(n,)`` the discretisation-bias estimate :math:`b` (None: not estimated).
+        offset: ``(n,)`` the nominal draw's deviation :math:`o` from the ensemble mean
+            (None: the nominal run is the prediction).
         inflation: :math:`\\kappa`.
         factors: common factors :math:`r` of :func:`factor_covariance`.
         chol: the lower Cholesky factor :math:`L` of :math:`\\Sigma`.
@@ -166,9 +176,17 @@ class ModelFormBudget:
     chol: np.ndarray
     bias: np.ndarray | None = None
 
+    offset: np.ndarray | None = None
+
     @property
     def members(self) -> int:
         return int(self.deviations.shape[0])
+
+    def centred(self, log_ratio: np.ndarray) -> np.ndarray:
+        """:math:`\\rho - o`: the residual against the ensemble-mean prediction (``rho``
+        itself without centring)."""
+        rho = np.asarray(log_ratio, float)
+        return rho if self.offset is None else rho - self.offset
 
     @property
     def model_std(self) -> np.ndarray:
@@ -181,14 +199,15 @@ class ModelFormBudget:
         return self.chol @ self.chol.T
 
     def whiten(self, log_ratio: np.ndarray) -> np.ndarray:
-        """:math:`L^{-1}\\rho` (forward substitution)."""
+        """:math:`L^{-1}(\\rho - o)` (forward substitution)."""
         from scipy.linalg import solve_triangular
 
-        return solve_triangular(self.chol, np.asarray(log_ratio, float), lower=True)
+        return solve_triangular(self.chol, self.centred(log_ratio), lower=True)
 
     def to_dict(self) -> dict[str, object]:
         std = self.model_std
         return {"members": self.members, "inflation": self.inflation,
+                "centred": self.offset is not None,
                 "factors": self.factors,
                 "bias_rms": (None if self.bias is None
                              else float(np.sqrt(np.mean(self.bias ** 2)))),
@@ -197,10 +216,13 @@ class ModelFormBudget:
 
 
 def build_budget(labels: Sequence[tuple[str, str]], noise_var: np.ndarray,
-                 ensemble_log_ratios: np.ndarray, inflation: float = 2.0,
-                 bias: np.ndarray | None = None) -> ModelFormBudget:
-    """The budget from the ensemble's log ratios ``(K, n)`` on the cells ``labels`` and the
-    optional discretisation-bias estimate ``bias`` ``(n,)`` (module docstring)."""
+                 ensemble_log_ratios: np.ndarray, inflation: float | None = None,
+                 bias: np.ndarray | None = None, nominal: np.ndarray | None = None
+                 ) -> ModelFormBudget:
+    """The budget from the ensemble's log ratios ``(K, n)`` on the cells ``labels``, the
+    optional discretisation-bias estimate ``bias`` ``(n,)`` and, to predict with the
+    ensemble mean, the nominal run's log ratios ``nominal`` ``(n,)`` (module docstring).
+    ``inflation``: :math:`\\kappa` (default ``1 + 1/K`` with ``nominal``, else 2)."""
     rho = np.asarray(ensemble_log_ratios, dtype=np.float64)
     nv = np.asarray(noise_var, dtype=np.float64)
     if rho.ndim != 2 or rho.shape[1] != len(labels) or nv.shape != (len(labels),):
@@ -211,8 +233,17 @@ def build_budget(labels: Sequence[tuple[str, str]], noise_var: np.ndarray,
     if not np.all(np.isfinite(rho)):
         bad = [labels[j] for j in np.where(~np.all(np.isfinite(rho), axis=0))[0][:5]]
         raise BudgetError(f"budget: ensemble residuals not finite at cells {bad}")
+    k = rho.shape[0]
+    if inflation is None:
+        inflation = 1.0 + 1.0 / k if nominal is not None else 2.0
     if not (math.isfinite(inflation) and inflation >= 0):
         raise BudgetError(f"budget: inflation must be >= 0, got {inflation}")
+    offset = None
+    if nominal is not None:
+        offset = np.asarray(nominal, dtype=np.float64) - rho.mean(axis=0)
+        if offset.shape != nv.shape or not np.all(np.isfinite(offset)):
+            raise BudgetError(f"budget: the nominal residuals have shape {offset.shape} for "
+                              f"{len(labels)} cells or are not finite")
     dev = rho - rho.mean(axis=0)
     s, r = factor_covariance(dev)
     sigma = np.diag(nv) + inflation * s
@@ -227,7 +258,7 @@ def build_budget(labels: Sequence[tuple[str, str]], noise_var: np.ndarray,
     except np.linalg.LinAlgError:   # numerically semi-definite: lift by a tiny ridge
         chol = np.linalg.cholesky(sigma + 1e-12 * np.trace(sigma) / len(nv) * np.eye(len(nv)))
     return ModelFormBudget(tuple(labels), nv, dev, float(inflation), r, chol,
-                           None if bias is None else np.asarray(bias, dtype=np.float64))
+                           None if bias is None else np.asarray(bias, dtype=np.float64), offset)
 
 
 __all__ = ["BudgetConfig", "BudgetError", "ModelFormBudget", "build_budget",

@@ -254,7 +254,8 @@ def nuisance_budget(runs: ExtendedRuns, nominal: CorrelationResult, config: Diag
         r = b.refinement[0]
         bias = (vectors.pop().log_ratio - nominal_rv.log_ratio) / (1.0 - r * r if r < 1 else 1.0)
     budget = build_budget(nominal_rv.labels, 1.0 / nominal_rv.weights,
-                          np.array([v.log_ratio for v in vectors]), b.inflation, bias)
+                          np.array([v.log_ratio for v in vectors]), bias=bias,
+                          nominal=nominal_rv.log_ratio if b.centre else None)
     return (*members, *(() if fine is None else (fine,))), budget
 
 
@@ -344,17 +345,18 @@ def try_pairs(run: DiagnosisRun, explanation: Explanation) -> Explanation:
 def _where(run: DiagnosisRun, n_cells: int = 5) -> tuple[str, ...]:
     r"""Where the nominal model's discrepancy sits: the picture's findings (group, band,
     over/under, geometric-mean ratio), else the cells furthest outside the budget (marginal
-    z-score :math:`\rho_c / \sqrt{\Sigma_{cc}}`)."""
+    z-score :math:`(\rho_c - o_c) / \sqrt{\Sigma_{cc}}` against the budget's prediction)."""
     if run.picture.findings:
         return tuple(f"{c.group} {c.band}: {c.verdict} ({c.ratio:.2f}x)"
                      for c in run.picture.findings[:n_cells])
     if run.budget is None:
         return ()
     rv = run.evaluator(run.runs.correlation).nominal()
-    z = rv.log_ratio / np.sqrt(np.diag(run.budget.covariance()))
+    rho = run.budget.centred(rv.log_ratio)
+    z = rho / np.sqrt(np.diag(run.budget.covariance()))
     order = np.argsort(-np.abs(z))[:n_cells]
     return tuple(f"{rv.labels[i][0]} {rv.labels[i][1]}: {'over' if z[i] > 0 else 'under'} "
-                 f"({math.exp(rv.log_ratio[i]):.2f}x, z = {z[i]:+.1f})" for i in order)
+                 f"({math.exp(rho[i]):.2f}x, z = {z[i]:+.1f})" for i in order)
 
 
 def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:

@@ -122,8 +122,9 @@ def write_diagnosis_report(diagnosis: Any, measured: TimeHistory, before: TimeHi
 
 
 def _budget_text(b: dict[str, Any]) -> str:
-    return (f"{b['members']} nuisance draws, {b['factors']} common factor(s), inflation "
-            f"{b['inflation']:g}; median std of ln E ratio: model-form "
+    centre = "ensemble-mean prediction, " if b.get("centred") else ""
+    return (f"{b['members']} nuisance draws, {b['factors']} common factor(s), {centre}"
+            f"inflation {b['inflation']:.3g}; median std of ln E ratio: model-form "
             f"{b['median_model_std']:.3f}, estimation noise {b['median_noise_std']:.3f}")
 
 

@@ -77,20 +77,26 @@ CASES = (*IN_FAMILY, *NO_EFFECT, *OUT_OF_FAMILY)
 
 def run_case(case: Case, root: str, duration_s: float = DURATION_S) -> dict[str, Any]:
     """Synthesize the case's bag in the realistic world and diagnose it with the truth file
-    moved aside (returned with the diagnosis as ``"truth"`` for scoring)."""
+    moved aside (returned with the diagnosis as ``"truth"`` for scoring). The diagnosis is also
+    written to ``<root>/<id>.diagnosis.json``; a case whose file is already there is read back
+    instead (a benchmark run that was stopped resumes where it was)."""
     from coach_rig_ros.diagnosis.pipeline import diagnose
     from coach_rig_ros.simulation import ModelSpec
     from coach_rig_ros.synth.synthesize import synthesize, truth_path
 
+    done = Path(root) / f"{case.id}.diagnosis.json"
+    if done.exists():
+        return dict(json.loads(done.read_text()))
     spec = ModelSpec(element_length=ELEMENT_LENGTH, cb_modes=CB_MODES,
                      cache_dir=str(Path(root) / "cb"))
     bag = synthesize(Path(root) / case.id, duration_s=duration_s, seed=case.seed,
                      model_spec=spec, effects=case.effect.split(";") if case.effect else [],
-                     fidelity="realistic")
+                     fidelity="realistic", overwrite=True)
     kept = Path(root) / f"{case.id}.answer.json"
     shutil.move(str(truth_path(bag)), kept)
     d = diagnose(bag, spec).to_dict()
     d["truth"] = json.loads(kept.read_text())
+    done.write_text(json.dumps(d, indent=1))
     return d
 
 

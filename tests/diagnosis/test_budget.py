@@ -77,3 +77,31 @@ def test_the_discretisation_bias_is_a_rank_one_term() -> None:
     assert with_b.to_dict()["bias_rms"] == pytest.approx(0.3)
     with pytest.raises(BudgetError, match="bias estimate"):
         build_budget(labels, nv, ens, bias=np.ones(3))
+
+
+def test_the_ensemble_mean_prediction_halves_the_variance_and_keeps_a_correct_model_at_one(
+) -> None:
+    """Centred on the ensemble mean (the nominal run's own draw taken out), a correct model's
+    whitened residuals stay unit-variance with kappa = 1 + 1/K, and an effect the size of the
+    scatter costs more chi-square than against the nominal draw alone (per cell
+    ``1/(noise + kappa S)``: about 1.7x here)."""
+    rng = np.random.default_rng(4)
+    n, k, load = 80, 8, 0.3
+    labels = tuple((f"c{i}", "b") for i in range(n))
+    nv = np.full(n, 0.05 ** 2)
+    effect = 0.1 * np.sign(rng.standard_normal(n))
+    ms, rss_centred, rss_nominal = [], [], []
+    for _ in range(200):
+        x = 0.1 * _factor_draws(rng, k + 2, n, load / 0.1)  # ensemble, nominal, measured
+        meas = x[-1] + 0.05 * rng.standard_normal(n)
+        rho_ens, rho_nom = x[:k] - meas, x[k] - meas
+        centred = build_budget(labels, nv, rho_ens, nominal=rho_nom)
+        plain = build_budget(labels, nv, rho_ens)
+        ms.append(np.mean(centred.whiten(rho_nom) ** 2))
+        for b, out in ((centred, rss_centred), (plain, rss_nominal)):
+            out.append(np.sum(b.whiten(rho_nom + effect) ** 2) - np.sum(b.whiten(rho_nom) ** 2))
+    assert centred.inflation == pytest.approx(1 + 1 / k) and plain.inflation == 2.0
+    assert centred.to_dict()["centred"] is True and plain.to_dict()["centred"] is False
+    assert 0.8 < np.median(ms) < 1.3
+    assert np.median(rss_centred) > 1.4 * np.median(rss_nominal)
+    np.testing.assert_allclose(centred.centred(rho_nom), rho_ens.mean(axis=0))
