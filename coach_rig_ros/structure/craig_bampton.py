@@ -27,21 +27,32 @@ Outputs (with ``Ψ* = W N``): point modes = rows of ``Ψ*`` at the points' nodes
 modes = :func:`coach_rig_ros.structure.beam.strain_operator` rows times the gauge element's
 rows of ``Ψ*``; gravity modes ``G_d = Ψ*ᵀ M r_d`` for unit translation fields ``r_d``.
 
-Reductions are cached on disk as ``.npz`` keyed by a SHA-256 of every input (matrices, interface
-dof, options, points, strain operators, code version), written atomically (temporary file +
-``os.replace``) and verified on load (key and content checksum); a corrupt file is rebuilt.
+**Mode ladder** (:func:`truncate`, :class:`CBLadder`): the basis of ``n`` fixed-interface modes
+is the leading ``n_b + n`` columns of the basis of ``N >= n`` modes (``Φ`` is sorted by
+frequency, ``Ψ`` does not depend on the count), so ``K_cb``, ``M_cb`` and every output row of
+the n-mode body are leading sub-blocks of the N-mode ones; only the dense orthonormalisation
+(size ``n_b + n``) is redone, no LU, no Lanczos. One reduction serves every kept-mode count.
+
+Flex bodies are cached on disk as ``.npz`` keyed by a SHA-256 of every input (matrices,
+interface dof, options, points, strain operators, code version), written atomically (temporary
+file + ``os.replace``) and verified on load (key and content checksum); a corrupt file is
+rebuilt. Beside them, the largest reduction of a model (the same key without the mode count) is
+kept as a :class:`CBLadder` file, from which :func:`build_flex_body` cuts every smaller count.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import functools
 import hashlib
 import json
 import logging
 import os
 import tempfile
+import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -57,9 +68,22 @@ from coach_rig_ros.structure.bodyinwhite import BodyModel
 from coach_rig_ros.structure.flexbody import FlexBody
 from coach_rig_ros.structure.threads import blas_threads
 
+try:
+    import fcntl
+except ImportError:  # not POSIX: no inter-process lock
+    fcntl = None  # type: ignore[assignment]
+
 log = logging.getLogger(__name__)
 
-CACHE_VERSION = "cb-v1"
+CACHE_VERSION = "cb-v2"
+
+LADDER_GAP = 1e-6
+"""Smallest relative gap ``(f_{n+1} - f_n) / f_{n+1}`` of the fixed-interface frequencies at
+which an N-mode reduction is cut to ``n`` modes by :func:`build_flex_body`. Eigenvectors are
+fixed only up to rotation inside a cluster of equal frequencies, so a cut through a cluster
+would keep another subspace than a direct n-mode eigen-solution picks; such counts are solved
+directly. Above the gap, Ritz vectors accurate to a residual ``ε |λ|`` differ between the two
+solutions by about ``ε / gap`` (1e-10 here), their Rayleigh quotients by its square."""
 
 
 class CraigBamptonError(CoachRigError):
@@ -122,6 +146,10 @@ class CBReduction:
 
     def basis_rows(self, dofs: np.ndarray) -> np.ndarray:
         """Rows of the orthonormalised physical basis ``Ψ* = W N`` at the global ``dofs``."""
+        return self.cb_rows(dofs) @ self.N
+
+    def cb_rows(self, dofs: np.ndarray) -> np.ndarray:
+        """Rows of the Craig-Bampton basis ``W`` (before orthonormalisation) at ``dofs``."""
         dofs = np.asarray(dofs, dtype=np.int64)
         nb = self.boundary.size
         W = np.zeros((dofs.size, nb + self.Phi.shape[1]))
@@ -131,7 +159,7 @@ class CBReduction:
         ipos = np.searchsorted(self.interior, dofs[~isb])
         W[np.flatnonzero(~isb), :nb] = self.Psi[ipos]
         W[np.flatnonzero(~isb), nb:] = self.Phi[ipos]
-        return W @ self.N
+        return W
 
 
 def fixed_interface_modes(K_ii: sp.csc_matrix, M_ii: sp.csc_matrix, n_modes: int,
@@ -207,12 +235,73 @@ def _reduce(K: sp.spmatrix, M: sp.spmatrix, boundary: np.ndarray, xyz: np.ndarra
     M_cb[nb:, :nb], M_cb[:nb, nb:] = M_nc, M_nc.T
     K_cb = 0.5 * (K_cb + K_cb.T)
     M_cb = 0.5 * (M_cb + M_cb.T)
-    N, lam, n_rigid, n_dropped = orthonormalise(K_cb, M_cb, b, xyz, options)
-    f = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
-    f[:n_rigid] = 0.0
+    N, f, n_rigid, n_dropped = _orthonormal_modes(K_cb, M_cb, b, xyz, options)
     return CBReduction(boundary=b, interior=interior, Psi=Psi, Phi=Phi,
                        fixed_hz=np.sqrt(w2) / (2 * np.pi), K_cb=K_cb, M_cb=M_cb, N=N,
                        frequencies_hz=f, n_rigid=n_rigid, n_dropped=n_dropped)
+
+
+def _orthonormal_modes(K_cb: np.ndarray, M_cb: np.ndarray, boundary: np.ndarray,
+                       xyz: np.ndarray, options: CBOptions
+                       ) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """:func:`orthonormalise` with frequencies [Hz] (rigid-body modes exactly 0)."""
+    N, lam, n_rigid, n_dropped = orthonormalise(K_cb, M_cb, boundary, xyz, options)
+    f = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
+    f[:n_rigid] = 0.0
+    return N, f, n_rigid, n_dropped
+
+
+def truncate(red: CBReduction, n_modes: int, xyz: np.ndarray,
+             options: CBOptions) -> CBReduction:
+    r"""The reduction with ``n_modes`` of the ``N >= n_modes`` fixed-interface modes of ``red``.
+
+    No new eigen-solution: ``Φ``, ``fixed_hz``, ``K_cb`` and ``M_cb`` are sliced and only the
+    orthonormalisation is redone (dense, size ``n_b + n``; ``xyz`` and ``options`` as for
+    :func:`reduce`).
+
+    Why the sub-blocks are exact. The fixed-interface modes are the eigenpairs of
+    ``(K_ii, M_ii)`` in ascending ``ω``, so the n lowest are the first n columns of the N
+    lowest, ``Φ_N = [Φ_n, Φ_r]``; the constraint modes ``Ψ = -K_ii⁻¹ K_ib`` do not depend on
+    the count. Hence, with ``E_n = [I_{n_b+n}; 0]`` selecting the leading columns,
+
+    .. math::
+        W_n = egin{bmatrix} I & 0 \ Ψ & Φ_n \end{bmatrix} = W_N E_n, \qquad
+        K_{cb}^{(n)} = W_n^T K W_n = E_n^T (W_N^T K W_N) E_n, \qquad
+        M_{cb}^{(n)} = E_n^T M_{cb}^{(N)} E_n
+
+    -- the leading principal ``(n_b + n)`` sub-blocks, block by block: ``K_bb + K_bi Ψ`` and the
+    boundary mass do not involve ``Φ``, ``Φ_nᵀ K_ii Φ_n = diag(ω_1², …, ω_n²)``, and the mass
+    coupling ``Φ_nᵀ (M_ib + M_ii Ψ)`` is the first n rows of the N-mode one. The outputs are
+    linear in the columns of ``W`` likewise: point and gauge rows ``W_n[p] = W_N[p] E_n``,
+    gravity loads ``W_nᵀ M r_d = E_nᵀ W_Nᵀ M r_d`` (:class:`CBLadder`). The rigid-body basis
+    ``[R_b; 0]`` lives on the boundary rows alone, so it is the same for every count. What the
+    slices cannot reproduce is what a direct n-mode solve leaves arbitrary: the sign of each
+    ``φ_j`` (a ``diag(±1)`` congruence of ``K_cb``, ``M_cb`` that changes the orthonormalised
+    modes ``Ψ* = W N`` by a sign per mode, not their span) and the choice of vectors inside a
+    cluster of equal frequencies cut at ``n`` (:data:`LADDER_GAP`). The orthonormalised
+    frequencies and the spans of ``Ψ*`` are therefore those of the direct n-mode reduction to
+    round-off (``tests/structure/test_mode_ladder.py``).
+    """
+    m = red.Phi.shape[1]
+    if not 0 <= n_modes <= m:
+        raise CraigBamptonError(f"cannot truncate a {m}-mode reduction to {n_modes} modes")
+    k = red.boundary.size + n_modes
+    K_cb, M_cb = red.K_cb[:k, :k].copy(), red.M_cb[:k, :k].copy()
+    with blas_threads():
+        N, f, n_rigid, n_dropped = _orthonormal_modes(K_cb, M_cb, red.boundary, xyz, options)
+    return CBReduction(boundary=red.boundary, interior=red.interior, Psi=red.Psi,
+                       Phi=red.Phi[:, :n_modes], fixed_hz=red.fixed_hz[:n_modes], K_cb=K_cb,
+                       M_cb=M_cb, N=N, frequencies_hz=f, n_rigid=n_rigid, n_dropped=n_dropped)
+
+
+def separated_cut(fixed_hz: np.ndarray, n_modes: int, gap: float | None = None) -> bool:
+    """Cutting the ascending ``fixed_hz`` after ``n_modes`` keeps whole clusters: the next
+    frequency is more than ``gap`` (relative; default :data:`LADDER_GAP`) above the last kept
+    one, or none is left. False when there are fewer than ``n_modes``."""
+    if n_modes >= fixed_hz.size or n_modes == 0:
+        return 0 <= n_modes <= fixed_hz.size
+    hi, lo = float(fixed_hz[n_modes]), float(fixed_hz[n_modes - 1])
+    return hi - lo > (LADDER_GAP if gap is None else gap) * hi
 
 
 def orthonormalise(K_cb: np.ndarray, M_cb: np.ndarray, boundary: np.ndarray, xyz: np.ndarray,
@@ -286,7 +375,21 @@ def _rigid_basis(M_cb: np.ndarray, boundary: np.ndarray, xyz: np.ndarray) -> np.
 
 @dataclass(frozen=True)
 class FlexBuild:
-    """A :class:`FlexBody` with build diagnostics (cache hit, timing, reduction sizes)."""
+    """A :class:`FlexBody` with build diagnostics.
+
+    Attributes:
+        flex: the body.
+        cache_hit: read from the body's own cache file.
+        cache_file: the file it was read from or written to (the :class:`CBLadder` file for a
+            body cut from a larger reduction); None without the cache.
+        seconds: build time in this call (0 for the body's own cache file).
+        n_fixed_modes, fixed_interface_hz: the body's fixed-interface modes.
+        n_dropped: dependent directions filtered out; point_snap_m: sensor point snap distances.
+        solved: this call ran a new eigen-solution (sparse LU + Lanczos); False for a cache
+            hit and for a body cut from a cached reduction.
+        truncated_from: ``N`` when the body was cut from an ``N > n_fixed_modes``-mode
+            reduction (:func:`truncate`), None for a direct reduction.
+    """
 
     flex: FlexBody
     cache_hit: bool
@@ -296,6 +399,88 @@ class FlexBuild:
     fixed_interface_hz: np.ndarray
     n_dropped: int
     point_snap_m: np.ndarray
+    solved: bool = False
+    truncated_from: int | None = None
+
+
+@dataclass(frozen=True)
+class CBLadder:
+    """An N-mode reduction as the flex bodies of every count ``n <= N`` need it.
+
+    The Craig-Bampton matrices and the flex-body outputs in CB coordinates ``q`` (``u = W q``,
+    before the orthonormalisation ``q = N η``): ``point_rows`` = rows of ``W`` at the points'
+    dof (n_p, 6, n_b + N), ``gauge_rows`` = strain operators times ``W``'s rows at the gauge
+    elements (n_g, n_b + N), ``gravity_rows`` = ``Wᵀ M r_d`` for the unit translation fields
+    (3, n_b + N). The n-mode body takes the leading ``n_b + n`` columns of each
+    (:func:`truncate` for why that is exact) and its own orthonormalisation: a few MB on disk
+    for the default body, where ``Ψ`` and ``Φ`` would take the size of the FE model.
+    """
+
+    boundary: np.ndarray
+    fixed_hz: np.ndarray
+    K_cb: np.ndarray
+    M_cb: np.ndarray
+    point_rows: np.ndarray
+    gauge_rows: np.ndarray
+    gravity_rows: np.ndarray
+
+    @property
+    def n_modes(self) -> int:
+        return int(self.fixed_hz.size)
+
+    @classmethod
+    def of(cls, red: CBReduction, M: sp.csr_matrix, nodes: np.ndarray, S: np.ndarray,
+           gdofs: np.ndarray) -> CBLadder:
+        """The ladder of ``red`` for the output points ``nodes`` and gauges (``S``, their
+        element dof ``gdofs``)."""
+        n_cb = red.K_cb.shape[0]
+        pdofs = (6 * nodes[:, None] + np.arange(6)).ravel()
+        point_rows = red.cb_rows(pdofs).reshape(nodes.size, 6, n_cb)
+        if S.shape[0]:
+            rows = red.cb_rows(gdofs.ravel()).reshape(S.shape[0], 12, n_cb)
+            gauge_rows = np.einsum("gk,gkq->gq", S, rows)
+        else:
+            gauge_rows = np.zeros((0, n_cb))
+        gravity_rows = np.zeros((3, n_cb))
+        for d in range(3):
+            r = np.zeros(M.shape[0])
+            r[d::6] = 1.0
+            fvec = M @ r
+            gravity_rows[d] = np.concatenate([fvec[red.boundary] + red.Psi.T @ fvec[red.interior],
+                                              red.Phi.T @ fvec[red.interior]])
+        return cls(red.boundary, red.fixed_hz, red.K_cb, red.M_cb, point_rows, gauge_rows,
+                   gravity_rows)
+
+    def count(self, options: CBOptions) -> int | None:
+        """The fixed-interface modes the body of ``options`` keeps, when this ladder holds
+        exactly them (enough modes, a cut outside any cluster: :func:`separated_cut`), else
+        None. By cut-off: only when a mode above it is known (so none below it is missing)."""
+        f = self.fixed_hz
+        if options.cutoff_hz is None:
+            n = options.n_modes
+        elif f.size and f[-1] > options.cutoff_hz:
+            n = int(np.count_nonzero(f <= options.cutoff_hz))
+        else:
+            return None
+        return n if separated_cut(f, n) else None
+
+    def modes(self, n_modes: int, xyz: np.ndarray, options: CBOptions
+              ) -> tuple[np.ndarray, np.ndarray, int, int]:
+        """Orthonormalisation of the leading ``n_b + n_modes`` block: ``N``, frequencies [Hz],
+        rigid count, dropped directions."""
+        k = self.boundary.size + n_modes
+        return _orthonormal_modes(self.K_cb[:k, :k].copy(), self.M_cb[:k, :k].copy(),
+                                  self.boundary, xyz, options)
+
+    def outputs(self, N: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Point modes (n_p, 6, n_q), gauge strain modes (n_g, n_q), gravity modes (3, n_q)
+        of the body whose orthonormalisation is ``N`` (its rows: the leading CB columns)."""
+        k = N.shape[0]
+        return self.point_rows[:, :, :k] @ N, self.gauge_rows[:, :k] @ N, \
+            self.gravity_rows[:, :k] @ N
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
 def default_cache_dir() -> Path:
@@ -352,24 +537,16 @@ def _content_checksum(arrays: Mapping[str, np.ndarray]) -> str:
     return h.hexdigest()
 
 
-def _save(path: Path, fb: FlexBuild) -> None:
-    f = fb.flex
-    meta = {"n_rigid": f.n_rigid, "point_names": list(f.point_names),
-            "gauge_names": list(f.gauge_names), "mass": f.mass, "n_fe_dof": f.n_fe_dof,
-            "config_hash": f.config_hash, "n_fixed_modes": fb.n_fixed_modes,
-            "n_dropped": fb.n_dropped, "n_interface": f.n_interface}
-    arrays: dict[str, np.ndarray] = {
-        "frequencies_hz": f.frequencies_hz, "point_xyz": f.point_xyz,
-        "point_modes": f.point_modes, "gauge_strain_modes": f.gauge_strain_modes,
-        "gravity_modes": f.gravity_modes, "cog": f.cog, "inertia": f.inertia,
-        "fixed_interface_hz": fb.fixed_interface_hz, "point_snap_m": fb.point_snap_m,
-        "meta": np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)}
-    arrays["checksum"] = np.frombuffer(_content_checksum(arrays).encode(), dtype=np.uint8)
+def _write_npz(path: Path, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> None:
+    """``arrays`` + JSON ``meta`` + content checksum, written atomically."""
+    out = dict(arrays)
+    out["meta"] = np.frombuffer(json.dumps(dict(meta)).encode(), dtype=np.uint8)
+    out["checksum"] = np.frombuffer(_content_checksum(out).encode(), dtype=np.uint8)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)
+            np.savez(fh, **out)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -378,18 +555,38 @@ def _save(path: Path, fb: FlexBuild) -> None:
         raise
 
 
+def _read_npz(path: Path, key: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Arrays and meta of a :func:`_write_npz` file whose meta ``key`` is ``key`` (raises on a
+    checksum or key mismatch)."""
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    if bytes(arrays["checksum"]).decode() != _content_checksum(arrays):
+        raise ValueError("content checksum mismatch")
+    meta = json.loads(bytes(arrays["meta"]).decode())
+    if meta["key"] != key:
+        raise ValueError("cache key mismatch")
+    return arrays, meta
+
+
+def _save(path: Path, fb: FlexBuild) -> None:
+    f = fb.flex
+    meta = {"key": f.config_hash, "n_rigid": f.n_rigid, "point_names": list(f.point_names),
+            "gauge_names": list(f.gauge_names), "mass": f.mass, "n_fe_dof": f.n_fe_dof,
+            "n_fixed_modes": fb.n_fixed_modes, "n_dropped": fb.n_dropped,
+            "n_interface": f.n_interface}
+    _write_npz(path, {
+        "frequencies_hz": f.frequencies_hz, "point_xyz": f.point_xyz,
+        "point_modes": f.point_modes, "gauge_strain_modes": f.gauge_strain_modes,
+        "gravity_modes": f.gravity_modes, "cog": f.cog, "inertia": f.inertia,
+        "fixed_interface_hz": fb.fixed_interface_hz, "point_snap_m": fb.point_snap_m}, meta)
+
+
 def _load(path: Path, key: str) -> FlexBuild | None:
     """Cached build, or None if missing; corrupt or mismatching files are reported and ignored."""
     if not path.exists():
         return None
     try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-        if bytes(arrays["checksum"]).decode() != _content_checksum(arrays):
-            raise ValueError("content checksum mismatch")
-        meta = json.loads(bytes(arrays["meta"]).decode())
-        if meta["config_hash"] != key:
-            raise ValueError("cache key mismatch")
+        arrays, meta = _read_npz(path, key)
         flex = FlexBody(
             frequencies_hz=arrays["frequencies_hz"], n_rigid=int(meta["n_rigid"]),
             point_names=tuple(meta["point_names"]), point_xyz=arrays["point_xyz"],
@@ -407,31 +604,54 @@ def _load(path: Path, key: str) -> FlexBuild | None:
                      n_dropped=int(meta["n_dropped"]), point_snap_m=arrays["point_snap_m"])
 
 
-def _outputs(red: CBReduction, K: sp.csr_matrix, M: sp.csr_matrix, nodes: np.ndarray,
-             S: np.ndarray, gdofs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Point modes (n_p, 6, n_q), gauge strain modes (n_g, n_q), gravity modes (3, n_q)."""
-    pdofs = (6 * nodes[:, None] + np.arange(6)).ravel()
-    point_modes = red.basis_rows(pdofs).reshape(nodes.size, 6, -1)
-    if S.shape[0]:
-        rows = red.basis_rows(gdofs.ravel()).reshape(S.shape[0], 12, -1)
-        gauge_modes = np.einsum("gk,gkq->gq", S, rows)
-    else:
-        gauge_modes = np.zeros((0, red.N.shape[1]))
-    grav = np.zeros((3, red.N.shape[1]))
-    for d in range(3):
-        r = np.zeros(K.shape[0])
-        r[d::6] = 1.0
-        fvec = M @ r
-        wt = np.concatenate([fvec[red.boundary] + red.Psi.T @ fvec[red.interior],
-                             red.Phi.T @ fvec[red.interior]])
-        grav[d] = red.N.T @ wt
-    return point_modes, gauge_modes, grav
+def _load_ladder(path: Path, key: str) -> CBLadder | None:
+    """The cached ladder, or None (missing; a corrupt one is reported and ignored)."""
+    if not path.exists():
+        return None
+    try:
+        arrays, _meta = _read_npz(path, key)
+        return CBLadder(**{f.name: arrays[f.name] for f in dataclasses.fields(CBLadder)})
+    except Exception as exc:
+        log.warning("reduction cache %s is corrupt (%s); ignoring it", path, exc)
+        return None
+
+
+_LOCKS: dict[str, threading.Lock] = {}
+_LOCKS_GUARD = threading.Lock()
+
+
+@contextlib.contextmanager
+def _ladder_lock(path: Path, key: str) -> Iterator[None]:
+    """Exclusive use of one model's ladder: threads of this process (a lock per key) and other
+    processes on the cache directory (``flock`` on ``path``, where available), so parallel
+    builds of counts of one model wait for one eigen-solution instead of each running their
+    own."""
+    with _LOCKS_GUARD:
+        lock = _LOCKS.setdefault(key, threading.Lock())
+    with lock, contextlib.ExitStack() as stack:
+        if fcntl is not None:
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                fh = stack.enter_context(open(path, "a"))
+            except OSError as exc:
+                log.warning("cannot lock %s (%s); building without it", path, exc)
+            else:
+                fcntl.flock(fh, fcntl.LOCK_EX)
+                stack.callback(fcntl.flock, fh, fcntl.LOCK_UN)
+        yield
 
 
 def build_flex_body(model: BodyModel, options: CBOptions | None = None,
                     sensor_points: Mapping[str, Any] | None = None,
-                    cache_dir: str | Path | None = None, use_cache: bool = True) -> FlexBuild:
+                    cache_dir: str | Path | None = None, use_cache: bool = True,
+                    reduce_modes: int = 0) -> FlexBuild:
     """Reduce ``model`` to a :class:`FlexBody` with the attachment points as interface nodes.
+
+    Look-up order (with the cache): the body's own file (key: every input); else the model's
+    :class:`CBLadder` file (key: every input but the mode count) when it holds at least the
+    requested modes with a separated cut -- the body is then cut from it (:func:`truncate`,
+    ``truncated_from`` set; not written as the body's own file, which holds direct reductions
+    only); else a new eigen-solution, which replaces the ladder when it has more modes.
 
     Args:
         model: body-in-white FE model (its attachment points become the CB interface, 6 dof
@@ -441,6 +661,10 @@ def build_flex_body(model: BodyModel, options: CBOptions | None = None,
             node (``FlexBuild.point_snap_m`` holds the snap distances).
         cache_dir: cache directory (default :func:`default_cache_dir`); ``use_cache=False``
             neither reads nor writes it.
+        reduce_modes: fixed-interface modes to solve for when a new eigen-solution is needed
+            (0 or fewer than ``options.n_modes``: that count; ignored with ``cutoff_hz``). A
+            caller about to build several counts of one model (the diagnosis's mode ladder, the
+            mode study) passes the largest, so one eigen-solution serves them all.
     """
     opts = options or CBOptions()
     try:
@@ -462,40 +686,91 @@ def build_flex_body(model: BodyModel, options: CBOptions | None = None,
     nodes_a = np.asarray(nodes, dtype=np.int64)
     S, gdofs = _gauge_operators(model)
     K, M = model.K.tocsr(), model.M.tocsr()
-    key = _digest([K.data, K.indices, K.indptr, M.data, M.indices, M.indptr, model.xyz,
-                   model.point_nodes, repr(opts), names, nodes_a, S, gdofs,
-                   [g.name for g in model.gauges]])
+    inputs = [K.data, K.indices, K.indptr, M.data, M.indices, M.indptr, model.xyz,
+              model.point_nodes, names, nodes_a, S, gdofs, [g.name for g in model.gauges]]
+    base = _digest(inputs)
+    key = _digest([base, repr(opts)])
+    ladder_key = _digest(["ladder", base, repr(dataclasses.replace(opts, n_modes=0,
+                                                                   cutoff_hz=None))])
     cdir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     path = cdir / f"flexbody-{key[:32]}.npz"
+    ladder_path = cdir / f"cbladder-{ladder_key[:32]}.npz"
     if use_cache:
         hit = _load(path, key)
         if hit is not None:
             return hit
     t0 = time.perf_counter()
     boundary = (6 * np.asarray(model.point_nodes)[:, None] + np.arange(6)).ravel()
-    red = reduce(K, M, boundary, model.xyz, opts)
-    with blas_threads():
-        point_modes, gauge_modes, grav = _outputs(red, K, M, nodes_a, S, gdofs)
-    flex = FlexBody(frequencies_hz=red.frequencies_hz, n_rigid=red.n_rigid,
-                    point_names=tuple(names), point_xyz=model.xyz[nodes_a].copy(),
-                    point_modes=point_modes, gauge_names=tuple(g.name for g in model.gauges),
-                    gauge_strain_modes=gauge_modes, gravity_modes=grav, mass=model.mass,
-                    cog=model.cog.copy(), inertia=model.inertia.copy(), n_fe_dof=model.n_dof,
-                    config_hash=key, n_interface=len(model.point_names))
-    fb = FlexBuild(flex=flex, cache_hit=False, cache_file=path if use_cache else None,
-                   seconds=time.perf_counter() - t0, n_fixed_modes=red.Phi.shape[1],
-                   fixed_interface_hz=red.fixed_hz, n_dropped=red.n_dropped,
-                   point_snap_m=np.asarray(snap))
-    if use_cache:
-        try:
-            _save(path, fb)
-        except OSError as exc:
-            log.warning("cannot write flex-body cache %s: %s", path, exc)
-    return fb
+
+    def solve(n_modes: int) -> tuple[CBLadder, CBReduction]:
+        red = reduce(K, M, boundary, model.xyz, dataclasses.replace(opts, n_modes=n_modes))
+        with blas_threads():
+            return CBLadder.of(red, M, nodes_a, S, gdofs), red
+
+    def body(ladder: CBLadder, n: int, red: CBReduction | None) -> FlexBuild:
+        """The n-mode body of ``ladder`` (``red``: its reduction when solved in this call)."""
+        with blas_threads():
+            if red is not None and red.Phi.shape[1] == n:
+                N, f, n_rigid, n_dropped = red.N, red.frequencies_hz, red.n_rigid, red.n_dropped
+            else:
+                N, f, n_rigid, n_dropped = ladder.modes(n, model.xyz, opts)
+            point_modes, gauge_modes, grav = ladder.outputs(N)
+        flex = FlexBody(frequencies_hz=f, n_rigid=n_rigid, point_names=tuple(names),
+                        point_xyz=model.xyz[nodes_a].copy(), point_modes=point_modes,
+                        gauge_names=tuple(g.name for g in model.gauges),
+                        gauge_strain_modes=gauge_modes, gravity_modes=grav, mass=model.mass,
+                        cog=model.cog.copy(), inertia=model.inertia.copy(),
+                        n_fe_dof=model.n_dof, config_hash=key,
+                        n_interface=len(model.point_names))
+        cut = n < ladder.n_modes
+        fb = FlexBuild(flex=flex, cache_hit=False,
+                       cache_file=(ladder_path if cut else path) if use_cache else None,
+                       seconds=time.perf_counter() - t0, n_fixed_modes=n,
+                       fixed_interface_hz=ladder.fixed_hz[:n].copy(), n_dropped=n_dropped,
+                       point_snap_m=np.asarray(snap), solved=red is not None,
+                       truncated_from=ladder.n_modes if cut else None)
+        if use_cache and not cut:
+            try:
+                _save(path, fb)
+            except OSError as exc:
+                log.warning("cannot write flex-body cache %s: %s", path, exc)
+        if cut:
+            log.info("flex body: %d fixed-interface modes cut from the %d-mode reduction "
+                     "(%.2f s)", n, ladder.n_modes, fb.seconds)
+        return fb
+
+    def build() -> FlexBuild:
+        old = _load_ladder(ladder_path, ladder_key) if use_cache else None
+        if old is not None and (n := old.count(opts)) is not None:
+            return body(old, n, None)
+        want = opts.n_modes
+        if opts.cutoff_hz is None and (old is None or old.n_modes < opts.n_modes):
+            want = max(opts.n_modes, reduce_modes)  # else: the old ladder's cut splits a cluster
+        ladder, red = solve(want)
+        if use_cache and (old is None or ladder.n_modes > old.n_modes):
+            try:
+                _write_npz(ladder_path, ladder.arrays(),
+                           {"key": ladder_key, "n_modes": ladder.n_modes})
+            except OSError as exc:
+                log.warning("cannot write reduction cache %s: %s", ladder_path, exc)
+        if want == opts.n_modes:  # solved as asked (by cut-off, or capped at n_i - 2 modes)
+            return body(ladder, ladder.n_modes, red)
+        n = ladder.count(opts)
+        if n is None:  # the cut at the asked count splits a cluster: solve for it directly
+            ladder, red = solve(opts.n_modes)
+            n = ladder.n_modes
+        return body(ladder, n, red)
+
+    if not use_cache:
+        return build()
+    with _ladder_lock(ladder_path.with_suffix(".lock"), ladder_key):
+        return build()
 
 
 def flex_body(model: BodyModel, options: CBOptions | None = None,
               sensor_points: Mapping[str, Any] | None = None,
-              cache_dir: str | Path | None = None, use_cache: bool = True) -> FlexBody:
+              cache_dir: str | Path | None = None, use_cache: bool = True,
+              reduce_modes: int = 0) -> FlexBody:
     """:func:`build_flex_body` returning only the :class:`FlexBody`."""
-    return build_flex_body(model, options, sensor_points, cache_dir, use_cache).flex
+    return build_flex_body(model, options, sensor_points, cache_dir, use_cache,
+                           reduce_modes).flex
