@@ -95,6 +95,9 @@ class ModelParts:
             VehicleConfig`).
         tyres: tyre parameters by name (:class:`~coach_rig_ros.vehicle.tyre.TyreParams`),
             proving ground only (None when the parts are for a rig run).
+        reduce_modes: fixed-interface modes to solve for if the body needs a new
+            eigen-solution (0: ``n_modes``; :func:`~coach_rig_ros.structure.craig_bampton.
+            build_flex_body`): a numerical choice, the body is the same to round-off.
     """
 
     spec: ModelSpec
@@ -103,6 +106,7 @@ class ModelParts:
     damping: Any
     vehicle: Any
     tyres: Mapping[str, Any] | None
+    reduce_modes: int = 0
 
     def replace(self, **changes: Any) -> ModelParts:
         return dataclasses.replace(self, **changes)

@@ -10,6 +10,9 @@ the thesis) and every channel's energy ratio per band is written to ``modes_stud
 Energy ratio of model m, channel c, band b: ``E_m(c, b) / E_ref(c, b)`` with E the PSD integrated
 over the band (:mod:`coach_rig_ros.signals.bands`); "differs most" ranks channels by the largest
 ``|log10 ratio|`` over bands and models.
+
+One eigen-solution serves every count: the bodies are cut from the reduction of the largest
+(``reduce_modes``, the mode ladder of :mod:`coach_rig_ros.structure.craig_bampton`).
 """
 
 from __future__ import annotations
@@ -83,7 +86,7 @@ def run_modes_study(mode_counts: Sequence[int], spec: ModelSpec, duration_s: flo
     variants = []
     for n in counts:
         fb = build_flex_body(model, CBOptions(n_modes=n), sensor_points=accelerometer_points(),
-                             cache_dir=spec.cache_dir)
+                             cache_dir=spec.cache_dir, reduce_modes=counts[-1])
         sim = coach_simulator(fb.flex, spec.vehicle_config, damping=spec.damping)
         variants.append(ModeVariant(n, float(np.max(fb.fixed_interface_hz)),
                                     fb.flex.n_modes, simulate(sim, spindle)))

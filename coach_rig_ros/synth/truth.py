@@ -70,7 +70,8 @@ def truth_body(spec: ModelSpec, effects: Iterable[Effect]) -> FlexBody:
 
     parts = _parts(spec, effs, body=True, tyres=None)
     return flex_body(build_body(parts.body_config), CBOptions(n_modes=parts.n_modes),
-                     sensor_points=accelerometer_points(), cache_dir=spec.cache_dir)
+                     sensor_points=accelerometer_points(), cache_dir=spec.cache_dir,
+                     reduce_modes=parts.reduce_modes)
 
 
 def truth_damping(spec: ModelSpec, effects: Iterable[Effect]) -> Any:

@@ -39,6 +39,7 @@ def test_extensions_and_plausibility_rule() -> None:
     (f,) = modes.factors
     assert (f.low, f.high, f.scale, f.integer, modes.nominal) == (60, 180, "log", True, (60.0,))
     assert modes.effect({"n_modes": 120.0})["n_modes"] == 120.0
+    assert modes.effect({"n_modes": 120.0})["reduce_modes"] == 180.0   # the range's top
     assert [e.name for e in extensions(("sensor",))] == [f"sensor:{t}"
                                                          for t in accelerometer_triads()]
     (dov,) = extensions(("sensor",), sensor_locations=("ACDOV",))
