@@ -265,7 +265,7 @@ def truncate(red: CBReduction, n_modes: int, xyz: np.ndarray,
     the count. Hence, with ``E_n = [I_{n_b+n}; 0]`` selecting the leading columns,
 
     .. math::
-        W_n = egin{bmatrix} I & 0 \ Ψ & Φ_n \end{bmatrix} = W_N E_n, \qquad
+        W_n = \begin{bmatrix} I & 0 \\ Ψ & Φ_n \end{bmatrix} = W_N E_n, \qquad
         K_{cb}^{(n)} = W_n^T K W_n = E_n^T (W_N^T K W_N) E_n, \qquad
         M_{cb}^{(n)} = E_n^T M_{cb}^{(N)} E_n
 
