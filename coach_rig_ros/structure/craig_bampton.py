@@ -310,9 +310,13 @@ def orthonormalise(K_cb: np.ndarray, M_cb: np.ndarray, boundary: np.ndarray, xyz
 
     Numerics: the CB coordinates are first equilibrated by ``D = diag(M_cb)^{-1/2}`` (interface
     rotations with little inertia make ``M_cb`` badly scaled); after the rigid-body subspace is
-    replaced, the flexible modes are projected M-orthogonal to it and refined by one
-    Rayleigh-Ritz step (Löwdin orthonormalisation + ``eigh`` of the projected stiffness) so that
-    ``Nᵀ M_cb N = I`` holds to round-off.
+    replaced, the flexible modes ``P`` are projected M-orthogonal to it and refined by one
+    Rayleigh-Ritz step -- the generalised eigenproblem ``(Pᵀ K_cb P) Z = (Pᵀ M_cb P) Z Λ``
+    (Cholesky-based ``eigh``), ``P ← P Z`` -- so that ``Nᵀ M_cb N = I`` holds to round-off. The
+    step is repeated once only when the projection had moved ``P`` off M-orthonormality by more
+    than ``1e-6`` (``Pᵀ M_cb P`` off the identity): from a basis that close, a second step
+    changes the frequencies by round-off (about 1e-11 on the default body) at the cost of the
+    first, and the cut bodies of the mode ladder are bought by this routine alone.
     """
     dm = np.diag(M_cb).copy()
     d = np.where(dm > 0, 1.0 / np.sqrt(np.where(dm > 0, dm, 1.0)), 1.0)
@@ -338,10 +342,11 @@ def orthonormalise(K_cb: np.ndarray, M_cb: np.ndarray, boundary: np.ndarray, xyz
     for _ in range(2):
         P = P - Nr @ (Nr.T @ M_cb @ P)
         C = P.T @ M_cb @ P
-        w, U = np.linalg.eigh(0.5 * (C + C.T))
-        P = P @ (U / np.sqrt(w)) @ U.T
-        lf, Y = np.linalg.eigh(P.T @ K_cb @ P)
-        P = P @ Y
+        A = P.T @ K_cb @ P
+        lf, Z = sla.eigh(0.5 * (A + A.T), 0.5 * (C + C.T))
+        P = P @ Z
+        if not np.abs(C - np.eye(C.shape[0])).max() > 1e-6:
+            break
     N = np.hstack([Nr, P])
     lam = np.concatenate([lam[:n_rigid], lf])
     err = float(np.abs(N.T @ M_cb @ N - np.eye(N.shape[1])).max())
