@@ -55,6 +55,15 @@ the estimate is :math:`b = (\rho_{fine} - \rho_{nominal}) / (1 - r^2)` with :mat
 element-length factor (the order of beam/shell frequencies in the mesh size; mode truncation is
 not extrapolated).
 
+**Self-check.** Whether the estimate makes a correct model's whitened RSS per cell about 1
+is checked on the ensemble itself, by leave-one-out: each member in turn plays the measurement
+and the budget of the other :math:`K - 1` (same estimator, :math:`\kappa = 1 + 1/(K-1)`)
+whitens its residual against their mean, :math:`\bar\rho_{-j} - \rho_j`. The median and the
+largest of these :math:`K` values of RSS/n are reported (``loo_rss_per_cell``): they are the
+null distribution of the verdict's consistency statistic for what the ensemble spans (slightly
+pessimistic, from one member fewer), so a ``consistency`` threshold below their largest value
+would call the model's own draws inconsistent.
+
 **What it does not hold**: effects the world's nuisances do not name -- which is what the
 verdict's ``unexplained`` is for.
 """
@@ -66,6 +75,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.linalg import solve_triangular
 
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.synth.world import WorldConfig
@@ -163,6 +173,9 @@ class ModelFormBudget:
         bias: ``(n,)`` the discretisation-bias estimate :math:`b` (None: not estimated).
         offset: ``(n,)`` the nominal draw's deviation :math:`o` from the ensemble mean
             (None: the nominal run is the prediction).
+        loo: ``(K,)`` the leave-one-out self-check, whitened RSS/n of each member against the
+            budget of the others (module docstring; None: fewer than 5 members, or the
+            nominal run is the prediction).
         inflation: :math:`\\kappa`.
         factors: common factors :math:`r` of :func:`factor_covariance`.
         chol: the lower Cholesky factor :math:`L` of :math:`\\Sigma`.
@@ -177,6 +190,7 @@ class ModelFormBudget:
     bias: np.ndarray | None = None
 
     offset: np.ndarray | None = None
+    loo: np.ndarray | None = None
 
     @property
     def members(self) -> int:
@@ -200,14 +214,14 @@ class ModelFormBudget:
 
     def whiten(self, log_ratio: np.ndarray) -> np.ndarray:
         """:math:`L^{-1}(\\rho - o)` (forward substitution)."""
-        from scipy.linalg import solve_triangular
-
         return solve_triangular(self.chol, self.centred(log_ratio), lower=True)
 
     def to_dict(self) -> dict[str, object]:
         std = self.model_std
         return {"members": self.members, "inflation": self.inflation,
                 "centred": self.offset is not None,
+                "loo_rss_per_cell": (None if self.loo is None else
+                                     [float(np.median(self.loo)), float(self.loo.max())]),
                 "factors": self.factors,
                 "bias_rms": (None if self.bias is None
                              else float(np.sqrt(np.mean(self.bias ** 2)))),
@@ -246,19 +260,38 @@ def build_budget(labels: Sequence[tuple[str, str]], noise_var: np.ndarray,
                               f"{len(labels)} cells or are not finite")
     dev = rho - rho.mean(axis=0)
     s, r = factor_covariance(dev)
-    sigma = np.diag(nv) + inflation * s
+    b = None
     if bias is not None:
         b = np.asarray(bias, dtype=np.float64)
         if b.shape != nv.shape or not np.all(np.isfinite(b)):
             raise BudgetError(f"budget: the bias estimate has shape {b.shape} for "
                               f"{len(labels)} cells or is not finite")
-        sigma += np.outer(b, b)
+    chol = _cholesky(nv, inflation * s, b)
+    loo = None
+    if k >= 5 and nominal is not None:   # each member against the others' budget (docstring)
+        kappa = 1.0 + 1.0 / (k - 1)
+        loo = np.empty(k)
+        for j in range(k):
+            rest = np.delete(rho, j, axis=0)
+            mean = rest.mean(axis=0)
+            lj = _cholesky(nv, kappa * factor_covariance(rest - mean)[0], b)
+            w = solve_triangular(lj, mean - rho[j], lower=True)
+            loo[j] = float(w @ w) / len(nv)
+    return ModelFormBudget(tuple(labels), nv, dev, float(inflation), r, chol, b, offset, loo)
+
+
+def _cholesky(noise_var: np.ndarray, model: np.ndarray, bias: np.ndarray | None
+              ) -> np.ndarray:
+    r"""Lower Cholesky factor of :math:`\operatorname{diag}(1/w) + \kappa \hat S + b b^T`
+    (``model`` = :math:`\kappa \hat S`)."""
+    sigma = np.diag(noise_var) + model
+    if bias is not None:
+        sigma += np.outer(bias, bias)
     try:
-        chol = np.linalg.cholesky(sigma)
+        return np.linalg.cholesky(sigma)
     except np.linalg.LinAlgError:   # numerically semi-definite: lift by a tiny ridge
-        chol = np.linalg.cholesky(sigma + 1e-12 * np.trace(sigma) / len(nv) * np.eye(len(nv)))
-    return ModelFormBudget(tuple(labels), nv, dev, float(inflation), r, chol,
-                           None if bias is None else np.asarray(bias, dtype=np.float64), offset)
+        n = len(noise_var)
+        return np.linalg.cholesky(sigma + 1e-12 * np.trace(sigma) / n * np.eye(n))
 
 
 __all__ = ["BudgetConfig", "BudgetError", "ModelFormBudget", "build_budget",

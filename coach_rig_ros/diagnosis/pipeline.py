@@ -392,9 +392,12 @@ def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
     def per_dof(rss: float, k: int) -> float:
         return rss / max(n - k, 1)
 
+    loo = run.budget.loo
+    null = ("" if loo is None else f"; the ensemble's own draws, each against the others' "
+            f"budget, reach {np.median(loo):.2f} (median) to {loo.max():.2f}")
     if per_dof(rss0, 0) <= b.consistency:
         return Outcome("none", f"the nominal model is within the model-form budget (whitened "
-                               f"RSS/n = {per_dof(rss0, 0):.2f} <= {b.consistency:g})")
+                               f"RSS/n = {per_dof(rss0, 0):.2f} <= {b.consistency:g}{null})")
     scores = {s.name: s for s in sel.scores}
     ranked = sorted(explanation.fits, key=lambda f: scores[f.name].criterion)
     good = [f for f in ranked if scores[f.name].significant
@@ -406,8 +409,8 @@ def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
                 if best is not None else "")
         return Outcome("unexplained",
                        f"the discrepancy exceeds the model-form budget (whitened RSS/n = "
-                       f"{per_dof(rss0, 0):.2f} > {b.consistency:g}) and no extension explains "
-                       f"it within the budget{tail}",
+                       f"{per_dof(rss0, 0):.2f} > {b.consistency:g}{null}) and no extension "
+                       f"explains it within the budget{tail}",
                        None, tuple(f.name for f in closest),
                        tuple(share(f) for f in closest), _where(run))
     # the simplest explanation within the budget: a second family is named only when no single

@@ -124,8 +124,14 @@ def write_diagnosis_report(diagnosis: Any, measured: TimeHistory, before: TimeHi
 def _budget_text(b: dict[str, Any]) -> str:
     centre = "ensemble-mean prediction, " if b.get("centred") else ""
     return (f"{b['members']} nuisance draws, {b['factors']} common factor(s), {centre}"
-            f"inflation {b['inflation']:.3g}; median std of ln E ratio: model-form "
+            f"inflation {b['inflation']:.3g}{_loo_text(b)}; median std of ln E ratio: model-form "
             f"{b['median_model_std']:.3f}, estimation noise {b['median_noise_std']:.3f}")
+
+
+def _loo_text(b: dict[str, Any]) -> str:
+    loo = b.get("loo_rss_per_cell")
+    return ("" if not loo else f"; the ensemble's own draws left out in turn: whitened RSS/n "
+            f"median {loo[0]:.2f}, max {loo[1]:.2f}")
 
 
 def _percent(share: float | None) -> str:

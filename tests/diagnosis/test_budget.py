@@ -105,3 +105,24 @@ def test_the_ensemble_mean_prediction_halves_the_variance_and_keeps_a_correct_mo
     assert 0.8 < np.median(ms) < 1.3
     assert np.median(rss_centred) > 1.4 * np.median(rss_nominal)
     np.testing.assert_allclose(centred.centred(rho_nom), rho_ens.mean(axis=0))
+
+
+def test_leave_one_out_self_check_is_about_one_for_a_factor_model_and_flags_a_bad_estimate(
+) -> None:
+    """Each member whitened against the others' budget: RSS/n near 1 when the ensemble is
+    homogeneous; one member far outside the others (a draw the rest do not span) shows as the
+    largest value. Only with the ensemble-mean prediction and >= 5 members."""
+    rng = np.random.default_rng(5)
+    n, k = 80, 8
+    labels = tuple((f"c{i}", "b") for i in range(n))
+    nv = np.full(n, 0.05 ** 2)
+    ens = 0.1 * _factor_draws(rng, k, n, 3.0)
+    b = build_budget(labels, nv, ens, nominal=ens[0] + 0.01)
+    med, top = b.to_dict()["loo_rss_per_cell"]
+    assert 0.7 < med < 1.4 and top >= med
+    odd = ens.copy()
+    odd[3] += 0.5 * np.sign(rng.standard_normal(n))     # one draw the others do not span
+    b_odd = build_budget(labels, nv, odd, nominal=odd[0])
+    assert b_odd.loo is not None and int(np.argmax(b_odd.loo)) == 3 and b_odd.loo[3] > 5.0
+    assert build_budget(labels, nv, ens).loo is None            # nominal-run prediction
+    assert build_budget(labels, nv, ens[:4], nominal=ens[0]).loo is None   # too few

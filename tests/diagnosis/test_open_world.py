@@ -57,4 +57,5 @@ def test_at_most_one_false_cause_over_eight_no_effect_bags(
         # the realistic world really differed from the model, and the budget was used
         assert d["truth"]["world"]["fidelity"] == "realistic"
         assert d["budget"] is not None and d["budget"]["centred"] is True
+        assert d["budget"]["loo_rss_per_cell"] is not None
         assert d["outcome"]["reason"]

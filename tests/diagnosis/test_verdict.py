@@ -17,7 +17,8 @@ def _run(budget: bool = True) -> SimpleNamespace:
     cfg = SimpleNamespace(budget=BudgetConfig(consistency=1.5, ambiguity_delta=2.0))
     picture = SimpleNamespace(findings=(SimpleNamespace(group="acc Z", band="0-3 Hz",
                                                         verdict="over", ratio=1.8),))
-    return SimpleNamespace(budget=object() if budget else None, config=cfg, picture=picture)
+    return SimpleNamespace(budget=SimpleNamespace(loo=np.array([0.8, 1.0, 1.3])) if budget
+                           else None, config=cfg, picture=picture)
 
 
 def _explanation(rss0: float, fits: dict[str, tuple[float, int, float, bool]],
@@ -39,6 +40,7 @@ def _explanation(rss0: float, fits: dict[str, tuple[float, int, float, bool]],
 def test_within_the_budget_is_none() -> None:
     o = verdict(_run(), _explanation(1.3 * N, {"damper": (1.0 * N, 2, -40.0, True)}))  # type: ignore[arg-type]
     assert o.kind == "none" and "within the model-form budget" in o.reason
+    assert "reach 1.00 (median) to 1.30" in o.reason    # the budget's leave-one-out check
 
 
 def test_a_cause_that_explains_within_the_budget_is_named_with_its_share() -> None:
