@@ -11,7 +11,6 @@ from coach_rig_ros.families import make_effect
 from coach_rig_ros.families.base import ExtensionContext
 from coach_rig_ros.families.modes import FAMILY, MODES_RANGE
 from coach_rig_ros.simulation import ModelSpec
-from coach_rig_ros.structure import craig_bampton as cb
 from coach_rig_ros.synth.truth import truth_body
 from tests.families.signature import assert_signature
 
@@ -23,18 +22,11 @@ def test_modes_changes_expected_channels_only() -> None:
 
 
 def test_the_diagnosis_extension_builds_every_count_from_one_reduction(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, eigen_solutions: list[int]) -> None:
     spec = ModelSpec(element_length=1.0, cb_modes=20, cache_dir=str(tmp_path))
     (ext,) = FAMILY.extensions(ExtensionContext(20, (), ()))
     assert ext.factors[0].high == MODES_RANGE * 20
-    calls: list[int] = []
-    solve = cb.fixed_interface_modes
-
-    def counted(K_ii, M_ii, n_modes, cutoff_hz, sigma_hz):  # type: ignore[no-untyped-def]
-        calls.append(n_modes)
-        return solve(K_ii, M_ii, n_modes, cutoff_hz, sigma_hz)
-
-    monkeypatch.setattr(cb, "fixed_interface_modes", counted)
+    calls = eigen_solutions
     bodies = [truth_body(spec, ext.effects({"n_modes": n})) for n in (35, 21, 60)]
     assert calls == [MODES_RANGE * 20]      # the range's top, solved once
     assert [b.n_modes - 6 * b.n_interface for b in bodies] == [35, 21, 60]

@@ -168,15 +168,8 @@ def test_flex_body_cut_from_cached_reduction_equals_direct(
 
 def test_reduce_modes_solves_the_largest_count_once(body: BodyModel, direct30: FlexBuild,
                                                     tmp_path: Path,
-                                                    monkeypatch: pytest.MonkeyPatch) -> None:
-    calls: list[int] = []
-    solve = cb.fixed_interface_modes
-
-    def counted(K_ii, M_ii, n_modes, cutoff_hz, sigma_hz):  # type: ignore[no-untyped-def]
-        calls.append(n_modes)
-        return solve(K_ii, M_ii, n_modes, cutoff_hz, sigma_hz)
-
-    monkeypatch.setattr(cb, "fixed_interface_modes", counted)
+                                                    eigen_solutions: list[int]) -> None:
+    calls = eigen_solutions
     builds: dict[int, FlexBuild] = {}
 
     def one(n: int) -> None:
