@@ -28,7 +28,8 @@ import numpy as np
 
 from coach_rig_ros.structure.flexbody import FlexBody
 
-# Attachment points of docs/geometry.md (right side; mirrored) and the accelerometer positions.
+# Attachment points (right side; mirrored) and accelerometer positions [m]; what each name
+# means and the axes: docs/geometry.md. These coordinates are the reference values.
 _RIGHT_POINTS: dict[str, tuple[float, float, float]] = {
     "FS_{s}_airspring": (0.00, 0.80, 0.95), "FS_{s}_damper": (0.15, 0.70, 1.00),
     "FS_{s}_lca_front": (-0.20, 0.45, 0.55), "FS_{s}_lca_rear": (0.25, 0.45, 0.55),
@@ -60,7 +61,7 @@ def coach_points() -> dict[str, tuple[float, float, float]]:
 
 
 def coach_gauges() -> dict[str, tuple[float, float, float]]:
-    """Strain gauge positions of ``docs/geometry.md`` [m]."""
+    """Strain gauge positions [m] (the gauges named in ``docs/geometry.md``)."""
     return {"TCX03_HB": (3.5, 1.275, 1.6), "TCX04_VB": (4.5, -1.275, 1.6),
             "TCX04_VF": (2.0, -1.275, 1.6), "TCX09_BAK": (8.5, 1.275, 1.3)}
 
