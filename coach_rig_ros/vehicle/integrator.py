@@ -84,7 +84,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numba
 import numpy as np
@@ -424,6 +424,81 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
             rec_f[k, r] = F[r]
     return fails, iters
 
+
+
+class RoadRecord(NamedTuple):
+    """Record arrays of a compiled road loop, one row per output sample: dynamic z, ż, z̈,
+    row strokes and forces, Newton misses and worst row (the kernel's ``rec_*``), the external
+    forces on the dynamic dofs and the wheel-centre forces (samples x wheels x 3) [N]."""
+
+    x: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    s: np.ndarray
+    forces: np.ndarray
+    misses: np.ndarray
+    worst_row: np.ndarray
+    fext: np.ndarray
+    wheel_forces: np.ndarray
+
+
+class RoadKernel(NamedTuple):
+    """:meth:`Simulator.road_kernel`: wheel operators on the dynamic dofs (wheels x 3 x
+    n_dyn), the steer dof of each wheel in the dynamic dofs (-1: none), the (zero) rod input of
+    one sample, the arguments of :func:`_run` between ``fext`` and its record arrays, the
+    record, the simulator's sample count at the start, its sample rate [Hz] and the dynamic
+    state z, ż (the arrays the kernel updates in place)."""
+
+    wheel_ops: np.ndarray
+    steer_dof: np.ndarray
+    zero_inputs: np.ndarray
+    args: tuple[object, ...]
+    record: RoadRecord
+    first_sample: int
+    sample_rate: float
+    x: np.ndarray
+    v: np.ndarray
+
+
+@numba.njit(cache=True)
+def wheel_state(x: np.ndarray, v: np.ndarray, wheel_ops: np.ndarray, steer_dof: np.ndarray,
+                pos: np.ndarray, vel: np.ndarray, steer: np.ndarray) -> None:
+    """Wheel-centre states of :class:`WheelStates` from the dynamic state: pos = W x,
+    vel = W ż per wheel [m, m/s], steer = the steer dof's displacement [rad] (0: none)."""
+    nd = wheel_ops.shape[2]
+    for w in range(wheel_ops.shape[0]):
+        for c in range(3):
+            p = 0.0
+            q = 0.0
+            for i in range(nd):
+                p += wheel_ops[w, c, i] * x[i]
+                q += wheel_ops[w, c, i] * v[i]
+            pos[w, c] = p
+            vel[w, c] = q
+        j = steer_dof[w]
+        steer[w] = x[j] if j >= 0 else 0.0
+
+
+@numba.njit(cache=True)
+def road_sample(k: int, wheel_forces: np.ndarray, wheel_ops: np.ndarray,
+                zero_inputs: np.ndarray, args: tuple, rec: RoadRecord) -> tuple[int, int]:
+    """Advance one output sample (row ``k`` of ``rec``) in road mode with the wheel-centre
+    forces (wheels x 3) [N] held over it: f_ext = Σ_w W_wᵀ f_w, then :func:`_run`. Returns
+    (Newton failures, iterations)."""
+    fext = rec.fext[k:k + 1]
+    nd = wheel_ops.shape[2]
+    for i in range(nd):
+        acc = 0.0
+        for w in range(wheel_ops.shape[0]):
+            for c in range(3):
+                acc += wheel_ops[w, c, i] * wheel_forces[w, c]
+        fext[0, i] = acc
+    for w in range(wheel_ops.shape[0]):
+        for c in range(3):
+            rec.wheel_forces[k, w, c] = wheel_forces[w, c]
+    return _run(zero_inputs, fext, *args, rec.x[k:k + 1], rec.v[k:k + 1], rec.a[k:k + 1],
+                rec.s[k:k + 1], rec.forces[k:k + 1], rec.misses[k:k + 1],
+                rec.worst_row[k:k + 1])
 
 @numba.njit(cache=True, fastmath=True)
 def rowwise_affine(X: np.ndarray, C: np.ndarray, offset: np.ndarray, scale: np.ndarray,
@@ -878,21 +953,24 @@ class Simulator:
         return RawBlock(self._full(rec_x, rec_f, True), self._full(rec_v, rec_f, False),
                         self._full(rec_a, rec_f, False), rec_s, rec_f, inputs)
 
+    def _kernel_args(self) -> tuple[object, ...]:
+        """The arguments of :func:`_run` between ``fext`` and the record arrays: the
+        configuration, the precomputed operators and the state arrays (updated in place)."""
+        cfg, k = self.config, self._k
+        return (cfg.substeps, cfg.sample_rate,
+                cfg.alpha, k["fg"], k["dc"], k["dk"], k["sinv"], k["Bd"], k["BdT"], k["W"],
+                k["li"], k["ni"], k["kL"], k["cL"], k["f0L"], k["inpL"], k["A"], k["P"], k["Q"],
+                k["Wt"], k["kindN"], k["parN"], k["tx"], k["ty"], k["tm"], cfg.newton_tol,
+                cfg.newton_max_iter, self._x, self._v, self._a, self._s,
+                self._sd, self._sdd, self._F, self._Fold, self._WF, self._dprev, self._ddprev,
+                k["WM"], k["MinvBT"], k["Ws"], k["sg"], self._ss, self._ssd, self._ssdd,
+                self._WFs, k["rows_m"], k["rows_p"], k["Bm"], k["BmT"], k["Bp"], k["BpT"])
+
     def _kernel(self, inputs: np.ndarray, fext_d: np.ndarray, rec_x: np.ndarray,
                 rec_v: np.ndarray, rec_a: np.ndarray, rec_s: np.ndarray,
                 rec_f: np.ndarray, rec_nf: np.ndarray, rec_nrow: np.ndarray) -> tuple[int, int]:
-        cfg, k = self.config, self._k
-        return _run(
-            np.ascontiguousarray(inputs, dtype=np.float64), fext_d, cfg.substeps,
-            cfg.sample_rate,
-            cfg.alpha, k["fg"], k["dc"], k["dk"], k["sinv"], k["Bd"], k["BdT"], k["W"], k["li"],
-            k["ni"], k["kL"], k["cL"], k["f0L"], k["inpL"], k["A"], k["P"], k["Q"], k["Wt"],
-            k["kindN"], k["parN"], k["tx"], k["ty"], k["tm"], cfg.newton_tol,
-            cfg.newton_max_iter, self._x, self._v, self._a, self._s,
-            self._sd, self._sdd, self._F, self._Fold, self._WF, self._dprev, self._ddprev,
-            k["WM"], k["MinvBT"], k["Ws"], k["sg"], self._ss, self._ssd, self._ssdd,
-            self._WFs, k["rows_m"], k["rows_p"], k["Bm"], k["BmT"], k["Bp"], k["BpT"], rec_x,
-            rec_v, rec_a, rec_s, rec_f, rec_nf, rec_nrow)
+        return _run(np.ascontiguousarray(inputs, dtype=np.float64), fext_d,
+                    *self._kernel_args(), rec_x, rec_v, rec_a, rec_s, rec_f, rec_nf, rec_nrow)
 
     def _check_deferred(self, defer: list[tuple[np.ndarray, ...]]) -> None:
         """Divergence guard over the blocks collected by :meth:`_advance` (``defer``)."""
@@ -940,6 +1018,48 @@ class Simulator:
         vel = self._wheel_ops_dyn @ self._v
         steer = np.array([self._x[i] if i >= 0 else 0.0 for i in self._steer_dyn])
         return WheelStates(tuple(w.name for w in self.assembly.wheels), pos, vel, steer)
+
+    def road_kernel(self, n_samples: int) -> RoadKernel:
+        """What a compiled road loop (:func:`road_sample`) needs to advance ``n_samples``
+        output samples: the wheel operators, the kernel arguments (state updated in place) and
+        empty record arrays. Hand it back to :meth:`finish_road` with the number of samples
+        done (the tyre model stays with the caller: this module knows no tyres)."""
+        nin = len(self.assembly.input_names)
+        if self.mode != "road" and nin:
+            raise IntegratorError("step_road needs mode='road' (rods removed)")
+        if self._diverged:
+            raise SimulationDivergence(f"{self._diverged} (reset the simulator first)")
+        if self._qs.size and np.any(self._wheel_ops[:, :, self._qs] != 0.0):
+            raise IntegratorError("external forces on quasi-static body modes are not supported "
+                                  "(apply them at rigid parts, e.g. the wheel centres)")
+        if self._force_loop is not None:
+            raise IntegratorError("force actuators are a rig-mode feature (road mode has no "
+                                  "rods)")
+        ns, nd, m = int(n_samples), self._dyn.size, self.assembly.n_rows
+        rec = RoadRecord(np.empty((ns, nd)), np.empty((ns, nd)), np.empty((ns, nd)),
+                         np.empty((ns, m)), np.empty((ns, m)), np.zeros(ns, dtype=np.int64),
+                         np.full(ns, -1, dtype=np.int64), np.zeros((ns, nd)),
+                         np.empty((ns, len(self.assembly.wheels), 3)))
+        return RoadKernel(self._wheel_ops_dyn, self._steer_dyn, np.zeros((1, nin)),
+                          self._kernel_args(), rec, self.n_samples,
+                          float(self.config.sample_rate), self._x, self._v)
+
+    def finish_road(self, kernel: RoadKernel, done: int, fails: int, iters: int) -> RawBlock:
+        """Book ``done`` samples advanced by a compiled road loop (:meth:`road_kernel`): the
+        divergence guard over them (class docstring), the counters, the recorded states with
+        the quasi-static modes filled in."""
+        r = kernel.record
+        parts = tuple(a[:done] for a in r[:7])
+        x, v, acc, s, f, nf, nrow = parts
+        inputs = np.zeros((done, kernel.zero_inputs.shape[1]))
+        self.newton_failures += int(fails)
+        self.newton_iterations += int(iters)
+        self.n_samples += done
+        self._check_block(x, v, acc, s, f, inputs, r.fext[:done], nf, nrow,
+                          self.n_samples - done)
+        self.n_blocks += 1
+        return RawBlock(self._full(x, f, True), self._full(v, f, False),
+                        self._full(acc, f, False), s, f, inputs, r.wheel_forces[:done])
 
     def step_road(self, n_samples: int, wheel_force_fn: WheelForceFn) -> RawBlock:
         """Advance ``n_samples`` in road mode with tyre forces from ``wheel_force_fn`` (the

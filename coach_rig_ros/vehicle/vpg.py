@@ -99,6 +99,7 @@ from coach_rig_ros.vehicle.driver import (
     driver_step,
     load_driver,
 )
+from coach_rig_ros.vehicle.integrator import RoadRecord, road_sample, wheel_state
 from coach_rig_ros.vehicle.road import (
     DEFAULT_TRACKS_FILE,
     Track,
@@ -367,6 +368,41 @@ SensorHook = Callable[[Any, np.ndarray], np.ndarray]
 (e.g. a rotated accelerometer of the synthesizer)."""
 
 
+
+@numba.njit(cache=True, nogil=True)
+def _road_loop(n: int, first_sample: int, fs: float, h: float, v0: float, s_start: float,
+               tyres: tuple, forces: np.ndarray, sensor_forces: np.ndarray, load: np.ndarray,
+               hook_rec: np.ndarray, x: np.ndarray, v: np.ndarray, wheel_ops: np.ndarray,
+               steer_dof: np.ndarray, zero_inputs: np.ndarray, kernel_args: tuple,
+               record: RoadRecord,
+               rec: np.ndarray, loads: np.ndarray, sf: np.ndarray) -> tuple[int, int, int]:
+    """``n`` output samples of the proving ground, compiled: per sample the wheel-centre
+    states at its start, driver + tyres (:func:`_hook_kernel`, forces held over the sample),
+    then the integrator (:func:`road_sample`; ``x``, ``v``: its dynamic state, updated in
+    place). Stops after a sample that left z or ż
+    non-finite (the guard of ``finish_road`` reports it). Returns (samples done, Newton
+    failures, Newton iterations)."""
+    nw = wheel_ops.shape[0]
+    pos = np.empty((nw, 3))
+    vel = np.empty((nw, 3))
+    steer = np.empty(nw)
+    fails = 0
+    iters = 0
+    for k in range(n):
+        t = (first_sample + k + 1) / fs
+        wheel_state(x, v, wheel_ops, steer_dof, pos, vel, steer)
+        _hook_kernel(t, h, v0, s_start, pos, vel, steer, *tyres, forces, sensor_forces, load,
+                     hook_rec)
+        rec[k] = hook_rec
+        loads[k] = load
+        sf[k] = sensor_forces
+        f, i = road_sample(k, forces, wheel_ops, zero_inputs, kernel_args, record)
+        fails += f
+        iters += i
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v))):
+            return k + 1, fails, iters
+    return n, fails, iters
+
 class ProvingGround:
     """The coach on its tyres over ``track`` at ``speed_kmh`` (module docstring).
 
@@ -443,30 +479,21 @@ class ProvingGround:
         self._rec = np.zeros(N_REC)
 
     def _block(self, n: int, sensor_hook: SensorHook | None) -> tuple[np.ndarray, ...]:
+        cfg = self.config
+        rk = self.sim.road_kernel(n)
+        tyres = (self._steer0, self._p0, self._xdes, self._ydes, self._z0, self._steered,
+                 self._driven, self._brake_share, self._inertia, self._contacts, self._gi,
+                 self._g0, self._curv, self._params, self._omega, self._slip, self._dparams,
+                 self._dstate, cfg.tyre_substeps, float(cfg.compliance_steer), self._rear)
         rec = np.empty((n, N_REC))
         loads = np.empty((n, 4))
         sf = np.empty((n, 4, 3))
-        k = [0]
-        cfg = self.config
-        s_start = cfg.start_s
-
-        def hook(t: float, ws: Any) -> np.ndarray:
-            _hook_kernel(t, self._h, self._v0, s_start, ws.position, ws.velocity, ws.steer,
-                         self._steer0, self._p0, self._xdes, self._ydes, self._z0, self._steered,
-                         self._driven, self._brake_share, self._inertia, self._contacts,
-                         self._gi, self._g0, self._curv, self._params, self._omega,
-                         self._slip, self._dparams, self._dstate, cfg.tyre_substeps,
-                         float(cfg.compliance_steer), self._rear, self._forces,
-                         self._sforces, self._load, self._rec)
-            i = k[0]
-            rec[i] = self._rec
-            loads[i] = self._load
-            sf[i] = self._sforces
-            k[0] = i + 1
-            return self._forces.copy()
-
-        raw = self.sim.step_road(n, hook)
-        y = self.sim.sensors.evaluate(raw, wheel_forces=sf)
+        done, fails, iters = _road_loop(
+            n, rk.first_sample, rk.sample_rate, self._h, self._v0, cfg.start_s, tyres,
+            self._forces, self._sforces, self._load, self._rec, rk.x, rk.v, rk.wheel_ops,
+            rk.steer_dof, rk.zero_inputs, rk.args, rk.record, rec, loads, sf)
+        raw = self.sim.finish_road(rk, done, fails, iters)
+        y = self.sim.sensors.evaluate(raw, wheel_forces=sf[:done])
         if sensor_hook is not None:
             y = sensor_hook(raw, y)
         if not np.all(np.isfinite(y)):
