@@ -33,9 +33,13 @@ class ConfigError(CoachRigError):
     """Invalid configuration file or value; the message names file and key."""
 
 
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+"""libyaml's safe loader where PyYAML was built with it (the same documents, ~10x faster)."""
+
+
 @functools.lru_cache(maxsize=64)
 def _parse(text: str) -> Any:
-    return yaml.safe_load(text)
+    return yaml.load(text, Loader=_LOADER)  # a safe loader (no object tags)
 
 
 def load_yaml(path: str | Path) -> Any:

@@ -42,8 +42,8 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 import scipy.sparse
-import yaml
 
+from coach_rig_ros import config as cfgmod
 from coach_rig_ros.channels import config_dir
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.structure.flexbody import FlexBody
@@ -123,11 +123,9 @@ def load_vehicle_config(path: str | Path | None = None,
     nested dict merged over the file contents before validation."""
     p = Path(path) if path is not None else DEFAULT_CONFIG
     try:
-        data = yaml.safe_load(p.read_text())
-    except OSError as exc:
-        raise VehicleConfigError(f"{p}: cannot read ({exc})") from exc
-    except yaml.YAMLError as exc:
-        raise VehicleConfigError(f"{p}: invalid YAML ({exc})") from exc
+        data = cfgmod.load_yaml(p)
+    except cfgmod.ConfigError as exc:
+        raise VehicleConfigError(str(exc)) from None
     if not isinstance(data, dict):
         raise VehicleConfigError(f"{p}: top level must be a mapping")
 

@@ -345,21 +345,24 @@ def _hook_kernel(t: float, h: float, v0: float, s_start: float, pos: np.ndarray,
         sensor_forces[w, 2] = fz
 
 
-_GRIDS: dict[tuple[int, TyreParams], Any] = {}
+_GRIDS: dict[tuple[object, ...], Any] = {}
 _GRIDS_MAX = 8
 
 
 def contact_grid(track: Track, tyre: TyreParams) -> Any:
     """The tyre's :class:`~coach_rig_ros.vehicle.tyre.ContactGrid` of ``track`` (cached per
-    process for the last few track/tyre pairs: the enveloping filter runs once per track and
-    tyre type)."""
-    key = (id(track.grid.z), tyre)
-    hit = _GRIDS.get(key)
+    process for the last few track/tyre pairs, least recently used out: the enveloping filter
+    runs once per road and tyre geometry). The key is what the filter reads -- the road grid
+    and the tyre's enveloping parameters, tread width and twin layout -- so a tyre that differs
+    in stiffness, slip or relaxation only (an extension of the tyre families) shares the
+    grid."""
+    key = (id(track.grid.z), tyre.envelope, tyre.width, tyre.count, tyre.twin_spacing)
+    hit = _GRIDS.pop(key, None)
     if hit is None or hit[0] is not track.grid.z:
         hit = (track.grid.z, envelop(track.grid, tyre))
         while len(_GRIDS) >= _GRIDS_MAX:
             _GRIDS.pop(next(iter(_GRIDS)))
-        _GRIDS[key] = hit
+    _GRIDS[key] = hit
     return hit[1]
 
 
