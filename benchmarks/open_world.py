@@ -14,7 +14,8 @@ one row per case and the rates the README records:
 Baseline in the same run, ``--baseline``: the same bags diagnosed with noise-only weights
 (``budget.members: 0``), as the diagnosis was before the budget.
 
-Run: ``python benchmarks/open_world.py [--cases ID,...] [--workers 2] [--json out.json]``.
+Run: ``python benchmarks/open_world.py [--cases ID,...] [--seconds 8] [--workers 2]
+[--json out.json]``.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from tests.diagnosis.open_world import (
     CASES,
+    DURATION_S,
     Case,
     confident_wrong,
     coverage,
@@ -43,8 +45,8 @@ from tests.diagnosis.open_world import (
 )
 
 
-def _run(case: Case, root: str, baseline: bool) -> dict[str, Any]:
-    d = run_case(case, root)
+def _run(case: Case, root: str, baseline: bool, seconds: float) -> dict[str, Any]:
+    d = run_case(case, root, duration_s=seconds)
     if baseline:
         from coach_rig_ros.diagnosis.budget import BudgetConfig
         from coach_rig_ros.diagnosis.config import load_diagnosis_config
@@ -79,7 +81,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline", action="store_true",
                     help="also diagnose every bag with noise-only weights")
     ap.add_argument("--json", default=None, help="write every diagnosis.json here")
-    ap.add_argument("--root", default=None, help="work directory (default: a temp dir)")
+    ap.add_argument("--root", default=None, help="work directory (default: a temp dir); a "
+                    "case already diagnosed there is read back (one root per --seconds)")
+    ap.add_argument("--seconds", type=float, default=DURATION_S,
+                    help=f"record length of every bag [s] (default {DURATION_S:g})")
     a = ap.parse_args(argv)
     want = {c for c in a.cases.split(",") if c}
     cases = [c for c in CASES if not want or c.id in want]
@@ -87,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(a.workers, mp_context=ctx) as ex:
-        futures = {c.id: ex.submit(_run, c, root, a.baseline) for c in cases}
+        futures = {c.id: ex.submit(_run, c, root, a.baseline, a.seconds) for c in cases}
         out = {k: f.result() for k, f in futures.items()}
     print("| case | hidden | outcome | named | fitted (95 %) | right | noise-only | sims |")
     print("|---|---|---|---|---|---|---|---:|")
@@ -117,7 +122,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{sum(out[c.id]['baseline']['cause'] == c.cause for c in ins)}/{len(ins)}, "
               f"false causes {sum(out[c.id]['baseline']['cause'] != 'none' for c in nos)}"
               f"/{len(nos)}")
-    print(f"{len(cases)} cases in {time.perf_counter() - t0:.0f} s ({a.workers} processes)")
+    print(f"{len(cases)} cases of {a.seconds:g} s in {time.perf_counter() - t0:.0f} s "
+          f"({a.workers} processes)")
     if a.json:
         Path(a.json).write_text(json.dumps(out, indent=1))
     return 0

@@ -558,7 +558,11 @@ class Simulator:
     ``assembly.input_names``; returns the sensor outputs (samples x channels) of ``sensors``.
     Road mode (``mode='road'``: rods removed): ``step_road(n, wheel_force_fn)`` applies the
     tyre forces of the hook at the wheel centres, evaluated at the start of each output sample
-    and held over it (explicit coupling; tyre modes ≪ 1/h).
+    and held over it (explicit coupling; tyre modes ≪ 1/h). A compiled tyre model runs the same
+    scheme without a Python call per sample: :meth:`road_kernel` hands it the kernel's
+    arguments and record arrays, it calls :func:`wheel_state` and :func:`road_sample` per
+    sample, and :meth:`finish_road` books the block (guard, counters, quasi-static modes) --
+    the proving ground does this, with numbers bit-identical to ``step_road``.
 
     Divergence guard (checked after every block, before anything is returned; a failure
     raises :class:`SimulationDivergence` naming block, sample and dof / row / channel, and the

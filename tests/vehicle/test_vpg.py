@@ -108,3 +108,43 @@ def test_flat_road_no_excitation_and_bad_setup() -> None:
     with pytest.raises(VPGError, match="duration_s"):
         ProvingGround(sim, flat).run(0.0)
     assert load_vpg_config().tyre_substeps >= 1
+
+
+def test_the_compiled_sample_loop_equals_the_python_hook_path_bit_for_bit() -> None:
+    """The proving ground advances each sample inside one compiled loop (wheel states, driver
+    and tyres, integrator step). The same driver + tyre kernel called as a Python
+    ``wheel_force_fn`` through ``Simulator.step_road`` -- the generic road-mode path, one
+    Python call per sample -- gives the same states, wheel forces and driver record to the
+    last bit, block after block."""
+    from coach_rig_ros.vehicle.vpg import _hook_kernel
+
+    track = load_default_track()
+    compiled = ProvingGround(build_simulator(SPEC, mode="road"), track)
+    hooked = ProvingGround(build_simulator(SPEC, mode="road"), track)
+    cfg = hooked.config
+    for _ in range(3):
+        n = 64
+        y_c, rec_c, load_c = compiled._block(n, None)
+        recs: list[tuple[np.ndarray, ...]] = []
+
+        def hook(t: float, ws: object, pg: ProvingGround = hooked,
+                 recs: list[tuple[np.ndarray, ...]] = recs) -> np.ndarray:
+            _hook_kernel(t, pg._h, pg._v0, cfg.start_s, ws.position, ws.velocity, ws.steer,
+                         pg._steer0, pg._p0, pg._xdes, pg._ydes, pg._z0, pg._steered,
+                         pg._driven, pg._brake_share, pg._inertia, pg._contacts, pg._gi,
+                         pg._g0, pg._curv, pg._params, pg._omega, pg._slip, pg._dparams,
+                         pg._dstate, cfg.tyre_substeps, float(cfg.compliance_steer), pg._rear,
+                         pg._forces, pg._sforces, pg._load, pg._rec)
+            recs.append((pg._rec.copy(), pg._load.copy(), pg._sforces.copy()))
+            return pg._forces.copy()
+
+        raw_h = hooked.sim.step_road(n, hook)
+        np.testing.assert_array_equal(np.array([r[0] for r in recs]), rec_c)
+        np.testing.assert_array_equal(np.array([r[1] for r in recs]), load_c)
+        for a, b in ((compiled.sim._x, hooked.sim._x), (compiled.sim._v, hooked.sim._v),
+                     (compiled.sim._F, hooked.sim._F), (compiled._omega, hooked._omega),
+                     (compiled._dstate, hooked._dstate)):
+            np.testing.assert_array_equal(a, b)
+        y_h = hooked.sim.sensors.evaluate(raw_h, wheel_forces=np.array([r[2] for r in recs]))
+        np.testing.assert_array_equal(y_c, y_h)
+    assert compiled.sim.n_samples == hooked.sim.n_samples == 3 * 64
