@@ -80,8 +80,9 @@ def test_killed_worker_mid_run_gives_the_same_result(
     workers = [NodeSpec("worker", ("--lease-s", "1.0"), namespace=ns) for ns in ("/k1", "/k2")]
     with Graph(workers, echo=False) as g, DDSPool(["/k1", "/k2"], lease_s=1.0) as pool, \
             ThreadPoolExecutor(2) as threads:
-        # inside the screening batch: after two runs, while busy with a third
-        killer = kill_when_busy(pool, g, "/k2", after_runs=2, settle_s=0.05)
+        # mid-run, on the first run /k2 is handed (how many runs it gets depends on what the
+        # caches already hold and on how fast the runs are)
+        killer = kill_when_busy(pool, g, "/k2", after_runs=0, settle_s=0.05)
         d = diagnose(bag, _spec(tmp), cfg, families=FAMILIES, map_fn=threads.map,
                      remote=lambda a: pool.call("extended_model_correlation", a),
                      cache=SimulationCache())
