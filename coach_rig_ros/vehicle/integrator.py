@@ -426,6 +426,10 @@ def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: floa
 
 
 
+QS_FORCE_ERROR = ("external forces on quasi-static body modes are not supported (apply them at "
+                  "rigid parts, e.g. the wheel centres)")
+
+
 class RoadRecord(NamedTuple):
     """Record arrays of a compiled road loop, one row per output sample: dynamic z, ż, z̈,
     row strokes and forces, Newton misses and worst row (the kernel's ``rec_*``), the external
@@ -924,8 +928,7 @@ class Simulator:
         rec_f = np.empty((ns, a.n_rows))
         fext = np.asarray(fext, dtype=np.float64)
         if self._qs.size and np.any(fext[:, self._qs] != 0.0):
-            raise IntegratorError("external forces on quasi-static body modes are not supported "
-                                  "(apply them at rigid parts, e.g. the wheel centres)")
+            raise IntegratorError(QS_FORCE_ERROR)
         fext_d = np.ascontiguousarray(fext[:, self._dyn])
         inputs = np.array(inputs, dtype=np.float64)
         loop = self._force_loop
@@ -1018,9 +1021,9 @@ class Simulator:
 
     def wheel_states(self) -> WheelStates:
         """Current wheel-centre states (road hook input)."""
-        pos = self._wheel_ops_dyn @ self._x
-        vel = self._wheel_ops_dyn @ self._v
-        steer = np.array([self._x[i] if i >= 0 else 0.0 for i in self._steer_dyn])
+        nw = len(self.assembly.wheels)
+        pos, vel, steer = np.empty((nw, 3)), np.empty((nw, 3)), np.empty(nw)
+        wheel_state(self._x, self._v, self._wheel_ops_dyn, self._steer_dyn, pos, vel, steer)
         return WheelStates(tuple(w.name for w in self.assembly.wheels), pos, vel, steer)
 
     def road_kernel(self, n_samples: int) -> RoadKernel:
@@ -1034,8 +1037,7 @@ class Simulator:
         if self._diverged:
             raise SimulationDivergence(f"{self._diverged} (reset the simulator first)")
         if self._qs.size and np.any(self._wheel_ops[:, :, self._qs] != 0.0):
-            raise IntegratorError("external forces on quasi-static body modes are not supported "
-                                  "(apply them at rigid parts, e.g. the wheel centres)")
+            raise IntegratorError(QS_FORCE_ERROR)
         if self._force_loop is not None:
             raise IntegratorError("force actuators are a rig-mode feature (road mode has no "
                                   "rods)")
