@@ -117,8 +117,8 @@ powertrain:
 rig:
   # Actuator rods: ~1e+8 N/m (steel rod + servo-hydraulic actuator oil column), so rod-carrier
   # modes lie well above 45 Hz; damping ~5 % of critical on the 600 kg carrier.
-  # Driven spindle directions: the 10-channel rig of the thesis (vertical + longitudinal at all
-  # four spindles, lateral at the right front and right rear); the left spindles are laterally
+  # Driven spindle directions: the 10-channel rig of the thesis (docs/thesis.md): vertical +
+  # longitudinal at all four spindles, lateral at the right front and right rear; the left spindles are laterally
   # free, so the track change of the front wishbones is not locked. The 11-channel layout adds
   # FL_y; all 12 (x, y, z per wheel) are allowed.
   rod_stiffness: 1.0e+8
