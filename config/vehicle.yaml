@@ -118,9 +118,9 @@ rig:
   # Actuator rods: ~1e+8 N/m (steel rod + servo-hydraulic actuator oil column), so rod-carrier
   # modes lie well above 45 Hz; damping ~5 % of critical on the 600 kg carrier.
   # Driven spindle directions: the 10-channel rig of the thesis (docs/thesis.md): vertical +
-  # longitudinal at all four spindles, lateral at the right front and right rear; the left spindles are laterally
-  # free, so the track change of the front wishbones is not locked. The 11-channel layout adds
-  # FL_y; all 12 (x, y, z per wheel) are allowed.
+  # longitudinal at all four spindles, lateral at the right front and right rear; the left
+  # spindles are laterally free, so the track change of the front wishbones is not locked. The
+  # 11-channel layout adds FL_y; all 12 (x, y, z per wheel) are allowed.
   rod_stiffness: 1.0e+8
   rod_damping: 2.4e+4
   inputs: [FL_x, FL_z, FR_x, FR_y, FR_z, RL_x, RL_z, RR_x, RR_y, RR_z]
