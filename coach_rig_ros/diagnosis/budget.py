@@ -37,11 +37,29 @@ factor model (:func:`factor_covariance`): with :math:`K \ll n` cells the sample 
 singular and its off-diagonal terms noisy, but a road realisation moves whole bands together (a
 few strong common factors, which the estimate keeps) on top of each cell's own scatter (kept as
 a diagonal). The centring also removes what every nuisance draw shares and the nominal run
-lacks (the DAQ's anti-alias filter, the mean effect of the sensors' misalignment). Residuals
-are whitened, :math:`r = L^{-1}(\rho - o)` with :math:`\Sigma = L L^T`, so a correct model's
-whitened residuals are roughly unit-variance and independent -- the premise of the AICc
-selection, the F-test and the lack-of-fit threshold (:mod:`.selection`), now with the
-model-form scatter in it. This is the discrepancy term of a Bayesian calibration (Kennedy and
+lacks (the DAQ's anti-alias filter, the mean effect of the sensors' misalignment).
+
+**Group structure.** A road realisation or a speed change alters the excitation in a band, so
+every channel of a quantity responds in that band together: the deviations have a common
+level per group :math:`g` (quantity x band) that a factor model of :math:`K \ll n` draws finds
+only when it is strong enough to clear the random-matrix edge. With ``grouped`` (the default)
+the deviations are split into the group means :math:`m_{kg}` and the within-group remainders
+:math:`e_{kc} = d_{kc} - m_{k,g(c)}`, and each part gets its own factor model,
+
+.. math:: \hat S = U \hat S_m U^T + \hat S_e
+
+(:func:`grouped_covariance`; :math:`U` the cell-to-group indicator; the cross-covariance of
+the two parts is neglected). A measurement whose road is rougher in one band than every draw
+then costs about one degree of freedom per group, not one per cell. The band energies of a
+few hundred metres of road scatter with heavy tails (on the small coach's 30 s records, one
+road realisation in twenty left the 3-8 Hz accelerations 0.9 log units below the others), so
+the ensemble has 16 members: the figures that chose the estimator and the size are in
+``docs/budget.md``.
+
+Residuals are whitened, :math:`r = L^{-1}(\rho - o)` with :math:`\Sigma = L L^T`, so a
+correct model's whitened residuals are roughly unit-variance and independent -- the premise
+of the AICc selection, the F-test and the lack-of-fit threshold (:mod:`.selection`), now with
+the model-form scatter in it. This is the discrepancy term of a Bayesian calibration (Kennedy and
 O'Hagan 2001) estimated from the model's own response to the nuisances, not fitted.
 
 **Discretisation bias.** The model's mesh and mode truncation are a fixed error, not a draw, so
@@ -97,13 +115,16 @@ class BudgetConfig:
     estimated from 8 draws); ``ambiguity_delta``: criterion difference below which two
     hypotheses that both explain the data within the budget are called equally good
     (Burnham and Anderson's 2 AICc units); ``refinement``: element-length and mode-count
-    factors of the one finer-mesh run that estimates the discretisation bias ((1, 1): none)."""
+    factors of the one finer-mesh run that estimates the discretisation bias ((1, 1): none);
+    ``grouped``: the covariance with a common level per quantity and band (module docstring)
+    rather than the factor model of the cells alone."""
 
-    members: int = 8
+    members: int = 16
     centre: bool = True
     consistency: float = 1.5
     ambiguity_delta: float = 2.0
     refinement: tuple[float, float] = (0.75, 1.4)
+    grouped: bool = True
     world: WorldConfig = field(default_factory=WorldConfig)
 
     def validate(self) -> None:
@@ -162,6 +183,24 @@ def factor_covariance(deviations: np.ndarray) -> tuple[np.ndarray, int]:
     return s, r
 
 
+def grouped_covariance(deviations: np.ndarray, groups: np.ndarray) -> tuple[np.ndarray, int]:
+    r"""The covariance of ``deviations`` ``(K, n)`` with a common level per group (``groups``
+    ``(n,)``: each cell's group label): :math:`U \hat S_m U^T + \hat S_e`, with
+    :math:`\hat S_m` the :func:`factor_covariance` of the group means ``(K, G)`` and
+    :math:`\hat S_e` that of the within-group remainders (module docstring). Returns it and
+    the number of factors found in both parts."""
+    if np.shape(groups) != (deviations.shape[1],):
+        raise BudgetError(f"budget: {np.shape(groups)} group labels for "
+                          f"{deviations.shape[1]} cells")
+    _, idx = np.unique(np.asarray(groups), return_inverse=True)
+    u = np.zeros((deviations.shape[1], int(idx.max()) + 1))
+    u[np.arange(idx.size), idx] = 1.0
+    means = deviations @ u / u.sum(axis=0)
+    s_m, r_m = factor_covariance(means)
+    s_e, r_e = factor_covariance(deviations - means @ u.T)
+    return u @ s_m @ u.T + s_e, r_m + r_e
+
+
 @dataclass(frozen=True, eq=False)
 class ModelFormBudget:
     """The budget of one measured bag's residual cells (module docstring).
@@ -177,7 +216,9 @@ class ModelFormBudget:
             budget of the others (module docstring; None: fewer than 5 members, or the
             nominal run is the prediction).
         inflation: :math:`\\kappa`.
-        factors: common factors :math:`r` of :func:`factor_covariance`.
+        factors: common factors :math:`r` of :func:`factor_covariance` (of both parts with
+            groups, :func:`grouped_covariance`).
+        groups: the number of cell groups with a common level (None: not grouped).
         chol: the lower Cholesky factor :math:`L` of :math:`\\Sigma`.
     """
 
@@ -191,6 +232,7 @@ class ModelFormBudget:
 
     offset: np.ndarray | None = None
     loo: np.ndarray | None = None
+    groups: int | None = None
 
     @property
     def members(self) -> int:
@@ -222,7 +264,7 @@ class ModelFormBudget:
                 "centred": self.offset is not None,
                 "loo_rss_per_cell": (None if self.loo is None else
                                      [float(np.median(self.loo)), float(self.loo.max())]),
-                "factors": self.factors,
+                "factors": self.factors, "groups": self.groups,
                 "bias_rms": (None if self.bias is None
                              else float(np.sqrt(np.mean(self.bias ** 2)))),
                 "median_model_std": float(np.median(std)),
@@ -231,12 +273,14 @@ class ModelFormBudget:
 
 def build_budget(labels: Sequence[tuple[str, str]], noise_var: np.ndarray,
                  ensemble_log_ratios: np.ndarray, inflation: float | None = None,
-                 bias: np.ndarray | None = None, nominal: np.ndarray | None = None
-                 ) -> ModelFormBudget:
+                 bias: np.ndarray | None = None, nominal: np.ndarray | None = None,
+                 groups: Sequence[object] | None = None) -> ModelFormBudget:
     """The budget from the ensemble's log ratios ``(K, n)`` on the cells ``labels``, the
     optional discretisation-bias estimate ``bias`` ``(n,)`` and, to predict with the
     ensemble mean, the nominal run's log ratios ``nominal`` ``(n,)`` (module docstring).
-    ``inflation``: :math:`\\kappa` (default ``1 + 1/K`` with ``nominal``, else 2)."""
+    ``inflation``: :math:`\\kappa` (default ``1 + 1/K`` with ``nominal``, else 2);
+    ``groups``: each cell's group label for :func:`grouped_covariance` (None: the factor
+    model of the cells alone)."""
     rho = np.asarray(ensemble_log_ratios, dtype=np.float64)
     nv = np.asarray(noise_var, dtype=np.float64)
     if rho.ndim != 2 or rho.shape[1] != len(labels) or nv.shape != (len(labels),):
@@ -258,8 +302,12 @@ def build_budget(labels: Sequence[tuple[str, str]], noise_var: np.ndarray,
         if offset.shape != nv.shape or not np.all(np.isfinite(offset)):
             raise BudgetError(f"budget: the nominal residuals have shape {offset.shape} for "
                               f"{len(labels)} cells or are not finite")
+    def covariance(deviations: np.ndarray) -> tuple[np.ndarray, int]:
+        return (factor_covariance(deviations) if groups is None
+                else grouped_covariance(deviations, np.asarray(groups)))
+
     dev = rho - rho.mean(axis=0)
-    s, r = factor_covariance(dev)
+    s, r = covariance(dev)
     b = None
     if bias is not None:
         b = np.asarray(bias, dtype=np.float64)
@@ -274,10 +322,11 @@ def build_budget(labels: Sequence[tuple[str, str]], noise_var: np.ndarray,
         for j in range(k):
             rest = np.delete(rho, j, axis=0)
             mean = rest.mean(axis=0)
-            lj = _cholesky(nv, kappa * factor_covariance(rest - mean)[0], b)
+            lj = _cholesky(nv, kappa * covariance(rest - mean)[0], b)
             w = solve_triangular(lj, mean - rho[j], lower=True)
             loo[j] = float(w @ w) / len(nv)
-    return ModelFormBudget(tuple(labels), nv, dev, float(inflation), r, chol, b, offset, loo)
+    return ModelFormBudget(tuple(labels), nv, dev, float(inflation), r, chol, b, offset, loo,
+                           None if groups is None else len(set(groups)))
 
 
 def _cholesky(noise_var: np.ndarray, model: np.ndarray, bias: np.ndarray | None
@@ -295,4 +344,4 @@ def _cholesky(noise_var: np.ndarray, model: np.ndarray, bias: np.ndarray | None
 
 
 __all__ = ["BudgetConfig", "BudgetError", "ModelFormBudget", "build_budget",
-           "factor_covariance"]
+           "factor_covariance", "grouped_covariance"]

@@ -231,7 +231,8 @@ def nuisance_budget(runs: ExtendedRuns, nominal: CorrelationResult, config: Diag
                     ) -> tuple[tuple[ExtendedRuns, ...], ModelFormBudget]:
     """Stage 1b: the model-form error budget (:mod:`.budget`) -- the nominal model over
     ``budget.members`` nuisance draws of the setup, correlated against the measured bag, and
-    the covariance of their residuals on the nominal cells."""
+    the covariance of their residuals on the nominal cells (grouped by quantity and band with
+    ``budget.grouped``)."""
     b = config.budget
     if config.discrepancy.weighting != "band_dof":
         raise PipelineError("diagnosis: the model-form budget needs discrepancy.weighting "
@@ -253,9 +254,12 @@ def nuisance_budget(runs: ExtendedRuns, nominal: CorrelationResult, config: Diag
     if fine is not None:    # Richardson, second order (module docstring of .budget)
         r = b.refinement[0]
         bias = (vectors.pop().log_ratio - nominal_rv.log_ratio) / (1.0 - r * r if r < 1 else 1.0)
+    quantity = {c.name: c.quantity for c in catalog.channels}
+    groups = ([f"{quantity.get(ch, ch)} {band}" for ch, band in nominal_rv.labels]
+              if b.grouped else None)
     budget = build_budget(nominal_rv.labels, 1.0 / nominal_rv.weights,
                           np.array([v.log_ratio for v in vectors]), bias=bias,
-                          nominal=nominal_rv.log_ratio if b.centre else None)
+                          nominal=nominal_rv.log_ratio if b.centre else None, groups=groups)
     return (*members, *(() if fine is None else (fine,))), budget
 
 

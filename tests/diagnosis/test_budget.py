@@ -6,7 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coach_rig_ros.diagnosis.budget import BudgetError, build_budget, factor_covariance
+from coach_rig_ros.diagnosis.budget import (
+    BudgetError,
+    build_budget,
+    factor_covariance,
+    grouped_covariance,
+)
 
 
 def _factor_draws(rng: np.random.Generator, k: int, n: int, load: float) -> np.ndarray:
@@ -49,6 +54,50 @@ def test_whitened_residuals_of_a_correct_model_are_unit_variance() -> None:
     assert np.median(ms_noise) > 5.0
     assert b.members == 8 and b.factors == 1
     np.testing.assert_allclose(b.covariance(), b.covariance().T, atol=1e-12)
+
+
+def _group_draws(rng: np.random.Generator, k: int, groups: np.ndarray) -> np.ndarray:
+    """``k`` draws with a unit common level per group (a road rougher in one band lifts every
+    channel of a quantity there) plus independent unit noise per cell: within a group the
+    correlation is 0.5."""
+    return rng.standard_normal((k, groups.max() + 1))[:, groups] + rng.standard_normal(
+        (k, groups.size))
+
+
+def test_a_group_wide_shift_costs_one_degree_of_freedom_with_groups() -> None:
+    """Six groups of 20 cells, 16 draws: the cells' factor model keeps at most one of the six
+    group levels as a factor, so a held-out draw lifted by 3 sigma of one group's level costs
+    every cell of the group (about 130), and even draws of the ensemble's own law come out
+    at about 1.4 per cell; with the groups the shift costs about one degree of freedom (9)
+    and the draws about 1 per cell."""
+    rng = np.random.default_rng(6)
+    groups = np.repeat(np.arange(6), 20)
+    n, labels = groups.size, tuple((f"c{i}", "b") for i in range(groups.size))
+    ens = _group_draws(rng, 16, groups)
+    nv = np.full(n, 1e-4)
+    plain = build_budget(labels, nv, ens, inflation=1 + 1 / 16)
+    grouped = build_budget(labels, nv, ens, inflation=1 + 1 / 16,
+                           groups=[f"g{g}" for g in groups])
+    assert grouped.groups == 6 and plain.groups is None
+    shift = np.where(groups == 2, 3.0, 0.0)
+    cost = {"plain": [], "grouped": []}
+    base = {"plain": [], "grouped": []}
+    for _ in range(200):
+        x = _group_draws(rng, 1, groups)[0] - ens.mean(0)
+        for name, b in (("plain", plain), ("grouped", grouped)):
+            w0, w1 = b.whiten(x), b.whiten(x + shift)
+            base[name].append(w0 @ w0 / n)
+            cost[name].append(w1 @ w1 - w0 @ w0)
+    assert 0.8 < np.median(base["grouped"]) < 1.3, np.median(base["grouped"])
+    assert 4.0 < np.median(cost["grouped"]) < 20.0, np.median(cost["grouped"])
+    assert np.median(cost["plain"]) > 40.0, np.median(cost["plain"])
+    # the grouped estimate keeps the within-group correlation
+    s, _ = grouped_covariance(ens - ens.mean(0), groups)
+    corr = s / np.sqrt(np.outer(np.diag(s), np.diag(s)))
+    within = corr[np.ix_(groups == 0, groups == 0)][np.triu_indices(20, 1)]
+    assert 0.3 < np.median(within) < 0.75
+    with pytest.raises(BudgetError, match="group labels for 120 cells"):
+        grouped_covariance(ens, groups[:-1])
 
 
 def test_bad_ensembles_are_refused() -> None:

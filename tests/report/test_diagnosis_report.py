@@ -107,7 +107,7 @@ def test_cli_diagnose_reports_a_none_verdict(tmp_path: Path) -> None:
     assert res.returncode == 0, res.stdout + res.stderr
     doc = json.loads((out / "diagnosis.json").read_text("utf-8"))
     assert doc["cause"] == "none" and doc["effects"] == []
-    assert doc["outcome"]["kind"] == "none" and doc["budget"]["members"] == 8
+    assert doc["outcome"]["kind"] == "none" and doc["budget"]["members"] == 16
     from coach_rig_ros.diagnosis.result import validate_diagnosis_dict
 
     validate_diagnosis_dict(doc)
