@@ -52,8 +52,8 @@ the deviations are split into the group means :math:`m_{kg}` and the within-grou
 the two parts is neglected). A measurement whose road is rougher in one band than every draw
 then costs about one degree of freedom per group, not one per cell. The band energies of a
 few hundred metres of road scatter with heavy tails (on the small coach's 30 s records, one
-road realisation in twenty left the 3-8 Hz accelerations 0.9 log units below the others), so
-the ensemble has 16 members: the figures that chose the estimator and the size are in
+road realisation in twenty put the 3-8 Hz acceleration energies 0.92 log units below the
+nominal road's, the other nineteen -0.55 to +0.13), so the ensemble has 16 members: the figures that chose the estimator and the size are in
 ``docs/budget.md``.
 
 Residuals are whitened, :math:`r = L^{-1}(\rho - o)` with :math:`\Sigma = L L^T`, so a
