@@ -53,14 +53,15 @@ the two parts is neglected). A measurement whose road is rougher in one band tha
 then costs about one degree of freedom per group, not one per cell. The band energies of a
 few hundred metres of road scatter with heavy tails (on the small coach's 30 s records, one
 road realisation in twenty put the 3-8 Hz acceleration energies 0.92 log units below the
-nominal road's, the other nineteen -0.55 to +0.13), so the ensemble has 16 members: the figures that chose the estimator and the size are in
-``docs/budget.md``.
+nominal road's, the other nineteen -0.55 to +0.13), so the ensemble has 16 members: the
+figures that chose the estimator and the size are in ``docs/budget.md``.
 
 Residuals are whitened, :math:`r = L^{-1}(\rho - o)` with :math:`\Sigma = L L^T`, so a
 correct model's whitened residuals are roughly unit-variance and independent -- the premise
 of the AICc selection, the F-test and the lack-of-fit threshold (:mod:`.selection`), now with
-the model-form scatter in it. This is the discrepancy term of a Bayesian calibration (Kennedy and
-O'Hagan 2001) estimated from the model's own response to the nuisances, not fitted.
+the model-form scatter in it. This is the discrepancy term of a Bayesian calibration
+(Kennedy and O'Hagan 2001) estimated from the model's own response to the nuisances, not
+fitted.
 
 **Discretisation bias.** The model's mesh and mode truncation are a fixed error, not a draw, so
 the ensemble (which simulates the model) does not contain it. One run of the nominal model on a
@@ -111,8 +112,9 @@ class BudgetConfig:
     ``world`` the ensemble draws from (:class:`~coach_rig_ros.synth.world.WorldConfig`; its
     ``body`` factors are not used: the ensemble simulates the model's own mesh);
     ``consistency``: the whitened RSS per degree of freedom up to which a model is within the
-    budget (a correct model's is about 1, and scatters by about 30 % with a covariance
-    estimated from 8 draws); ``ambiguity_delta``: criterion difference below which two
+    budget (a correct model's is about 1; the eight no-effect bags of the realistic suite
+    on 30 s records of the small coach gave 0.65-1.44 with 16 grouped members);
+    ``ambiguity_delta``: criterion difference below which two
     hypotheses that both explain the data within the budget are called equally good
     (Burnham and Anderson's 2 AICc units); ``refinement``: element-length and mode-count
     factors of the one finer-mesh run that estimates the discretisation bias ((1, 1): none);
@@ -302,6 +304,7 @@ def build_budget(labels: Sequence[tuple[str, str]], noise_var: np.ndarray,
         if offset.shape != nv.shape or not np.all(np.isfinite(offset)):
             raise BudgetError(f"budget: the nominal residuals have shape {offset.shape} for "
                               f"{len(labels)} cells or are not finite")
+
     def covariance(deviations: np.ndarray) -> tuple[np.ndarray, int]:
         return (factor_covariance(deviations) if groups is None
                 else grouped_covariance(deviations, np.asarray(groups)))
