@@ -65,11 +65,11 @@ def _group_draws(rng: np.random.Generator, k: int, groups: np.ndarray) -> np.nda
 
 
 def test_a_group_wide_shift_costs_one_degree_of_freedom_with_groups() -> None:
-    """Six groups of 20 cells, 16 draws: the cells' factor model keeps at most one of the six
-    group levels as a factor, so a held-out draw lifted by 3 sigma of one group's level costs
-    every cell of the group (about 130), and even draws of the ensemble's own law come out
-    at about 1.4 per cell; with the groups the shift costs about one degree of freedom (9)
-    and the draws about 1 per cell."""
+    """Six groups of 20 cells, 16 draws: the cells' factor model keeps only some of the six
+    group levels as factors (two here), so a held-out draw lifted by 3 sigma of one group's
+    level costs every cell of the group (about 160 here), and even draws of the ensemble's
+    own law come out at about 1.5 per cell; with the groups the shift costs about one degree
+    of freedom (9; 10.6 here) and the draws about 1 per cell (1.06)."""
     rng = np.random.default_rng(6)
     groups = np.repeat(np.arange(6), 20)
     n, labels = groups.size, tuple((f"c{i}", "b") for i in range(groups.size))
