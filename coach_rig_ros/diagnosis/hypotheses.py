@@ -89,9 +89,10 @@ def pair_partners(residual: DiscrepancyPicture, first: AnyExtension, mode: str,
     """Second-family candidates from what the adopted single extension leaves: the plausible
     families of the residual picture when it still has findings (else only ``sensor``, when a
     triad is still suspect), without the first's family; ``sensor`` for the residual
-    picture's suspect triads. Extensions with an integer parameter (``modes``) are left out:
-    no derivative, so no joint LM fit."""
-    if not isinstance(first, Extension):
+    picture's suspect triads. Extensions with an integer parameter (``modes``) are left out,
+    as partners and as the first (a named ``modes`` gets no pair): no derivative, so no joint
+    LM fit."""
+    if not isinstance(first, Extension) or any(f.integer for f in first.factors):
         return ()
     triads = suspect_triads(residual, catalog)
     if residual.findings:

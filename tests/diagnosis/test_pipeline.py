@@ -275,3 +275,7 @@ def test_paired_extension_names_parameters_and_drops_members_at_rest() -> None:
     strain = _picture(findings=(_cell("strains", "strains", "12-20 Hz"),))
     names = [e.name for e in pair_partners(strain, damper, "vpg", ("rear_overhang",), 60)]  # type: ignore[arg-type]
     assert names == ["damping", "joint:rear_overhang", "payload"]   # no modes: integer
+    # nor modes as the first (a 30 s realistic-world bag with 170 hidden modes reached
+    # 'modes+damping', and the joint LM refused the integer mode count)
+    modes, = extensions(("modes",), cb_modes=60)
+    assert pair_partners(strain, modes, "vpg", ("rear_overhang",), 60) == ()  # type: ignore[arg-type]
