@@ -180,11 +180,34 @@ class GatedPublisher:
             self.queue.clear()
 
 
+#: How long a matched peer must stay absent from the DDS graph before it counts as gone [s].
+#: The graph cache is eventually consistent: a ghost participant of an earlier graph (still
+#: within its lease) expiring while the live peer's entry has not arrived yet reads as a count
+#: of zero for a moment, so one reading of zero is not a death.
+LOSS_GRACE_S = 3.0
+
+
+class Absence:
+    """How long each watched peer has been continuously absent (monotonic clock)."""
+
+    def __init__(self) -> None:
+        self.since: dict[Any, float] = {}
+
+    def longer_than(self, key: Any, present: bool, grace_s: float) -> bool:
+        """Record one observation of ``key``; True once it has been absent for > ``grace_s``."""
+        if present:
+            self.since.pop(key, None)
+            return False
+        now = time.monotonic()
+        return now - self.since.setdefault(key, now) > grace_s
+
+
 class StreamWatch:
     """Liveliness of incoming block streams: a run that stops arriving is an error, not a hang.
 
     Checked once per second by a timer on ``node``: for every stream that has started but not
-    ended, (a) no publisher left on its topic -> the producer died; (b) no block for
+    ended, (a) no publisher left on its topic for ``LOSS_GRACE_S`` and no block meanwhile ->
+    the producer died; (b) no block for
     ``stall_timeout`` seconds -> stalled; and for a stream that has not started, (c) no first
     block within ``start_timeout`` seconds of the watch starting (0 = wait for ever). Each
     calls ``node.finish(ExitCode.STREAM_LOST, message)`` naming the topic and the last ``seq``
@@ -200,6 +223,7 @@ class StreamWatch:
         self.started = time.monotonic()
         self.last_arrival: dict[str, float] = {}
         self.publisher_seen: set[str] = set()
+        self.absence = Absence()
         node.create_timer(1.0, self._check)
 
     def _lost(self, what: str) -> None:
@@ -216,31 +240,33 @@ class StreamWatch:
             if asm.n_blocks == 0 and not self.last_arrival and self.start_timeout > 0 \
                     and now - self.started > self.start_timeout:
                 self._lost(f"no block on {topic} within "
-                                    f"{self.start_timeout:g} s (start timeout): is its "
-                                    "producer running?")
+                           f"{self.start_timeout:g} s (start timeout): is its "
+                           "producer running?")
                 return
             n_pub = self.node.count_publishers(topic)
             if n_pub > 0:
                 self.publisher_seen.add(topic)
-            if asm.n_blocks == 0 and not asm.finished and n_pub == 0 and \
-                    topic in self.publisher_seen:
+            idle = now - self.last_arrival.get(topic, self.started)
+            # gone = seen in the graph before, absent from it for LOSS_GRACE_S, and silent
+            # meanwhile (data can arrive before the graph cache knows the publisher, so an
+            # unseen publisher is not a dead one, nor is one whose blocks still arrive)
+            gone = topic in self.publisher_seen and self.absence.longer_than(
+                topic, n_pub > 0 or idle < LOSS_GRACE_S, LOSS_GRACE_S)
+            if asm.n_blocks == 0 and not asm.finished and gone:
                 self._lost(f"publisher of {topic} disappeared "
-                                    "before the first block (nothing written)")
+                           "before the first block (nothing written)")
                 return
             if asm.finished or asm.n_blocks == 0:
                 continue
             last = asm.n_blocks - 1
-            # gone = seen in the graph before and no longer there (data can arrive before the
-            # graph cache knows the publisher, so an unseen publisher is not a dead one)
-            if n_pub == 0 and topic in self.publisher_seen:
+            if gone:
                 self._lost(f"publisher of {topic} disappeared "
-                                    f"after seq {last} (run incomplete, nothing written)")
+                           f"after seq {last} (run incomplete, nothing written)")
                 return
-            idle = now - self.last_arrival.get(topic, now)
             if self.stall_timeout > 0 and idle > self.stall_timeout:
                 self._lost(f"no block on {topic} for "
-                                    f"{idle:.0f} s after seq {last} (stall timeout "
-                                    f"{self.stall_timeout:g} s)")
+                           f"{idle:.0f} s after seq {last} (stall timeout "
+                           f"{self.stall_timeout:g} s)")
                 return
 
 

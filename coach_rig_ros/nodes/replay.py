@@ -26,6 +26,8 @@ from coach_rig_ros.errors import ExitCode
 from coach_rig_ros.nodes.common import (
     BLOCK_QOS,
     CONTROL_QOS,
+    LOSS_GRACE_S,
+    Absence,
     Param,
     ShellNode,
     block_to_ros,
@@ -46,7 +48,10 @@ PARAMS = (
     Param("ack_topic", "/replay/ack", "topic of BlockAck messages in lock-step mode"),
     Param("ack_consumers", 1, "number of distinct consumers that must acknowledge each block"),
     Param("min_subscribers", 1, "wait for this many subscribers on every topic before playing"),
-    Param("wait_timeout", 30.0, "seconds to wait for subscribers / acknowledgements"),
+    Param("discovery_timeout", 60.0, "seconds to wait for min_subscribers before playing (DDS "
+                                     "discovery of a slow-starting consumer)"),
+    Param("wait_timeout", 30.0, "seconds to wait for each acknowledgement (lock-step) and for "
+                                "the delivery of the last blocks"),
     Param("run_id", "replay", "run identifier written into every block"),
 )
 
@@ -106,7 +111,7 @@ class ReplayNode(ShellNode):
 
     def run(self) -> None:
         n_min = int(self.cfg["min_subscribers"])
-        timeout = float(self.cfg["wait_timeout"])
+        timeout = float(self.cfg["discovery_timeout"])
         self._spin_until(lambda: all(p.get_subscription_count() >= n_min
                                      for p in self.pubs.values()),
                          timeout, f"{n_min} subscriber(s) on {', '.join(self.topics)}")
@@ -123,6 +128,7 @@ class ReplayNode(ShellNode):
         lockstep = bool(self.cfg["lockstep"])
         n_ack = int(self.cfg["ack_consumers"])
         timeout = float(self.cfg["wait_timeout"])
+        absent = Absence()
         seq = dict.fromkeys(self.topics, 0)
         first = dict.fromkeys(self.topics, 0)
         last_index = {t: max(i for i, (tt, _) in enumerate(self.blocks) if tt == t)
@@ -149,7 +155,7 @@ class ReplayNode(ShellNode):
                           seq: int = out.seq, topic: str = topic) -> bool:
                     if len(self.acks.get(key, ())) >= n_ack:
                         return True
-                    if pub.get_subscription_count() == 0:
+                    if absent.longer_than(key, pub.get_subscription_count() > 0, LOSS_GRACE_S):
                         raise ConnectionError(f"replay: consumer of {topic} disappeared while "
                                               f"waiting for the acknowledgement of seq {seq}")
                     return False
