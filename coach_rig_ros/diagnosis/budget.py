@@ -222,6 +222,11 @@ class ModelFormBudget:
             groups, :func:`grouped_covariance`).
         groups: the number of cell groups with a common level (None: not grouped).
         chol: the lower Cholesky factor :math:`L` of :math:`\\Sigma`.
+        loo_chols: per member :math:`j` the Cholesky factor :math:`L_{-j}` of the others'
+            budget (empty without ``loo``).
+        loo_offsets: ``(K, n)`` per member the others' mean minus its own residual,
+            :math:`\\bar\\rho_{-j} - \\rho_j` (its nominal residual when it plays the
+            measurement; :mod:`.calibration`).
     """
 
     labels: tuple[tuple[str, str], ...]
@@ -235,6 +240,8 @@ class ModelFormBudget:
     offset: np.ndarray | None = None
     loo: np.ndarray | None = None
     groups: int | None = None
+    loo_chols: tuple[np.ndarray, ...] = ()
+    loo_offsets: np.ndarray | None = None
 
     @property
     def members(self) -> int:
@@ -318,18 +325,22 @@ def build_budget(labels: Sequence[tuple[str, str]], noise_var: np.ndarray,
             raise BudgetError(f"budget: the bias estimate has shape {b.shape} for "
                               f"{len(labels)} cells or is not finite")
     chol = _cholesky(nv, inflation * s, b)
-    loo = None
+    loo = loo_offsets = None
+    loo_chols: list[np.ndarray] = []
     if k >= 5 and nominal is not None:   # each member against the others' budget (docstring)
         kappa = 1.0 + 1.0 / (k - 1)
         loo = np.empty(k)
+        loo_offsets = np.empty_like(rho)
         for j in range(k):
             rest = np.delete(rho, j, axis=0)
             mean = rest.mean(axis=0)
-            lj = _cholesky(nv, kappa * covariance(rest - mean)[0], b)
-            w = solve_triangular(lj, mean - rho[j], lower=True)
+            loo_chols.append(_cholesky(nv, kappa * covariance(rest - mean)[0], b))
+            loo_offsets[j] = mean - rho[j]
+            w = solve_triangular(loo_chols[j], loo_offsets[j], lower=True)
             loo[j] = float(w @ w) / len(nv)
     return ModelFormBudget(tuple(labels), nv, dev, float(inflation), r, chol, b, offset, loo,
-                           None if groups is None else len(set(groups)))
+                           None if groups is None else len(set(groups)), tuple(loo_chols),
+                           loo_offsets)
 
 
 def _cholesky(noise_var: np.ndarray, model: np.ndarray, bias: np.ndarray | None

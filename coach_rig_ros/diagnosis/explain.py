@@ -28,7 +28,7 @@ import numpy as np
 
 from coach_rig_ros.diagnosis.config import DiagnosisConfig
 from coach_rig_ros.diagnosis.doe import to_physical
-from coach_rig_ros.diagnosis.screening import kept, screen, screened_fit
+from coach_rig_ros.diagnosis.screening import Screened, kept, screen, screened_fit
 from coach_rig_ros.diagnosis.selection import (
     NONE,
     Candidate,
@@ -80,7 +80,8 @@ class Explanation:
 
 def explain(nominal_residuals: np.ndarray, hypotheses: Sequence[Hypothesis],
             pairs: Sequence[Hypothesis] = (), config: DiagnosisConfig | None = None,
-            methods: Mapping[str, Method] | None = None, map_fn: MapFn = map) -> Explanation:
+            methods: Mapping[str, Method] | None = None, map_fn: MapFn = map,
+            screened: Sequence[Screened] | None = None) -> Explanation:
     """Fit ``hypotheses`` (and two-family ``pairs``, named ``"a+b"``) and select the cause.
 
     Args:
@@ -91,6 +92,8 @@ def explain(nominal_residuals: np.ndarray, hypotheses: Sequence[Hypothesis],
         methods: per-hypothesis route override ``{name: "ccf" | "lsq" | "ladder"}`` (over the
             config's ``methods``).
         map_fn: evaluator of independent runs inside each fit.
+        screened: the hypotheses' screening when it is already done (:func:`~.screening.screen`
+            of ``hypotheses``, same order); the fits start at its best points.
     """
     cfg = config or DiagnosisConfig()
     r0 = np.asarray(nominal_residuals, dtype=np.float64).ravel()
@@ -116,9 +119,13 @@ def explain(nominal_residuals: np.ndarray, hypotheses: Sequence[Hypothesis],
         return res
 
     keep = cfg.screen.keep
-    if 0 < keep < len(hypotheses):
+    if screened is None and 0 < keep < len(hypotheses):
         screened = screen(hypotheses, cfg.screen, map_fn)
-        chosen = set(kept(screened, hypotheses, keep, cfg.selection.criterion))
+    if screened is not None:
+        if [s.name for s in screened] != [h.name for h in hypotheses]:
+            raise SensitivityError("explain: the screening is not of these hypotheses")
+        chosen = (set(kept(screened, hypotheses, keep, cfg.selection.criterion)) if keep > 0
+                  else {h.name for h in hypotheses})
         singles = tuple(
             run(h, to_physical(tuple(h.factors), s.points[s.best])) if h.name in chosen
             else screened_fit(s, h) for h, s in zip(hypotheses, screened, strict=True))

@@ -54,6 +54,7 @@ import numpy as np
 
 from coach_rig_ros.channels import ChannelCatalog, load_catalog
 from coach_rig_ros.diagnosis.budget import ModelFormBudget, build_budget
+from coach_rig_ros.diagnosis.calibration import Evidence, calibrated_evidence
 from coach_rig_ros.diagnosis.config import DiagnosisConfig, load_diagnosis_config
 from coach_rig_ros.diagnosis.discrepancy import (
     BandResidualEvaluator,
@@ -80,7 +81,7 @@ from coach_rig_ros.diagnosis.result import (
     validate_diagnosis_dict,
 )
 from coach_rig_ros.diagnosis.runs import SIMULATION_CACHE, ExtendedRuns, RemoteFn, SimulationCache
-from coach_rig_ros.diagnosis.screening import kept, screen
+from coach_rig_ros.diagnosis.screening import kept, screen, screened_fit
 from coach_rig_ros.diagnosis.selection import (
     NONE,
     Candidate,
@@ -123,6 +124,7 @@ class DiagnosisRun:
     ensemble: tuple[ExtendedRuns, ...] = ()
     by_name: dict[str, AnyExtension] = field(default_factory=dict)
     tried: list[AnyExtension] = field(default_factory=list)
+    evidence: dict[str, Evidence] = field(default_factory=dict)
     started: float = field(default_factory=time.perf_counter)
 
     @property
@@ -176,6 +178,14 @@ class DiagnosisRun:
         same = dataclasses.replace(self.config.discrepancy,
                                    targets=tuple(self.picture.targets.channels))
         return theta, effs, result, discrepancy_picture(result, self.catalog, same)
+
+    def evidence_of(self, name: str) -> Evidence | None:
+        """The calibrated evidence (:mod:`.calibration`) behind hypothesis ``name``: its own,
+        else (a refinement) its family's, of a pair its first family's; None without any."""
+        first = name.split("+")[0]
+        ext = self.by_name.get(first)
+        return self.evidence.get(first) or (None if ext is None
+                                             else self.evidence.get(ext.family))
 
     def fit(self, ext: AnyExtension, route: str, start: Sequence[float] | None = None) -> Any:
         cfg = self.config
@@ -263,25 +273,38 @@ def nuisance_budget(runs: ExtendedRuns, nominal: CorrelationResult, config: Diag
     return (*members, *(() if fine is None else (fine,))), budget
 
 
-def within_budget(run: DiagnosisRun) -> Explanation | None:
-    """With a model-form budget: the nominal model alone, when its whitened RSS per residual
-    is within ``budget.consistency`` (no fit is needed to answer ``none``); else None."""
+def within_budget(run: DiagnosisRun) -> bool:
+    """With a model-form budget: the nominal model's whitened RSS per residual is within
+    ``budget.consistency`` and no hypothesis has significant calibrated evidence
+    (:mod:`.calibration`) -- nothing to fit, the answer is ``none``."""
     if run.budget is None:
-        return None
+        return False
     r0 = run.evaluator(run.runs.correlation).nominal().values
-    nominal = Candidate(NONE, 0, int(r0.size), float(r0 @ r0))
-    if nominal.rss / nominal.n > run.config.budget.consistency:
-        return None
-    run.families = ()
-    run.tried.clear()
-    return Explanation(nominal, (), select(nominal, [], run.config.selection))
+    return (float(r0 @ r0) / r0.size <= run.config.budget.consistency
+            and not any(e.significant for e in run.evidence.values()))
 
 
 def screen_singles(run: DiagnosisRun) -> Explanation:
-    """Stage 2: screen and fit every single hypothesis, select the cause."""
+    """Stage 2: screen and fit every single hypothesis, select the cause. With a budget that
+    has leave-one-out members, the screening's design points also give each hypothesis its
+    calibrated evidence (``run.evidence``); when the nominal model is then
+    :func:`within_budget`, nothing is fitted (the screened fits stand)."""
+    cfg = run.config
     r0 = run.evaluator(run.runs.correlation).nominal().values
-    return explain(r0, [run.hypothesis(e) for e in run.tried], config=run.config,
-                   methods=run.methods, map_fn=run.map_fn)
+    hyps = [run.hypothesis(e) for e in run.tried]
+    if run.budget is None or run.budget.loo_offsets is None or not hyps:
+        return explain(r0, hyps, config=cfg, methods=run.methods, map_fn=run.map_fn)
+    screened = screen(hyps, cfg.screen, run.map_fn)
+    run.evidence = {e.name: e for e in calibrated_evidence(
+        run.budget, r0, [(h.name, len(h.factors), s.residuals[:-1])
+                         for h, s in zip(hyps, screened, strict=True)], cfg.selection.alpha)}
+    if within_budget(run):
+        nominal = Candidate(NONE, 0, int(r0.size), float(r0 @ r0))
+        fits = tuple(screened_fit(s, h) for h, s in zip(hyps, screened, strict=True))
+        return Explanation(nominal, fits, select(nominal, [f.candidate() for f in fits],
+                                                 cfg.selection))
+    return explain(r0, hyps, config=cfg, methods=run.methods, map_fn=run.map_fn,
+                   screened=screened)
 
 
 def _lacks_fit(explanation: Explanation, threshold: float) -> bool:
@@ -384,7 +407,10 @@ def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
     excess = rss0 - n
 
     def share(fit: Any) -> float:
-        return float(np.clip((rss0 - fit.rss) / excess, 0.0, 1.0)) if excess > 0 else 0.0
+        """Of the excess misfit (nan: none -- the nominal model is within the budget overall,
+        the evidence is in the hypothesis's own directions)."""
+        return (float(np.clip((rss0 - fit.rss) / excess, 0.0, 1.0)) if excess > 0
+                else math.nan)
 
     if run.budget is None:
         if sel.cause == NONE:
@@ -399,13 +425,33 @@ def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
     loo = run.budget.loo
     null = ("" if loo is None else f"; the ensemble's own draws, each against the others' "
             f"budget, reach {np.median(loo):.2f} (median) to {loo.max():.2f}")
-    if per_dof(rss0, 0) <= b.consistency:
+    strongest = max(run.evidence.values(), key=lambda e: e.statistic / e.threshold,
+                    default=None)
+    seen = ("" if strongest is None else
+            f"; the strongest single-hypothesis evidence, {strongest.name}, drops the RSS by "
+            f"{strongest.statistic:.1f} (threshold {strongest.threshold:.1f} at the "
+            f"ensemble's scale {strongest.scale:.2f})")
+    if within_budget(run):
         return Outcome("none", f"the nominal model is within the model-form budget (whitened "
-                               f"RSS/n = {per_dof(rss0, 0):.2f} <= {b.consistency:g}{null})")
+                               f"RSS/n = {per_dof(rss0, 0):.2f} <= {b.consistency:g}{null}) "
+                               f"and no hypothesis has significant evidence{seen}")
     scores = {s.name: s for s in sel.scores}
+
+    def significant(name: str) -> bool:
+        """Calibrated evidence and the criterion margin (:mod:`.calibration`); without
+        evidence, the selection's guard."""
+        ev = run.evidence_of(name)
+        if ev is None:
+            return scores[name].significant
+        return ev.significant and scores[name].delta_vs_null >= sel.delta_min
+
     ranked = sorted(explanation.fits, key=lambda f: scores[f.name].criterion)
-    good = [f for f in ranked if scores[f.name].significant
-            and per_dof(f.rss, f.k) <= b.consistency]
+    good = [f for f in ranked if significant(f.name) and per_dof(f.rss, f.k) <= b.consistency]
+    if not good and per_dof(rss0, 0) <= b.consistency:
+        return Outcome("none", f"the nominal model is within the model-form budget (whitened "
+                               f"RSS/n = {per_dof(rss0, 0):.2f} <= {b.consistency:g}{null}); "
+                               f"evidence{seen}, but no fit improves the criterion by the "
+                               f"margin {sel.delta_min:g}")
     if not good:
         closest = ranked[:3]
         best = ranked[0] if ranked else None
@@ -433,11 +479,17 @@ def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
                        f"other", None, tuple(f.name for f in names),
                        tuple(share(f) for f in names), _where(run))
     gain = scores[best.name].delta_vs_null
+    ev = run.evidence_of(best.name)
+    how = (f"explains {100 * share(best):.0f} % of the excess misfit" if excess > 0 else
+           "is significant in its own directions although the nominal model is within the "
+           "budget overall")
+    why = ("" if ev is None else f"; evidence {ev.statistic:.1f} > {ev.threshold:.1f} at the "
+           f"ensemble's scale {ev.scale:.2f}")
     return Outcome("cause",
-                   f"{best.name} explains {100 * share(best):.0f} % of the excess misfit and "
-                   f"leaves it within the budget (RSS/dof {per_dof(best.rss, best.k):.2f} <= "
-                   f"{b.consistency:g}; {sel.criterion.upper()} {gain:.1f} better than the "
-                   f"nominal model)", share(best), (best.name,), (share(best),))
+                   f"{best.name} {how} and leaves it within the budget (RSS/dof "
+                   f"{per_dof(best.rss, best.k):.2f} <= {b.consistency:g}; "
+                   f"{sel.criterion.upper()} {gain:.1f} better than the nominal model{why})",
+                   share(best), (best.name,), (share(best),))
 
 
 def adopt(run: DiagnosisRun, explanation: Explanation, outcome: Outcome | None = None
@@ -462,7 +514,8 @@ def adopt(run: DiagnosisRun, explanation: Explanation, outcome: Outcome | None =
                      tuple(e.name for e in run.tried), run.picture, picture_after,
                      explanation, cause, params, effects, before, after,
                      relative_gain(before, after), run.n_runs,
-                     time.perf_counter() - run.started, run.run_seconds, run.budget, outcome)
+                     time.perf_counter() - run.started, run.run_seconds, run.budget, outcome,
+                     tuple(run.evidence.values()))
 
 
 def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
@@ -508,12 +561,10 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
                 correlation_config=correlation_config, methods=methods,
                 joint_regions=joint_regions, sensor_locations=sensor_locations,
                 catalog=catalog, remote=remote, cache=cache, progress=progress)
-    within = within_budget(run)
-    if within is not None:     # nothing beyond the budget: no extension to look for
-        return adopt(run, within, verdict(run, within))
     explanation = screen_singles(run)
-    explanation = refine_lack_of_fit(run, explanation)
-    explanation = try_pairs(run, explanation)
+    if not within_budget(run):      # else nothing beyond the budget: no extension to refine
+        explanation = refine_lack_of_fit(run, explanation)
+        explanation = try_pairs(run, explanation)
     return adopt(run, explanation, verdict(run, explanation))
 
 

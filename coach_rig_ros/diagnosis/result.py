@@ -151,6 +151,8 @@ class Diagnosis:
             cause; none for ``none``).
         before, after: :class:`Metrics`; gain: :func:`relative_gain`.
         n_runs: proving-ground simulations; seconds: wall time of :func:`diagnose`.
+        calibrated: each screened hypothesis's ensemble-calibrated evidence
+            (:class:`~.calibration.Evidence`; empty without a budget).
     """
 
     measured: str
@@ -171,6 +173,7 @@ class Diagnosis:
     run_seconds: float = field(default=0.0)
     budget: Any = None
     outcome: Outcome | None = None
+    calibrated: tuple[Any, ...] = ()
 
     @property
     def effect(self) -> Effect | None:
@@ -227,7 +230,8 @@ class Diagnosis:
             "gain": {s: {k: json_float(v) for k, v in d.items()} for s, d in self.gain.items()},
             "cost": {"simulations": self.n_runs, "seconds": self.seconds,
                      "simulation_seconds": self.run_seconds},
-            "budget": None if self.budget is None else self.budget.to_dict(),
+            "budget": None if self.budget is None else {
+                **self.budget.to_dict(), "evidence": [e.to_dict() for e in self.calibrated]},
             "outcome": (Outcome("cause" if self.cause != NONE else "none",
                                 sel.reason) if self.outcome is None else self.outcome
                         ).to_dict(),

@@ -1,0 +1,118 @@
+"""The ensemble-calibrated evidence (coach_rig_ros/diagnosis/calibration.py) on synthetic
+worlds whose log band energies scatter with heavy tails along a few common directions, as a
+road realisation's do: the calibration holds the false-alarm rate where the plain chi-square
+threshold does not, and still finds an effect of a few budget standard deviations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from coach_rig_ros.diagnosis.budget import build_budget
+from coach_rig_ros.diagnosis.calibration import (
+    CalibrationError,
+    calibrated_evidence,
+    member_statistics,
+)
+
+N_CELLS, K, ALPHA = 120, 16, 0.05
+THETA = np.linspace(-1.0, 1.0, 5)         # a one-parameter screening design (nominal at 0)
+
+
+def _world(rng: np.random.Generator, load: np.ndarray) -> np.ndarray:
+    """Log band energies of one nuisance draw: heavy-tailed common factors (Student t, 2.5
+    degrees of freedom) on ``load`` plus independent cell scatter."""
+    return load @ rng.standard_t(2.5, load.shape[1]) * 0.15 + 0.05 * rng.standard_normal(N_CELLS)
+
+
+def _case(seed: int, effect: float, directions: np.ndarray, load: np.ndarray
+          ) -> tuple[list[tuple[str, int, list[np.ndarray]]], np.ndarray, object]:
+    """A budget from K members, the nominal residual and each hypothesis's design residuals
+    (whitened) for a measurement with ``effect`` x the first direction."""
+    rng = np.random.default_rng(seed)
+    meas = _world(rng, load) - effect * directions[0]
+    rho_members = np.array([_world(rng, load) - meas for _ in range(K)])
+    rho_nominal = _world(rng, load) - meas
+    noise = np.full(N_CELLS, 0.01)
+    budget = build_budget([(f"c{i}", "b") for i in range(N_CELLS)], noise, rho_members,
+                          nominal=rho_nominal)
+    r0 = budget.whiten(rho_nominal)
+    designs = [(f"h{i}", 1, [budget.whiten(rho_nominal + t * a) for t in THETA])
+               for i, a in enumerate(directions)]
+    return designs, r0, budget
+
+
+def _directions(rng: np.random.Generator, load: np.ndarray) -> np.ndarray:
+    """Four hypothesis directions (0.3 log units per unit parameter): two along the common
+    factors (where the road's scatter is), two in random cells."""
+    d = np.zeros((4, N_CELLS))
+    d[0], d[1] = load[:, 0], load[:, 1]
+    d[2:, rng.choice(N_CELLS, 20, replace=False)] = 1.0
+    d[3:, rng.choice(N_CELLS, 20, replace=False)] = 1.0
+    return 0.3 * d / np.abs(d).max(axis=1, keepdims=True)
+
+
+@pytest.fixture(scope="module")
+def geometry() -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(11)
+    load = np.zeros((N_CELLS, 2))
+    load[:40, 0] = 1.0      # a band of one quantity moves together...
+    load[40:70, 1] = 1.0    # ...and another
+    return load, _directions(rng, load)
+
+
+def test_calibration_holds_the_false_alarm_rate_the_plain_threshold_exceeds(
+        geometry: tuple[np.ndarray, np.ndarray]) -> None:
+    load, directions = geometry
+    calibrated = plain = 0
+    trials = 120
+    for seed in range(trials):
+        designs, r0, budget = _case(seed, 0.0, directions, load)
+        ev = calibrated_evidence(budget, r0, designs, ALPHA)
+        calibrated += any(e.significant for e in ev)
+        plain += any(e.statistic > e.threshold / e.scale for e in ev)
+        assert all(e.scale >= 1.0 and e.null_max >= e.null_mean >= 0.0 for e in ev)
+    # family-wise alpha = 0.05 over the four hypotheses; 120 trials: 6 expected, 12 is beyond
+    # the binomial 99.9 % quantile
+    assert calibrated <= 12, (calibrated, plain)
+    assert plain >= 2 * max(calibrated, 1), (calibrated, plain)
+
+
+def test_an_effect_of_a_few_budget_deviations_is_found_in_its_own_direction(
+        geometry: tuple[np.ndarray, np.ndarray]) -> None:
+    load, directions = geometry
+    # the effect in random cells (direction 2 moved first): 0.3 x 0.6 = 0.18 log units on 20
+    # cells, where each cell's own scatter is about 0.07
+    order = [2, 0, 1, 3]
+    found = named_other = 0
+    for seed in range(40):
+        designs, r0, budget = _case(1000 + seed, 0.6, directions[order], load)
+        ev = calibrated_evidence(budget, r0, designs, ALPHA)
+        found += ev[0].significant
+        named_other += any(e.significant for e in ev[1:]) and not ev[0].significant
+    assert found >= 36, found
+    assert named_other <= 2, named_other
+
+
+def test_a_design_that_does_not_move_the_residuals_has_no_evidence(
+        geometry: tuple[np.ndarray, np.ndarray]) -> None:
+    load, directions = geometry
+    _, r0, budget = _case(5, 0.0, directions, load)
+    null = member_statistics(budget, r0, [r0, r0])
+    assert np.allclose(null, 0.0, atol=1e-9)
+    (ev,) = calibrated_evidence(budget, r0, [("flat", 1, [r0, r0])], ALPHA)
+    assert ev.statistic == pytest.approx(0.0, abs=1e-9) and ev.scale == 1.0
+    assert not ev.significant
+
+
+def test_bad_input_is_named(geometry: tuple[np.ndarray, np.ndarray]) -> None:
+    load, directions = geometry
+    designs, r0, budget = _case(5, 0.0, directions, load)
+    with pytest.raises(CalibrationError, match="'h0' needs k >= 1"):
+        calibrated_evidence(budget, r0, [("h0", 0, designs[0][2])], ALPHA)
+    with pytest.raises(CalibrationError, match="alpha"):
+        calibrated_evidence(budget, r0, designs, 1.5)
+    few = build_budget([("c", "b"), ("d", "b")], np.ones(2), np.ones((3, 2)),
+                       nominal=np.ones(2))
+    with pytest.raises(CalibrationError, match="leave-one-out"):
+        member_statistics(few, np.zeros(2), [np.zeros(2)])
