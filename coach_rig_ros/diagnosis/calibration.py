@@ -4,17 +4,25 @@ The omnibus test of the verdict (:mod:`.budget`: the nominal model's whitened RS
 residual against ``budget.consistency``) spreads a real effect over every cell: a payload of
 800 kg or a softer set of mounts moves a few dozen cells by a fraction of their budget, and the
 sum over a few hundred cells hides it. The evidence of one hypothesis :math:`h` looks in its
-own directions only:
+own directions only, with two statistics from its screening design :math:`D_h`
+(:mod:`.screening`; design points only -- they are the same runs for every bag):
 
-.. math:: T_h = \|r_0\|^2 - \min_{d \in D_h} \|r_d\|^2
+.. math:: T_h = \max\big(\|r_0\|^2 - \min_{d \in D_h} \|r_d\|^2,\;
+          \|P_{J_h} r_0\|^2\big)
 
-the drop in whitened RSS from the nominal model (:math:`r_0`) to the best point of the
-hypothesis's screening design :math:`D_h` (:mod:`.screening`; design points only -- they are
-the same runs for every bag). For a correct model with exactly Gaussian, unit-variance
-whitened residuals and an extension linear in its :math:`k_h` parameters,
-:math:`T_h \sim \chi^2_{k_h}`. The whitened residuals of a real world are neither: the road's
-band energies scatter with heavy tails, and the budget, estimated from :math:`K` draws, is
-itself uncertain. So the null distribution is measured on the ensemble instead.
+the drop in whitened RSS from the nominal model (:math:`r_0`) to the best design point --
+what finds a large effect -- and the drop to the optimum of the hypothesis linearised at its
+nominal point, :math:`r(c) \approx r_0 + J_h (c - c_0)` (the score statistic; :math:`P_J`
+the projection on the columns of :math:`J_h`, the gradient at :math:`c_0` of the quadratic
+response surfaces through the design points) -- what finds an effect smaller than the
+design's spacing, which no design point reaches (a 5-level design of the mounts' stiffness
+has its nearest points at x 0.5 and x 2). A hypothesis that is not nested (its nominal
+point is not the nominal model) has the first statistic only. For a correct model with
+exactly Gaussian, unit-variance whitened residuals and an extension linear in its
+:math:`k_h` parameters, the score statistic is :math:`\chi^2_{k_h}`. The whitened
+residuals of a real world are neither: the road's band energies scatter with heavy tails,
+and the budget, estimated from :math:`K` draws, is itself uncertain. So the null
+distribution is measured on the ensemble instead.
 
 **Null from the members.** Each member :math:`j` in turn plays the measurement (the
 leave-one-out budget of :mod:`.budget`: the others' mean and covariance, Cholesky factor
@@ -25,10 +33,9 @@ others' mean prediction, the centred residual of design point :math:`d` is
 
 (:math:`\rho` the log band-energy ratios against the real measurement,
 :math:`\rho_d - \rho_0 = L (r_d - r_0)` recovered from the whitened residuals; the member's
-nominal residual is :math:`u_j`). Its evidence for :math:`h` is
-:math:`T_h^{(j)} = \|L_{-j}^{-1} u_j\|^2 - \min_d \|L_{-j}^{-1} v_{jd}\|^2` -- the same
-statistic on a world that holds no effect, through the same design. Their mean sets the
-scale
+nominal residual is :math:`u_j`, its gradient :math:`L_{-j}^{-1} L J_h`). Its evidence
+:math:`T_h^{(j)}` is the same statistic on a world that holds no effect, through the same
+design. Their mean sets the scale
 
 .. math:: c_h = \max\Big(1,\; \frac{1}{K k_h} \sum_j T_h^{(j)}\Big)
 
@@ -39,7 +46,7 @@ scale
 
 with Bonferroni over the :math:`m` hypotheses screened (``selection.alpha``). The
 :math:`c_h`-scaled :math:`\chi^2` is Satterthwaite's approximation of a weighted sum of
-:math:`\chi^2` terms by a scaled one with the same mean. Using design points in both
+:math:`\chi^2` terms by a scaled one with the same mean. Using the design in both
 :math:`T_h` and :math:`T_h^{(j)}` keeps the two comparable (a fitted optimum is lower than the
 design's best and would need the fit repeated on every member).
 
@@ -61,6 +68,7 @@ from scipy.linalg import solve_triangular
 from scipy.stats import chi2
 
 from coach_rig_ros.diagnosis.budget import ModelFormBudget
+from coach_rig_ros.diagnosis.response_surface import fit_response_surface
 from coach_rig_ros.errors import CoachRigError
 
 
@@ -97,46 +105,87 @@ class Evidence:
         return dict(vars(self))
 
 
-def member_statistics(budget: ModelFormBudget, nominal: np.ndarray,
-                      design: Sequence[np.ndarray]) -> np.ndarray:
-    """:math:`T_h^{(j)}` ``(K,)`` for whitened residuals ``nominal`` :math:`r_0` ``(n,)`` and
-    ``design`` :math:`r_d` (each ``(n,)``) of one hypothesis (module docstring)."""
+@dataclass(frozen=True, eq=False)   # holds arrays
+class Design:
+    """One hypothesis's screening as the evidence needs it: ``points`` ``(P, k)`` coded design
+    points, their whitened ``residuals`` ``(P, n)`` and the nominal coded point ``nominal``
+    ``(k,)`` (None: not nested -- the grid statistic only)."""
+
+    name: str
+    points: np.ndarray
+    residuals: np.ndarray
+    nominal: np.ndarray | None
+
+    @property
+    def k(self) -> int:
+        return int(self.points.shape[1])
+
+    def gradient(self) -> np.ndarray | None:
+        """:math:`J_h` ``(n, k)``: the quadratic surfaces' gradient at the nominal point (None:
+        not nested, or too few points for the surfaces)."""
+        k = self.k
+        if self.nominal is None or len(self.points) < (k + 1) * (k + 2) // 2:
+            return None
+        surf = fit_response_surface(self.points, self.residuals)
+        return np.asarray(surf.gradient(np.asarray(self.nominal, dtype=np.float64)).T)
+
+
+def _projected(jac: np.ndarray, r: np.ndarray) -> float:
+    r""":math:`\|P_J r\|^2` (rank-revealing: directions with no effect -- singular values
+    below 1e-6 whitened units per coded unit, or 1e-8 of the largest -- are dropped)."""
+    u, sv, _ = np.linalg.svd(jac, full_matrices=False)
+    keep = sv > max(1e-6, sv.max(initial=0.0) * 1e-8)
+    return float(np.sum((u[:, keep].T @ r) ** 2)) if keep.any() else 0.0
+
+
+def _statistic(r0: np.ndarray, design: np.ndarray, jac: np.ndarray | None) -> float:
+    grid = float(r0 @ r0) - float((design * design).sum(axis=1).min())
+    return grid if jac is None else max(grid, _projected(jac, r0))
+
+
+def member_statistics(budget: ModelFormBudget, nominal: np.ndarray, design: Design
+                      ) -> np.ndarray:
+    """:math:`T_h^{(j)}` ``(K,)`` of ``design`` for the whitened nominal residuals ``nominal``
+    :math:`r_0` (module docstring)."""
     if budget.loo_offsets is None or not budget.loo_chols:
         raise CalibrationError("evidence: the budget has no leave-one-out members (needs >= 5 "
                                "members and the ensemble-mean prediction)")
     r0 = np.asarray(nominal, dtype=np.float64)
-    shifts = budget.chol @ (np.asarray(design, dtype=np.float64) - r0).T   # (n, P)
+    shifts = budget.chol @ (design.residuals - r0).T   # (n, P): rho_d - rho_0
+    jac = design.gradient()
+    jac_rho = None if jac is None else budget.chol @ jac
     out = np.empty(len(budget.loo_chols))
     for j, (lj, uj) in enumerate(zip(budget.loo_chols, budget.loo_offsets, strict=True)):
         w0 = solve_triangular(lj, uj, lower=True)
         wd = solve_triangular(lj, shifts + uj[:, None], lower=True)
-        out[j] = float(w0 @ w0) - float((wd * wd).sum(axis=0).min())
+        jj = None if jac_rho is None else solve_triangular(lj, jac_rho, lower=True)
+        out[j] = _statistic(w0, wd.T, jj)
     return out
 
 
 def calibrated_evidence(budget: ModelFormBudget, nominal: np.ndarray,
-                        designs: Sequence[tuple[str, int, Sequence[np.ndarray]]],
-                        alpha: float) -> tuple[Evidence, ...]:
-    """The :class:`Evidence` of each ``(name, k, design residuals)`` against the whitened
-    nominal residuals ``nominal``; Bonferroni over ``len(designs)`` at family-wise ``alpha``."""
+                        designs: Sequence[Design], alpha: float) -> tuple[Evidence, ...]:
+    """The :class:`Evidence` of each design against the whitened nominal residuals
+    ``nominal``; Bonferroni over ``len(designs)`` at family-wise ``alpha``."""
     if not 0.0 < alpha < 1.0:
         raise CalibrationError(f"evidence: alpha must be in (0, 1), got {alpha}")
     r0 = np.asarray(nominal, dtype=np.float64)
-    rss0 = float(r0 @ r0)
     m = max(len(designs), 1)
     out = []
-    for name, k, design in designs:
-        if k < 1 or not len(design):
-            raise CalibrationError(f"evidence: hypothesis {name!r} needs k >= 1 and design "
-                                   f"points (got k={k}, {len(design)} points)")
-        stat = rss0 - min(float(np.dot(r, r)) for r in design)
-        null = np.clip(member_statistics(budget, r0, design), 0.0, None)
+    for d in designs:
+        k = d.k
+        if k < 1 or len(d.points) == 0 or d.residuals.shape != (len(d.points), r0.size):
+            raise CalibrationError(f"evidence: hypothesis {d.name!r} needs k >= 1 and "
+                                   f"residuals of {r0.size} cells at each design point (got "
+                                   f"k={k}, residuals {d.residuals.shape})")
+        stat = _statistic(r0, d.residuals, d.gradient())
+        null = np.clip(member_statistics(budget, r0, d), 0.0, None)
         scale = max(1.0, float(null.mean()) / k)
         p = float(chi2.sf(max(stat, 0.0) / scale, k))
-        out.append(Evidence(name, k, stat, scale, float(null.mean()), float(null.max()),
+        out.append(Evidence(d.name, k, stat, scale, float(null.mean()), float(null.max()),
                             scale * float(chi2.isf(alpha / m, k)), p,
                             bool(p < alpha / m and math.isfinite(stat))))
     return tuple(out)
 
 
-__all__ = ["CalibrationError", "Evidence", "calibrated_evidence", "member_statistics"]
+__all__ = ["CalibrationError", "Design", "Evidence", "calibrated_evidence", "member_statistics"]

@@ -19,6 +19,12 @@ over one :class:`DiagnosisRun`:
    (:func:`~.explain.explain`; LM by default, per-family routes via ``methods``:
    ``{"damping": "ccf"}`` for the thesis route, ``{"modes": "ladder"}`` for the integer mode
    count); the cause is named by AICc with the significance guard (``"none"`` below it).
+   With the model-form budget the screening always runs (its design points are the same
+   runs for every bag), and gives each hypothesis its **calibrated evidence**
+   (:mod:`.calibration`: its drop in whitened RSS against the drop the ensemble's own draws
+   show); the omnibus test alone would hide an effect confined to a few dozen cells. When
+   the nominal model is within the budget and no hypothesis has significant evidence,
+   nothing is fitted and the answer is ``none``.
 3. :func:`refine_lack_of_fit` -- when the named cause's weighted RSS per residual stays above
    ``lack_of_fit`` (noise alone leaves about 0.02-0.3 on these residuals; the thesis's banded
    law fitted by one damping level leaves 21 on the default coach) and its family has a
@@ -31,7 +37,10 @@ over one :class:`DiagnosisRun`:
    (:class:`~coach_rig_ros.families.PairedExtension`), and
    :func:`~.selection.select_combination` names the pair only if it passes the guard against
    the nominal model and beats the single by the same guard (margin + nested F-test).
-5. :func:`adopt` -- the cause's fit is re-run (memoised: the fit's last evaluation), correlated
+5. :func:`own_budget` -- a significant candidate whose fit still leaves more than the
+   budget allows is judged against its own model-form budget (the ensemble's nuisance
+   draws re-run with the fitted extension), then :func:`verdict` names the outcome.
+6. :func:`adopt` -- the cause's fit is re-run (memoised: the fit's last evaluation), correlated
    again, and :mod:`.metrics` before -> after reported for targets and non-targets
    (:class:`~.result.Diagnosis`).
 
@@ -54,14 +63,14 @@ import numpy as np
 
 from coach_rig_ros.channels import ChannelCatalog, load_catalog
 from coach_rig_ros.diagnosis.budget import ModelFormBudget, build_budget
-from coach_rig_ros.diagnosis.calibration import Evidence, calibrated_evidence
+from coach_rig_ros.diagnosis.calibration import Design, Evidence, calibrated_evidence
 from coach_rig_ros.diagnosis.config import DiagnosisConfig, load_diagnosis_config
 from coach_rig_ros.diagnosis.discrepancy import (
     BandResidualEvaluator,
     DiscrepancyPicture,
     discrepancy_picture,
 )
-from coach_rig_ros.diagnosis.doe import to_physical
+from coach_rig_ros.diagnosis.doe import to_coded, to_physical
 from coach_rig_ros.diagnosis.explain import Explanation, explain
 from coach_rig_ros.diagnosis.hypotheses import (
     DEFAULT_JOINT_REGIONS,
@@ -125,6 +134,7 @@ class DiagnosisRun:
     by_name: dict[str, AnyExtension] = field(default_factory=dict)
     tried: list[AnyExtension] = field(default_factory=list)
     evidence: dict[str, Evidence] = field(default_factory=dict)
+    own_rss: dict[str, float] = field(default_factory=dict)
     started: float = field(default_factory=time.perf_counter)
 
     @property
@@ -264,23 +274,26 @@ def nuisance_budget(runs: ExtendedRuns, nominal: CorrelationResult, config: Diag
     if fine is not None:    # Richardson, second order (module docstring of .budget)
         r = b.refinement[0]
         bias = (vectors.pop().log_ratio - nominal_rv.log_ratio) / (1.0 - r * r if r < 1 else 1.0)
-    quantity = {c.name: c.quantity for c in catalog.channels}
-    groups = ([f"{quantity.get(ch, ch)} {band}" for ch, band in nominal_rv.labels]
-              if b.grouped else None)
     budget = build_budget(nominal_rv.labels, 1.0 / nominal_rv.weights,
                           np.array([v.log_ratio for v in vectors]), bias=bias,
-                          nominal=nominal_rv.log_ratio if b.centre else None, groups=groups)
+                          nominal=nominal_rv.log_ratio if b.centre else None,
+                          groups=_cell_groups(nominal_rv.labels, catalog, b.grouped))
     return (*members, *(() if fine is None else (fine,))), budget
 
 
-def within_budget(run: DiagnosisRun) -> bool:
-    """With a model-form budget: the nominal model's whitened RSS per residual is within
+def _cell_groups(labels: Sequence[tuple[str, str]], catalog: ChannelCatalog, grouped: bool
+                 ) -> list[str] | None:
+    """Each cell's group for the budget's common levels: quantity x band (None: ungrouped)."""
+    quantity = {c.name: c.quantity for c in catalog.channels}
+    return [f"{quantity.get(ch, ch)} {band}" for ch, band in labels] if grouped else None
+
+
+def within_budget(run: DiagnosisRun, nominal: Candidate) -> bool:
+    """With a model-form budget: the ``nominal`` model's whitened RSS per residual is within
     ``budget.consistency`` and no hypothesis has significant calibrated evidence
     (:mod:`.calibration`) -- nothing to fit, the answer is ``none``."""
-    if run.budget is None:
-        return False
-    r0 = run.evaluator(run.runs.correlation).nominal().values
-    return (float(r0 @ r0) / r0.size <= run.config.budget.consistency
+    return (run.budget is not None and float(nominal.rss or 0.0) / nominal.n
+            <= run.config.budget.consistency
             and not any(e.significant for e in run.evidence.values()))
 
 
@@ -295,11 +308,14 @@ def screen_singles(run: DiagnosisRun) -> Explanation:
     if run.budget is None or run.budget.loo_offsets is None or not hyps:
         return explain(r0, hyps, config=cfg, methods=run.methods, map_fn=run.map_fn)
     screened = screen(hyps, cfg.screen, run.map_fn)
-    run.evidence = {e.name: e for e in calibrated_evidence(
-        run.budget, r0, [(h.name, len(h.factors), s.residuals[:-1])
-                         for h, s in zip(hyps, screened, strict=True)], cfg.selection.alpha)}
-    if within_budget(run):
-        nominal = Candidate(NONE, 0, int(r0.size), float(r0 @ r0))
+    designs = [Design(h.name, s.points[:-1], np.vstack(s.residuals[:-1]),
+                      None if h.nominal is None else
+                      to_coded(tuple(h.factors), np.asarray(h.nominal, dtype=np.float64)))
+               for h, s in zip(hyps, screened, strict=True)]   # the last point: confirming run
+    run.evidence = {e.name: e for e in calibrated_evidence(run.budget, r0, designs,
+                                                           cfg.selection.alpha)}
+    nominal = Candidate(NONE, 0, int(r0.size), float(r0 @ r0))
+    if within_budget(run, nominal):
         fits = tuple(screened_fit(s, h) for h, s in zip(hyps, screened, strict=True))
         return Explanation(nominal, fits, select(nominal, [f.candidate() for f in fits],
                                                  cfg.selection))
@@ -386,14 +402,69 @@ def _where(run: DiagnosisRun, n_cells: int = 5) -> tuple[str, ...]:
                  f"({math.exp(rho[i]):.2f}x, z = {z[i]:+.1f})" for i in order)
 
 
+def _significant(run: DiagnosisRun, sel: Any, name: str) -> bool:
+    """Calibrated evidence and the criterion margin (:mod:`.calibration`); without evidence,
+    the selection's guard."""
+    ev = run.evidence_of(name)
+    score = next(s for s in sel.scores if s.name == name)
+    if ev is None:
+        return bool(score.significant)
+    return ev.significant and score.delta_vs_null >= sel.delta_min
+
+
+def own_budget(run: DiagnosisRun, explanation: Explanation, n_best: int = 2) -> None:
+    r"""Stage 5a: the model-form budget of a fitted extension itself, for the ``n_best``
+    best-ranked significant candidates whose fit leaves more than ``budget.consistency``
+    against the nominal model's budget (``run.own_rss``).
+
+    The budget was estimated with the nominal model; a coach whose rear overhang is 60 %
+    softer responds to another road realisation differently (a joint mode that moved into a
+    band scatters with the road there), so what a correct *extended* model leaves is judged
+    against that model's own scatter: the ensemble's nuisance draws re-run with the fitted
+    extension, their residuals made into a budget the same way (same cells, noise, groups
+    and discretisation bias), and the fit's residual whitened by it -- the ensemble-mean
+    prediction of the extended model against the measurement. Costs ``budget.members``
+    runs per candidate checked."""
+    b = run.budget
+    if b is None or b.offset is None:
+        return
+    sel = explanation.selection
+    scores = {s.name: s for s in sel.scores}
+    limit = run.config.budget.consistency
+    n = explanation.nominal.n
+    over = [f for f in sorted(explanation.fits, key=lambda f: scores[f.name].criterion)
+            if _significant(run, sel, f.name) and f.rss / max(n - f.k, 1) > limit]
+    members = run.ensemble[:b.members]
+    ref = BandResidualEvaluator(simulate=run.runs.correlation, reference=run.nominal,
+                                catalog=run.catalog, config=run.config.discrepancy)
+    own = dict(run.own_rss)
+    for f in over[:n_best]:
+        theta = dict(zip(f.parameter_names, map(float, f.theta), strict=True))
+        effs = run.by_name[f.name].effects(theta)
+        results = list(run.map_fn(lambda m, e=effs: m.correlation(e), members))
+        fitted = ref.residual_vector(run.runs.correlation(effs))
+        budget = build_budget(fitted.labels, b.noise_var,
+                              np.array([ref.residual_vector(r).log_ratio for r in results]),
+                              bias=b.bias, nominal=fitted.log_ratio,
+                              groups=_cell_groups(fitted.labels, run.catalog,
+                                                  run.config.budget.grouped))
+        w = budget.whiten(fitted.log_ratio)
+        own[f.name] = float(w @ w)
+    run.own_rss = own
+
+
 def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
     """Stage 5: which answer (:class:`~.result.Outcome`). Without a budget (noise-only
     weights, the closed world) the selection's cause or ``none``. With the model-form budget
     (:mod:`.budget`; whitened residuals, RSS per degree of freedom about 1 for a correct
     model):
 
-    * ``none`` -- the nominal model is within the budget (RSS/n <= ``budget.consistency``);
-    * otherwise the candidates that pass the significance guard **and** leave a misfit within
+    * ``none`` -- the nominal model is within the budget (RSS/n <= ``budget.consistency``)
+      and no hypothesis has significant calibrated evidence (:func:`within_budget`), or
+      the ones that have it do not improve the criterion by the margin;
+    * otherwise the candidates that pass the significance guard (with calibrated evidence:
+      that evidence and the criterion margin ``selection.delta_min``; without, the
+      selection's guard) **and** leave a misfit within
       the budget (RSS/(n - k) <= ``consistency``) explain it: none of them -> ``unexplained``
       (with where the discrepancy sits and the closest candidates and their shares); of the
       ones with the fewest families (a pair only when no single family explains it within the
@@ -431,22 +502,19 @@ def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
             f"; the strongest single-hypothesis evidence, {strongest.name}, drops the RSS by "
             f"{strongest.statistic:.1f} (threshold {strongest.threshold:.1f} at the "
             f"ensemble's scale {strongest.scale:.2f})")
-    if within_budget(run):
+    if within_budget(run, nominal):
         return Outcome("none", f"the nominal model is within the model-form budget (whitened "
                                f"RSS/n = {per_dof(rss0, 0):.2f} <= {b.consistency:g}{null}) "
                                f"and no hypothesis has significant evidence{seen}")
     scores = {s.name: s for s in sel.scores}
+    own = run.own_rss
 
-    def significant(name: str) -> bool:
-        """Calibrated evidence and the criterion margin (:mod:`.calibration`); without
-        evidence, the selection's guard."""
-        ev = run.evidence_of(name)
-        if ev is None:
-            return scores[name].significant
-        return ev.significant and scores[name].delta_vs_null >= sel.delta_min
+    def left(f: Any) -> float:
+        """RSS/dof the fit leaves, under its own budget where that was estimated."""
+        return per_dof(own.get(f.name, f.rss), f.k)
 
     ranked = sorted(explanation.fits, key=lambda f: scores[f.name].criterion)
-    good = [f for f in ranked if significant(f.name) and per_dof(f.rss, f.k) <= b.consistency]
+    good = [f for f in ranked if _significant(run, sel, f.name) and left(f) <= b.consistency]
     if not good and per_dof(rss0, 0) <= b.consistency:
         return Outcome("none", f"the nominal model is within the model-form budget (whitened "
                                f"RSS/n = {per_dof(rss0, 0):.2f} <= {b.consistency:g}{null}); "
@@ -455,8 +523,9 @@ def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
     if not good:
         closest = ranked[:3]
         best = ranked[0] if ranked else None
-        tail = (f"; the closest, {best.name}, leaves RSS/dof {per_dof(best.rss, best.k):.2f}"
-                if best is not None else "")
+        tail = ("" if best is None else
+                f"; the closest, {best.name}, leaves RSS/dof {per_dof(best.rss, best.k):.2f}"
+                + (f" ({left(best):.2f} under its own budget)" if best.name in own else ""))
         return Outcome("unexplained",
                        f"the discrepancy exceeds the model-form budget (whitened RSS/n = "
                        f"{per_dof(rss0, 0):.2f} > {b.consistency:g}{null}) and no extension "
@@ -487,7 +556,8 @@ def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
            f"ensemble's scale {ev.scale:.2f}")
     return Outcome("cause",
                    f"{best.name} {how} and leaves it within the budget (RSS/dof "
-                   f"{per_dof(best.rss, best.k):.2f} <= {b.consistency:g}; "
+                   f"{left(best):.2f} <= {b.consistency:g}"
+                   f"{' under its own budget' if best.name in own else ''}; "
                    f"{sel.criterion.upper()} {gain:.1f} better than the nominal model{why})",
                    share(best), (best.name,), (share(best),))
 
@@ -562,9 +632,10 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
                 joint_regions=joint_regions, sensor_locations=sensor_locations,
                 catalog=catalog, remote=remote, cache=cache, progress=progress)
     explanation = screen_singles(run)
-    if not within_budget(run):      # else nothing beyond the budget: no extension to refine
+    if not within_budget(run, explanation.nominal):  # else nothing to refine: none
         explanation = refine_lack_of_fit(run, explanation)
         explanation = try_pairs(run, explanation)
+        own_budget(run, explanation)
     return adopt(run, explanation, verdict(run, explanation))
 
 

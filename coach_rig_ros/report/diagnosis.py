@@ -152,6 +152,26 @@ def _outcome_rows(o: dict[str, Any]) -> list[str]:
     return rows
 
 
+def _calibrated_rows(evidence: list[dict[str, Any]]) -> list[str]:
+    """The ensemble-calibrated evidence per screened hypothesis, strongest first."""
+    if not evidence:
+        return []
+    rows = ["<h2>Calibrated evidence</h2><p>Drop in whitened RSS from the nominal model to "
+            "the hypothesis's best screening point, against the same drop on each nuisance "
+            "draw playing the measurement (scale c); significant above c &times; "
+            "&chi;<sup>2</sup><sub>k</sub>(1 &minus; &alpha;/m).</p><table><tr>"
+            "<th>hypothesis</th><th>k</th><th>drop</th><th>scale c</th><th>draws: mean / max"
+            "</th><th>threshold</th><th>p</th><th>significant</th></tr>"]
+    for e in sorted(evidence, key=lambda e: -e["statistic"] / e["threshold"]):
+        rows.append(f"<tr><td class='name'>{html.escape(e['name'])}</td><td>{e['k']}</td>"
+                    f"<td>{e['statistic']:.1f}</td><td>{e['scale']:.2f}</td>"
+                    f"<td>{e['null_mean']:.1f} / {e['null_max']:.1f}</td>"
+                    f"<td>{e['threshold']:.1f}</td><td>{e['p_value']:.2g}</td>"
+                    f"<td>{'yes' if e['significant'] else 'no'}</td></tr>")
+    rows.append("</table>")
+    return rows
+
+
 def _html(d: Any, doc: dict[str, Any], images: list[tuple[str, str, bytes]]) -> str:
     esc = html.escape
     parts = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
@@ -191,8 +211,9 @@ def _html(d: Any, doc: dict[str, Any], images: list[tuple[str, str, bytes]]) -> 
                      f"<td>{f(c['delta_vs_nominal'])}</td><td>{f(c['p_value'], '.2g')}</td>"
                      f"<td>{esc(str(c['method'] or '-'))}</td>"
                      f"<td>{'yes' if c['significant'] else 'no'}</td></tr>")
-    parts.append("</table><h2>Evidence</h2><pre>"
-                 + esc(doc["evidence"]["summary"]) + "</pre>")
+    parts.append("</table>")
+    parts.extend(_calibrated_rows((doc.get("budget") or {}).get("evidence") or []))
+    parts.append("<h2>Evidence</h2><pre>" + esc(doc["evidence"]["summary"]) + "</pre>")
     for file, caption, data in images:
         b64 = base64.b64encode(data).decode("ascii")
         parts.append(f"<figure><img data-file='{esc(file)}' alt='{esc(caption)}' "

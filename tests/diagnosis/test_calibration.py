@@ -11,6 +11,7 @@ import pytest
 from coach_rig_ros.diagnosis.budget import build_budget
 from coach_rig_ros.diagnosis.calibration import (
     CalibrationError,
+    Design,
     calibrated_evidence,
     member_statistics,
 )
@@ -26,7 +27,7 @@ def _world(rng: np.random.Generator, load: np.ndarray) -> np.ndarray:
 
 
 def _case(seed: int, effect: float, directions: np.ndarray, load: np.ndarray
-          ) -> tuple[list[tuple[str, int, list[np.ndarray]]], np.ndarray, object]:
+          ) -> tuple[list[Design], np.ndarray, object]:
     """A budget from K members, the nominal residual and each hypothesis's design residuals
     (whitened) for a measurement with ``effect`` x the first direction."""
     rng = np.random.default_rng(seed)
@@ -37,8 +38,9 @@ def _case(seed: int, effect: float, directions: np.ndarray, load: np.ndarray
     budget = build_budget([(f"c{i}", "b") for i in range(N_CELLS)], noise, rho_members,
                           nominal=rho_nominal)
     r0 = budget.whiten(rho_nominal)
-    designs = [(f"h{i}", 1, [budget.whiten(rho_nominal + t * a) for t in THETA])
-               for i, a in enumerate(directions)]
+    designs = [Design(f"h{i}", THETA[:, None],
+                      np.array([budget.whiten(rho_nominal + t * a) for t in THETA]),
+                      np.zeros(1)) for i, a in enumerate(directions)]
     return designs, r0, budget
 
 
@@ -81,16 +83,17 @@ def test_calibration_holds_the_false_alarm_rate_the_plain_threshold_exceeds(
 def test_an_effect_of_a_few_budget_deviations_is_found_in_its_own_direction(
         geometry: tuple[np.ndarray, np.ndarray]) -> None:
     load, directions = geometry
-    # the effect in random cells (direction 2 moved first): 0.3 x 0.6 = 0.18 log units on 20
-    # cells, where each cell's own scatter is about 0.07
+    # the effect in random cells (direction 2 moved first): 0.3 x 0.3 = 0.09 log units on 20
+    # cells, where each cell's own scatter is about 0.07 -- between the design's nominal and
+    # next point (0.5): the linearised (score) statistic finds it, no design point does
     order = [2, 0, 1, 3]
     found = named_other = 0
     for seed in range(40):
-        designs, r0, budget = _case(1000 + seed, 0.6, directions[order], load)
+        designs, r0, budget = _case(1000 + seed, 0.3, directions[order], load)
         ev = calibrated_evidence(budget, r0, designs, ALPHA)
         found += ev[0].significant
         named_other += any(e.significant for e in ev[1:]) and not ev[0].significant
-    assert found >= 36, found
+    assert found >= 34, found
     assert named_other <= 2, named_other
 
 
@@ -98,9 +101,10 @@ def test_a_design_that_does_not_move_the_residuals_has_no_evidence(
         geometry: tuple[np.ndarray, np.ndarray]) -> None:
     load, directions = geometry
     _, r0, budget = _case(5, 0.0, directions, load)
-    null = member_statistics(budget, r0, [r0, r0])
+    flat = Design("flat", THETA[:, None], np.tile(r0, (THETA.size, 1)), np.zeros(1))
+    null = member_statistics(budget, r0, flat)
     assert np.allclose(null, 0.0, atol=1e-9)
-    (ev,) = calibrated_evidence(budget, r0, [("flat", 1, [r0, r0])], ALPHA)
+    (ev,) = calibrated_evidence(budget, r0, [flat], ALPHA)
     assert ev.statistic == pytest.approx(0.0, abs=1e-9) and ev.scale == 1.0
     assert not ev.significant
 
@@ -109,10 +113,12 @@ def test_bad_input_is_named(geometry: tuple[np.ndarray, np.ndarray]) -> None:
     load, directions = geometry
     designs, r0, budget = _case(5, 0.0, directions, load)
     with pytest.raises(CalibrationError, match="'h0' needs k >= 1"):
-        calibrated_evidence(budget, r0, [("h0", 0, designs[0][2])], ALPHA)
+        calibrated_evidence(budget, r0, [Design("h0", THETA[:, None], designs[0].residuals[:2],
+                                                None)], ALPHA)
     with pytest.raises(CalibrationError, match="alpha"):
         calibrated_evidence(budget, r0, designs, 1.5)
     few = build_budget([("c", "b"), ("d", "b")], np.ones(2), np.ones((3, 2)),
                        nominal=np.ones(2))
     with pytest.raises(CalibrationError, match="leave-one-out"):
-        member_statistics(few, np.zeros(2), [np.zeros(2)])
+        member_statistics(few, np.zeros(2), Design("h", np.zeros((1, 1)), np.zeros((1, 2)),
+                                                   None))

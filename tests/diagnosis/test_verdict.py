@@ -8,17 +8,22 @@ from types import SimpleNamespace
 import numpy as np
 
 from coach_rig_ros.diagnosis.budget import BudgetConfig
+from coach_rig_ros.diagnosis.calibration import Evidence
 from coach_rig_ros.diagnosis.pipeline import verdict
 
 N = 200
 
 
-def _run(budget: bool = True) -> SimpleNamespace:
+def _run(budget: bool = True, evidence: dict[str, bool] | None = None) -> SimpleNamespace:
+    """``evidence``: hypothesis -> significant (calibrated evidence; None: none computed)."""
     cfg = SimpleNamespace(budget=BudgetConfig(consistency=1.5, ambiguity_delta=2.0))
     picture = SimpleNamespace(findings=(SimpleNamespace(group="acc Z", band="0-3 Hz",
                                                         verdict="over", ratio=1.8),))
+    ev = {name: Evidence(name, 1, 30.0 if sig else 5.0, 2.0, 2.0, 6.0, 16.0,
+                         1e-4 if sig else 0.1, sig) for name, sig in (evidence or {}).items()}
     return SimpleNamespace(budget=SimpleNamespace(loo=np.array([0.8, 1.0, 1.3])) if budget
-                           else None, config=cfg, picture=picture)
+                           else None, config=cfg, picture=picture, evidence=ev, own_rss={},
+                           evidence_of=lambda name: ev.get(name.split("+")[0]))
 
 
 def _explanation(rss0: float, fits: dict[str, tuple[float, int, float, bool]],
@@ -31,7 +36,7 @@ def _explanation(rss0: float, fits: dict[str, tuple[float, int, float, bool]],
                                       delta_vs_null=-crit))
         fit_objs.append(SimpleNamespace(name=name, rss=rss, k=k))
     sel = SimpleNamespace(cause=cause, scores=tuple(scores), criterion="aicc",
-                          reason="selection's reason")
+                          reason="selection's reason", delta_min=6.0)
     by = {f.name: f for f in fit_objs}
     return SimpleNamespace(selection=sel, nominal=SimpleNamespace(n=N, rss=rss0),
                            fits=tuple(fit_objs), fit_of=lambda n: by[n])
@@ -91,3 +96,44 @@ def test_without_a_budget_the_selection_decides() -> None:
     assert o.kind == "cause" and o.candidates == ("damper",)
     e = _explanation(5.0 * N, {"damper": (2.5 * N, 2, -3.0, False)})
     assert verdict(_run(budget=False), e).kind == "none"  # type: ignore[arg-type]
+
+
+def test_calibrated_evidence_decides_significance_with_the_budget() -> None:
+    """Within the budget overall, a hypothesis with significant calibrated evidence (in its own
+    directions) and the criterion margin is named -- with no share of an excess there is not;
+    without significant evidence the answer is none; beyond the budget, a fit that leaves the
+    misfit within it but lacks calibrated evidence explains nothing."""
+    within = _explanation(0.95 * N, {"payload": (0.85 * N, 1, -25.0, False),
+                                     "mounts": (0.93 * N, 1, -8.0, False)})
+    o = verdict(_run(evidence={"payload": True, "mounts": False}), within)  # type: ignore[arg-type]
+    assert o.kind == "cause" and o.candidates == ("payload",)
+    assert np.isnan(o.share) and "significant in its own directions" in o.reason
+    assert "evidence 30.0 > 16.0" in o.reason
+    o = verdict(_run(evidence={"payload": False, "mounts": False}), within)  # type: ignore[arg-type]
+    assert o.kind == "none" and "no hypothesis has significant evidence" in o.reason
+    assert "the strongest single-hypothesis evidence" in o.reason
+    beyond = _explanation(5.0 * N, {"damper": (1.1 * N, 2, -300.0, True)})
+    o = verdict(_run(evidence={"damper": False}), beyond)  # type: ignore[arg-type]
+    assert o.kind == "unexplained"
+    # evidence without the criterion margin names nothing
+    small = _explanation(1.2 * N, {"payload": (1.17 * N, 1, -4.0, False)})
+    o = verdict(_run(evidence={"payload": True}), small)  # type: ignore[arg-type]
+    assert o.kind == "none" and "margin" in o.reason
+    # with an excess, the share of it the cause removes
+    o = verdict(_run(evidence={"payload": True}),  # type: ignore[arg-type]
+                _explanation(1.2 * N, {"payload": (1.05 * N, 1, -25.0, False)}))
+    assert o.kind == "cause" and np.isclose(o.share, 0.15 / 0.2)
+
+
+def test_a_fit_is_judged_against_its_own_budget_where_that_was_estimated() -> None:
+    """The extended model's own scatter (stage own_budget) decides whether the misfit a
+    significant fit leaves is within the budget."""
+    e = _explanation(9.0 * N, {"joint:rear_overhang": (1.6 * N, 1, -900.0, True)})
+    run = _run(evidence={"joint:rear_overhang": True})
+    assert verdict(run, e).kind == "unexplained"  # type: ignore[arg-type]
+    run.own_rss = {"joint:rear_overhang": 1.2 * N}
+    o = verdict(run, e)  # type: ignore[arg-type]
+    assert o.kind == "cause" and "under its own budget" in o.reason
+    run.own_rss = {"joint:rear_overhang": 2.0 * N}
+    o = verdict(run, e)  # type: ignore[arg-type]
+    assert o.kind == "unexplained" and "2.01 under its own budget" in o.reason
