@@ -66,10 +66,16 @@ class Param:
 
 
 def declare(node: Node, params: Sequence[Param]) -> dict[str, Any]:
-    """Declare ``params`` with descriptors on ``node``; returns their current values."""
+    """Declare ``params`` with descriptors on ``node``; returns their current values.
+
+    Every parameter is **read-only**: a node reads its parameters once, when it starts (they
+    shape its publishers, its model, its run), so a ``ros2 param set`` on a running node is
+    refused ("Trying to set a read-only parameter") instead of being accepted and ignored.
+    Set them at start-up (``--name value`` or ``--ros-args -p name:=value``)."""
     values = {}
     for p in params:
-        node.declare_parameter(p.name, p.default, ParameterDescriptor(description=p.description))
+        node.declare_parameter(p.name, p.default, ParameterDescriptor(
+            description=p.description, read_only=True))
         values[p.name] = node.get_parameter(p.name).value
     return values
 

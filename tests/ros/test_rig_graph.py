@@ -40,3 +40,31 @@ def test_rig_node_equals_offline_chain(tmp_path: Path, mode: str) -> None:
     assert not report.ok and report.violations[0].channel == "FL_Z"
     assert online.names == layout.names and online.units == units
     np.testing.assert_array_equal(online.data, expected)
+
+
+def test_a_parameter_set_on_a_running_node_is_refused_not_ignored(tmp_path: Path) -> None:
+    """``ros2 param set /rig layout 11ch`` used to be accepted and ignored (the node reads its
+    parameters once): every parameter is read-only, so the set is refused with the reason,
+    over the node's real parameter services."""
+    from rcl_interfaces.srv import DescribeParameters, SetParameters
+    from rclpy.parameter import Parameter
+
+    from tests.faults.live import live_node
+
+    with Graph([NodeSpec("rig", ("--layout", "10ch"))], echo=False), \
+            live_node("param_client") as (node, executor):
+        def call(srv: type, name: str, request: object) -> object:
+            client = node.create_client(srv, name)
+            assert client.wait_for_service(timeout_sec=30.0), name
+            future = client.call_async(request)
+            executor.spin_until_future_complete(future, timeout_sec=30.0)
+            assert future.done(), name
+            return future.result()
+
+        described = call(DescribeParameters, "/rig/describe_parameters",
+                         DescribeParameters.Request(names=["layout", "control"]))
+        assert [d.read_only for d in described.descriptors] == [True, True]
+        result = call(SetParameters, "/rig/set_parameters", SetParameters.Request(
+            parameters=[Parameter("layout", value="11ch").to_parameter_msg()]))
+        (r,) = result.results
+        assert not r.successful and "read-only" in r.reason
