@@ -11,7 +11,8 @@ The model is built by :func:`coach_rig_ros.simulation.build_simulator` from the 
 (:class:`~coach_rig_ros.simulation.SimulationDivergence`: NaN/Inf, Newton non-convergence,
 runaway energy) publishes nothing for that block and stops the node with exit code 4 and a
 message naming topic, seq, block sample and dof / row / channel. ``~/command``: ``reset``
-(rebuild with ``{"damping": ..., "cb_modes": ...}`` changes between runs) and ``info``.
+(rebuild with ``{"damping": ..., "cb_modes": ...}`` changes between runs; refused, with the
+reason, while a run is in progress) and ``info``.
 """
 
 from __future__ import annotations
@@ -87,6 +88,7 @@ class SimulatorNode(ShellNode):
         self.spec = spec_from(self.cfg)
         self._build()
         self.expected = (0, "")
+        self.in_run = False   # between a run's first block and its end_of_run block
         self.pub = GatedPublisher(self, ChannelBlock, self.cfg["sensors_topic"], BLOCK_QOS,
                                   int(self.cfg["min_subscribers"]))
         self.clock_pub = (self.create_publisher(Clock, "/clock", CONTROL_QOS)
@@ -127,6 +129,7 @@ class SimulatorNode(ShellNode):
             self.finish(ExitCode.BAD_INPUT, f"simulator: {exc}")
             return
         self.expected = (block.seq + 1, block.run_id)
+        self.in_run = not block.end_of_run
         self.pub.publish(block_to_ros(Block(block.seq, block.first_sample, block.sample_rate,
                                             self.names, self.units, y, block.stamp_ns,
                                             block.run_id, block.end_of_run)))
@@ -138,6 +141,12 @@ class SimulatorNode(ShellNode):
 
     def _on_command(self, req: Command.Request, resp: Command.Response) -> Command.Response:
         try:
+            if req.command == "reset" and self.in_run:
+                resp.success, resp.message = False, (
+                    f"reset refused: run {self.expected[1]!r} is in progress (next block seq "
+                    f"{self.expected[0]}); send it between runs (after a block with "
+                    f"end_of_run)")
+                return resp
             if req.command == "reset":
                 changes = json.loads(req.argument_json) if req.argument_json else {}
                 self.spec = dataclasses.replace(self.spec, **changes)

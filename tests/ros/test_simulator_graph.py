@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -48,3 +49,54 @@ def test_simulator_node_equals_offline(tmp_path: Path) -> None:
     assert online.names == offline.names and online.units == offline.units
     np.testing.assert_array_equal(online.data, offline.data)
     assert np.std(online.channel("ACFOHZ")) > 0.0 and np.isfinite(online.data).all()
+
+
+def test_reset_in_the_middle_of_a_run_is_refused_and_between_runs_accepted(
+        tmp_path: Path) -> None:
+    """A reset mid-run used to answer success and then stop the node on the run's next block
+    (``expected seq 0 of run ''``): now it is refused with the reason, the run goes on, and
+    after the run's last block the same reset is done."""
+    from coach_rig_msgs.msg import ChannelBlock
+    from coach_rig_msgs.srv import Command
+
+    from coach_rig_ros.blocks import Block
+    from coach_rig_ros.nodes.common import BLOCK_QOS, block_to_ros
+    from tests.faults.live import live_node, wait_matched
+
+    layout = load_layout("10ch")
+    model = ("--element-length", MESH, "--cb-modes", "60", "--cache-dir", str(tmp_path / "c"))
+    with Graph([NodeSpec("simulator", model)], echo=False, startup_timeout=240) as g, \
+            live_node("reset_client") as (node, executor):
+        pub = node.create_publisher(ChannelBlock, "/rig/spindle", BLOCK_QOS)
+        out: list[int] = []
+        node.create_subscription(ChannelBlock, "/coach/sensors",
+                                 lambda m: out.append(int(m.seq)), BLOCK_QOS)
+        client = node.create_client(Command, "/simulator/command")
+        assert client.wait_for_service(timeout_sec=60.0)
+        wait_matched(pub, timeout=60.0)
+
+        def block(seq: int, last: bool) -> None:
+            pub.publish(block_to_ros(Block(seq, 256 * seq, 512.0, layout.names, ("m",) * 10,
+                                           np.zeros((256, 10)), seq * 500_000_000, "r1", last)))
+
+        def reset() -> Command.Response:
+            future = client.call_async(Command.Request(command="reset", argument_json=""))
+            executor.spin_until_future_complete(future, timeout_sec=120.0)
+            assert future.done()
+            return future.result()
+
+        def simulated(seq: int) -> None:   # the simulator's output of block seq arrived
+            t_end = time.monotonic() + 120.0
+            while seq not in out and time.monotonic() < t_end:
+                executor.spin_once(timeout_sec=0.1)
+            assert seq in out, (out, g.output("simulator"))
+
+        block(0, False)
+        block(1, False)
+        simulated(1)
+        mid = reset()
+        assert not mid.success and "reset refused: run 'r1' is in progress" in mid.message
+        block(2, True)
+        simulated(2)
+        assert reset().success
+        assert g.returncodes()["simulator"] is None, g.output("simulator")
