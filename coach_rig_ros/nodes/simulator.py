@@ -5,7 +5,8 @@ control the force actuators' channels are force commands [N], closed inside the 
 :func:`coach_rig_ros.simulation.configure_force_control` at the start of each run), integrates
 block by block (HHT-alpha with sub-steps, state carried between blocks, reset at the start of
 every run) and publishes every sensor channel of the catalog on ``/coach/sensors`` (one block
-out per block in, same ``seq``/``first_sample``/``run_id``) and ``/clock`` (simulation time).
+out per block in, same ``seq``/``first_sample``/``run_id``) and, with ``publish_clock``,
+``/clock`` (simulation time; off by default -- one clock owner per graph, the replay).
 The model is built by :func:`coach_rig_ros.simulation.build_simulator` from the same spec as
 ``coach-rig simulate``, so both give identical numbers. A divergence of the integration
 (:class:`~coach_rig_ros.simulation.SimulationDivergence`: NaN/Inf, Newton non-convergence,
@@ -66,7 +67,9 @@ PARAMS = (
                             "(empty = the vehicle config's rig.inputs)"),
     Param("spindle_topic", "/rig/spindle", "input: actuated spindle motion"),
     Param("sensors_topic", "/coach/sensors", "output: every sensor channel"),
-    Param("publish_clock", True, "publish /clock with the simulation time"),
+    Param("publish_clock", False, "publish /clock with the simulation time (off by default: "
+                                  "the graph's time source, the replay, owns /clock; on only "
+                                  "in a graph without a replay)"),
 )
 
 

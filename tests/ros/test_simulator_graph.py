@@ -99,4 +99,6 @@ def test_reset_in_the_middle_of_a_run_is_refused_and_between_runs_accepted(
         block(2, True)
         simulated(2)
         assert reset().success
+        # one clock owner per graph: the replay; the simulator publishes none by default
+        assert node.count_publishers("/clock") == 0
         assert g.returncodes()["simulator"] is None, g.output("simulator")
