@@ -88,23 +88,25 @@ def nonfinite_report(data: np.ndarray, names: tuple[str, ...], first_sample: int
     return "; ".join(parts)
 
 
-class BlockAssembler:
-    """Accumulate a stream of blocks into one time history, checking continuity.
+class BlockChecker:
+    """The checks every receiver makes on a stream of blocks, one run at a time.
 
-    Checks, each raising :class:`BlockError` naming ``where`` (topic or file), ``seq`` and
-    channel: first block must have ``seq == first_seq`` (0) and ``first_sample == 0``; every
-    further block ``seq + 1`` and ``first_sample`` = previous + samples (gap, duplicate or
-    reorder otherwise); identical names, units and sample rate in every block; data shape
+    Each raises :class:`BlockError` naming ``where`` (topic or file), ``seq`` and channel:
+    first block must have ``seq == first_seq`` (0) and ``first_sample == 0``; every further
+    block ``seq + 1`` and ``first_sample`` = previous + samples (gap, duplicate or reorder
+    otherwise); the same ``run_id``, names, units and sample rate in every block; data shape
     samples x channels; NaN/Inf values (unless ``allow_nonfinite``, in which case they are
-    collected in :attr:`nonfinite`).
+    collected in :attr:`nonfinite`); no block after the ``end_of_run`` one. Nodes that
+    transform block by block (rig, simulator) check with it; :class:`BlockAssembler` also keeps
+    the data.
     """
 
     def __init__(self, where: str, allow_nonfinite: bool = False, first_seq: int = 0) -> None:
         self.where = where
         self.allow_nonfinite = allow_nonfinite
-        self._chunks: list[np.ndarray] = []
         self._next_seq = first_seq
         self._next_sample = 0
+        self._n_blocks = 0
         self.names: tuple[str, ...] | None = None
         self.units: tuple[str, ...] = ()
         self.sample_rate = 0.0
@@ -119,9 +121,11 @@ class BlockAssembler:
 
     @property
     def n_blocks(self) -> int:
-        return len(self._chunks)
+        return self._n_blocks
 
-    def add(self, block: Block) -> None:
+    def check(self, block: Block) -> np.ndarray:
+        """Check ``block`` against the stream so far and advance; returns its data as a
+        ``float64`` (samples x channels) array."""
         where = f"{self.where} seq {block.seq}"
         if self.finished:
             raise BlockError(f"{where}: block after end of run")
@@ -147,6 +151,9 @@ class BlockAssembler:
             if not (np.isfinite(self.sample_rate) and self.sample_rate > 0):
                 raise BlockError(f"{where}: invalid sample rate {block.sample_rate}")
         else:
+            if block.run_id != self.run_id:
+                raise BlockError(f"{where}: run {block.run_id!r} inside run {self.run_id!r} "
+                                 f"(a new run starts at seq 0)")
             if names != self.names:
                 added = sorted(set(names) - set(self.names))
                 lost = sorted(set(self.names) - set(names))
@@ -164,10 +171,23 @@ class BlockAssembler:
             if not self.allow_nonfinite:
                 raise BlockError(f"{where}: non-finite values: {report}")
             self.nonfinite.append(report)
-        self._chunks.append(data)
+        self._n_blocks += 1
         self._next_seq += 1
         self._next_sample += data.shape[0]
         self.finished = bool(block.end_of_run)
+        return data
+
+
+class BlockAssembler(BlockChecker):
+    """Accumulate a stream of blocks into one time history, with the checks of
+    :class:`BlockChecker`."""
+
+    def __init__(self, where: str, allow_nonfinite: bool = False, first_seq: int = 0) -> None:
+        super().__init__(where, allow_nonfinite, first_seq)
+        self._chunks: list[np.ndarray] = []
+
+    def add(self, block: Block) -> None:
+        self._chunks.append(self.check(block))
 
     def result(self) -> TimeHistory:
         if self.names is None:

@@ -20,7 +20,7 @@ from coach_rig_msgs.msg import ChannelBlock
 from coach_rig_msgs.srv import Command
 from rclpy.parameter import Parameter
 
-from coach_rig_ros.blocks import Block, BlockError
+from coach_rig_ros.blocks import Block, BlockChecker, BlockError
 from coach_rig_ros.errors import ExitCode
 from coach_rig_ros.nodes.common import (
     BLOCK_QOS,
@@ -61,7 +61,7 @@ class RigNode(ShellNode):
         self.units = tuple(self.layout.drive_units(self.mode))
         self.chain: ActuatorChain | None = None
         self.report: LimitReport | None = None
-        self.expected = (0, "")
+        self.checker: BlockChecker | None = None   # the current run's (a new one at seq 0)
         self.pub = GatedPublisher(self, ChannelBlock, self.cfg["spindle_topic"], BLOCK_QOS,
                                   int(self.cfg["min_subscribers"]))
         self.create_subscription(ChannelBlock, self.cfg["drive_topic"], self._on_drive,
@@ -76,21 +76,21 @@ class RigNode(ShellNode):
                 self.chain = ActuatorChain(self.layout, self.mode, block.sample_rate,
                                            strict=bool(self.cfg["strict"]))
                 self.report = None
-                self.expected = (0, block.run_id)
-            if self.chain is None or (block.seq, block.run_id) != self.expected:
+                self.checker = BlockChecker(where)
+            if self.chain is None or self.checker is None:
                 raise BlockError(f"{where} seq {block.seq} run {block.run_id!r}: expected "
-                                 f"seq {self.expected[0]} of run {self.expected[1]!r}")
+                                 f"seq 0 of a new run")
+            data = self.checker.check(block)   # seq, first_sample, run, channels, rate, NaN
             if block.names != self.layout.names:
                 raise BlockError(f"{where} seq {block.seq}: drive channels {block.names} do "
                                  f"not match layout {self.layout.name} {self.layout.names}")
-            y, report = self.chain.actuated(block.data)
+            y, report = self.chain.actuated(data)
         except Exception as exc:
             self.finish(ExitCode.BAD_INPUT, f"rig: {exc}")
             return
         self.report = report if self.report is None else self.report.merge(report)
         if not report.ok:
             self.get_logger().warning(f"rig: limits: {report.summary(3)}")
-        self.expected = (block.seq + 1, block.run_id)
         self.pub.publish(block_to_ros(Block(block.seq, block.first_sample, block.sample_rate,
                                             block.names, self.units, y, block.stamp_ns,
                                             block.run_id, block.end_of_run)))

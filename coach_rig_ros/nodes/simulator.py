@@ -27,7 +27,7 @@ from coach_rig_msgs.srv import Command
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
-from coach_rig_ros.blocks import Block, BlockError
+from coach_rig_ros.blocks import Block, BlockChecker, BlockError
 from coach_rig_ros.channels import load_catalog
 from coach_rig_ros.errors import ExitCode
 from coach_rig_ros.nodes.common import (
@@ -90,8 +90,7 @@ class SimulatorNode(ShellNode):
         self.cfg = declare(self, PARAMS)
         self.spec = spec_from(self.cfg)
         self._build()
-        self.expected = (0, "")
-        self.in_run = False   # between a run's first block and its end_of_run block
+        self.checker: BlockChecker | None = None   # the current run's (a new one at seq 0)
         self.pub = GatedPublisher(self, ChannelBlock, self.cfg["sensors_topic"], BLOCK_QOS,
                                   int(self.cfg["min_subscribers"]))
         self.clock_pub = (self.create_publisher(Clock, "/clock", CONTROL_QOS)
@@ -116,12 +115,12 @@ class SimulatorNode(ShellNode):
             if block.seq == 0:
                 configure_force_control(self.sim, tuple(block.names), tuple(block.units))
                 self.sim.reset()
-                self.expected = (0, block.run_id)
-            if (block.seq, block.run_id) != self.expected:
-                raise BlockError(f"{where} seq {block.seq} run {block.run_id!r}: expected seq "
-                                 f"{self.expected[0]} of run {self.expected[1]!r}")
-            th = TimeHistory(block.names, block.units, block.sample_rate, block.data,
-                             source=where)
+                self.checker = BlockChecker(where)
+            if self.checker is None:
+                raise BlockError(f"{where} seq {block.seq} run {block.run_id!r}: expected "
+                                 f"seq 0 of a new run")
+            data = self.checker.check(block)   # seq, first_sample, run, channels, rate, NaN
+            th = TimeHistory(block.names, block.units, block.sample_rate, data, source=where)
             y = self.sim.step_block(rig_to_spindle(th, tuple(self.sim.assembly.input_names),
                                                    self.sim.force_inputs))
         except SimulationDivergence as exc:
@@ -131,8 +130,6 @@ class SimulatorNode(ShellNode):
         except Exception as exc:
             self.finish(ExitCode.BAD_INPUT, f"simulator: {exc}")
             return
-        self.expected = (block.seq + 1, block.run_id)
-        self.in_run = not block.end_of_run
         self.pub.publish(block_to_ros(Block(block.seq, block.first_sample, block.sample_rate,
                                             self.names, self.units, y, block.stamp_ns,
                                             block.run_id, block.end_of_run)))
@@ -144,17 +141,17 @@ class SimulatorNode(ShellNode):
 
     def _on_command(self, req: Command.Request, resp: Command.Response) -> Command.Response:
         try:
-            if req.command == "reset" and self.in_run:
+            run = self.checker
+            if req.command == "reset" and run is not None and not run.finished:
                 resp.success, resp.message = False, (
-                    f"reset refused: run {self.expected[1]!r} is in progress (next block seq "
-                    f"{self.expected[0]}); send it between runs (after a block with "
-                    f"end_of_run)")
+                    f"reset refused: run {run.run_id!r} is in progress (next block seq "
+                    f"{run.n_blocks}); send it between runs (after a block with end_of_run)")
                 return resp
             if req.command == "reset":
                 changes = json.loads(req.argument_json) if req.argument_json else {}
                 self.spec = dataclasses.replace(self.spec, **changes)
                 self._build()
-                self.expected = (0, "")
+                self.checker = None
                 resp.message = f"rebuilt: {self.spec}"
             elif req.command == "info":
                 resp.result_json = json.dumps({"spec": dataclasses.asdict(self.spec),

@@ -72,3 +72,44 @@ def test_message_fault_is_reported(tmp_path: Path, case: str) -> None:
     assert code not in (None, 0), text
     assert EXPECTED[case] in text, text
     assert not out.exists()
+
+
+RIG_FAULTS = {
+    "nan": "rig: topic /rig/drive seq 2: non-finite values: FL_Z samples 133 (1 values)",
+    "sample_gap": "rig: topic /rig/drive seq 2: first_sample 150 but 128 samples received",
+    "run_changed": "rig: topic /rig/drive seq 2: run 'r2' inside run 'r1'",
+}
+
+
+@pytest.mark.parametrize("case", list(RIG_FAULTS))
+def test_the_rig_checks_every_block_like_every_receiver(case: str) -> None:
+    """The nodes that transform block by block (rig; the simulator the same way) use the
+    shared block checks, not only seq and run: a NaN, a sample gap or another run's block
+    stops the rig naming topic, seq and channel."""
+    from coach_rig_ros.rig.layout import load_layout
+
+    layout = load_layout("10ch")
+    rng = np.random.default_rng(2)
+
+    def blk(seq: int, first: int | None = None, run: str = "r1", nan: bool = False) -> Block:
+        d = 1e-6 * rng.standard_normal((N, 10))
+        if nan:
+            d[5, 0] = np.nan
+        return Block(seq, seq * N if first is None else first, 512.0, layout.names,
+                     ("m",) * 10, d, run_id=run)
+
+    third = {"nan": blk(2, nan=True), "sample_gap": blk(2, first=150),
+             "run_changed": blk(2, run="r2")}[case]
+    g = Graph([NodeSpec("rig", ())], echo=False)
+    with live_node("fault_publisher") as (node, _), g:
+        pub = node.create_publisher(ChannelBlock, "/rig/drive", BLOCK_QOS)
+        wait_matched(pub)
+        for b in (blk(0), blk(1), third):
+            pub.publish(block_to_ros(b))
+        t_end = time.monotonic() + 10.0
+        while g.returncodes()["rig"] is None and time.monotonic() < t_end:
+            time.sleep(0.05)
+        code = g.returncodes()["rig"]
+        text = "\n".join(g.output("rig"))
+    assert code not in (None, 0), text
+    assert RIG_FAULTS[case] in text, text
