@@ -209,10 +209,13 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
 
     from coach_rig_ros.analysis import analyze
     from coach_rig_ros.bags import read_bag, write_bag
-    from coach_rig_ros.channels import load_catalog
     from coach_rig_ros.formats.importer import export
     from coach_rig_ros.iteration.job import load_iteration_config, run_job
-    from coach_rig_ros.iteration.plants import PlantError, rig_plant, vehicle_plant
+    from coach_rig_ros.iteration.plants import (
+        rig_plant,
+        select_targets,
+        vehicle_plant,
+    )
     from coach_rig_ros.rig.layout import load_layout
     from coach_rig_ros.simulation import (
         ModelSpec,
@@ -223,14 +226,7 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
 
     layout = load_layout(a.rig)
     measured = read_bag(a.measured, topic=a.topic or None)
-    if a.plant == "rig":
-        names = [t.strip() for t in a.targets.split(",") if t.strip()] or list(layout.names)
-    else:
-        names = list(load_catalog().resolve(a.targets or "accelerations"))
-    missing = [n for n in names if n not in measured.names]
-    if missing:
-        raise PlantError(f"{a.measured}: target channels {missing} not in the bag")
-    target = measured.select(names)
+    target = select_targets(measured, a.targets, a.plant, layout, str(a.measured))
     overrides: dict = _json.loads(a.config_overrides) if a.config_overrides else {}
     overrides.setdefault("n_drives", layout.n_channels)
     if a.max_iterations is not None:
@@ -257,7 +253,7 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
                     *(("--cache-dir", a.cache_dir) if a.cache_dir else ()))
         specs = iteration_specs(tbag, out, _json.dumps(overrides), layout=a.rig,
                                 control=a.control, plant=a.plant, simulator_args=sim_args,
-                                config=a.config)
+                                config=a.config, targets=target.names)
         with Graph(specs, echo=False, startup_timeout=600) as g:
             from coach_rig_ros.nodes.inspect import StatusFollower
 

@@ -26,6 +26,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -282,7 +283,7 @@ class Graph:
 def iteration_specs(target_bag: str | Path, out_dir: str | Path, config_overrides: str, *,
                     layout: str = "10ch", control: str = "displacement",
                     plant: str = "vehicle", simulator_args: tuple[str, ...] = (),
-                    config: str | None = None) -> list[NodeSpec]:
+                    config: str | None = None, targets: Sequence[str] = ()) -> list[NodeSpec]:
     """The drive-iteration graph of ``coach-rig iterate --graph`` (thesis 2.9,
     docs/architecture.md §4).
 
@@ -303,6 +304,7 @@ def iteration_specs(target_bag: str | Path, out_dir: str | Path, config_override
         NodeSpec("iteration", (
             "--out-dir", str(out_dir),
             "--response-topic", "/rig/spindle" if plant == "rig" else "/coach/sensors", *rig,
+            "--plant", plant, *(("--targets", *targets) if targets else ()),
             "--config-overrides", config_overrides, "--lockstep-ack", "true",
             "--result-topic", "/iteration/response",
             *(("--config", config) if config else ()))),

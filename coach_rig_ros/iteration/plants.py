@@ -9,7 +9,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -17,6 +17,7 @@ from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.rig.chain import ActuatorChain
 from coach_rig_ros.rig.layout import RigLayout
 from coach_rig_ros.rig.limits import LimitReport
+from coach_rig_ros.timehistory import TimeHistory
 
 PlantFunction = Callable[[np.ndarray], np.ndarray]
 
@@ -76,3 +77,45 @@ def vehicle_plant(layout: RigLayout, mode: str, sample_rate: float, sim: object,
         return out.data[:, cols], report  # type: ignore[return-value]
 
     return ChainPlant(run)
+
+
+#: The channels the iteration aims at when none are named, per plant: the vehicle's recorded
+#: accelerations (the thesis's 32 iteration targets); the rig alone: its actuator channels.
+DEFAULT_TARGETS = {"vehicle": "accelerations", "rig": "actuators"}
+
+
+def select_targets(measured: TimeHistory, selection: str | Sequence[str], plant: str,
+                   layout: RigLayout, where: str = "") -> TimeHistory:
+    """The target channels of ``measured`` for an iteration on ``plant`` (``vehicle`` or
+    ``rig``): ``selection`` is a catalog selection (comma string or list; vehicle) or actuator
+    names (rig); empty: :data:`DEFAULT_TARGETS`. The CLI, the iteration node's parameter and its
+    action goals all use this, so an empty selection means the same everywhere.
+
+    Raises :class:`PlantError` naming the channels not in ``measured`` (``where``: its file or
+    topic), and the flat ones (constant over the record, or not finite): a flat target cannot
+    be reached by adjusting the drive -- it measures nothing the drive moves (e.g. a lateral
+    spindle force on a rig without lateral actuators)."""
+    if plant not in DEFAULT_TARGETS:
+        raise PlantError(f"plant must be one of {sorted(DEFAULT_TARGETS)}, got {plant!r}")
+    items = ([s.strip() for s in selection.split(",") if s.strip()]
+             if isinstance(selection, str) else [s for s in selection if s.strip()])
+    if plant == "rig":
+        names = [n for item in items for n in
+                 (layout.names if item == DEFAULT_TARGETS["rig"] else (item,))] \
+            or list(layout.names)
+    else:
+        from coach_rig_ros.channels import load_catalog
+
+        names = list(load_catalog().resolve(items or DEFAULT_TARGETS["vehicle"]))
+    src = where or measured.source or "the measured run"
+    missing = [n for n in names if n not in measured.names]
+    if missing:
+        raise PlantError(f"{src}: target channels {missing} not in the bag")
+    target = measured.select(names)
+    data = np.asarray(target.data)
+    flat = [n for n, col in zip(target.names, data.T, strict=True)
+            if not np.all(np.isfinite(col)) or np.ptp(col) == 0.0]
+    if flat:
+        raise PlantError(f"{src}: target channel(s) {flat} are flat or not finite over the "
+                         f"record: no drive reaches them; leave them out of the targets")
+    return target

@@ -71,11 +71,17 @@ def declare(node: Node, params: Sequence[Param]) -> dict[str, Any]:
     Every parameter is **read-only**: a node reads its parameters once, when it starts (they
     shape its publishers, its model, its run), so a ``ros2 param set`` on a running node is
     refused ("Trying to set a read-only parameter") instead of being accepted and ignored.
-    Set them at start-up (``--name value`` or ``--ros-args -p name:=value``)."""
+    Set them at start-up (``--name value`` or ``--ros-args -p name:=value``).
+
+    An empty list default is declared dynamically typed: rclpy infers a byte array from
+    ``[]``, which would refuse the strings a user passes (the alternative, ``[""]``, shows a
+    phantom empty entry in ``ros2 param get``)."""
     values = {}
     for p in params:
-        node.declare_parameter(p.name, p.default, ParameterDescriptor(
-            description=p.description, read_only=True))
+        empty_list = isinstance(p.default, list | tuple) and not p.default
+        node.declare_parameter(p.name, list(p.default) if empty_list else p.default,
+                               ParameterDescriptor(description=p.description, read_only=True,
+                                                   dynamic_typing=empty_list))
         values[p.name] = node.get_parameter(p.name).value
     return values
 

@@ -41,9 +41,9 @@ from rclpy.parameter import Parameter
 
 from coach_rig_ros.bags import read_bag
 from coach_rig_ros.blocks import BlockAssembler, BlockError, split
-from coach_rig_ros.channels import load_catalog
 from coach_rig_ros.errors import ExitCode
 from coach_rig_ros.iteration.job import load_iteration_config, run_job
+from coach_rig_ros.iteration.plants import select_targets
 from coach_rig_ros.nodes.common import (
     BLOCK_QOS,
     INBOX_PARAMS,
@@ -64,7 +64,11 @@ PARAMS = (
     Param("target_topic", "/measured/sensors", "ChannelBlock topic of the target run"),
     Param("action", False, "serve the ~/run action (targets from each goal's measured bag) "
                            "instead of taking one target run from target_topic"),
-    Param("targets", "", "target channels (catalog selection; empty = every target channel)"),
+    Param("plant", "vehicle", "what the graph closes around the drive: vehicle (rig + "
+                              "simulator) or rig (the actuator chain alone)"),
+    Param("targets", [], "target channels: catalog selections (vehicle) or actuator names "
+                         "(rig); empty = the plant's default, as coach-rig iterate: the "
+                         "recorded accelerations, or the actuator channels"),
     Param("drive_topic", "/rig/drive", "output: drive ChannelBlocks to the rig"),
     Param("response_topic", "/coach/sensors", "input: response ChannelBlocks of the plant"),
     Param("status_topic", "/iteration/status", "IterationStatus output (latched)"),
@@ -261,8 +265,10 @@ class IterationNode(ShellNode):
             if self.done.is_set():
                 return
             self.spin_once(0.1)
-        job = self._iterate(self.inbox.result(self.cfg["target_topic"]), self.cfg["targets"],
-                            self.cfg["out_dir"], self.it_config, bool(self.cfg["resume"]))
+        job = self._iterate(self.inbox.result(self.cfg["target_topic"]),
+                            list(self.cfg["targets"]),
+                            self.cfg["out_dir"], self.it_config, bool(self.cfg["resume"]),
+                            f"topic {self.cfg['target_topic']}")
         res = job.result
         if job.stopped:
             self.finish(ExitCode.OK, "iteration: stopped on request (checkpoint kept)")
@@ -270,16 +276,12 @@ class IterationNode(ShellNode):
         self.finish(ExitCode.OK, f"iteration: {res.status} after {len(res.history.records)} runs "
                        f"(resumed after {job.resumed_from})")
 
-    def _iterate(self, target: TimeHistory, targets: str, out_dir: str, config: Any,
-                 resume: bool) -> Any:
-        """Select the target channels, run (or resume) the job through the graph, publish the
-        result run and the final status; returns the :class:`JobResult`."""
-        names = load_catalog().resolve(targets) if targets else target.names
-        missing = [n for n in names if n not in target.names]
-        if missing:
-            raise BlockError(f"{target.source or self.cfg['target_topic']}: target channels "
-                             f"{missing} not in the target run")
-        target = target.select(list(names))
+    def _iterate(self, target: TimeHistory, targets: list[str], out_dir: str, config: Any,
+                 resume: bool, where: str) -> Any:
+        """Select the target channels (:func:`~coach_rig_ros.iteration.plants.select_targets`,
+        as the CLI does), run (or resume) the job through the graph, publish the result run
+        and the final status; returns the :class:`JobResult`."""
+        target = select_targets(target, targets, self.cfg["plant"], self.layout, where)
         self.plant = GraphPlant(self, self.layout.names, self.drive_units, target.names,
                                 target.sample_rate)
         job = run_job(self.plant, target, config, out_dir, self.layout.names,
@@ -358,9 +360,9 @@ class IterationNode(ShellNode):
         config = dataclasses.replace(self.it_config, **overrides)
         self.stop_requested = False  # a stop command ends one run; the next goal starts anew
         out_dir = goal.out_dir or self.cfg["out_dir"]
-        targets = ",".join(goal.targets) if goal.targets else self.cfg["targets"]
+        targets = list(goal.targets) or list(self.cfg["targets"])
         job = self._iterate(read_bag(goal.measured_bag), targets, out_dir, config,
-                            bool(goal.resume))
+                            bool(goal.resume), goal.measured_bag)
         res = job.result
         best = min((r for r in res.history.records if r.accepted),
                    key=lambda r: r.mean_tddi)

@@ -35,9 +35,9 @@ def _target() -> TimeHistory:
 def _specs(bag: Path, out: Path, **iteration_opts: str) -> list[NodeSpec]:
     extra = [a for k, v in iteration_opts.items() for a in (f"--{k.replace('_', '-')}", v)]
     return [NodeSpec("rig", ()),
-            NodeSpec("iteration", ("--out-dir", str(out), "--response-topic", "/rig/spindle",
-                                   "--config-overrides", json.dumps(OVERRIDES),
-                                   "--lockstep-ack", "true", *extra)),
+            NodeSpec("iteration", ("--out-dir", str(out), "--plant", "rig",
+                                   "--response-topic", "/rig/spindle", "--config-overrides",
+                                   json.dumps(OVERRIDES), "--lockstep-ack", "true", *extra)),
             NodeSpec("replay", ("--bag", str(bag), "--rate", "0", "--lockstep", "true"))]
 
 

@@ -48,8 +48,8 @@ def test_stop_on_request_then_resume(tmp_path: Path) -> None:
 
     def specs() -> list[NodeSpec]:
         return [NodeSpec("rig", ()),
-                NodeSpec("iteration", ("--out-dir", str(out), "--response-topic",
-                                       "/rig/spindle", "--config-overrides",
+                NodeSpec("iteration", ("--out-dir", str(out), "--plant", "rig",
+                                       "--response-topic", "/rig/spindle", "--config-overrides",
                                        json.dumps(overrides), "--lockstep-ack", "true")),
                 NodeSpec("replay", ("--bag", str(bag), "--rate", "0", "--lockstep", "true"))]
 
@@ -79,8 +79,8 @@ def test_stop_on_request_then_resume(tmp_path: Path) -> None:
 def test_run_iteration_action(tmp_path: Path) -> None:
     """``action:=true``: a RunIteration goal names the measured bag and the job; feedback is
     one IterationStatus per iteration, the result the numbers of iteration.json; a goal for
-    another layout is rejected; cancelling ends the run resumably and a second goal with
-    ``resume`` finishes it."""
+    another layout is rejected, one with a flat target channel aborted naming it; cancelling
+    ends the run resumably and a second goal with ``resume`` finishes it."""
     import rclpy
     from coach_rig_msgs.action import RunIteration
     from rclpy.action import ActionClient
@@ -89,7 +89,8 @@ def test_run_iteration_action(tmp_path: Path) -> None:
     bag = write_bag(tmp_path / "target", {"/measured/sensors": _target()})
     out = tmp_path / "job"
     specs = [NodeSpec("rig", ()),
-             NodeSpec("iteration", ("--action", "true", "--response-topic", "/rig/spindle",
+             NodeSpec("iteration", ("--action", "true", "--plant", "rig",
+                                    "--response-topic", "/rig/spindle",
                                     "--config-overrides", json.dumps(OVERRIDES)))]
     with Graph(specs, echo=False) as g:
         if not rclpy.ok():
@@ -119,6 +120,15 @@ def test_run_iteration_action(tmp_path: Path) -> None:
 
         assert send(RunIteration.Goal(measured_bag=str(bag), out_dir=str(out),
                                       rig_layout="11ch"), []) is None  # rejected
+        # a flat target channel is refused by name (the default targets -- empty -- are the
+        # plant's, as in coach-rig iterate: here the rig's actuator channels)
+        flat = _target()
+        flat.data[:, 3] = 0.0
+        fbag = write_bag(tmp_path / "flat", {"/measured/sensors": flat})
+        refused = send(RunIteration.Goal(measured_bag=str(fbag), out_dir=str(tmp_path / "f"),
+                                         targets=[flat.names[3], flat.names[0]]), [])
+        assert refused.status == 6  # GoalStatus.STATUS_ABORTED
+        assert f"['{flat.names[3]}'] are flat or not finite" in refused.result.message
         feedback: list = []
         first = send(RunIteration.Goal(measured_bag=str(bag), out_dir=str(out),
                                        max_iterations=4, target_tddi=1e-4), feedback,
