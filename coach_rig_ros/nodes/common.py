@@ -163,18 +163,27 @@ class GatedPublisher:
     matched -- but discovery is not symmetric in time: a reader that has not yet matched the
     writer drops what arrives before it does. Nodes in the middle of a chain (rig, simulator)
     may get input before their downstream peer is up, so their outputs wait here, in order,
-    until the writer sees the subscribers and a settle time (``settle_s``, for the reader side
-    to match too) has passed; then they go out.
+    until the writer sees the subscribers -- of nodes that are not hidden (:meth:`consumers`:
+    an introspection tool listening in is not the consumer) -- and a settle time
+    (``settle_s``, for the reader side to match too) has passed; then they go out.
     """
 
     def __init__(self, node: ShellNode, msg_type: Any, topic: str, qos: QoSProfile,
                  min_subscribers: int = 1, settle_s: float = 0.5) -> None:
+        self.node = node
         self.pub = node.create_publisher(msg_type, topic, qos)
         self.min_subscribers = min_subscribers
         self.settle_s = settle_s
         self.matched_at: float | None = None
         self.queue: list[Any] = []
         node.gates.append(self)  # flushed after every spin of the node
+
+    def consumers(self) -> int:
+        """Subscriptions on the topic by nodes that are not hidden: a name beginning with
+        ``_`` is ROS's convention for introspection nodes (``ros2 topic echo`` runs as
+        ``_ros2cli_<pid>``), which must not open the gate for the consumer the graph has."""
+        infos = self.node.get_subscriptions_info_by_topic(self.pub.topic_name)
+        return sum(1 for i in infos if not i.node_name.startswith("_"))
 
     def publish(self, msg: Any) -> None:
         self.queue.append(msg)
@@ -185,6 +194,8 @@ class GatedPublisher:
             self.matched_at = None
             return
         if self.matched_at is None:
+            if self.consumers() < self.min_subscribers:
+                return
             self.matched_at = time.monotonic()
         if self.queue and time.monotonic() - self.matched_at >= self.settle_s:
             for m in self.queue:

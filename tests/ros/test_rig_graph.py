@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -68,3 +69,39 @@ def test_a_parameter_set_on_a_running_node_is_refused_not_ignored(tmp_path: Path
             parameters=[Parameter("layout", value="11ch").to_parameter_msg()]))
         (r,) = result.results
         assert not r.successful and "read-only" in r.reason
+
+
+def test_an_introspection_subscriber_does_not_open_the_gate() -> None:
+    """``ros2 topic echo /rig/spindle`` (a hidden node, ``_ros2cli_<pid>``) running before the
+    consumer used to receive the rig's held blocks, and the consumer started later got none:
+    the gate waits for a subscriber of a node that is not hidden, which then gets every block."""
+    from coach_rig_ros.blocks import Block
+    from coach_rig_ros.nodes.common import BLOCK_QOS, ChannelBlock, block_to_ros
+    from tests.faults.live import live_node, wait_matched
+
+    layout = load_layout("10ch")
+    n_blocks = 5
+    with Graph([NodeSpec("rig", ())], echo=False), \
+            live_node("_echo_like_ros2cli") as (echo, echo_ex):
+        echoed: list[int] = []
+        echo.create_subscription(ChannelBlock, "/rig/spindle",
+                                 lambda m: echoed.append(int(m.seq)), BLOCK_QOS)
+        pub = echo.create_publisher(ChannelBlock, "/rig/drive", BLOCK_QOS)
+        wait_matched(pub, timeout=30.0)
+        for k in range(n_blocks):
+            pub.publish(block_to_ros(Block(k, 64 * k, 512.0, layout.names, ("m",) * 10,
+                                           np.zeros((64, 10)), run_id="r",
+                                           end_of_run=k == n_blocks - 1)))
+        t_end = time.monotonic() + 4.0
+        while time.monotonic() < t_end:
+            echo_ex.spin_once(timeout_sec=0.1)
+        assert echoed == [], "the hidden subscriber opened the gate"
+        with live_node("consumer") as (node, ex):
+            got: list[int] = []
+            node.create_subscription(ChannelBlock, "/rig/spindle",
+                                     lambda m: got.append(int(m.seq)), BLOCK_QOS)
+            t_end = time.monotonic() + 30.0
+            while len(got) < n_blocks and time.monotonic() < t_end:
+                ex.spin_once(timeout_sec=0.05)
+                echo_ex.spin_once(timeout_sec=0.0)
+        assert got == list(range(n_blocks))
