@@ -62,11 +62,30 @@ def _cmd_bag_noise(a: argparse.Namespace) -> int:
     from coach_rig_ros.channels import load_catalog
     from coach_rig_ros.sample_data import random_channels
 
-    cat = load_catalog()
-    names = cat.resolve(a.channels)
-    th = random_channels(a.duration, a.rate, names, seed=a.seed)
-    write_bag(a.out, {a.topic or MEASURED_TOPIC: th}, block_size=a.block_size,
-              overwrite=a.overwrite)
+    if a.rig:   # a rig drive: the layout's actuator channels, identification-style noise
+        import dataclasses
+
+        from coach_rig_ros.iteration.noise import NoiseConfig, noise_drive
+        from coach_rig_ros.rig.layout import load_layout
+        from coach_rig_ros.timehistory import TimeHistory
+
+        if a.channels != "all":
+            raise CoachRigError("bag noise: --rig writes the layout's actuator channels; "
+                                "--channels is for sensor bags")
+        layout = load_layout(a.rig)
+        units = layout.drive_units(a.control)
+        cfg = NoiseConfig(duration=a.duration, rms=(a.drive_rms,), seed=a.seed,
+                          spectrum="pink")
+        rms = [cfg.force_rms if u == "N" else a.drive_rms for u in units]
+        x = noise_drive(dataclasses.replace(cfg, rms=tuple(rms)), layout.n_channels, a.rate)
+        names: tuple[str, ...] = tuple(layout.names)
+        th = TimeHistory(names, tuple(units), a.rate, x, source=f"noise_drive(seed={a.seed})")
+        topic = a.topic or "/rig/drive"
+    else:
+        names = load_catalog().resolve(a.channels)
+        th = random_channels(a.duration, a.rate, names, seed=a.seed)
+        topic = a.topic or MEASURED_TOPIC
+    write_bag(a.out, {topic: th}, block_size=a.block_size, overwrite=a.overwrite)
     print(f"wrote {a.out}: {len(names)} channels x {th.n_samples} samples at {a.rate:g} Hz")
     return 0
 
@@ -517,7 +536,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--rate", type=float, default=512.0, help="[Hz]")
     s.add_argument("--channels", default="all", help="catalog selection (keywords or names)")
     s.add_argument("--seed", type=int, default=0, help="noise seed")
-    s.add_argument("--topic", default="", help="topic to write (default: /measured/sensors)")
+    s.add_argument("--rig", default="", help="write a rig drive instead: the actuator channels "
+                   "of this layout (10ch | 11ch), pink noise in the band of the iteration's "
+                   "identification noise, on /rig/drive")
+    s.add_argument("--control", choices=("displacement", "pairwise"), default="displacement",
+                   help="with --rig: drive units (pairwise: force actuators in N)")
+    s.add_argument("--drive-rms", type=float, default=0.002,
+                   help="with --rig: rms of displacement drives [m] (force drives: the "
+                        "iteration's force_rms)")
+    s.add_argument("--topic", default="", help="topic to write (default: /measured/sensors, "
+                   "with --rig /rig/drive)")
     s.add_argument("--block-size", type=int, default=128, help="samples per bag message")
     s.add_argument("--overwrite", action="store_true", help="replace an existing bag")
     s.set_defaults(func=_cmd_bag_noise)

@@ -63,3 +63,4 @@ def test_project_errors_are_one_line(capsys: pytest.CaptureFixture[str], tmp_pat
     assert main(["bag", "info", str(tmp_path / "missing")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("coach-rig: error:") and "bag not found" in err and "\n" not in err
+
