@@ -85,7 +85,8 @@ class Evidence:
         k: its parameter count :math:`k_h`.
         statistic: :math:`T_h` (whitened RSS units).
         scale: :math:`c_h`.
-        null_mean, null_max: mean and largest :math:`T_h^{(j)}` over the members.
+        null_mean, null_max: mean and largest :math:`T_h^{(j)}` over the members (each
+            twice, :math:`\\pm` the mesh bias, when the budget has one).
         threshold: :math:`c_h \\chi^2_{k_h}(1 - \\alpha/m)`.
         p_value: :math:`P(\\chi^2_{k_h} > T_h / c_h)`.
         significant: ``p_value < alpha / m``.
@@ -145,8 +146,13 @@ def _statistic(r0: np.ndarray, design: np.ndarray, jac: np.ndarray | None) -> fl
 
 def member_statistics(budget: ModelFormBudget, nominal: np.ndarray, design: Design
                       ) -> np.ndarray:
-    """:math:`T_h^{(j)}` ``(K,)`` of ``design`` for the whitened nominal residuals ``nominal``
-    :math:`r_0` (module docstring)."""
+    r""":math:`T_h^{(j)}` of ``design`` for the whitened nominal residuals ``nominal``
+    :math:`r_0` (module docstring): ``(K,)``, or ``(2K,)`` with a discretisation-bias
+    estimate :math:`b` -- each member then plays the measurement twice, as
+    :math:`u_j \pm b`, since the budget models the mesh error as a random
+    :math:`\pm b` term a measurement carries and the members (all on the model's mesh) do
+    not (two antithetic draws: for the projection statistic their mean is the expectation
+    over that term exactly)."""
     if budget.loo_offsets is None or not budget.loo_chols:
         raise CalibrationError("evidence: the budget has no leave-one-out members (needs >= 5 "
                                "members and the ensemble-mean prediction)")
@@ -154,13 +160,17 @@ def member_statistics(budget: ModelFormBudget, nominal: np.ndarray, design: Desi
     shifts = budget.chol @ (design.residuals - r0).T   # (n, P): rho_d - rho_0
     jac = design.gradient()
     jac_rho = None if jac is None else budget.chol @ jac
-    out = np.empty(len(budget.loo_chols))
-    for j, (lj, uj) in enumerate(zip(budget.loo_chols, budget.loo_offsets, strict=True)):
-        w0 = solve_triangular(lj, uj, lower=True)
-        wd = solve_triangular(lj, shifts + uj[:, None], lower=True)
+    signs = (0.0,) if budget.bias is None else (1.0, -1.0)
+    bias = np.zeros(r0.size) if budget.bias is None else budget.bias
+    out = []
+    for lj, uj in zip(budget.loo_chols, budget.loo_offsets, strict=True):
         jj = None if jac_rho is None else solve_triangular(lj, jac_rho, lower=True)
-        out[j] = _statistic(w0, wd.T, jj)
-    return out
+        for sign in signs:
+            u = uj + sign * bias
+            w0 = solve_triangular(lj, u, lower=True)
+            wd = solve_triangular(lj, shifts + u[:, None], lower=True)
+            out.append(_statistic(w0, wd.T, jj))
+    return np.array(out)
 
 
 def calibrated_evidence(budget: ModelFormBudget, nominal: np.ndarray,

@@ -122,3 +122,30 @@ def test_bad_input_is_named(geometry: tuple[np.ndarray, np.ndarray]) -> None:
     with pytest.raises(CalibrationError, match="leave-one-out"):
         member_statistics(few, np.zeros(2), Design("h", np.zeros((1, 1)), np.zeros((1, 2)),
                                                    None))
+
+
+def test_the_mesh_bias_term_enters_the_members_null(
+        geometry: tuple[np.ndarray, np.ndarray]) -> None:
+    """A measurement carries the discretisation bias the members (all on the model's mesh)
+    lack: with a bias estimate b each member plays the measurement as u_j + b and u_j - b, so
+    the null of a hypothesis along b grows (by less than one chi-square unit: the budget
+    already whitens b's direction), one across it barely moves."""
+    load, directions = geometry
+    rng = np.random.default_rng(3)
+    meas = _world(rng, load)
+    members = np.array([_world(rng, load) - meas for _ in range(K)])
+    rho0 = _world(rng, load) - meas
+    labels, noise = [(f"c{i}", "b") for i in range(N_CELLS)], np.full(N_CELLS, 0.01)
+    b = directions[2]
+
+    def null(direction: np.ndarray, bias: np.ndarray | None) -> np.ndarray:
+        budget = build_budget(labels, noise, members, nominal=rho0, bias=bias)
+        design = Design("h", THETA[:, None],
+                        np.array([budget.whiten(rho0 + t * direction) for t in THETA]),
+                        np.zeros(1))
+        return member_statistics(budget, budget.whiten(rho0), design)
+
+    along, plain = null(b, b), null(b, None)
+    assert along.shape == (2 * K,) and plain.shape == (K,)
+    assert 0.2 < along.mean() - plain.mean() < 1.0, (along.mean(), plain.mean())
+    assert abs(null(directions[3], b).mean() - null(directions[3], None).mean()) < 0.2

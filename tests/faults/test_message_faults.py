@@ -54,21 +54,28 @@ EXPECTED = {
 }
 
 
+def _publish_to(spec: NodeSpec, topic: str, blocks: list[Block], timeout: float
+                ) -> tuple[int | None, str]:
+    """Start ``spec``'s node, publish ``blocks`` to it on ``topic``; its exit code (None:
+    still running after ``timeout`` s) and output."""
+    g = Graph([spec], echo=False)
+    with live_node("fault_publisher") as (node, _), g:
+        pub = node.create_publisher(ChannelBlock, topic, BLOCK_QOS)
+        wait_matched(pub)
+        for b in blocks:
+            pub.publish(block_to_ros(b))
+        t_end = time.monotonic() + timeout
+        while g.returncodes()[spec.label] is None and time.monotonic() < t_end:
+            time.sleep(0.05)
+        return g.returncodes()[spec.label], "\n".join(g.output(spec.label))
+
+
 @pytest.mark.parametrize("case", list(EXPECTED))
 def test_message_fault_is_reported(tmp_path: Path, case: str) -> None:
     out = tmp_path / "rec"
-    g = Graph([NodeSpec("recorder", ("--topics", TOPIC, "--out", str(out),
-                                     "--stall-timeout", "5"))], echo=False)
-    with live_node("fault_publisher") as (node, _), g:
-        pub = node.create_publisher(ChannelBlock, TOPIC, BLOCK_QOS)
-        wait_matched(pub)
-        for b in _blocks(case):
-            pub.publish(block_to_ros(b))
-        t_end = time.monotonic() + 6.0
-        while g.returncodes()["recorder"] is None and time.monotonic() < t_end:
-            time.sleep(0.05)
-        code = g.returncodes()["recorder"]
-        text = "\n".join(g.output("recorder"))
+    code, text = _publish_to(NodeSpec("recorder", ("--topics", TOPIC, "--out", str(out),
+                                                    "--stall-timeout", "5")),
+                             TOPIC, _blocks(case), 6.0)
     assert code not in (None, 0), text
     assert EXPECTED[case] in text, text
     assert not out.exists()
@@ -100,16 +107,6 @@ def test_the_rig_checks_every_block_like_every_receiver(case: str) -> None:
 
     third = {"nan": blk(2, nan=True), "sample_gap": blk(2, first=150),
              "run_changed": blk(2, run="r2")}[case]
-    g = Graph([NodeSpec("rig", ())], echo=False)
-    with live_node("fault_publisher") as (node, _), g:
-        pub = node.create_publisher(ChannelBlock, "/rig/drive", BLOCK_QOS)
-        wait_matched(pub)
-        for b in (blk(0), blk(1), third):
-            pub.publish(block_to_ros(b))
-        t_end = time.monotonic() + 10.0
-        while g.returncodes()["rig"] is None and time.monotonic() < t_end:
-            time.sleep(0.05)
-        code = g.returncodes()["rig"]
-        text = "\n".join(g.output("rig"))
+    code, text = _publish_to(NodeSpec("rig", ()), "/rig/drive", [blk(0), blk(1), third], 10.0)
     assert code not in (None, 0), text
     assert RIG_FAULTS[case] in text, text
