@@ -81,6 +81,7 @@ from coach_rig_ros.diagnosis.hypotheses import (
     refinement,
     suspect_triads,
 )
+from coach_rig_ros.diagnosis.intervals import physical_std, sandwich_covariance
 from coach_rig_ros.diagnosis.metrics import metrics, relative_gain
 from coach_rig_ros.diagnosis.result import (
     Diagnosis,
@@ -135,6 +136,7 @@ class DiagnosisRun:
     tried: list[AnyExtension] = field(default_factory=list)
     evidence: dict[str, Evidence] = field(default_factory=dict)
     own_rss: dict[str, float] = field(default_factory=dict)
+    own_budgets: dict[str, ModelFormBudget] = field(default_factory=dict)
     started: float = field(default_factory=time.perf_counter)
 
     @property
@@ -412,19 +414,45 @@ def _significant(run: DiagnosisRun, sel: Any, name: str) -> bool:
     return ev.significant and score.delta_vs_null >= sel.delta_min
 
 
+def fitted_budget(run: DiagnosisRun, fit: Any) -> ModelFormBudget:
+    r"""The model-form budget of ``fit``'s extension at its fitted parameters: the ensemble's
+    nuisance draws re-run with it, their residuals made into a budget the same way as the
+    nominal model's (same cells, noise, groups and discretisation bias), predicting with
+    their mean. Kept in ``run.own_budgets`` with the fit's residual whitened by it in
+    ``run.own_rss``; costs ``budget.members`` runs the first time."""
+    if fit.name in run.own_budgets:
+        return run.own_budgets[fit.name]
+    b = run.budget
+    if b is None or b.offset is None:
+        raise PipelineError("diagnosis: a fitted extension's own budget needs the nominal "
+                            "model's centred budget")
+    ref = BandResidualEvaluator(simulate=run.runs.correlation, reference=run.nominal,
+                                catalog=run.catalog, config=run.config.discrepancy)
+    theta = dict(zip(fit.parameter_names, map(float, fit.theta), strict=True))
+    effs = run.by_name[fit.name].effects(theta)
+    results = list(run.map_fn(lambda m, e=effs: m.correlation(e), run.ensemble[:b.members]))
+    fitted = ref.residual_vector(run.runs.correlation(effs))
+    budget = build_budget(fitted.labels, b.noise_var,
+                          np.array([ref.residual_vector(r).log_ratio for r in results]),
+                          bias=b.bias, nominal=fitted.log_ratio,
+                          groups=_cell_groups(fitted.labels, run.catalog,
+                                              run.config.budget.grouped))
+    w = budget.whiten(fitted.log_ratio)
+    run.own_budgets[fit.name] = budget
+    run.own_rss = {**run.own_rss, fit.name: float(w @ w)}
+    return budget
+
+
 def own_budget(run: DiagnosisRun, explanation: Explanation, n_best: int = 2) -> None:
-    r"""Stage 5a: the model-form budget of a fitted extension itself, for the ``n_best``
-    best-ranked significant candidates whose fit leaves more than ``budget.consistency``
-    against the nominal model's budget (``run.own_rss``).
+    r"""Stage 5a: the model-form budget of a fitted extension itself (:func:`fitted_budget`),
+    for the ``n_best`` best-ranked significant candidates whose fit leaves more than
+    ``budget.consistency`` against the nominal model's budget (``run.own_rss``).
 
     The budget was estimated with the nominal model; a coach whose rear overhang is 60 %
     softer responds to another road realisation differently (a joint mode that moved into a
     band scatters with the road there), so what a correct *extended* model leaves is judged
-    against that model's own scatter: the ensemble's nuisance draws re-run with the fitted
-    extension, their residuals made into a budget the same way (same cells, noise, groups
-    and discretisation bias), and the fit's residual whitened by it -- the ensemble-mean
-    prediction of the extended model against the measurement. Costs ``budget.members``
-    runs per candidate checked."""
+    against that model's own scatter: the fit's residual whitened by the extended model's
+    budget -- the ensemble-mean prediction of the extended model against the measurement."""
     b = run.budget
     if b is None or b.offset is None:
         return
@@ -434,23 +462,22 @@ def own_budget(run: DiagnosisRun, explanation: Explanation, n_best: int = 2) -> 
     n = explanation.nominal.n
     over = [f for f in sorted(explanation.fits, key=lambda f: scores[f.name].criterion)
             if _significant(run, sel, f.name) and f.rss / max(n - f.k, 1) > limit]
-    members = run.ensemble[:b.members]
-    ref = BandResidualEvaluator(simulate=run.runs.correlation, reference=run.nominal,
-                                catalog=run.catalog, config=run.config.discrepancy)
-    own = dict(run.own_rss)
     for f in over[:n_best]:
-        theta = dict(zip(f.parameter_names, map(float, f.theta), strict=True))
-        effs = run.by_name[f.name].effects(theta)
-        results = list(run.map_fn(lambda m, e=effs: m.correlation(e), members))
-        fitted = ref.residual_vector(run.runs.correlation(effs))
-        budget = build_budget(fitted.labels, b.noise_var,
-                              np.array([ref.residual_vector(r).log_ratio for r in results]),
-                              bias=b.bias, nominal=fitted.log_ratio,
-                              groups=_cell_groups(fitted.labels, run.catalog,
-                                                  run.config.budget.grouped))
-        w = budget.whiten(fitted.log_ratio)
-        own[f.name] = float(w @ w)
-    run.own_rss = own
+        fitted_budget(run, f)
+
+
+def parameter_intervals(run: DiagnosisRun, fit: Any) -> tuple[np.ndarray, str]:
+    """Physical standard deviations of the named cause's parameters and how they were made:
+    ``"model-form"`` -- the sandwich covariance under the extended model's own budget
+    (:mod:`.intervals`; costs its budget's runs if :func:`own_budget` did not make it);
+    ``"first-order"`` -- the fit's Gauss-Newton covariance (no model-form budget, or the
+    ladder route, which has no Jacobian)."""
+    b = run.budget
+    if b is None or b.offset is None or fit.jacobian is None:
+        return np.asarray(fit.uncertainty, dtype=np.float64), "first-order"
+    own = fitted_budget(run, fit)
+    cov = sandwich_covariance(fit.jacobian, b, own, run.own_rss[fit.name])
+    return physical_std(cov, fit.dxdc), "model-form"
 
 
 def verdict(run: DiagnosisRun, explanation: Explanation) -> Outcome:
@@ -576,9 +603,10 @@ def adopt(run: DiagnosisRun, explanation: Explanation, outcome: Outcome | None =
     else:
         fit = explanation.fit_of(cause)
         _, effects, after_result, picture_after = run.adopted(explanation, cause)
-        params = tuple(FittedParameter(n, float(v), float(u), bool(b)) for n, v, u, b in
-                       zip(fit.parameter_names, fit.theta, fit.uncertainty, fit.at_bound,
-                           strict=True))
+        std, interval = parameter_intervals(run, fit)
+        params = tuple(FittedParameter(n, float(v), float(u), bool(b), float(u1), interval)
+                       for n, v, u, b, u1 in zip(fit.parameter_names, fit.theta, std,
+                                                 fit.at_bound, fit.uncertainty, strict=True))
     after = metrics(after_result, picture_after)
     return Diagnosis(run.measured_bag, run.setup, run.families,
                      tuple(e.name for e in run.tried), run.picture, picture_after,

@@ -126,15 +126,22 @@ class Outcome:
 
 @dataclass(frozen=True)
 class FittedParameter:
-    """A fitted parameter of the cause: physical value, first-order std, on a bound."""
+    """A fitted parameter of the cause: physical value, its standard deviation ``std`` (what
+    the 95 % interval +- 1.96 std is made of), on a bound, the fit's first-order (Gauss-Newton)
+    std, and how ``std`` was made: ``"model-form"`` (under the extended model's own budget,
+    :mod:`.intervals`) or ``"first-order"`` (the Gauss-Newton one)."""
 
     name: str
     value: float
     std: float
     at_bound: bool
+    std_first_order: float = math.nan
+    interval: str = "first-order"
 
     def to_dict(self) -> dict[str, Any]:
-        return {"value": self.value, "std": json_float(self.std), "at_bound": self.at_bound}
+        return {"value": self.value, "std": json_float(self.std), "at_bound": self.at_bound,
+                "std_first_order": json_float(self.std_first_order),
+                "interval": self.interval}
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays (pictures, explanation)

@@ -70,6 +70,7 @@ from typing import Any, Literal, Protocol, runtime_checkable
 import numpy as np
 
 from coach_rig_ros.diagnosis.doe import Factor, ccf, to_coded, to_physical
+from coach_rig_ros.diagnosis.intervals import physical_std
 from coach_rig_ros.diagnosis.response_surface import (
     WeightedSumOfSquares,
     fit_response_surface,
@@ -461,6 +462,8 @@ class FitResult:
         converged: LM tolerance met (always True for ``ccf``); nested: nominal model is nested.
         dxdc: ``(k,)`` derivative of physical w.r.t. coded parameters at the optimum.
         details: route-specific numbers (surface R² statistics, LM message, ...).
+        jacobian: ``(n, k)`` :math:`\\partial r / \\partial c` at the optimum, the one the
+            covariance was made from (None: the ladder route and screened points have none).
     """
 
     name: str
@@ -480,6 +483,7 @@ class FitResult:
     nested: bool
     dxdc: np.ndarray
     details: dict[str, Any] = field(default_factory=dict)
+    jacobian: np.ndarray | None = None
 
     @property
     def cov_physical(self) -> np.ndarray:
@@ -527,12 +531,6 @@ def physical_derivative(factors: Sequence[Factor], c: np.ndarray) -> np.ndarray:
     return np.array([float(f.dphysical_dcoded(c[i])) for i, f in enumerate(factors)])
 
 
-def _physical_std(factors: Sequence[Factor], c: np.ndarray, cov: np.ndarray) -> np.ndarray:
-    sd = np.sqrt(np.maximum(np.diag(cov), 0.0)) if np.all(np.isfinite(cov)) \
-        else np.full(len(factors), np.nan)
-    return sd * np.abs(physical_derivative(factors, c))
-
-
 def _design_coded(k: int, cc: CCFConfig) -> np.ndarray:
     return ccf(k, cc.n_center, cc.fraction if k >= 5 else "full").coded
 
@@ -555,7 +553,7 @@ def _fit_lsq(fs: tuple[Factor, ...], fn: _Cached, c0: np.ndarray, cfg: LSQConfig
 
 
 def _fit_ccf(fs: tuple[Factor, ...], fn: _Cached, cc: CCFConfig, map_fn: MapFn
-             ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, dict[str, Any]]:
+             ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, dict[str, Any], np.ndarray]:
     k = len(fs)
     u_design = _design_coded(k, cc)
     centre, half = np.zeros(k), 1.0
@@ -577,7 +575,7 @@ def _fit_ccf(fs: tuple[Factor, ...], fn: _Cached, cc: CCFConfig, map_fn: MapFn
     rss = float(r @ r)
     details = {"design_runs": len(u_design), "stages": stages,
                "design_kind": "ccf-resv" if cc.fraction == "resv" and k >= 5 else "ccf"}
-    return c, r, rss, gauss_newton_cov(J, rss), details
+    return c, r, rss, gauss_newton_cov(J, rss), details, J
 
 
 def _fit_ladder(f: Factor, fn: _Cached, cfg: LadderConfig, map_fn: MapFn
@@ -666,6 +664,7 @@ def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
                                "fit them by the 'ladder' route (diagnosis.yaml methods)")
     fn = _Cached(_Counter(_coded_fn(hypothesis), what))
     cc = ccf_config or CCFConfig()
+    jacobian = None
     if method == "ladder":
         c, r, rss, cov, details = _fit_ladder(fs[0], fn, ladder or LadderConfig(), map_fn)
         converged = True
@@ -679,16 +678,18 @@ def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
         res, details = _fit_lsq(fs, fn, c0, lsq or LSQConfig(), cc, map_fn, what)
         c, r, rss, cov, converged = res.coded, res.residuals, res.rss, res.cov_coded, \
             res.converged
+        jacobian = res.jacobian
     elif method == "ccf":
-        c, r, rss, cov, details = _fit_ccf(fs, fn, cc, map_fn)
+        c, r, rss, cov, details, jacobian = _fit_ccf(fs, fn, cc, map_fn)
         converged = True
     else:
         raise SensitivityError(f"fit: method must be 'ccf', 'lsq' or 'ladder', got "
                                f"{method!r}")
     at_bound = tuple(bool(abs(v) > 1.0 - 1e-7) for v in c)
+    dxdc = physical_derivative(fs, c)
     return FitResult(hypothesis.name, method, names, to_physical(fs, c), c,
-                     _physical_std(fs, c, cov), cov, at_bound, rss, int(r.size), len(fs), r,
-                     fn.inner.count, converged, nested, physical_derivative(fs, c), details)
+                     physical_std(cov, dxdc), cov, at_bound, rss, int(r.size), len(fs), r,
+                     fn.inner.count, converged, nested, dxdc, details, jacobian)
 
 
 def nominal_candidate(hypothesis: Hypothesis, name: str = "none") -> Candidate:

@@ -193,11 +193,17 @@ def _html(d: Any, doc: dict[str, Any], images: list[tuple[str, str, bytes]]) -> 
              f"{doc['cost']['seconds']:.0f} s</td></tr></table>"]
     if doc["parameters"]:
         parts.append("<h2>Fitted parameters</h2><table><tr><th>parameter</th><th>value</th>"
-                     "<th>std</th><th>on bound</th></tr>")
+                     "<th>std</th><th>interval from</th><th>first-order std</th>"
+                     "<th>on bound</th></tr>")
+
+        def num(v: float | None) -> str:
+            return "-" if v is None else f"{v:.3g}"
+
         for n, p in doc["parameters"].items():
-            std = "-" if p["std"] is None else f"{p['std']:.3g}"
             parts.append(f"<tr><td class='name'>{esc(n)}</td><td>{p['value']:.4g}</td>"
-                         f"<td>{std}</td><td>{'yes' if p['at_bound'] else 'no'}</td></tr>")
+                         f"<td>{num(p['std'])}</td><td>{esc(p['interval'])}</td>"
+                         f"<td>{num(p['std_first_order'])}</td>"
+                         f"<td>{'yes' if p['at_bound'] else 'no'}</td></tr>")
         parts.append("</table>")
     parts.append("<h2>Before &rarr; after</h2><pre>" + esc(d.table_text()) + "</pre>")
     parts.append("<h2>Candidates</h2><table><tr><th>candidate</th><th>k</th><th>RSS</th>"

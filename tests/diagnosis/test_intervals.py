@@ -1,0 +1,86 @@
+"""Parameter intervals with the extended model's own model-form scatter (the sandwich
+covariance of :mod:`coach_rig_ros.diagnosis.intervals`), checked by Monte Carlo on a linear
+model whose extended form scatters more along its own parameter direction than the nominal
+model's budget says -- the truth's manufacturing scatter of the very parameter fitted."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from coach_rig_ros.diagnosis.budget import ModelFormBudget
+from coach_rig_ros.diagnosis.intervals import (
+    IntervalError,
+    physical_std,
+    sandwich_covariance,
+)
+from coach_rig_ros.diagnosis.sensitivity import gauss_newton_cov
+
+N, K = 80, 2
+
+
+def _budget(sigma: np.ndarray) -> ModelFormBudget:
+    n = sigma.shape[0]
+    labels = tuple((f"ch{i}", "0-3 Hz") for i in range(n))
+    return ModelFormBudget(labels, np.diag(sigma).copy(), np.zeros((2, n)), 1.0, 0,
+                           np.linalg.cholesky(sigma))
+
+
+def _problem(seed: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Jacobian in log-ratio units per coded unit ``(N, K)``, the nominal budget's covariance
+    (cell scatter + one road-like common factor) and the extended model's: the same plus the
+    parameter's own scatter (coded std 0.25 on the first parameter, 0.1 on the second)
+    mapped through the Jacobian."""
+    rng = np.random.default_rng(seed)
+    J = rng.normal(0.0, 0.3, (N, K))
+    road = rng.normal(0.0, 0.2, N)
+    sigma = np.diag(rng.uniform(0.01, 0.04, N)) + np.outer(road, road)
+    scatter = np.diag([0.25, 0.1]) ** 2
+    return J, sigma, sigma + J @ scatter @ J.T
+
+
+def _coverage(cov_of: str, draws: int = 2000) -> float:
+    J, sigma, sigma_own = _problem()
+    nominal, own = _budget(sigma), _budget(sigma_own)
+    Jw = np.linalg.solve(nominal.chol, J)          # the fit's Jacobian, nominal whitening
+    truth = np.array([0.3, -0.2])
+    rng = np.random.default_rng(11)
+    e = rng.multivariate_normal(np.zeros(N), sigma_own, draws)
+    hits = 0
+    for ej in e:
+        rho = J @ truth + ej
+        c = np.linalg.lstsq(Jw, np.linalg.solve(nominal.chol, rho), rcond=None)[0]
+        r_nom = np.linalg.solve(nominal.chol, rho - J @ c)
+        r_own = np.linalg.solve(own.chol, rho - J @ c)
+        cov = (sandwich_covariance(Jw, nominal, own, float(r_own @ r_own))
+               if cov_of == "sandwich" else gauss_newton_cov(Jw, float(r_nom @ r_nom)))
+        hits += int(abs(c[0] - truth[0]) <= 1.96 * np.sqrt(cov[0, 0]))
+    return hits / draws
+
+
+def test_the_sandwich_interval_covers_at_its_level_where_the_first_order_one_does_not() -> None:
+    sandwich, first_order = _coverage("sandwich"), _coverage("first-order")
+    # 2000 draws: a binomial 95 % has a standard error of 0.005
+    assert 0.93 <= sandwich <= 0.975, sandwich
+    assert first_order < 0.6, first_order
+
+
+def test_with_the_nominal_scatter_it_is_the_gauss_newton_covariance() -> None:
+    J, sigma, _ = _problem()
+    b = _budget(sigma)
+    Jw = np.linalg.solve(b.chol, J)
+    rss = 1.7 * (N - K)                     # misfit beyond the scatter widens it by s^2
+    assert np.allclose(sandwich_covariance(Jw, b, b, rss), gauss_newton_cov(Jw, rss))
+    # a misfit below the scatter does not narrow it
+    assert np.allclose(sandwich_covariance(Jw, b, b, 0.5 * (N - K)),
+                       gauss_newton_cov(Jw, 1.0 * (N - K)))
+
+
+def test_shapes_are_checked_and_physical_std_follows_the_coding() -> None:
+    J, sigma, _ = _problem()
+    b = _budget(sigma)
+    with pytest.raises(IntervalError, match="do not match 80 cells"):
+        sandwich_covariance(J[:-1], b, b, float(N))
+    cov = np.array([[0.04, 0.0], [0.0, 0.09]])
+    assert np.allclose(physical_std(cov, np.array([2.0, -0.5])), [0.4, 0.15])
+    assert np.isnan(physical_std(np.full((2, 2), np.nan), np.ones(2))).all()
