@@ -15,7 +15,7 @@ truth of 0.4.
 The interval here is the covariance of the estimator actually used -- least squares in the
 nominal whitening -- under the **extended model's own scatter** :math:`\Sigma_\theta = L_\theta
 L_\theta^T` (the ensemble's nuisance draws re-run with the fitted extension,
-:func:`~.pipeline.own_budget`; the discretisation-bias term :math:`b b^T` is in both), to
+:func:`~.pipeline.fitted_budget`; the discretisation-bias term :math:`b b^T` is in both), to
 first order in the parameters (a sandwich covariance):
 
 .. math:: \hat c - c \approx A L^{-1} e, \qquad A = (J^T J)^{-1} J^T, \qquad

@@ -93,7 +93,7 @@ OUTCOMES = ("cause", "none", "unexplained", "ambiguous")
 
 @dataclass(frozen=True)
 class Outcome:
-    """Which answer the diagnosis reached, and why (:func:`~.pipeline.verdict`).
+    """Which answer the diagnosis reached, and why (:func:`~.verdict.verdict`).
 
     Attributes:
         kind: ``cause`` (a named cause that explains the discrepancy within the budget),

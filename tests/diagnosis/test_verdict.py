@@ -9,7 +9,7 @@ import numpy as np
 
 from coach_rig_ros.diagnosis.budget import BudgetConfig
 from coach_rig_ros.diagnosis.calibration import Evidence
-from coach_rig_ros.diagnosis.pipeline import verdict
+from coach_rig_ros.diagnosis.verdict import verdict
 
 N = 200
 
