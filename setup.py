@@ -22,13 +22,23 @@ from coach_rig_ros.graph import NODE_MODULES as NODES  # noqa: E402  (one table 
 WRAPPER_DIR = HERE / "build" / "ros_lib"
 
 
+WRAPPER = """#!/bin/sh
+# ros2 run coach_rig_ros {node}: the console script of this prefix's Python. Started from another
+# ROS environment, its wheels' bootstrap has set LD_LIBRARY_PATH to that environment's libraries
+# and _ROS_WHEELS_BOOTSTRAP_COMPLETE=1, which would stop this prefix's own bootstrap from setting
+# its paths: drop both, so that the node runs on this prefix's ROS libraries alone.
+unset _ROS_WHEELS_BOOTSTRAP_COMPLETE LD_LIBRARY_PATH
+exec "$(dirname "$0")/../../bin/coach-rig-{node}" "$@"
+"""
+
+
 def _node_wrappers() -> list[str]:
-    """Write lib/coach_rig_ros/<node> wrappers (exec the console script next to bin/)."""
+    """Write lib/coach_rig_ros/<node> wrappers (:data:`WRAPPER`)."""
     WRAPPER_DIR.mkdir(parents=True, exist_ok=True)
     paths = []
     for node in NODES:
         p = WRAPPER_DIR / node
-        p.write_text(f'#!/bin/sh\nexec "$(dirname "$0")/../../bin/coach-rig-{node}" "$@"\n')
+        p.write_text(WRAPPER.format(node=node))
         p.chmod(p.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
         paths.append(os.path.relpath(p, HERE))
     return paths

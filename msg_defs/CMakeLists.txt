@@ -18,6 +18,11 @@ foreach(_dep builtin_interfaces std_msgs action_msgs unique_identifier_msgs serv
     endif()
   endif()
 endforeach()
+# Installed libraries find their siblings without LD_LIBRARY_PATH (RUNPATH): lib/*.so next to each
+# other ($ORIGIN), the Python extension modules in lib/python3.X/site-packages/coach_rig_msgs/
+# three levels below lib ($ORIGIN/../../..). Another ROS environment's bootstrap sets
+# LD_LIBRARY_PATH to its own lib only; `ros2 topic echo` from there then still loads these.
+set(CMAKE_INSTALL_RPATH "$ORIGIN;$ORIGIN/../../..")
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ChannelBlock.msg"
   "msg/IterationStatus.msg"
