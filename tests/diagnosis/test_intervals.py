@@ -84,3 +84,30 @@ def test_shapes_are_checked_and_physical_std_follows_the_coding() -> None:
     cov = np.array([[0.04, 0.0], [0.0, 0.09]])
     assert np.allclose(physical_std(cov, np.array([2.0, -0.5])), [0.4, 0.15])
     assert np.isnan(physical_std(np.full((2, 2), np.nan), np.ones(2))).all()
+
+
+def test_a_named_cause_takes_its_interval_from_its_own_budget() -> None:
+    """The pipeline's choice (``parameter_intervals``): with a centred model-form budget and a
+    Jacobian, the sandwich under the cause's own budget; otherwise the first-order std."""
+    from types import SimpleNamespace
+
+    from coach_rig_ros.diagnosis.pipeline import parameter_intervals
+
+    J, sigma, sigma_own = _problem()
+    nominal, own = _budget(sigma), _budget(sigma_own)
+    nominal = ModelFormBudget(nominal.labels, nominal.noise_var, nominal.deviations, 1.0, 0,
+                              nominal.chol, offset=np.zeros(N))
+    Jw = np.linalg.solve(nominal.chol, J)
+    fit = SimpleNamespace(name="mounts", jacobian=Jw, dxdc=np.array([0.5, 2.0]),
+                          uncertainty=np.array([0.01, 0.02]))
+    run = SimpleNamespace(budget=nominal, own_budgets={"mounts": own},
+                          own_rss={"mounts": 0.9 * (N - K)})
+    std, how = parameter_intervals(run, fit)  # type: ignore[arg-type]
+    assert how == "model-form"
+    assert np.allclose(std, physical_std(sandwich_covariance(Jw, nominal, own, 0.0),
+                                         fit.dxdc))
+    no_budget = SimpleNamespace(**{**vars(run), "budget": None})
+    std, how = parameter_intervals(no_budget, fit)  # type: ignore[arg-type]
+    assert how == "first-order" and np.array_equal(std, fit.uncertainty)
+    ladder = SimpleNamespace(**{**vars(fit), "jacobian": None})
+    assert parameter_intervals(run, ladder)[1] == "first-order"  # type: ignore[arg-type]
