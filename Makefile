@@ -57,6 +57,7 @@ test-fast: setup
 
 lint: setup
 	$(VENV)/bin/ruff check coach_rig_ros tests benchmarks
+	$(VENV)/bin/mypy
 
 soak: setup
 	$(PY) -m pytest -q -s -p no:cacheprovider -m soak tests/soak

@@ -14,7 +14,7 @@ import shlex
 import signal
 import sys
 import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -198,10 +198,10 @@ def _cmd_model_import(a: argparse.Namespace) -> int:
         return 0
     interface = {}
     for item in filter(None, (a.interface or "").split(",")):
-        name, _, gid = item.partition("=")
-        if not gid.strip().isdigit():
+        name, _, grid = item.partition("=")
+        if not grid.strip().isdigit():
             raise CoachRigError(f"--interface: {item!r} is not NAME=GRID")
-        interface[name.strip()] = int(gid)
+        interface[name.strip()] = int(grid)
     model = nastran.import_bdf(a.bdf, units=a.units, mass=a.mass)
     nastran.interface_nodes(model, interface.values())
     print(nastran.import_report(model, n_modes=a.modes))
@@ -286,7 +286,7 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
             raise CoachRigError(f"iterate: nodes failed: {codes}")
         status = _json.loads((out / "iteration.json").read_text())["status"]
         summary = _json.loads((out / "report" / "report.json").read_text())["summary"]
-        report_html = out / "report" / "report.html"
+        report_html: Path | None = out / "report" / "report.html"
     else:
         from tqdm import tqdm
 
@@ -295,7 +295,7 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
                  vehicle_plant(layout, a.control, fs, build_simulator(spec), target.names))
         bar = tqdm(total=cfg.max_iterations + 1, desc="identification", unit="it")
 
-        def progress(phase: str, i: int, m: dict) -> None:
+        def progress(phase: str, i: int, m: Mapping[str, float]) -> None:
             bar.set_description(phase)
             if "mean_tddi" in m:
                 bar.set_postfix(mean_tddi=f"{m['mean_tddi']:.4f}")

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -35,7 +35,12 @@ from coach_rig_ros.channels import ChannelCatalog, load_catalog
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.structure.flexbody import FlexBody
 from coach_rig_ros.timehistory import TimeHistory
-from coach_rig_ros.vehicle.integrator import SimulationDivergence
+from coach_rig_ros.vehicle.integrator import SimulationDivergence, Simulator
+
+if TYPE_CHECKING:
+    from coach_rig_ros.rig.control import ControlMode
+    from coach_rig_ros.rig.layout import RigLayout
+    from coach_rig_ros.rig.limits import LimitReport
 
 __all__ = ["ModelSpec", "SimulationDivergence", "SimulationError", "build_flexbody",
            "build_simulator", "configure_force_control", "drive_rig", "play_on_rig",
@@ -91,7 +96,8 @@ def accelerometer_points(catalog: ChannelCatalog | None = None
     cat = catalog or load_catalog()
     pts: dict[str, tuple[float, float, float]] = {}
     for c in cat.select("acceleration"):
-        pts.setdefault(c.name[:-1], tuple(c.location))
+        x, y, z = c.location
+        pts.setdefault(c.name[:-1], (x, y, z))
     return pts
 
 
@@ -107,7 +113,7 @@ def build_flexbody(spec: ModelSpec) -> FlexBody:
                      sensor_points=accelerometer_points(), cache_dir=spec.cache_dir)
 
 
-def build_simulator(spec: ModelSpec, mode: str = "rig") -> object:
+def build_simulator(spec: ModelSpec, mode: str = "rig") -> Simulator:
     """Assembled, levelled coach simulator with all catalog channels as sensors."""
     import dataclasses
 
@@ -143,7 +149,7 @@ def _input_name(channel: str) -> str:
     return f"{spindle}_{axis.lower()}"
 
 
-def layout_for(names: tuple[str, ...]) -> object:
+def layout_for(names: tuple[str, ...]) -> RigLayout:
     """The rig layout of ``config/rig.yaml`` whose actuators are exactly ``names``."""
     from coach_rig_ros.rig.layout import load_layout, load_rig_file
 
@@ -154,8 +160,8 @@ def layout_for(names: tuple[str, ...]) -> object:
     raise SimulationError(f"no rig layout has exactly the actuators {list(names)}")
 
 
-def configure_force_control(sim: object, names: tuple[str, ...], units: tuple[str, ...],
-                            layout: object | None = None) -> tuple[str, ...]:
+def configure_force_control(sim: Simulator, names: tuple[str, ...], units: tuple[str, ...],
+                            layout: RigLayout | None = None) -> tuple[str, ...]:
     """Match the simulator's force loop to a rig stream (channel ``names`` and ``units``).
 
     Channels in ``N`` are the force actuators of the layout's ``pairwise`` mode (``layout``
@@ -171,19 +177,19 @@ def configure_force_control(sim: object, names: tuple[str, ...], units: tuple[st
         raise SimulationError(f"rig channels {bad}: the simulator takes displacements [m] and "
                               "(pairwise control) force commands [N]")
     if not force:
-        if s.force_inputs:  # type: ignore[attr-defined]
-            s.set_force_control((), None)  # type: ignore[attr-defined]
+        if s.force_inputs:
+            s.set_force_control((), None)
         return ()
     lay = layout if layout is not None else layout_for(tuple(names))
-    pairs = lay.force_pairs("pairwise")  # type: ignore[attr-defined]
+    pairs = lay.force_pairs("pairwise")
     expected = tuple(p.force for p in pairs)
     if set(force) != set(expected):
         raise SimulationError(f"force channels {list(force)} [N] are not the force actuators "
-                              f"{list(expected)} of layout {lay.name}'s pairwise mode")  # type: ignore[attr-defined]
+                              f"{list(expected)} of layout {lay.name}'s pairwise mode")
     inputs = tuple(_input_name(c) for c in expected)
-    if s.force_inputs != inputs:  # type: ignore[attr-defined]
-        fs = float(s.config.sample_rate)  # type: ignore[attr-defined]
-        s.set_force_control(inputs, ForceActuators(lay, "pairwise", fs))  # type: ignore[arg-type,attr-defined]
+    if s.force_inputs != inputs:
+        fs = float(s.config.sample_rate)
+        s.set_force_control(inputs, ForceActuators(lay, "pairwise", fs))
     return inputs
 
 
@@ -211,32 +217,35 @@ def rig_to_spindle(rig: TimeHistory, input_names: tuple[str, ...],
     return rig.data[:, [by_input[i] for i in input_names]]
 
 
-def simulate(sim: object, spindle: TimeHistory, block_size: int = 128) -> TimeHistory:
+def simulate(sim: Simulator, spindle: TimeHistory, block_size: int = 128) -> TimeHistory:
     """Run a rig-channel stream through ``sim`` from rest; all sensor channels out.
 
     Channels in ``N`` (pairwise control) close the simulator's force loop on those actuators
     (:func:`configure_force_control`)."""
     s = sim  # Simulator
-    fs = float(s.config.sample_rate)  # type: ignore[attr-defined]
+    fs = float(s.config.sample_rate)
     if abs(spindle.sample_rate - fs) > 1e-9 * fs:
         raise SimulationError(f"{spindle.source or 'spindle motion'}: {spindle.sample_rate:g} Hz "
                               f"but the simulator runs at {fs:g} Hz")
     force = configure_force_control(s, tuple(spindle.names), tuple(spindle.units))
-    u = rig_to_spindle(spindle, tuple(s.assembly.input_names), force)  # type: ignore[attr-defined]
-    s.reset()  # type: ignore[attr-defined]
+    u = rig_to_spindle(spindle, tuple(s.assembly.input_names), force)
+    s.reset()
     try:
-        out = [s.step_block(u[i:i + block_size])  # type: ignore[attr-defined]
+        out = [s.step_block(u[i:i + block_size])
                for i in range(0, u.shape[0], block_size)]
     except SimulationDivergence as exc:
         raise SimulationDivergence(f"{spindle.source or 'spindle motion'}: {exc}") from None
-    names = tuple(s.sensors.names)  # type: ignore[attr-defined]
+    if s.sensors is None:
+        raise SimulationError("simulate: the simulator has no sensors (build_simulator makes "
+                              "every catalog channel one)")
+    names = tuple(s.sensors.names)
     cat = load_catalog()
     units = tuple(cat[n].unit if n in cat else "" for n in names)
     return TimeHistory(names, units, spindle.sample_rate, np.concatenate(out),
                        spindle.start_time_ns, source="simulation")
 
 
-def drive_rig(sim: object, drive: TimeHistory, block_size: int = 128) -> TimeHistory:
+def drive_rig(sim: Simulator, drive: TimeHistory, block_size: int = 128) -> TimeHistory:
     """Play a rig ``drive`` into the rig-mode coach ``sim``: all sensor channels.
 
     The drive's channels are a layout's actuators (``config/rig.yaml``; the layout with exactly
@@ -247,11 +256,11 @@ def drive_rig(sim: object, drive: TimeHistory, block_size: int = 128) -> TimeHis
     iteration's vehicle plant (:func:`coach_rig_ros.iteration.plants.vehicle_plant`).
     """
     lay = layout_for(tuple(drive.names))
-    mode = "pairwise" if "N" in drive.units else "displacement"
-    units = lay.drive_units(mode)  # type: ignore[attr-defined]
-    names = tuple(lay.names)  # type: ignore[attr-defined]
+    mode: ControlMode = "pairwise" if "N" in drive.units else "displacement"
+    units = lay.drive_units(mode)
+    names = tuple(lay.names)
     got = dict(zip(drive.names, drive.units, strict=True))
-    bad = [f"{n} [{got[n]}] (layout {lay.name}, {mode}: {u})"  # type: ignore[attr-defined]
+    bad = [f"{n} [{got[n]}] (layout {lay.name}, {mode}: {u})"
            for n, u in zip(names, units, strict=True) if got[n] != u]
     if bad:
         raise SimulationError(f"{drive.source or 'rig drive'}: drive units do not fit the "
@@ -262,17 +271,17 @@ def drive_rig(sim: object, drive: TimeHistory, block_size: int = 128) -> TimeHis
     return history
 
 
-def play_on_rig(sim: object, layout: object, mode: str, drive: np.ndarray, sample_rate: float,
-                block_size: int = 128, start_time_ns: int = 0, source: str = ""
-                ) -> tuple[TimeHistory, object]:
+def play_on_rig(sim: Simulator, layout: RigLayout, mode: ControlMode, drive: np.ndarray,
+                sample_rate: float, block_size: int = 128, start_time_ns: int = 0,
+                source: str = "") -> tuple[TimeHistory, LimitReport]:
     """``drive`` (samples x ``layout``'s channels, in layout order) through the actuator chain
     (limits + servo, from rest) and :func:`simulate`: all sensor channels and the chain's
     :class:`~coach_rig_ros.rig.limits.LimitReport` -- the one rig run that :func:`drive_rig`
     and the iteration's vehicle plant share."""
     from coach_rig_ros.rig.chain import ActuatorChain
 
-    achieved, report = ActuatorChain(layout, mode, sample_rate).actuated(drive)  # type: ignore[arg-type]
-    units = layout.drive_units(mode)  # type: ignore[attr-defined]
-    spindle = TimeHistory(tuple(layout.names), units, sample_rate, achieved,  # type: ignore[attr-defined]
+    achieved, report = ActuatorChain(layout, mode, sample_rate).actuated(drive)
+    units = layout.drive_units(mode)
+    spindle = TimeHistory(tuple(layout.names), units, sample_rate, achieved,
                           start_time_ns, source=source)
     return simulate(sim, spindle, block_size), report

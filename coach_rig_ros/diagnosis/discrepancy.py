@@ -442,7 +442,7 @@ def discrepancy_picture(result: CorrelationResult, catalog: ChannelCatalog | Non
     labels = tuple(band_label(b) for b in result.bands)
     kinds = _band_kinds(result, cfg.rigid_body_hz)
     pos = {n: i for i, n in enumerate(names)}
-    cells = []
+    cells: list[Cell] = []
     for g in groups:
         rows = rho[[pos[n] for n in g.channels]]
         cells.extend(_cell(g, rows[:, b], labels[b], kinds[b], cfg) for b in range(len(labels)))
@@ -590,7 +590,9 @@ class BandResidualEvaluator:
 
     Attributes:
         simulate: physical parameters ``{name: value}`` -> correlation of the extended model's
-            response against the measured data (the simulator + rig + :func:`correlate`).
+            response against the measured data (the simulator + rig + :func:`correlate`); only
+            :meth:`__call__` uses it (an evaluator made for :meth:`residual_vector` alone may
+            hold any simulate).
         reference: the nominal model's correlation; fixes the residual cells and the measured
             energies every evaluation must share.
         catalog, config, channels, channel_weights: as in :func:`band_residuals`.
@@ -599,7 +601,7 @@ class BandResidualEvaluator:
             weights (None: noise-only).
     """
 
-    simulate: Callable[[Mapping[str, float]], CorrelationResult]
+    simulate: Callable[[Any], CorrelationResult]
     reference: CorrelationResult
     catalog: ChannelCatalog | None = None
     config: DiscrepancyConfig | None = None

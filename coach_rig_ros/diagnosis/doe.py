@@ -51,6 +51,12 @@ from coach_rig_ros.errors import CoachRigError
 Scale = Literal["linear", "log"]
 PointType = Literal["factorial", "axial", "centre", "level", "lhs"]
 
+
+def _repeat(point_type: PointType, n: int) -> tuple[PointType, ...]:
+    """``n`` design points of one type (their ``point_types`` entries)."""
+    return (point_type,) * n
+
+
 # Generators of regular 2^(k-p) fractions of resolution >= V: each extra factor is the product
 # of the listed base factors (0-based indices). k=5: E=ABCD (res V); 6: F=ABCDE (VI);
 # 7: G=ABCDEF (VII); 8: G=ABCD, H=ABEF (V); 9: H=ACDFG, J=BCEFG (VI);
@@ -298,8 +304,8 @@ def ccf(factors: Sequence[Factor] | int, n_center: int = 1,
         corners = np.zeros((0, 1))
     centre = np.zeros((n_center, k))
     coded = np.vstack([corners, axial, centre])
-    types: tuple[PointType, ...] = (("factorial",) * len(corners) + ("axial",) * (2 * k)
-                                    + ("centre",) * n_center)
+    types = (_repeat("factorial", len(corners)) + _repeat("axial", 2 * k)
+             + _repeat("centre", n_center))
     return Design(fs, coded, types, kind)
 
 
@@ -327,7 +333,7 @@ def full_factorial(factors: Sequence[Factor] | int, levels: int | Sequence[int] 
     grids = [np.linspace(-1.0, 1.0, n) for n in lv]
     rows = [tuple(reversed(p)) for p in itertools.product(*reversed(grids))]
     coded = np.array(rows, dtype=np.float64)
-    return Design(fs, coded, ("level",) * len(rows), "full-factorial")
+    return Design(fs, coded, _repeat("level", len(rows)), "full-factorial")
 
 
 def latin_hypercube(factors: Sequence[Factor] | int, n: int, seed: int = 0,
@@ -347,4 +353,4 @@ def latin_hypercube(factors: Sequence[Factor] | int, n: int, seed: int = 0,
     for j in range(len(fs)):
         off = np.full(n, 0.5) if centred else rng.random(n)
         u[:, j] = (rng.permutation(n) + off) / n
-    return Design(fs, 2.0 * u - 1.0, ("lhs",) * n, "lhs")
+    return Design(fs, 2.0 * u - 1.0, _repeat("lhs", n), "lhs")

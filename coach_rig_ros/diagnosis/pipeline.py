@@ -147,8 +147,7 @@ class DiagnosisRun:
     def run_seconds(self) -> float:
         return self.runs.run_seconds + sum(r.run_seconds for r in self.ensemble)
 
-    def evaluator(self, simulate: Callable[[Mapping[str, float]], CorrelationResult]
-                  ) -> BandResidualEvaluator:
+    def evaluator(self, simulate: Callable[[Any], CorrelationResult]) -> BandResidualEvaluator:
         """Band residuals of ``simulate``'s correlations on the nominal cells, whitened by the
         budget when there is one."""
         return BandResidualEvaluator(simulate=simulate, reference=self.nominal,
@@ -175,7 +174,10 @@ class DiagnosisRun:
                    name: str | None = None) -> EvaluatedHypothesis:
         """``ext`` as a hypothesis whose residuals are band residuals against the nominal
         picture's cells."""
-        ev = self.evaluator(lambda p, e=ext: self.extended(e, p, fixed))
+        def extended(params: Mapping[str, float]) -> CorrelationResult:
+            return self.extended(ext, params, fixed)
+
+        ev = self.evaluator(extended)
         return EvaluatedHypothesis(name or ext.name, ext.factors, ev, nominal=ext.nominal)
 
     def adopted(self, explanation: Explanation, name: str
@@ -196,10 +198,11 @@ class DiagnosisRun:
         else (a refinement) its family's, of a pair its first family's; None without any."""
         first = name.split("+")[0]
         ext = self.by_name.get(first)
-        return self.evidence.get(first) or (None if ext is None
-                                             else self.evidence.get(ext.family))
+        return self.evidence.get(first) or (None if ext is None or isinstance(
+            ext, PairedExtension) else self.evidence.get(ext.family))
 
-    def fit(self, ext: AnyExtension, route: str, start: Sequence[float] | None = None) -> Any:
+    def fit(self, ext: AnyExtension, route: Method, start: Sequence[float] | None = None
+            ) -> Any:
         cfg = self.config
         return fit_hypothesis(self.hypothesis(ext), route, self.map_fn, cfg.lsq, cfg.ccf,
                               start=start, ladder=cfg.ladder)
@@ -259,7 +262,11 @@ def nuisance_budget(runs: ExtendedRuns, nominal: CorrelationResult, config: Diag
     if config.discrepancy.weighting != "band_dof":
         raise PipelineError("diagnosis: the model-form budget needs discrepancy.weighting "
                             "band_dof (the noise variances); set budget.members: 0 otherwise")
-    members = tuple(runs.in_setup(NuisanceSetup(runs.setup, b.world, ENSEMBLE_SEED0 + k))
+    base = runs.setup
+    if isinstance(base, NuisanceSetup):
+        raise PipelineError("diagnosis: the budget's ensemble draws nuisances of the measured "
+                            "bag's own setup, not of a nuisance draw")
+    members = tuple(runs.in_setup(NuisanceSetup(base, b.world, ENSEMBLE_SEED0 + k))
                     for k in range(b.members))
     fine = None
     if b.refinement != (1.0, 1.0):
@@ -394,7 +401,10 @@ def fitted_budget(run: DiagnosisRun, fit: Any) -> ModelFormBudget:
                                 catalog=run.catalog, config=run.config.discrepancy)
     theta = dict(zip(fit.parameter_names, map(float, fit.theta), strict=True))
     effs = run.by_name[fit.name].effects(theta)
-    results = list(run.map_fn(lambda m, e=effs: m.correlation(e), run.ensemble[:b.members]))
+    def with_extension(member: ExtendedRuns) -> CorrelationResult:
+        return member.correlation(effs)
+
+    results = list(run.map_fn(with_extension, run.ensemble[:b.members]))
     fitted = ref.residual_vector(run.runs.correlation(effs))
     budget = build_budget(fitted.labels, b.noise_var,
                           np.array([ref.residual_vector(r).log_ratio for r in results]),

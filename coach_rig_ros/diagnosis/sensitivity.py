@@ -630,8 +630,8 @@ def _fit_ladder(f: Factor, fn: _Cached, cfg: LadderConfig, map_fn: MapFn
 
 def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
         lsq: LSQConfig | None = None, ccf_config: CCFConfig | None = None,
-        start: Sequence[float] | None = None, ladder: LadderConfig | None = None
-        ) -> FitResult:
+        start: Sequence[float] | np.ndarray | None = None,
+        ladder: LadderConfig | None = None) -> FitResult:
     """Fit ``hypothesis`` to its residuals by the ``lsq``, ``ccf`` or ``ladder`` route (module
     docstring).
 

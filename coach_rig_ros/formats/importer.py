@@ -129,14 +129,14 @@ def merge(histories: list[TimeHistory] | tuple[TimeHistory, ...],
         fs = float(rate)
     owner: dict[str, str] = {}
     for h in hs:
-        for n in h.names:
-            if n in owner:
-                raise ImporterError(f"channel {n!r} is in both {owner[n] or '?'} and "
+        for name in h.names:
+            if name in owner:
+                raise ImporterError(f"channel {name!r} is in both {owner[name] or '?'} and "
                                     f"{h.source or '?'}")
-            owner[n] = h.source
+            owner[name] = h.source
     latest = max(hs, key=lambda h: h.start_time_ns)
     t_start = latest.start_time_ns
-    offsets = []
+    offsets: list[int] = []
     for h in hs:
         k = (t_start - h.start_time_ns) * 1e-9 * fs
         if abs(k - round(k)) > 0.01:

@@ -370,9 +370,10 @@ def decode_rpc3(buf: bytes, source: str = "<bytes>",
     if hdr.data_type == "SHORT_INTEGER":
         with np.errstate(over="ignore"):
             data *= np.array([hdr.channels[c].scale for c in cols])
-    finite = np.isfinite(data).all(axis=0)
+    finite = np.asarray(np.isfinite(data).all(axis=0), dtype=bool)
     if not finite.all():
-        bad = [hdr.channels[c].name for c, ok in zip(cols, finite, strict=True) if not ok]
+        bad = [hdr.channels[c].name for c, ok in zip(cols, finite.tolist(), strict=True)
+               if not ok]
         raise Rpc3Error(f"{source}: non-finite samples in channel(s) {bad} "
                         f"(NaN/inf FLOATING_POINT data or SCALE overflow)")
     return TimeHistory(tuple(names[c] for c in cols), tuple(hdr.channels[c].unit for c in cols),

@@ -10,14 +10,19 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.rig.chain import ActuatorChain
+from coach_rig_ros.rig.control import ControlMode
 from coach_rig_ros.rig.layout import RigLayout
 from coach_rig_ros.rig.limits import LimitReport
 from coach_rig_ros.timehistory import TimeHistory
+
+if TYPE_CHECKING:
+    from coach_rig_ros.vehicle.integrator import Simulator
 
 PlantFunction = Callable[[np.ndarray], np.ndarray]
 
@@ -60,13 +65,15 @@ def rig_plant(layout: RigLayout, mode: str, sample_rate: float,
     return ChainPlant(run)
 
 
-def vehicle_plant(layout: RigLayout, mode: str, sample_rate: float, sim: object,
+def vehicle_plant(layout: RigLayout, mode: ControlMode, sample_rate: float, sim: Simulator,
                   responses: tuple[str, ...], block_size: int = 128) -> ChainPlant:
     """Sensor channels ``responses`` of the coach for a drive: actuator chain, then the
     simulator from its static equilibrium (both reset per run, as the nodes do at seq 0)."""
     from coach_rig_ros.simulation import play_on_rig
 
-    names = tuple(sim.sensors.names)  # type: ignore[attr-defined]
+    if sim.sensors is None:
+        raise PlantError("plant 'vehicle': the simulator has no sensors")
+    names = tuple(sim.sensors.names)
     missing = [r for r in responses if r not in names]
     if missing:
         raise PlantError(f"plant 'vehicle' has no channels {missing}")

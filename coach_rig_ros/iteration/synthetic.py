@@ -16,6 +16,7 @@ i.e. a synthetic "measured" time history whose drive is known exactly.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.signal
@@ -23,6 +24,9 @@ import scipy.signal
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.rig.layout import RigLayout
 from coach_rig_ros.timehistory import TimeHistory
+
+if TYPE_CHECKING:
+    from coach_rig_ros.vehicle.integrator import Simulator
 
 
 class SyntheticTargetError(CoachRigError, ValueError):
@@ -71,7 +75,7 @@ def road_like_drive(layout: RigLayout, sample_rate: float,
     return d * (rms / d.std(axis=0))
 
 
-def known_drive_targets(sim: object, layout: RigLayout, drive: np.ndarray,
+def known_drive_targets(sim: Simulator, layout: RigLayout, drive: np.ndarray,
                         sample_rate: float, block_size: int = 128) -> TimeHistory:
     """Recorded sensor channels of the coach for a displacement ``drive`` (samples x layout
     channels [m]) through the displacement-controlled actuator chain, from static equilibrium.

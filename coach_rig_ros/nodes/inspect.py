@@ -68,7 +68,7 @@ def topics(out: TextIO, duration: float = 2.0, discovery: float = DISCOVERY_S,
                     BLOCK_QOS)
         probe.spin_for(duration)
         for row in rows:
-            c = counters.get(row["topic"])
+            c = counters.get(str(row["topic"]))
             row["msg_per_s"] = c[0] / duration if c else None
             row["samples_per_s"] = c[1] / duration if c else None
         out.write(f"{'topic':32s} {'type':36s} pub sub  msg/s  samples/s\n")

@@ -352,7 +352,7 @@ class IterationNode(ShellNode):
             self.goal_handle = None
 
     def _run_goal(self, goal: RunIteration.Goal) -> tuple[str, RunIteration.Result]:
-        overrides = {}
+        overrides: dict[str, Any] = {}
         if goal.max_iterations > 0:
             overrides["max_iterations"] = int(goal.max_iterations)
         if goal.target_tddi > 0:

@@ -17,6 +17,7 @@ must then be valid on every host.
 
 from __future__ import annotations
 
+import functools
 import json
 import threading
 import time
@@ -84,8 +85,8 @@ class DDSPool:
             w = _Worker(ns, self.node.create_client(Command, f"{base}/evaluate"))
             self.node.create_subscription(
                 String, f"{base}/alive", lambda _m: None, alive_qos(lease_s),
-                event_callbacks=SubscriptionEventCallbacks(
-                    liveliness=lambda info, w=w: self._liveliness(w, info)))
+                event_callbacks=SubscriptionEventCallbacks(liveliness=functools.partial(
+                    self._liveliness, w)))
             self.workers.append(w)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)

@@ -44,6 +44,7 @@ from coach_rig_ros.nodes.common import (
 from coach_rig_ros.simulation import (
     ModelSpec,
     SimulationDivergence,
+    SimulationError,
     build_simulator,
     configure_force_control,
     parse_damping,
@@ -100,8 +101,11 @@ class SimulatorNode(ShellNode):
         self.create_service(Command, "~/command", self._on_command)
 
     def _build(self) -> None:
-        self.sim: Any = build_simulator(self.spec)
-        self.names = tuple(self.sim.sensors.names)
+        self.sim = build_simulator(self.spec)
+        sensors = self.sim.sensors
+        if sensors is None:
+            raise SimulationError("simulator: the model has no sensors")
+        self.names = tuple(sensors.names)
         cat = load_catalog()
         self.units = tuple(cat[n].unit for n in self.names)
         self.get_logger().info(f"simulator: {self.sim.assembly.n_dof} dof, inputs "

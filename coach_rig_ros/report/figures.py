@@ -16,6 +16,7 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import matplotlib as mpl
 import matplotlib.colors as mcolors
@@ -26,8 +27,8 @@ from matplotlib.figure import Figure
 
 from coach_rig_ros.errors import CoachRigError
 
-MEAS_STYLE = {"color": "#1f3b73", "lw": 1.0, "label": "measured"}
-SIM_STYLE = {"color": "#d9480f", "lw": 1.0, "label": "simulated", "alpha": 0.85}
+MEAS_STYLE: dict[str, Any] = {"color": "#1f3b73", "lw": 1.0, "label": "measured"}
+SIM_STYLE: dict[str, Any] = {"color": "#d9480f", "lw": 1.0, "label": "simulated", "alpha": 0.85}
 AFTER_STYLE = {"color": "#2b8a3e", "lw": 1.0, "label": "after", "alpha": 0.9}
 OK_COLOR = "#2b8a3e"
 BAD_COLOR = "#c92a2a"
@@ -223,7 +224,7 @@ def band_ratio_heatmap(names: Sequence[str], band_labels: Sequence[str], ratios:
     ax.set_title(title, fontsize=10, pad=22)
     cb = fig.colorbar(im, ax=ax, fraction=0.05, pad=0.02, aspect=max(10, n // 2))
     ticks = np.arange(-3, 4)
-    cb.set_ticks(ticks)
+    cb.set_ticks(ticks.tolist())
     cb.set_ticklabels([f"{2.0 ** t:g}" for t in ticks])
     cb.set_label("E_sim / E_meas [-] (log scale)")
     return fig
@@ -301,7 +302,7 @@ def candidate_ranking(names: Sequence[str], deltas: np.ndarray, cause: str,
     ax.axvline(0.0, color="0.3", lw=0.8)
     for yi, v in zip(y, vals, strict=True):
         if math.isfinite(v):
-            ax.text(v, yi, f" {v:.1f}", va="center", ha="left" if v >= 0 else "right",
+            ax.text(v, float(yi), f" {v:.1f}", va="center", ha="left" if v >= 0 else "right",
                     fontsize=7)
     ax.set_xlabel(f"{criterion} improvement over the nominal model [-]")
     ax.set_title("Candidate ranking", fontsize=10)

@@ -645,7 +645,7 @@ def _build_frame(g: GeometryConfig) -> _Frame:
 
 def _split_members(pts: np.ndarray, members: list[Any]) -> list[Any]:
     """Split members at key points lying on them (T-junctions), tolerance 0.1 mm."""
-    out = []
+    out: list[Any] = []
     tree = cKDTree(pts)
     for a, b, kind, reg, orient in members:
         p, q = pts[a], pts[b]
@@ -670,7 +670,10 @@ def _mesh(pts: np.ndarray, members: list[Any], h: float) -> tuple[np.ndarray, ..
     orient arrays."""
     xyz = [pts]
     n_nodes = pts.shape[0]
-    conn, kinds, regs, ors = [], [], [], []
+    conn: list[tuple[int, int]] = []
+    kinds: list[Any] = []
+    regs: list[Any] = []
+    ors: list[Any] = []
     for a, b, kind, reg, orient in members:
         p, q = pts[a], pts[b]
         n = max(1, math.ceil(float(np.linalg.norm(q - p)) / h - 1e-9))

@@ -551,7 +551,7 @@ def _write_npz(path: Path, arrays: Mapping[str, np.ndarray], meta: Mapping[str, 
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **out)
+            np.savez(fh, **out)  # type: ignore[arg-type]  # numpy's stub: **kwds vs allow_pickle
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)

@@ -136,7 +136,7 @@ class NastranImportError(CoachRigError):
 
 def _bdf_class() -> Any:
     if not hasattr(np, "in1d"):
-        np.in1d = np.isin  # pyNastran 1.4.1 uses the alias removed in NumPy 2.4
+        np.in1d = np.isin  # type: ignore[attr-defined]  # pyNastran 1.4.1 uses the alias NumPy 2.4 removed
     try:
         from pyNastran.bdf.bdf import BDF
     except ImportError as exc:  # pragma: no cover - environment problem
@@ -273,6 +273,12 @@ def _scal(v: Any, default: float = 0.0) -> float:
     if v is None:
         return default
     return float(v)
+
+
+def _card_and_id(label: str) -> tuple[str, str]:
+    """Card name and id of a label ``"<CARD> <id> ..."``."""
+    card, ident = label.split()[:2]
+    return card, ident
 
 
 def _comps(c: Any) -> list[int]:
@@ -513,20 +519,21 @@ class _Builder:
         if p.type == "PROD":
             return _scal(p.A), 0.0, 0.0, 0.0, _scal(p.j), _scal(p.nsm), 0.0, 0.0
         if p.type == "PBAR":
-            def k(v: Any) -> float:
+            def shear_k(v: Any) -> float:
                 x = _scal(v)
                 return x if 0 < x < 1e7 else 0.0
             return (_scal(p.A), _scal(p.i1), _scal(p.i2), _scal(p.i12), _scal(p.j),
-                    _scal(p.nsm), k(p.k1), k(p.k2))
+                    _scal(p.nsm), shear_k(p.k1), shear_k(p.k2))
         if p.type == "PBEAM":
             arrays = [np.atleast_1d(np.asarray(getattr(p, a), dtype=float))
                       for a in ("A", "i1", "i2", "i12", "j")]
             for a in arrays:
                 if np.ptp(a) > 1e-9 * max(np.abs(a).max(), 1e-300):
                     self.fail("PBEAM", p.pid, "tapered sections are not supported")
-            nsm = np.atleast_1d(np.asarray([_scal(x) for x in np.atleast_1d(p.nsm)]))
-            return (arrays[0][0], arrays[1][0], arrays[2][0], arrays[3][0], arrays[4][0],
-                    float(nsm[0]), _scal(p.k1, 1.0), _scal(p.k2, 1.0))
+            nsms = np.atleast_1d(np.asarray([_scal(x) for x in np.atleast_1d(p.nsm)]))
+            return (float(arrays[0][0]), float(arrays[1][0]), float(arrays[2][0]),
+                    float(arrays[3][0]), float(arrays[4][0]), float(nsms[0]),
+                    _scal(p.k1, 1.0), _scal(p.k2, 1.0))
         # PBARL / PBEAML: pyNastran's section constants
         if p.type == "PBEAML" and len(p.dim) > 1:
             d = np.asarray(p.dim, dtype=float)
@@ -752,7 +759,7 @@ class _Builder:
         def put(label: str, d: int, row: dict[int, float]) -> None:
             if d in dep:
                 raise NastranImportError(
-                    f"{self.loc.where(*label.split()[:2], self.path)}: {label}: dof "
+                    f"{self.loc.where(*_card_and_id(label), self.path)}: {label}: dof "
                     f"{d % 6 + 1} of GRID {self.grid_ids[d // 6]} is already dependent in "
                     f"{dep[d][0]}")
             dep[d] = (label, row)
@@ -1144,9 +1151,9 @@ def gauge_operators(model: NastranModel, gauges: Iterable[StrainGauge]) -> tuple
                                      "must be Z1 or Z2")
         hit = None
         for kind, ids in model.shell_ids.items():
-            k = np.flatnonzero(ids == g.element_id)
-            if k.size:
-                hit = (kind, int(k[0]))
+            rows = np.flatnonzero(ids == g.element_id)
+            if rows.size:
+                hit = (kind, int(rows[0]))
         if hit is None:
             raise NastranImportError(f"{model.source}: gauge {g.name!r}: element {g.element_id} "
                                      "is not a CQUAD4/CTRIA3 of the model")
@@ -1159,7 +1166,7 @@ def gauge_operators(model: NastranModel, gauges: Iterable[StrainGauge]) -> tuple
         if g.direction is not None:
             d = np.asarray(g.direction, dtype=float)
             dx, dy = float(R[0, 0] @ d), float(R[0, 1] @ d)
-            if np.hypot(dx, dy) <= 1e-6 * max(np.linalg.norm(d), 1e-300):
+            if np.hypot(dx, dy) <= 1e-6 * max(float(np.linalg.norm(d)), 1e-300):
                 raise NastranImportError(f"{model.source}: gauge {g.name!r}: direction is "
                                          f"normal to element {g.element_id}")
             ang = np.arctan2(dy, dx)

@@ -74,6 +74,7 @@ from coach_rig_ros.vehicle.topology import (
     Subsystem,
     TopologyError,
     Wheel,
+    unit_vector,
 )
 
 DEFAULT_CONFIG = config_dir() / "vehicle.yaml"
@@ -159,8 +160,8 @@ def required_body_mass_properties(cfg: VehicleConfig) -> BodyMassTarget:
     """Statics: total mass = front + rear axle load, moment about the front axle (x = 0)
     = rear load x wheelbase; subtract the rigid parts (coordinate with the structure model)."""
     parts = coach_subsystem(cfg).parts
-    m_p = sum(p.mass for p in parts)
-    c_p = sum(p.mass * np.asarray(p.cog) for p in parts) / m_p
+    m_p = float(sum(p.mass for p in parts))
+    c_p = sum((p.mass * np.asarray(p.cog, dtype=np.float64) for p in parts), np.zeros(3)) / m_p
     x_rear = cfg.rear.wheel_centre[0]
     total = cfg.targets.front_axle_load + cfg.targets.rear_axle_load
     moment = cfg.targets.rear_axle_load * x_rear
@@ -357,10 +358,9 @@ def build_assembly(body: FlexBody, subsystem: Subsystem, rig: RigConfig | None =
                 raise AssemblyError(f"rig.inputs: unknown spindle input {inp!r} (wheels "
                                     f"{sorted(wheel_names)}, axes x/y/z)")
             w = wheel_names[wname]
-            e = np.zeros(3)
-            e[AXES.index(axis)] = 1.0
             elements.append(SpindleRod(f"rod_{inp}", Attachment(w.part, w.centre),
-                                       tuple(e), rig.rod_stiffness, rig.rod_damping, inp))
+                                       unit_vector(AXES.index(axis)), rig.rod_stiffness,
+                                       rig.rod_damping, inp))
             input_names.append(inp)
 
     zeta_arr = np.broadcast_to(np.asarray(zeta, dtype=float), (n_q,)).copy()

@@ -30,10 +30,10 @@ def _convert(tp: Any, value: Any, where: str) -> Any:
             raise VehicleConfigError(f"{where}: expected a mapping, got {type(value).__name__}")
         return from_dict(tp, value, where)  # type: ignore[arg-type]
     if origin in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        arms = [a for a in typing.get_args(tp) if a is not type(None)]
         if value is None:
             return None
-        return _convert(args[0], value, where)
+        return _convert(arms[0], value, where)
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, list | tuple):

@@ -84,7 +84,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numba
 import numpy as np
@@ -92,6 +92,9 @@ import numpy as np
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.vehicle.assembly import Assembly, StaticSolution, static_equilibrium
 from coach_rig_ros.vehicle.force_elements import eval_law
+
+if TYPE_CHECKING:
+    from coach_rig_ros.vehicle.sensors import SensorSet
 
 
 class IntegratorError(CoachRigError):
@@ -588,7 +591,7 @@ class Simulator:
     """
 
     def __init__(self, assembly: Assembly, config: IntegratorConfig | None = None,
-                 sensors: object | None = None, static: StaticSolution | None = None,
+                 sensors: SensorSet | None = None, static: StaticSolution | None = None,
                  mode: str = "rig") -> None:
         if mode not in ("rig", "road"):
             raise IntegratorError(f"mode must be 'rig' or 'road', got {mode!r}")
@@ -604,7 +607,7 @@ class Simulator:
         self._force_loop: ForceActuators | None = None
         self._rig_assembly = self.assembly
         self._precompute()
-        if sensors is not None and self._qs.size and hasattr(sensors, "with_zero_rates"):
+        if sensors is not None and self._qs.size:
             self.sensors = sensors.with_zero_rates(self._qs)
         self.reset()
 
@@ -690,12 +693,13 @@ class Simulator:
         self.newton_iterations = 0
         self.n_samples = 0
         self.n_blocks = 0
-        f_ext = None
+        f_ext: np.ndarray | None = None
         if self.mode == "road":
             # the tyres carry the static wheel loads the rods carried
             loads = dict(self.static.wheel_loads)
-            f_ext = sum(self._wheel_ops[i].T @ loads[w.name]
-                        for i, w in enumerate(self.assembly.wheels))
+            f_ext = sum((self._wheel_ops[i].T @ loads[w.name]
+                         for i, w in enumerate(self.assembly.wheels)),
+                        np.zeros(self.assembly.n_dof))
         self.set_state(self.static.z, np.zeros(self.assembly.n_dof), f_ext=f_ext)
         if self._force_loop is not None:
             self._force_loop.reset()
@@ -982,8 +986,9 @@ class Simulator:
     def _check_deferred(self, defer: list[tuple[np.ndarray, ...]]) -> None:
         """Divergence guard over the blocks collected by :meth:`_advance` (``defer``)."""
         if defer:
-            parts = [np.concatenate([b[i] for b in defer]) for i in range(len(defer[0]))]
-            self._check_block(*parts, start=self.n_samples - parts[0].shape[0])
+            x, v, a, s, f, u, fe, nf, nrow = (np.concatenate([b[i] for b in defer])
+                                              for i in range(len(defer[0])))
+            self._check_block(x, v, a, s, f, u, fe, nf, nrow, start=self.n_samples - x.shape[0])
 
     def step_raw(self, spindle_motion: np.ndarray) -> RawBlock:
         """Advance by ``len(spindle_motion)`` samples (rig mode); recorded states."""
@@ -1009,12 +1014,12 @@ class Simulator:
         if self.sensors is None:
             raise IntegratorError("step_block needs a SensorSet (sensors=...); use step_raw")
         raw = self._step_rig(spindle_motion)
-        y = np.asarray(self.sensors.evaluate(raw))  # type: ignore[attr-defined]
+        y = np.asarray(self.sensors.evaluate(raw))
         bad = ~np.isfinite(y)
         if bad.any():
             k, c = (int(i) for i in np.argwhere(bad)[0])
             raise self._diverge(k, f"non-finite sensor output ({y[k, c]}) on channel "
-                                   f"{self.sensors.names[c]}",  # type: ignore[attr-defined]
+                                   f"{self.sensors.names[c]}",
                                 start=self.n_samples - y.shape[0])
         self.n_blocks += 1
         return y

@@ -360,7 +360,7 @@ class TrackConfig:
             if not isinstance(sec, dict):
                 raise cfgmod.ConfigError(f"{source}: {skey} expected a mapping")
             sec = dict(sec)
-            obstacles = []
+            obstacles: list[Any] = []
             for j, ob in enumerate(sec.pop("obstacles", None) or []):
                 okey = f"{skey}.obstacles[{j}]"
                 typ = ob.get("type") if isinstance(ob, dict) else None

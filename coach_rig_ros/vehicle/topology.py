@@ -31,6 +31,13 @@ GROUND = "ground"
 Vec3 = tuple[float, float, float]
 
 
+def unit_vector(axis: int, sign: float = 1.0) -> Vec3:
+    """``sign`` times the unit vector of coordinate ``axis`` (0, 1, 2 = x, y, z)."""
+    e = [0.0, 0.0, 0.0]
+    e[axis] = 1.0
+    return (sign * e[0], sign * e[1], sign * e[2])
+
+
 class TopologyError(CoachRigError):
     """Inconsistent multibody topology (message names the element or point)."""
 
@@ -110,10 +117,11 @@ class Strut:
         if not self.laws:
             raise TopologyError(f"element {self.name}: no force law")
         laws = list(self.laws)
-        stop = None
+        stop: BumpStopLaw | None = None
         if len(laws) > 1 and isinstance(laws[1], BumpStopLaw) and not isinstance(
                 laws[0], BumpStopLaw):
-            stop = laws.pop(1)
+            stop = laws[1]
+            del laws[1]
         rows = [Row(self.name, self.name, terms, laws[0], stop=stop)]
         rows += [Row(f"{self.name}/{i}", self.name, terms, law)
                  for i, law in enumerate(laws[1:], start=1)]
@@ -139,10 +147,9 @@ class Bushing:
             k, c = self.stiffness[i], self.damping[i]
             if k == 0.0 and c == 0.0:
                 continue
-            e = np.zeros(3)
-            e[i % 3] = 1.0
             rot = i >= 3
-            terms = (RowTerm(self.b, rot, tuple(e)), RowTerm(self.a, rot, tuple(-e)))
+            terms = (RowTerm(self.b, rot, unit_vector(i % 3)),
+                     RowTerm(self.a, rot, unit_vector(i % 3, -1.0)))
             out.append(Row(f"{self.name}.{label}", self.name, terms, LinearLaw(k, c)))
         return out
 
