@@ -89,6 +89,7 @@ verdict's ``unexplained`` is for.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -262,6 +263,21 @@ class ModelFormBudget:
 
     def covariance(self) -> np.ndarray:
         return self.chol @ self.chol.T
+
+    def with_bias(self, bias: np.ndarray) -> ModelFormBudget:
+        r"""The same budget with another discretisation-bias estimate :math:`b'`: covariance
+        :math:`\Sigma - b b^T + b' b'^T` (e.g. the mesh error of an extended model at its
+        fitted parameters instead of the nominal model's; :mod:`.intervals`)."""
+        b = np.asarray(bias, dtype=np.float64)
+        if b.shape != self.noise_var.shape or not np.all(np.isfinite(b)):
+            raise BudgetError(f"budget: the bias estimate has shape {b.shape} for "
+                              f"{len(self.labels)} cells or is not finite")
+        sigma = self.covariance() + np.outer(b, b)
+        if self.bias is not None:
+            sigma -= np.outer(self.bias, self.bias)
+        chol = _cholesky(np.zeros(len(b)), sigma, None)
+        return dataclasses.replace(self, chol=chol, bias=b, loo_chols=(), loo_offsets=None,
+                                   loo=None)
 
     def whiten(self, log_ratio: np.ndarray) -> np.ndarray:
         """:math:`L^{-1}(\\rho - o)` (forward substitution)."""

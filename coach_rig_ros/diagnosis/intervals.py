@@ -15,8 +15,11 @@ truth of 0.4.
 The interval here is the covariance of the estimator actually used -- least squares in the
 nominal whitening -- under the **extended model's own scatter** :math:`\Sigma_\theta = L_\theta
 L_\theta^T` (the ensemble's nuisance draws re-run with the fitted extension,
-:func:`~.pipeline.fitted_budget`; the discretisation-bias term :math:`b b^T` is in both), to
-first order in the parameters (a sandwich covariance):
+:func:`~.pipeline.fitted_budget`, with the extended model's own discretisation bias
+:math:`b_\theta b_\theta^T` in place of the nominal model's -- one run of the extension on the
+finer mesh, :func:`~.pipeline.fitted_bias`: a stiffer mount or a softer joint leans on the
+body's local stiffness, which the mesh sets, more than the nominal coach does), to first
+order in the parameters (a sandwich covariance):
 
 .. math:: \hat c - c \approx A L^{-1} e, \qquad A = (J^T J)^{-1} J^T, \qquad
           e \sim (0, \Sigma_\theta)
@@ -25,8 +28,9 @@ first order in the parameters (a sandwich covariance):
           A^T, \qquad s_\theta^2 = \max\big(1,\ \mathrm{RSS}_\theta / (n - k)\big)
 
 with :math:`J` the fit's Jacobian in the nominal whitening and :math:`\mathrm{RSS}_\theta` the
-fit's residual whitened by :math:`\Sigma_\theta` (a misfit beyond the extended model's own
-scatter widens the interval; a small one does not narrow it below what the scatter says).
+fit's residual whitened by the extended model's budget (the one the verdict judges it by,
+with the nominal model's mesh bias; a misfit beyond the extended model's own scatter widens
+the interval, a small one does not narrow it below what the scatter says).
 With :math:`\Sigma_\theta = \Sigma` and :math:`s_\theta = 1` it is the Gauss-Newton
 covariance. It is the linearised form of refitting over the nuisance draws: each draw's
 deviation, propagated through :math:`A`, is one refit's displacement, and their covariance

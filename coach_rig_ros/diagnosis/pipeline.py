@@ -280,14 +280,21 @@ def nuisance_budget(runs: ExtendedRuns, nominal: CorrelationResult, config: Diag
     vectors = [ref.residual_vector(res) for res in results]
     nominal_rv = ref.nominal()
     bias = None
-    if fine is not None:    # Richardson, second order (module docstring of .budget)
-        r = b.refinement[0]
-        bias = (vectors.pop().log_ratio - nominal_rv.log_ratio) / (1.0 - r * r if r < 1 else 1.0)
+    if fine is not None:
+        bias = _richardson(vectors.pop().log_ratio, nominal_rv.log_ratio, b.refinement[0])
     budget = build_budget(nominal_rv.labels, 1.0 / nominal_rv.weights,
                           np.array([v.log_ratio for v in vectors]), bias=bias,
                           nominal=nominal_rv.log_ratio if b.centre else None,
                           groups=_cell_groups(nominal_rv.labels, catalog, b.grouped))
     return (*members, *(() if fine is None else (fine,))), budget
+
+
+def _richardson(fine: np.ndarray, coarse: np.ndarray, element_factor: float) -> np.ndarray:
+    """The discretisation bias of ``coarse`` log ratios from one finer run (element length x
+    ``element_factor``), extrapolated by Richardson's rule for a second-order discretisation
+    (module docstring of :mod:`.budget`)."""
+    r = element_factor
+    return (fine - coarse) / (1.0 - r * r if r < 1 else 1.0)
 
 
 def _cell_groups(labels: Sequence[tuple[str, str]], catalog: ChannelCatalog, grouped: bool
@@ -440,16 +447,43 @@ def own_budget(run: DiagnosisRun, explanation: Explanation, n_best: int = 2) -> 
         fitted_budget(run, f)
 
 
+def fitted_bias(run: DiagnosisRun, fit: Any) -> np.ndarray | None:
+    """The discretisation bias of ``fit``'s extended model at its fitted parameters: the
+    extension run once on the budget's finer mesh (``budget.refinement``), Richardson-
+    extrapolated like the nominal model's (None: no refinement). A stiffer mount or a softer
+    joint leans on the body's local stiffness, which the mesh sets, more than the nominal
+    model does. Costs one run (and the finer body's reduction when the extension changes
+    the body)."""
+    el, md = run.config.budget.refinement
+    if (el, md) == (1.0, 1.0) or run.budget is None or run.budget.bias is None:
+        return None
+    from coach_rig_ros.synth.world import finer_spec
+
+    theta = dict(zip(fit.parameter_names, map(float, fit.theta), strict=True))
+    effs = run.by_name[fit.name].effects(theta)
+    fine = run.runs.with_spec(finer_spec(run.runs.spec, el, md))
+    ref = BandResidualEvaluator(simulate=run.runs.correlation, reference=run.nominal,
+                                catalog=run.catalog, config=run.config.discrepancy)
+    coarse_rv = ref.residual_vector(run.runs.correlation(effs))
+    fine_rv = ref.residual_vector(fine.correlation(effs))
+    run.ensemble = (*run.ensemble, fine)     # its runs count in the diagnosis's cost
+    return _richardson(fine_rv.log_ratio, coarse_rv.log_ratio, el)
+
+
 def parameter_intervals(run: DiagnosisRun, fit: Any) -> tuple[np.ndarray, str]:
     """Physical standard deviations of the named cause's parameters and how they were made:
-    ``"model-form"`` -- the sandwich covariance under the extended model's own budget
-    (:mod:`.intervals`; costs its budget's runs if :func:`own_budget` did not make it);
-    ``"first-order"`` -- the fit's Gauss-Newton covariance (no model-form budget, or the
-    ladder route, which has no Jacobian)."""
+    ``"model-form"`` -- the sandwich covariance under the extended model's own budget with
+    its own discretisation bias (:mod:`.intervals`, :func:`fitted_budget`,
+    :func:`fitted_bias`; costs the budget's runs if :func:`own_budget` did not make it, and
+    one run on the finer mesh); ``"first-order"`` -- the fit's Gauss-Newton covariance (no
+    model-form budget, or the ladder route, which has no Jacobian)."""
     b = run.budget
     if b is None or b.offset is None or fit.jacobian is None:
         return np.asarray(fit.uncertainty, dtype=np.float64), "first-order"
     own = fitted_budget(run, fit)
+    bias = fitted_bias(run, fit)
+    if bias is not None:
+        own = own.with_bias(bias)
     cov = sandwich_covariance(fit.jacobian, b, own, run.own_rss[fit.name])
     return physical_std(cov, fit.dxdc), "model-form"
 

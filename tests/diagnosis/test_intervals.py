@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coach_rig_ros.diagnosis.budget import ModelFormBudget
+from coach_rig_ros.diagnosis.budget import BudgetError, ModelFormBudget
 from coach_rig_ros.diagnosis.intervals import (
     IntervalError,
     physical_std,
@@ -101,7 +101,8 @@ def test_a_named_cause_takes_its_interval_from_its_own_budget() -> None:
     fit = SimpleNamespace(name="mounts", jacobian=Jw, dxdc=np.array([0.5, 2.0]),
                           uncertainty=np.array([0.01, 0.02]))
     run = SimpleNamespace(budget=nominal, own_budgets={"mounts": own},
-                          own_rss={"mounts": 0.9 * (N - K)})
+                          own_rss={"mounts": 0.9 * (N - K)},
+                          config=SimpleNamespace(budget=SimpleNamespace(refinement=(1.0, 1.0))))
     std, how = parameter_intervals(run, fit)  # type: ignore[arg-type]
     assert how == "model-form"
     assert np.allclose(std, physical_std(sandwich_covariance(Jw, nominal, own, 0.0),
@@ -111,3 +112,26 @@ def test_a_named_cause_takes_its_interval_from_its_own_budget() -> None:
     assert how == "first-order" and np.array_equal(std, fit.uncertainty)
     ladder = SimpleNamespace(**{**vars(fit), "jacobian": None})
     assert parameter_intervals(run, ladder)[1] == "first-order"  # type: ignore[arg-type]
+
+
+def test_an_extended_model_s_own_mesh_bias_replaces_the_nominal_one() -> None:
+    """``with_bias``: covariance Sigma - b b^T + b' b'^T; a bias along the parameter's
+    direction widens its interval by about that bias's parameter shift."""
+    J, sigma, _ = _problem()
+    rng = np.random.default_rng(5)
+    b_nominal = rng.normal(0.0, 0.05, N)
+    b = _budget(sigma + np.outer(b_nominal, b_nominal))
+    b = ModelFormBudget(b.labels, b.noise_var, b.deviations, 1.0, 0, b.chol, bias=b_nominal)
+    b_fit = 0.2 * J[:, 0]                   # the fitted model's mesh error: 0.2 coded units
+    moved = b.with_bias(b_fit)
+    assert np.allclose(moved.covariance(), sigma + np.outer(b_fit, b_fit))
+    assert np.array_equal(moved.bias, b_fit)
+    Jw = np.linalg.solve(b.chol, J)
+    base = sandwich_covariance(Jw, b, b, 0.0)[0, 0]
+    wide = sandwich_covariance(Jw, b, moved, 0.0)[0, 0]
+    # exactly: + 0.2^2 from the new bias, - (A L^-1 b_nominal)^2 from the old one
+    A = np.linalg.pinv(Jw)
+    old = float((A @ np.linalg.solve(b.chol, b_nominal))[0]) ** 2
+    assert np.isclose(wide - base, 0.2 ** 2 - old, rtol=1e-8), (base, wide, old)
+    with pytest.raises(BudgetError, match="bias estimate has shape"):
+        b.with_bias(np.zeros(N - 1))
