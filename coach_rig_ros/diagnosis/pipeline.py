@@ -42,7 +42,8 @@ over one :class:`DiagnosisRun`:
    draws re-run with the fitted extension), then :func:`~.verdict.verdict` names the outcome.
 6. :func:`adopt` -- the cause's fit is re-run (memoised: the fit's last evaluation), correlated
    again, and :mod:`.metrics` before -> after reported for targets and non-targets
-   (:class:`~.result.Diagnosis`).
+   (:class:`~.result.Diagnosis`); its parameters' intervals are taken under the extended
+   model's own budget and mesh bias (:func:`parameter_intervals`, :mod:`.intervals`).
 
 Runs are independent simulations: ``map_fn`` (builtin ``map`` by default; a thread or DDS pool
 plugs in) evaluates the Jacobian columns / design points of each fit, results in order, so
