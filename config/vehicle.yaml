@@ -1,6 +1,6 @@
 # Multibody parts of the 4x2 touring coach (12.1 m, 14.5 t, 295/80R22.5 tyres).
 # SI units throughout: m, kg, N, Pa, s. Coordinates: x rearwards, y rightwards, z upwards, origin on
-# the ground below the front-axle centre (see docs/geometry.md). Point coordinates of the suspensions are
+# the ground below the front-axle centre (see docs/points.md). Point coordinates of the suspensions are
 # given for the right side (y > 0) and mirrored for the left. Body attachment points (FS_*, RA_*,
 # PT_mount_*) come from the flex body.
 #

@@ -1,6 +1,6 @@
 r"""Front independent suspension and rigid rear drive axle (small-motion multibody formulation).
 
-Front, per side (``s`` = L/R, body points ``FS_{s}_*`` of ``docs/geometry.md``): the wheel carrier
+Front, per side (``s`` = L/R, body points ``FS_{s}_*`` of ``docs/points.md``): the wheel carrier
 (knuckle + hub + brake + wheel, plus its share of the arms) is one rigid part with six dof
 about its CoG. Linearised double wishbone: the two lower links ``FS_{s}_lca_front/rear`` meet
 at the lower ball joint and the two upper links ``FS_{s}_uca_front/rear`` at the upper ball

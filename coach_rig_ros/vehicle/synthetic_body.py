@@ -29,7 +29,7 @@ import numpy as np
 from coach_rig_ros.structure.flexbody import FlexBody
 
 # Attachment points (right side; mirrored) and accelerometer positions [m]; what each name
-# means and the axes: docs/geometry.md. These coordinates are the reference values.
+# means and the axes: docs/points.md. These coordinates are the reference values.
 _RIGHT_POINTS: dict[str, tuple[float, float, float]] = {
     "FS_{s}_airspring": (0.00, 0.80, 0.95), "FS_{s}_damper": (0.15, 0.70, 1.00),
     "FS_{s}_lca_front": (-0.20, 0.45, 0.55), "FS_{s}_lca_rear": (0.25, 0.45, 0.55),
@@ -43,7 +43,7 @@ _RIGHT_POINTS: dict[str, tuple[float, float, float]] = {
 
 
 def coach_points() -> dict[str, tuple[float, float, float]]:
-    """Named interface points of ``docs/geometry.md`` plus accelerometer points
+    """Named interface points of ``docs/points.md`` plus accelerometer points
     ``AC{F,D,B}{N,O}{H,V}`` (sections F x 0.3, D x 6.1, B x 8.9; N z 0.8, O z 3.3; H y +1.2,
     V y -1.2)."""
     pts: dict[str, tuple[float, float, float]] = {}
@@ -61,7 +61,7 @@ def coach_points() -> dict[str, tuple[float, float, float]]:
 
 
 def coach_gauges() -> dict[str, tuple[float, float, float]]:
-    """Strain gauge positions [m] (the gauges named in ``docs/geometry.md``)."""
+    """Strain gauge positions [m] (the gauges named in ``docs/points.md``)."""
     return {"TCX03_HB": (3.5, 1.275, 1.6), "TCX04_VB": (4.5, -1.275, 1.6),
             "TCX04_VF": (2.0, -1.275, 1.6), "TCX09_BAK": (8.5, 1.275, 1.3)}
 
