@@ -186,13 +186,22 @@ class DiagnosisRun:
                            DiscrepancyPicture]:
         """Hypothesis ``name`` at its fit: parameters, effects, correlation and picture (on
         the nominal picture's targets, so the sets are the same before and after)."""
-        fit = explanation.fit_of(name)
-        theta = dict(zip(fit.parameter_names, map(float, fit.theta), strict=True))
-        effs = self.by_name[name].effects(theta)
+        theta, effs = self.fitted_effects(explanation.fit_of(name))
         result = self.runs.correlation(effs) if effs else self.nominal
         same = dataclasses.replace(self.config.discrepancy,
                                    targets=tuple(self.picture.targets.channels))
         return theta, effs, result, discrepancy_picture(result, self.catalog, same)
+
+    def fitted_effects(self, fit: Any) -> tuple[dict[str, float], tuple[Effect, ...]]:
+        """``fit``'s physical parameters and its extension's effects at them."""
+        theta = dict(zip(fit.parameter_names, map(float, fit.theta), strict=True))
+        return theta, self.by_name[fit.name].effects(theta)
+
+    def log_ratios(self) -> BandResidualEvaluator:
+        """Residual vectors (log band-energy ratios, not whitened) of any correlation on the
+        nominal run's cells."""
+        return BandResidualEvaluator(simulate=self.runs.correlation, reference=self.nominal,
+                                     catalog=self.catalog, config=self.config.discrepancy)
 
     def evidence_of(self, name: str) -> Evidence | None:
         """The calibrated evidence (:mod:`.calibration`) behind hypothesis ``name``: its own,
@@ -405,10 +414,9 @@ def fitted_budget(run: DiagnosisRun, fit: Any) -> ModelFormBudget:
     if b is None or b.offset is None:
         raise PipelineError("diagnosis: a fitted extension's own budget needs the nominal "
                             "model's centred budget")
-    ref = BandResidualEvaluator(simulate=run.runs.correlation, reference=run.nominal,
-                                catalog=run.catalog, config=run.config.discrepancy)
-    theta = dict(zip(fit.parameter_names, map(float, fit.theta), strict=True))
-    effs = run.by_name[fit.name].effects(theta)
+    ref = run.log_ratios()
+    _, effs = run.fitted_effects(fit)
+
     def with_extension(member: ExtendedRuns) -> CorrelationResult:
         return member.correlation(effs)
 
@@ -460,11 +468,9 @@ def fitted_bias(run: DiagnosisRun, fit: Any) -> np.ndarray | None:
         return None
     from coach_rig_ros.synth.world import finer_spec
 
-    theta = dict(zip(fit.parameter_names, map(float, fit.theta), strict=True))
-    effs = run.by_name[fit.name].effects(theta)
+    _, effs = run.fitted_effects(fit)
     fine = run.runs.with_spec(finer_spec(run.runs.spec, el, md))
-    ref = BandResidualEvaluator(simulate=run.runs.correlation, reference=run.nominal,
-                                catalog=run.catalog, config=run.config.discrepancy)
+    ref = run.log_ratios()
     coarse_rv = ref.residual_vector(run.runs.correlation(effs))
     fine_rv = ref.residual_vector(fine.correlation(effs))
     run.ensemble = (*run.ensemble, fine)     # its runs count in the diagnosis's cost
