@@ -469,6 +469,33 @@ def _node_specs(items: Sequence[str], namespace: str) -> list:
     return specs
 
 
+def _cmd_modal(a: argparse.Namespace) -> int:
+    from coach_rig_ros.bags import read_bag
+    from coach_rig_ros.conditions import TestConditions, read_bag_conditions, read_test_log
+    from coach_rig_ros.formats.atomic import atomic_write
+    from coach_rig_ros.modal.measured import bag_modes, load_modal_config, modes_table
+    from coach_rig_ros.report.figures import png_bytes, stabilisation_diagram
+
+    th = read_bag(a.measured, topic=a.topic or None)
+    if a.track:
+        cond: TestConditions | None = TestConditions(track=a.track, speed_kmh=a.speed)
+    elif a.test_log:
+        cond = read_test_log(a.test_log)
+    else:
+        cond = read_bag_conditions(a.measured)
+    config = load_modal_config(a.config)
+    channels = [c for c in a.channels.split(",") if c] or None
+    bm = bag_modes(th, config, cond, channels)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = bm.write(out)
+    with atomic_write(out / "stabilisation.png") as fh:
+        fh.write(png_bytes(stabilisation_diagram(bm.oma)))
+    print(modes_table(bm))
+    print(f"modes: {path}; stabilisation diagram: {out / 'stabilisation.png'}")
+    return 0
+
+
 def _cmd_up(a: argparse.Namespace) -> int:
     from coach_rig_ros.graph import Graph
 
@@ -682,6 +709,23 @@ def build_parser() -> argparse.ArgumentParser:
     from coach_rig_ros.synth.cli import register as register_synth
 
     register_synth(sub)
+
+    s = sub.add_parser("modal", help="operational modal analysis of a bag's accelerations "
+                                      "(SSI-cov with stabilisation diagram, EFDD check)")
+    s.add_argument("--measured", required=True, help="bag with the acceleration channels")
+    s.add_argument("--out", required=True, help="directory for modal.json and the figures")
+    s.add_argument("--config", default=None,
+                   help="YAML with an 'oma:' mapping (default: bundled config/modal.yaml)")
+    s.add_argument("--channels", default="", help="comma-separated channels (default: every "
+                   "acceleration channel)")
+    s.add_argument("--topic", default="", help="topic in the bag (default: the only one)")
+    s.add_argument("--track", default=None, help="proving-ground track whose periodic "
+                   "surfaces are excitation harmonics (default: the bag's test conditions)")
+    s.add_argument("--speed", type=float, default=None, help="with --track: speed [km/h] "
+                   "(default: the track's)")
+    s.add_argument("--test-log", default=None, help="YAML test log with the conditions "
+                   "when the bag's metadata has none")
+    s.set_defaults(func=_cmd_modal)
 
     s = sub.add_parser("diagnose", help="what the simulation gets wrong, why, and the gain of "
                                          "the fitted model extension")

@@ -343,3 +343,37 @@ def time_segments(names: Sequence[str], units: Sequence[str], sample_rate: float
             ax.legend(fontsize=7, loc="upper right")
     fig.suptitle(title, fontsize=10, y=1 - 0.12 / fig.get_figheight())
     return fig
+
+
+def stabilisation_diagram(result: Any) -> Figure:
+    """Stabilisation diagram of an OMA result (:class:`~coach_rig_ros.modal.oma.OMAResult`):
+    every pole at its model order over frequency (grey: unstable, light: stable in frequency
+    only, dark: stable in frequency, damping and shape), the selected modes as vertical lines
+    and the excitation harmonics dashed."""
+    p = result.poles
+    cfg = result.config
+    fig = Figure(figsize=(9.0, 5.0), dpi=DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    band = (p.frequency_hz >= cfg.fmin_hz) & (p.frequency_hz <= cfg.fmax_hz)
+    groups = ((~p.stable_frequency, NA_COLOR, "new or unstable pole", 6),
+              (p.stable_frequency & ~p.stable, "#74c0fc", "stable frequency", 8),
+              (p.stable, MEAS_STYLE["color"], "stable f, zeta, shape", 10))
+    for mask, color, label, size in groups:
+        m = band & mask
+        ax.scatter(p.frequency_hz[m], p.order[m], s=size, color=color, label=label,
+                   linewidths=0)
+    for k, mode in enumerate(result.modes):
+        ax.axvline(mode.frequency_hz, color=OK_COLOR, lw=1.0,
+                   label="identified mode" if k == 0 else None)
+    for k, h in enumerate(result.harmonics):
+        ax.axvline(h.frequency_hz, color=BAD_COLOR, lw=1.0, ls="--",
+                   label="excitation harmonic" if k == 0 else None)
+    ax.set_xlim(cfg.fmin_hz, cfg.fmax_hz)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("model order")
+    ax.set_title(f"SSI-cov stabilisation diagram ({len(result.channels)} channels, "
+                 f"{result.duration_s:.0f} s)")
+    ax.legend(loc="upper right", fontsize=8)
+    return fig
+

@@ -248,6 +248,11 @@ class Washboard:
         _nonneg(self, "at")
         _check_y_range(self.y_min, self.y_max)
 
+    @property
+    def laid_wavelength(self) -> float:
+        """The wavelength as laid [m]: ``length`` over the whole number of waves."""
+        return self.length / max(1, round(self.length / self.wavelength))
+
 
 Obstacle = Pave | Pothole | Bump | Washboard
 _OBSTACLE_TYPES: dict[str, type] = {"pave": Pave, "pothole": Pothole, "bump": Bump,
@@ -288,6 +293,19 @@ class Section:
             return self.gd_n0
         return 0.0 if self.iso_class is None else ISO8608_GD_N0[self.iso_class]
 
+
+    @property
+    def periodic_surfaces(self) -> tuple[tuple[float, float], ...]:
+        """(wavelength, length) [m] of the section's periodic surfaces: each washboard (its
+        wavelength as laid) and each pave (its block length)."""
+        out: list[tuple[float, float]] = []
+        for ob in self.obstacles:
+            if isinstance(ob, Washboard):
+                out.append((ob.laid_wavelength, ob.length))
+            elif isinstance(ob, Pave):
+                out.append((ob.block_length,
+                            ob.length if ob.length is not None else self.length - ob.at))
+        return tuple(out)
 
 @dataclass(frozen=True)
 class TrackConfig:
@@ -339,6 +357,11 @@ class TrackConfig:
     def length(self) -> float:
         """Total track length [m]."""
         return float(sum(sec.length for sec in self.sections))
+
+    @property
+    def periodic_surfaces(self) -> tuple[tuple[float, float], ...]:
+        """(wavelength, length) [m] of every section's periodic surfaces (ascending)."""
+        return tuple(sorted({w for sec in self.sections for w in sec.periodic_surfaces}))
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "<config>", key: str = "") -> TrackConfig:
@@ -702,8 +725,7 @@ def add_obstacle(z: np.ndarray, s: np.ndarray, y: np.ndarray, ob: Obstacle, s_st
                 h = np.full(xi.shape, ob.height)
         z[sl] += h[:, None] * _lateral_mask(y, ob.y_min, ob.y_max)[None, :]
     elif isinstance(ob, Washboard):
-        n_waves = max(1, round(ob.length / ob.wavelength))
-        lam = ob.length / n_waves
+        lam = ob.laid_wavelength
         sl = _span(s, a, a + ob.length)
         xi = s[sl] - a
         phase = np.where(y > 0, ob.phase_right, 0.0)

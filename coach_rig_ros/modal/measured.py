@@ -1,0 +1,158 @@
+"""Operational modal analysis of a bag: channel choice, excitation harmonics from the test
+conditions, the EFDD cross-check, ``modal.json``.
+
+The responses analysed are a bag's acceleration channels (every channel whose unit has the
+dimension of acceleration, :mod:`~coach_rig_ros.formats.units`), converted to m/s^2 so that a
+shape mixes no units. When the test conditions (:mod:`~coach_rig_ros.conditions`: bag
+metadata, a test log, or arguments) name a proving-ground track, the periodic surfaces of that
+track (washboards, pave) at the test speed give the excitation harmonics
+(:func:`~coach_rig_ros.modal.oma.road_harmonics`) the selection must not take for modes.
+Every identified mode is cross-checked by EFDD (:mod:`~coach_rig_ros.modal.fdd`) at its
+frequency: two methods that agree are evidence the mode is the structure's.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from coach_rig_ros import config as cfgmod
+from coach_rig_ros.channels import config_dir
+from coach_rig_ros.conditions import TestConditions
+from coach_rig_ros.formats.atomic import atomic_write
+from coach_rig_ros.formats.units import UnitError, conversion_factor, lookup
+from coach_rig_ros.modal.fdd import EFDDMode, efdd_mode, fdd_spectrum
+from coach_rig_ros.modal.oma import (
+    Excitation,
+    OMAConfig,
+    OMAError,
+    OMAResult,
+    condition,
+    identify,
+    road_harmonics,
+)
+from coach_rig_ros.timehistory import TimeHistory
+
+MODAL_JSON = "modal.json"
+
+
+DEFAULT_MODAL_CONFIG = config_dir() / "modal.yaml"
+
+
+def load_modal_config(path: str | Path | None = None) -> OMAConfig:
+    """The ``oma:`` mapping of a YAML file (default: the bundled ``config/modal.yaml``)."""
+    p = Path(path) if path is not None else DEFAULT_MODAL_CONFIG
+    data = cfgmod.load_yaml(p)
+    if not isinstance(data, dict) or not isinstance(data.get("oma", {}), dict):
+        raise OMAError(f"{p}: expected a mapping with an 'oma:' mapping")
+    unknown = sorted(set(data) - {"oma", "schema_version"})
+    if unknown:
+        raise OMAError(f"{p}: unknown top-level key(s) {unknown}; allowed: oma, schema_version")
+    try:
+        return OMAConfig.from_dict(data.get("oma") or {})
+    except OMAError as exc:
+        raise OMAError(f"{p}: {exc}") from None
+    except TypeError as exc:
+        raise OMAError(f"{p}: oma: {exc}") from None
+
+
+def acceleration_channels(th: TimeHistory) -> list[str]:
+    """The channels of ``th`` whose unit is an acceleration (unknown units are skipped)."""
+    out = []
+    for name, unit in zip(th.names, th.units, strict=True):
+        try:
+            if lookup(unit, name).dimension == "acceleration":
+                out.append(name)
+        except UnitError:
+            continue
+    return out
+
+
+def excitation_harmonics(conditions: TestConditions | None, fmax_hz: float,
+                         tracks_file: str | Path | None = None) -> tuple[Excitation, ...]:
+    """The road harmonics of a proving-ground test's track at its speed (empty otherwise)."""
+    if conditions is None or conditions.mode != "vpg" or conditions.track is None:
+        return ()
+    from coach_rig_ros.vehicle.road import DEFAULT_TRACKS_FILE, load_tracks
+
+    track = load_tracks(tracks_file or DEFAULT_TRACKS_FILE).get(conditions.track)
+    speed = conditions.speed_kmh or track.speed_kmh
+    return road_harmonics(track.periodic_surfaces, speed / 3.6, 1.05 * fmax_hz)
+
+
+@dataclass(frozen=True, eq=False)
+class BagModes:
+    """A bag's OMA result, the EFDD cross-check per mode (None where EFDD found no bell) and
+    the harmonics the conditions supplied."""
+
+    oma: OMAResult
+    efdd: tuple[EFDDMode | None, ...]
+    excitations: tuple[Excitation, ...]
+    source: str
+
+    def to_dict(self) -> dict[str, Any]:
+        d = self.oma.to_dict()
+        for m, e in zip(d["modes"], self.efdd, strict=True):
+            m["efdd"] = None if e is None else {"frequency_hz": e.frequency_hz,
+                                                "damping": e.damping}
+        d["source"] = self.source
+        d["excitations"] = [{"frequency_hz": e.frequency_hz, "damping_max": e.damping_max,
+                             "source": e.source} for e in self.excitations]
+        return d
+
+    def write(self, out_dir: str | Path) -> Path:
+        p = Path(out_dir) / MODAL_JSON
+        with atomic_write(p, "w", encoding="utf-8") as fh:
+            json.dump(self.to_dict(), fh, indent=1)
+        return p
+
+
+def bag_modes(th: TimeHistory, config: OMAConfig | None = None,
+              conditions: TestConditions | None = None, channels: Sequence[str] | None = None,
+              tracks_file: str | Path | None = None) -> BagModes:
+    """OMA of the acceleration channels (or ``channels``) of ``th`` (module docstring)."""
+    config = config or OMAConfig()
+    names = list(channels) if channels else acceleration_channels(th)
+    if not names:
+        raise OMAError(f"{th.source or 'record'}: no acceleration channels to analyse "
+                       f"(units {sorted(set(th.units))})")
+    missing = [c for c in names if c not in th.names]
+    if missing:
+        raise OMAError(f"{th.source or 'record'}: no channels {missing}")
+    sel = th.select(names)
+    scale = np.array([conversion_factor(u, "m/s^2", c) for c, u in
+                      zip(sel.names, sel.units, strict=True)])
+    data = sel.data * scale[None, :]
+    supplied = excitation_harmonics(conditions, config.fmax_hz, tracks_file)
+    res = identify(data, th.sample_rate, names, config, supplied)
+    y, rate = condition(data, th.sample_rate, config)
+    spec = fdd_spectrum(y, rate, segment_s=min(16.0, y.shape[0] / rate / 4))
+    efdd = tuple(efdd_mode(spec, m.frequency_hz) for m in res.modes)
+    return BagModes(res, efdd, supplied, th.source)
+
+
+def modes_table(bm: BagModes) -> str:
+    """Plain-text table of the modes and harmonics (the CLI's output)."""
+    lines = [f"{len(bm.oma.modes)} mode(s) of {len(bm.oma.channels)} acceleration channels, "
+             f"{bm.oma.duration_s:.1f} s at {bm.oma.analysis_rate_hz:g} Hz "
+             f"({bm.oma.block_rows} block rows, orders {bm.oma.config.min_order}.."
+             f"{bm.oma.config.max_order})",
+             "   f [Hz]    +-1s   zeta [%]   +-1s   MPC  orders  segs | EFDD f [Hz] zeta [%]"]
+    for m, e in zip(bm.oma.modes, bm.efdd, strict=True):
+        ef = "      -        -" if e is None else f"{e.frequency_hz:10.3f} {100 * e.damping:8.2f}"
+        lines.append(f"{m.frequency_hz:9.3f} {m.frequency_std_hz:7.3f} {100 * m.damping:9.2f} "
+                     f"{100 * m.damping_std:7.2f} {m.mpc:5.2f} {m.orders:6d} "
+                     f"{m.segments_found:5d} | {ef}")
+    for h in bm.oma.harmonics:
+        lines.append(f"harmonic {h.frequency_hz:8.3f} Hz (zeta {100 * h.damping:.2f} %): "
+                     f"{h.harmonic}")
+    return "\n".join(lines)
+
+
+__all__ = ["DEFAULT_MODAL_CONFIG", "MODAL_JSON", "BagModes", "acceleration_channels",
+           "bag_modes", "excitation_harmonics", "load_modal_config", "modes_table"]
