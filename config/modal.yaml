@@ -16,6 +16,7 @@ oma:
   segments: 6               # record segments for the uncertainty (segment scatter)
   harmonics_hz: []          # known excitation frequencies (engine/driveline orders, ...)
   harmonic_tolerance: 0.03  # relative frequency match of a pole with a known excitation
+  road_speed_tolerance: 0.08  # driven speed within this of the nominal: fitted to the road orders
   kurtosis_max: 2.2         # band-passed modal response below this kurtosis: a sinusoid
   include_hz: []            # user override: keep the mode nearest each frequency
   exclude_hz: []            # user override: drop the mode nearest each frequency

@@ -6,7 +6,8 @@ dimension of acceleration, :mod:`~coach_rig_ros.formats.units`), converted to m/
 shape mixes no units. When the test conditions (:mod:`~coach_rig_ros.conditions`: bag
 metadata, a test log, or arguments) name a proving-ground track, the periodic surfaces of that
 track (washboards, pave) at the test speed give the excitation harmonics
-(:func:`~coach_rig_ros.modal.oma.road_harmonics`) the selection must not take for modes.
+(:class:`~coach_rig_ros.modal.oma.RoadSurfaces`, at the driven speed estimated from the
+data) the selection must not take for modes.
 Every identified mode is cross-checked by EFDD (:mod:`~coach_rig_ros.modal.fdd`) at its
 frequency: two methods that agree are evidence the mode is the structure's.
 """
@@ -28,13 +29,12 @@ from coach_rig_ros.formats.atomic import atomic_write
 from coach_rig_ros.formats.units import UnitError, conversion_factor, lookup
 from coach_rig_ros.modal.fdd import EFDDMode, efdd_mode, fdd_spectrum
 from coach_rig_ros.modal.oma import (
-    Excitation,
     OMAConfig,
     OMAError,
     OMAResult,
+    RoadSurfaces,
     condition,
     identify,
-    road_harmonics,
 )
 from coach_rig_ros.timehistory import TimeHistory
 
@@ -73,26 +73,25 @@ def acceleration_channels(th: TimeHistory) -> list[str]:
     return out
 
 
-def excitation_harmonics(conditions: TestConditions | None, fmax_hz: float,
-                         tracks_file: str | Path | None = None) -> tuple[Excitation, ...]:
-    """The road harmonics of a proving-ground test's track at its speed (empty otherwise)."""
+def road_surfaces(conditions: TestConditions | None, config: OMAConfig,
+                  tracks_file: str | Path | None = None) -> RoadSurfaces | None:
+    """The periodic surfaces of a proving-ground test's track at its nominal speed (None
+    without a track)."""
     if conditions is None or conditions.mode != "vpg" or conditions.track is None:
-        return ()
+        return None
     from coach_rig_ros.vehicle.road import DEFAULT_TRACKS_FILE, load_tracks
 
     track = load_tracks(tracks_file or DEFAULT_TRACKS_FILE).get(conditions.track)
     speed = conditions.speed_kmh or track.speed_kmh
-    return road_harmonics(track.periodic_surfaces, speed / 3.6, 1.05 * fmax_hz)
+    return RoadSurfaces(track.periodic_surfaces, speed / 3.6, config.road_speed_tolerance)
 
 
 @dataclass(frozen=True, eq=False)
 class BagModes:
-    """A bag's OMA result, the EFDD cross-check per mode (None where EFDD found no bell) and
-    the harmonics the conditions supplied."""
+    """A bag's OMA result and the EFDD cross-check per mode (None where EFDD found no bell)."""
 
     oma: OMAResult
     efdd: tuple[EFDDMode | None, ...]
-    excitations: tuple[Excitation, ...]
     source: str
 
     def to_dict(self) -> dict[str, Any]:
@@ -101,8 +100,6 @@ class BagModes:
             m["efdd"] = None if e is None else {"frequency_hz": e.frequency_hz,
                                                 "damping": e.damping}
         d["source"] = self.source
-        d["excitations"] = [{"frequency_hz": e.frequency_hz, "damping_max": e.damping_max,
-                             "source": e.source} for e in self.excitations]
         return d
 
     def write(self, out_dir: str | Path) -> Path:
@@ -128,12 +125,12 @@ def bag_modes(th: TimeHistory, config: OMAConfig | None = None,
     scale = np.array([conversion_factor(u, "m/s^2", c) for c, u in
                       zip(sel.names, sel.units, strict=True)])
     data = sel.data * scale[None, :]
-    supplied = excitation_harmonics(conditions, config.fmax_hz, tracks_file)
-    res = identify(data, th.sample_rate, names, config, supplied)
+    res = identify(data, th.sample_rate, names, config,
+                   road=road_surfaces(conditions, config, tracks_file))
     y, rate = condition(data, th.sample_rate, config)
     spec = fdd_spectrum(y, rate, segment_s=min(16.0, y.shape[0] / rate / 4))
     efdd = tuple(efdd_mode(spec, m.frequency_hz) for m in res.modes)
-    return BagModes(res, efdd, supplied, th.source)
+    return BagModes(res, efdd, th.source)
 
 
 def modes_table(bm: BagModes) -> str:
@@ -148,6 +145,9 @@ def modes_table(bm: BagModes) -> str:
         lines.append(f"{m.frequency_hz:9.3f} {m.frequency_std_hz:7.3f} {100 * m.damping:9.2f} "
                      f"{100 * m.damping_std:7.2f} {m.mpc:5.2f} {m.orders:6d} "
                      f"{m.segments_found:5d} | {ef}")
+    if bm.oma.road_speed_mps is not None:
+        lines.append(f"driven speed from the road's orders: {3.6 * bm.oma.road_speed_mps:.1f} "
+                     f"km/h")
     for h in bm.oma.harmonics:
         lines.append(f"harmonic {h.frequency_hz:8.3f} Hz (zeta {100 * h.damping:.2f} %): "
                      f"{h.harmonic}")
@@ -155,4 +155,4 @@ def modes_table(bm: BagModes) -> str:
 
 
 __all__ = ["DEFAULT_MODAL_CONFIG", "MODAL_JSON", "BagModes", "acceleration_channels",
-           "bag_modes", "excitation_harmonics", "load_modal_config", "modes_table"]
+           "bag_modes", "load_modal_config", "modes_table", "road_surfaces"]

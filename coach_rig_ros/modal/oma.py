@@ -32,8 +32,9 @@ diagram for the report. The steps, each configurable in :class:`OMAConfig`:
    uses Student's t (with 6 segments the 95 % factor is 2.57, not 1.96). With fewer than three
    segment estimates it is not estimated (NaN) and the mode says so.
 5. **Harmonics.** A pole near a known excitation frequency (``harmonics_hz``, e.g. wheel
-   rotation orders at the test speed or the orders :math:`k v / \lambda` of a track's periodic
-   surfaces, :func:`road_harmonics`; within ``harmonic_tolerance``), one damped less than the
+   rotation orders at the test speed, or the orders :math:`k v / \lambda` of a track's periodic
+   surfaces, :func:`road_harmonics`, at the driven speed :class:`RoadSurfaces` estimates from
+   the poles; within ``harmonic_tolerance``), one damped less than the
    lower end of ``damping_range`` (a periodic road section of length ``L`` driven at ``v``
    looks like a pole of damping :math:`\zeta \approx v / (2\pi f L)`: a few per mille),
    or one whose band-passed
@@ -94,6 +95,8 @@ class OMAConfig:
         min_orders_fraction: share of the orders in which a mode must be stable.
         segments: number of segments for the uncertainty (0 or 1: none).
         harmonics_hz: known excitation frequencies [Hz]; harmonic_tolerance: relative match.
+        road_speed_tolerance: how far (relative) the driven speed may be from the test's
+            nominal one when the road's orders are lined up with the poles.
         kurtosis_max: a modal response with kurtosis below this is a harmonic.
         include_hz / exclude_hz: user override of the selection [Hz].
     """
@@ -112,6 +115,7 @@ class OMAConfig:
     segments: int = 6
     harmonics_hz: tuple[float, ...] = ()
     harmonic_tolerance: float = 0.03
+    road_speed_tolerance: float = 0.08
     kurtosis_max: float = 2.2
     include_hz: tuple[float, ...] = ()
     exclude_hz: tuple[float, ...] = ()
@@ -204,6 +208,8 @@ class OMAResult:
         modes: structural modes, ascending frequency. harmonics: poles taken for excitation
         harmonics. poles: the whole stabilisation diagram. channels: the shapes' entries.
         analysis_rate_hz / block_rows / duration_s: how the record was analysed.
+        excitations: the known excitations the poles were checked against.
+        road_speed_mps: the driven speed estimated from the road's orders (None: no road).
     """
 
     modes: tuple[IdentifiedMode, ...]
@@ -214,6 +220,8 @@ class OMAResult:
     block_rows: int
     duration_s: float
     config: OMAConfig
+    excitations: tuple[Excitation, ...] = ()
+    road_speed_mps: float | None = None
 
     @property
     def frequencies_hz(self) -> np.ndarray:
@@ -230,17 +238,22 @@ class OMAResult:
                 "block_rows": self.block_rows, "duration_s": self.duration_s,
                 "config": self.config.to_dict(),
                 "modes": [m.to_dict(self.channels) for m in self.modes],
-                "harmonics": [m.to_dict(self.channels) for m in self.harmonics]}
+                "harmonics": [m.to_dict(self.channels) for m in self.harmonics],
+                "road_speed_kmh": None if self.road_speed_mps is None
+                else 3.6 * self.road_speed_mps,
+                "excitations": [asdict(e) for e in self.excitations]}
 
 
 @dataclass(frozen=True)
 class Excitation:
     """A known periodic excitation: a pole within ``harmonic_tolerance`` of ``frequency_hz``
-    and damped at most ``damping_max`` is taken for it (``source`` says where it comes from)."""
+    and damped at most ``damping_max`` is taken for it (``source`` says where it comes from;
+    ``order``: its multiple of the fundamental)."""
 
     frequency_hz: float
     damping_max: float
     source: str
+    order: int = 1
 
 
 def road_harmonics(surfaces: Sequence[tuple[float, float]], speed_mps: float,
@@ -266,8 +279,55 @@ def road_harmonics(surfaces: Sequence[tuple[float, float]], speed_mps: float,
             zmax = 3.0 / (2.0 * math.pi * f * t)
             if f not in out or out[f].damping_max < zmax:
                 out[f] = Excitation(f, zmax, f"road surface of wavelength {lam:g} m x {length:g}"
-                                    f" m at {3.6 * speed_mps:g} km/h, order {k}")
+                                    f" m at {3.6 * speed_mps:.1f} km/h, order {k}", k)
     return tuple(out[f] for f in sorted(out))
+
+
+@dataclass(frozen=True)
+class RoadSurfaces:
+    """Periodic road surfaces ``(wavelength, length)`` [m] driven at a nominal speed
+    ``speed_mps`` that the driver held only to within ``speed_tolerance`` (relative).
+
+    The driven speed is estimated from the data (:meth:`fit_speed`): the speed factor, within
+    the tolerance, under which the weakly damped poles best line up with the surfaces' orders,
+    each matched pole counting 1/k for the lowest order k it matches (a series 1, 2, 3 of one
+    surface outweighs orders 7, 14, 21 of another that happen to fit too); the estimate is the
+    weighted mean of the speeds the matched poles imply. A pole matching several excitations
+    is attributed to the lowest order.
+    """
+
+    surfaces: tuple[tuple[float, float], ...]
+    speed_mps: float
+    speed_tolerance: float = 0.08
+
+    def harmonics(self, speed_mps: float, fmax_hz: float) -> tuple[Excitation, ...]:
+        return road_harmonics(self.surfaces, speed_mps, fmax_hz)
+
+    def fit_speed(self, frequencies: Sequence[float], damping: Sequence[float],
+                  fmax_hz: float, match: float = 0.01) -> float:
+        """The driven speed [m/s] that best explains the poles ``frequencies`` / ``damping``
+        as orders of the surfaces (the nominal speed when none matches)."""
+        factors = sorted(np.arange(-self.speed_tolerance, self.speed_tolerance + 1e-12,
+                                   0.001), key=abs)
+        best_score, best_matches = 0.0, []
+        for df in factors:
+            speed = self.speed_mps * (1.0 + df)
+            ex = self.harmonics(speed, fmax_hz * (1.0 + match))
+            score, matches = 0.0, []
+            for f, z in zip(frequencies, damping, strict=True):
+                hit = [e for e in ex
+                       if abs(f - e.frequency_hz) <= match * f and z <= e.damping_max]
+                if hit:
+                    e = min(hit, key=lambda e: e.order)
+                    score += 1.0 / e.order
+                    matches.append((speed * f / e.frequency_hz, 1.0 / e.order))
+            if score > best_score + 1e-9:
+                best_score, best_matches = score, matches
+        if not best_matches:
+            return self.speed_mps
+        # the matched poles' own speeds (f / f_k times the trial speed), weighted like the score
+        speeds, weights = np.array(best_matches).T
+        return float(np.average(speeds, weights=weights))
 
 
 def analysis_rate(sample_rate: float, config: OMAConfig) -> tuple[float, int]:
@@ -373,9 +433,11 @@ def _segment_estimate(poles: SegmentPoles, orders: Sequence[int], f: float,
 
 def identify(data: np.ndarray, sample_rate: float, channels: Sequence[str],
              config: OMAConfig | None = None,
-             excitations: Sequence[Excitation] = ()) -> OMAResult:
+             excitations: Sequence[Excitation] = (),
+             road: RoadSurfaces | None = None) -> OMAResult:
     """Operational modal analysis of ``data`` (samples x channels) sampled at ``sample_rate``;
-    ``excitations`` are known periodic excitations besides ``config.harmonics_hz``."""
+    ``excitations`` are known periodic excitations besides ``config.harmonics_hz``; the orders
+    of the ``road`` surfaces join them at the driven speed estimated from the poles."""
     config = config or OMAConfig()
     known = [*excitations, *(Excitation(h, 1.0, "oma.harmonics_hz") for h in
                              config.harmonics_hz)]
@@ -407,11 +469,16 @@ def identify(data: np.ndarray, sample_rate: float, channels: Sequence[str],
     kept = [g for k, g in enumerate(groups) if supported(g) or k in forced]
     segs = (_segment_poles(y, rate, rows, orders, config.segments)
             if config.segments >= 2 and kept else [])
+    centres = [(float(np.median(cand.frequency_hz[g])), float(np.median(cand.damping[g])))
+               for g in kept]
+    speed = None
+    if road is not None:
+        speed = road.fit_speed([c[0] for c in centres], [c[1] for c in centres],
+                               config.fmax_hz)
+        known += road.harmonics(speed, 1.05 * config.fmax_hz)
     modes: list[IdentifiedMode] = []
     harmonics: list[IdentifiedMode] = []
-    for g in kept:
-        f = float(np.median(cand.frequency_hz[g]))
-        z = float(np.median(cand.damping[g]))
+    for g, (f, z) in zip(kept, centres, strict=True):
         rep = g[int(np.argmin(np.abs(cand.frequency_hz[g] - f)))]
         shape = cand.shapes[:, rep]
         order = int(np.median(cand.order[g])) // 2 * 2
@@ -424,8 +491,8 @@ def identify(data: np.ndarray, sample_rate: float, channels: Sequence[str],
         z_std = float(np.std(zs_, ddof=1) / math.sqrt(found)) if found >= 3 else float("nan")
         kurt = _kurtosis(y, rate, f, z, shape)
         why = ""
-        near = [e for e in known if abs(f - e.frequency_hz) <= config.harmonic_tolerance
-                * e.frequency_hz and z <= e.damping_max]
+        near = sorted((e for e in known if abs(f - e.frequency_hz) <= config.harmonic_tolerance
+                       * e.frequency_hz and z <= e.damping_max), key=lambda e: e.order)
         if near:
             why = f"within {100 * config.harmonic_tolerance:g} % of {near[0].frequency_hz:.3f} " \
                   f"Hz ({near[0].source})"
@@ -446,7 +513,7 @@ def identify(data: np.ndarray, sample_rate: float, channels: Sequence[str],
     modes.sort(key=lambda m: m.frequency_hz)
     harmonics.sort(key=lambda m: m.frequency_hz)
     return OMAResult(tuple(_dedupe(modes)), tuple(harmonics), poles, channels, rate, rows,
-                     data.shape[0] / sample_rate, config)
+                     data.shape[0] / sample_rate, config, tuple(known), speed)
 
 
 def _dedupe(modes: list[IdentifiedMode]) -> list[IdentifiedMode]:
@@ -459,5 +526,5 @@ def _dedupe(modes: list[IdentifiedMode]) -> list[IdentifiedMode]:
     return sorted(out, key=lambda m: m.frequency_hz)
 
 
-__all__ = ["Excitation", "IdentifiedMode", "OMAConfig", "OMAError", "OMAResult", "analysis_rate",
-           "condition", "default_block_rows", "identify", "road_harmonics"]
+__all__ = ["Excitation", "IdentifiedMode", "OMAConfig", "OMAError", "OMAResult", "RoadSurfaces",
+           "analysis_rate", "condition", "default_block_rows", "identify", "road_harmonics"]

@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coach_rig_ros.modal.oma import Excitation, OMAConfig, OMAError, identify, road_harmonics
+from coach_rig_ros.modal.oma import (
+    Excitation,
+    OMAConfig,
+    OMAError,
+    RoadSurfaces,
+    identify,
+    road_harmonics,
+)
 from coach_rig_ros.modal.shapes import mac_matrix
 from coach_rig_ros.modal.ssi import subspace_factor
 from tests.modal.chain import chain
@@ -140,3 +147,17 @@ def test_bad_input_is_named(record) -> None:
         identify(y, RATE, NAMES[:3], CONFIG)
     with pytest.raises(OMAError, match="unknown key"):
         OMAConfig.from_dict({"fmax": 45})
+
+
+def test_driven_speed_fitted_to_the_road_orders() -> None:
+    """Poles at orders 1-3 of a 1.1 m washboard driven 4.9 % faster than the nominal 40 km/h
+    (plus structural modes, damped 2 %, that match nothing) give the driven speed to 0.3 %;
+    without any match the nominal speed is returned."""
+    road = RoadSurfaces(((1.1, 41.8), (7.0, 140.0), (8.0, 48.0)), 40 / 3.6)
+    v = 41.94 / 3.6
+    f = [k * v / 1.1 for k in (1, 2, 3)] + [6.56, 14.39]
+    z = [0.005, 0.003, 0.002, 0.02, 0.02]
+    assert road.fit_speed(f, z, 45.0) == pytest.approx(v, rel=0.003)
+    assert road.fit_speed([6.56, 14.39], [0.02, 0.02], 45.0) == 40 / 3.6
+    lowest = [e for e in road.harmonics(v, 45.0) if abs(e.frequency_hz - f[0]) < 0.03 * f[0]]
+    assert min(lowest, key=lambda e: e.order).order == 1
