@@ -631,28 +631,36 @@ def body_rigid_operator(body: FlexBody) -> np.ndarray:
     return R
 
 
-def system_modes(st: StaticSolution) -> SystemModes:
-    """Eigenmodes of the linearised coach on the rig (module docstring of :class:`SystemModes`)."""
-    a = st.assembly
-    lin = linearise(st)
-    w2, V = scipy.linalg.eigh(lin.K, lin.M)
-    f = np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * np.pi)
+def modal_energy(a: Assembly, shapes: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
+    """(n, k) kinetic-energy fraction of each (real or complex) shape column of ``shapes``
+    (assembly dofs) in each group: body rigid motion in x, y, z, roll, pitch, yaw (about the
+    body CoG), body flexible modes, and each rigid part (:class:`SystemModes`). The body's
+    rigid share uses the diagonal of its inertia tensor (products of inertia neglected), so
+    the shares of a mode add to one within about 1 %."""
     body = a.body
-    R = body_rigid_operator(body)
-    rig = R @ V[:a.n_q]
+    V = np.asarray(shapes)
+    rig = body_rigid_operator(body) @ V[:a.n_q]
     Mb = np.array([body.mass] * 3 + list(np.diag(np.asarray(body.inertia, float))))
     groups = ["body_x", "body_y", "body_z", "body_roll", "body_pitch", "body_yaw"]
-    cols = [Mb[k] * rig[k] ** 2 for k in range(6)]
-    flex = np.sum(V[body.n_rigid:a.n_q] ** 2, axis=0)
+    cols = [Mb[k] * np.abs(rig[k]) ** 2 for k in range(6)]
     groups.append("body_flex")
-    cols.append(flex)
+    cols.append(np.sum(np.abs(V[body.n_rigid:a.n_q]) ** 2, axis=0))
     for p in a.parts:
         sl = a.part_dofs(p.name)
         groups.append(p.name)
-        cols.append(np.sum(a.mass[sl, None] * V[sl] ** 2, axis=0))
+        cols.append(np.sum(a.mass[sl, None] * np.abs(V[sl]) ** 2, axis=0))
     E = np.stack(cols, axis=1)
-    E /= np.sum(V * (lin.M @ V), axis=0)[:, None]
-    return SystemModes(f, V, E, tuple(groups))
+    E /= np.sum(a.mass[:, None] * np.abs(V) ** 2, axis=0)[:, None]
+    return E, tuple(groups)
+
+
+def system_modes(st: StaticSolution) -> SystemModes:
+    """Eigenmodes of the linearised coach on the rig (module docstring of :class:`SystemModes`)."""
+    lin = linearise(st)
+    w2, V = scipy.linalg.eigh(lin.K, lin.M)
+    f = np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * np.pi)
+    E, groups = modal_energy(st.assembly, V)
+    return SystemModes(f, V, E, groups)
 
 
 def vehicle_summary(st: StaticSolution, targets: TargetsConfig | None = None) -> str:
@@ -685,6 +693,7 @@ __all__ = [
     "KIND_DAMPER", "KIND_LINEAR", "Assembly", "AssemblyError", "BodyMassTarget",
     "LinearModel", "RigConfig", "StaticSolution", "SystemModes", "TargetsConfig",
     "VehicleConfig", "body_rigid_operator", "build_assembly", "build_coach", "coach_subsystem",
-    "linearise", "load_vehicle_config", "required_body_mass_properties", "static_equilibrium",
+    "linearise", "load_vehicle_config", "modal_energy", "required_body_mass_properties",
+    "static_equilibrium",
     "system_modes", "vehicle_summary",
 ]
