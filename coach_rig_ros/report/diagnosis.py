@@ -20,7 +20,6 @@ diagnosis section is added to it (:func:`link_from_report`). Files are written a
 
 from __future__ import annotations
 
-import base64
 import html
 import math
 from pathlib import Path
@@ -31,7 +30,7 @@ import numpy as np
 from coach_rig_ros.diagnosis.discrepancy import DiscrepancyPicture
 from coach_rig_ros.formats.atomic import atomic_write
 from coach_rig_ros.report import figures
-from coach_rig_ros.report.html import _CSS
+from coach_rig_ros.report.html import _CSS, embedded_figure
 from coach_rig_ros.signals.correlation import CorrelationConfig, pair_psd, prepare
 from coach_rig_ros.timehistory import TimeHistory
 
@@ -220,11 +219,7 @@ def _html(d: Any, doc: dict[str, Any], images: list[tuple[str, str, bytes]]) -> 
     parts.append("</table>")
     parts.extend(_calibrated_rows((doc.get("budget") or {}).get("evidence") or []))
     parts.append("<h2>Evidence</h2><pre>" + esc(doc["evidence"]["summary"]) + "</pre>")
-    for file, caption, data in images:
-        b64 = base64.b64encode(data).decode("ascii")
-        parts.append(f"<figure><img data-file='{esc(file)}' alt='{esc(caption)}' "
-                     f"src='data:image/png;base64,{b64}'><figcaption>{esc(caption)} "
-                     f"({esc(file)})</figcaption></figure>")
+    parts.extend(embedded_figure(file, caption, data) for file, caption, data in images)
     parts.append("</body></html>")
     return "\n".join(parts)
 

@@ -54,6 +54,17 @@ class FigureFile:
     kind: str
 
 
+def embedded_figure(file: str, caption: str, data: bytes, anchor: bool = False) -> str:
+    """``<figure>`` with the PNG ``data`` embedded as base64 (``data-file`` names the PNG
+    written beside the page; ``anchor`` adds the ``id='fig-<file>'`` link target)."""
+    esc = html.escape
+    b64 = base64.b64encode(data).decode("ascii")
+    ident = f"id='fig-{esc(file)}' " if anchor else ""
+    return (f"<figure><img {ident}data-file='{esc(file)}' alt='{esc(caption)}' "
+            f"src='data:image/png;base64,{b64}'><figcaption>{esc(caption)} ({esc(file)})"
+            f"</figcaption></figure>")
+
+
 def _slug(text: str) -> str:
     s = re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_").lower()
     return s or "group"
@@ -247,10 +258,7 @@ def _html(result: CorrelationResult, groups: dict[str, list[str]], figs: list[Fi
     ]
 
     def fig_html(f: FigureFile) -> str:
-        b64 = base64.b64encode(images[f.file]).decode("ascii")
-        return (f"<figure><img id='fig-{esc(f.file)}' data-file='{esc(f.file)}' "
-                f"alt='{esc(f.caption)}' src='data:image/png;base64,{b64}'>"
-                f"<figcaption>{esc(f.caption)} ({esc(f.file)})</figcaption></figure>")
+        return embedded_figure(f.file, f.caption, images[f.file], anchor=True)
 
     parts += [fig_html(f) for f in figs if f.group == ""]
     head = ("<tr><th>channel</th><th>unit</th><th>TDDI</th><th>D<sub>rel</sub></th>"

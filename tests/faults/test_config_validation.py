@@ -18,6 +18,7 @@ def _loaders() -> dict[str, Callable[[Path], Any]]:
     from coach_rig_ros.analysis import load_correlation_config
     from coach_rig_ros.diagnosis.config import load_diagnosis_config
     from coach_rig_ros.iteration.job import load_iteration_config
+    from coach_rig_ros.modal.measured import load_modal_config
     from coach_rig_ros.rig.layout import load_rig_file
     from coach_rig_ros.structure.bodyinwhite import load_body_config
     from coach_rig_ros.synth.synthesize import load_synth_config
@@ -35,7 +36,8 @@ def _loaders() -> dict[str, Callable[[Path], Any]]:
             "vehicle.yaml": load_vehicle_config, "rig.yaml": load_rig_file,
             "iteration.yaml": load_iteration_config, "tracks.yaml": load_tracks,
             "tyre.yaml": load_tyres, "correlation.yaml": load_correlation_config,
-            "diagnosis.yaml": load_diagnosis_config, "synth.yaml": load_synth_config}
+            "diagnosis.yaml": load_diagnosis_config, "synth.yaml": load_synth_config,
+            "modal.yaml": load_modal_config}
 
 
 #: where to put an unknown key: the first mapping below the top level, unless a file's
