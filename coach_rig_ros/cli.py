@@ -472,9 +472,16 @@ def _node_specs(items: Sequence[str], namespace: str) -> list:
 def _cmd_modal(a: argparse.Namespace) -> int:
     from coach_rig_ros.bags import read_bag
     from coach_rig_ros.conditions import TestConditions, read_bag_conditions, read_test_log
-    from coach_rig_ros.formats.atomic import atomic_write
-    from coach_rig_ros.modal.measured import bag_modes, load_modal_config, modes_table
-    from coach_rig_ros.report.figures import png_bytes, stabilisation_diagram
+    from coach_rig_ros.modal.measured import (
+        bag_modes,
+        load_modal_config,
+        model_modes_for,
+        modes_table,
+        pairing_table,
+    )
+    from coach_rig_ros.modal.pairing import pair_modes
+    from coach_rig_ros.report.modal import write_modal_report
+    from coach_rig_ros.simulation import ModelSpec
 
     th = read_bag(a.measured, topic=a.topic or None)
     if a.track:
@@ -488,11 +495,16 @@ def _cmd_modal(a: argparse.Namespace) -> int:
     bm = bag_modes(th, config, cond, channels)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    path = bm.write(out)
-    with atomic_write(out / "stabilisation.png") as fh:
-        fh.write(png_bytes(stabilisation_diagram(bm.oma)))
     print(modes_table(bm))
-    print(f"modes: {path}; stabilisation diagram: {out / 'stabilisation.png'}")
+    model = pairing = None
+    if a.model:
+        spec = ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes)
+        model = model_modes_for(bm, cond, spec, a.speed)
+        pairing = pair_modes(bm.oma.modes, model)
+        print(pairing_table(pairing, bm, model))
+    path = bm.write(out, model, pairing)
+    page = write_modal_report(bm, out, model, pairing)
+    print(f"modes: {path}; report: {page}")
     return 0
 
 
@@ -725,6 +737,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default: the track's)")
     s.add_argument("--test-log", default=None, help="YAML test log with the conditions "
                    "when the bag's metadata has none")
+    s.add_argument("--model", action="store_true", help="pair the modes with the model's "
+                   "(linearised on its tyres at the driven speed, or on the rig) by MAC")
+    s.add_argument("--element-length", type=float, default=None, help="with --model: mesh "
+                   "size [m] (default: the bundled body's)")
+    _cb_modes_arg(s)
     s.set_defaults(func=_cmd_modal)
 
     s = sub.add_parser("diagnose", help="what the simulation gets wrong, why, and the gain of "

@@ -28,6 +28,7 @@ from coach_rig_ros.conditions import TestConditions
 from coach_rig_ros.formats.atomic import atomic_write
 from coach_rig_ros.formats.units import UnitError, conversion_factor, lookup
 from coach_rig_ros.modal.fdd import EFDDMode, efdd_mode, fdd_spectrum
+from coach_rig_ros.modal.model import ModelModes, model_modes
 from coach_rig_ros.modal.oma import (
     OMAConfig,
     OMAError,
@@ -36,6 +37,7 @@ from coach_rig_ros.modal.oma import (
     condition,
     identify,
 )
+from coach_rig_ros.modal.pairing import Pairing
 from coach_rig_ros.timehistory import TimeHistory
 
 MODAL_JSON = "modal.json"
@@ -102,10 +104,15 @@ class BagModes:
         d["source"] = self.source
         return d
 
-    def write(self, out_dir: str | Path) -> Path:
+    def write(self, out_dir: str | Path, model: ModelModes | None = None,
+              pairing: Pairing | None = None) -> Path:
+        """``modal.json`` (with the test-analysis pairing when a model was given)."""
+        d = self.to_dict()
+        if model is not None and pairing is not None:
+            d["pairing"] = pairing.to_dict(self.oma.modes, model)
         p = Path(out_dir) / MODAL_JSON
         with atomic_write(p, "w", encoding="utf-8") as fh:
-            json.dump(self.to_dict(), fh, indent=1)
+            json.dump(d, fh, indent=1)
         return p
 
 
@@ -133,6 +140,45 @@ def bag_modes(th: TimeHistory, config: OMAConfig | None = None,
     return BagModes(res, efdd, th.source)
 
 
+def model_modes_for(bm: BagModes, conditions: TestConditions | None, spec: Any,
+                    speed_kmh: float | None = None) -> ModelModes:
+    """The model's modes at the bag's OMA channels for its test: on the tyres at the driven
+    speed (``speed_kmh``, else the speed fitted to the road's orders, else the test's, else
+    the default track's) for a proving-ground test, with the spindles held for a rig test.
+    Shapes are in m/s^2 per channel like the OMA's, so the MAC compares like with like."""
+    from coach_rig_ros.simulation import build_simulator
+    from coach_rig_ros.vehicle.linearised import proving_ground_state_space, rig_state_space
+
+    rig = conditions is not None and conditions.mode == "rig"
+    sim = build_simulator(spec, mode="rig" if rig else "road")
+    sensors = sim.sensors
+    assert sensors is not None  # build_simulator gives every catalog channel
+    specs = {sp.name: (i, sp) for i, sp in enumerate(sensors.specs)}
+    names = list(bm.oma.channels)
+    missing = [c for c in names if c not in specs or specs[c][1].quantity != "acceleration"]
+    if missing:
+        raise OMAError(f"{bm.source}: channels {missing} are not accelerometers of the model's "
+                       f"channel catalog: no model shapes for them")
+    rows = [specs[c][0] for c in names]
+    scale = np.array([conversion_factor(specs[c][1].unit, "m/s^2", c) for c in names])
+    ca = sensors.Ca[rows] * scale[:, None]
+    if rig:
+        model = rig_state_space(sim.static)
+    else:
+        if speed_kmh is None and bm.oma.road_speed_mps is not None:
+            speed_kmh = 3.6 * bm.oma.road_speed_mps
+        if speed_kmh is None:
+            speed_kmh = conditions.speed_kmh if conditions is not None else None
+        if speed_kmh is None:
+            from coach_rig_ros.vehicle.road import load_tracks
+
+            speed_kmh = load_tracks().get(
+                conditions.track if conditions is not None else None).speed_kmh
+        model = proving_ground_state_space(sim, speed_kmh)
+    cfg = bm.oma.config
+    return model_modes(model, sim.assembly, ca, names, cfg.fmin_hz, cfg.fmax_hz)
+
+
 def modes_table(bm: BagModes) -> str:
     """Plain-text table of the modes and harmonics (the CLI's output)."""
     lines = [f"{len(bm.oma.modes)} mode(s) of {len(bm.oma.channels)} acceleration channels, "
@@ -154,5 +200,27 @@ def modes_table(bm: BagModes) -> str:
     return "\n".join(lines)
 
 
+def pairing_table(pairing: Pairing, bm: BagModes, model: ModelModes) -> str:
+    """Plain-text test-analysis table (the CLI's output with ``--model``)."""
+    test = bm.oma.modes
+    lines = [f"test-analysis pairing (MAC >= {pairing.mac_min:g}, frequencies within "
+             f"{100 * pairing.window:g} %): {len(pairing.pairs)} pair(s)",
+             "  test f [Hz]  model f [Hz]  df [%]  zeta test/model [%]   MAC  model mode"]
+    for p in pairing.pairs:
+        lines.append(f"  {test[p.test].frequency_hz:10.3f}  {model.frequency_hz[p.model]:12.3f}"
+                     f"  {100 * p.frequency_error:+6.2f}  {100 * test[p.test].damping:8.2f} / "
+                     f"{100 * model.damping[p.model]:5.2f}  {p.mac:5.2f}  "
+                     f"{model.dominant_group(p.model)}")
+    if pairing.unpaired_test:
+        lines.append("test modes without a model partner: " + ", ".join(
+            f"{test[i].frequency_hz:.2f}" for i in pairing.unpaired_test) + " Hz")
+    if pairing.unseen_model:
+        lines.append(f"model modes carrying >= {100 * pairing.seen_share:g} % of the response "
+                     "the test did not find: " + ", ".join(
+                         f"{model.frequency_hz[j]:.2f}" for j in pairing.unseen_model) + " Hz")
+    return "\n".join(lines)
+
+
 __all__ = ["DEFAULT_MODAL_CONFIG", "MODAL_JSON", "BagModes", "acceleration_channels",
-           "bag_modes", "load_modal_config", "modes_table", "road_surfaces"]
+           "bag_modes", "load_modal_config", "model_modes_for", "modes_table",
+           "pairing_table", "road_surfaces"]

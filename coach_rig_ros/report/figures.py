@@ -377,3 +377,33 @@ def stabilisation_diagram(result: Any) -> Figure:
     ax.legend(loc="upper right", fontsize=8)
     return fig
 
+
+
+def mac_matrix_figure(mac: np.ndarray, test_hz: Sequence[float], model_hz: Sequence[float],
+                      title: str = "MAC: test modes x model modes") -> Figure:
+    """Test x model MAC matrix (0 white .. 1 dark), each axis labelled with the modes'
+    frequencies [Hz]; values of at least 0.5 are written in their cells."""
+    m = np.asarray(mac, dtype=np.float64)
+    if m.shape != (len(test_hz), len(model_hz)):
+        raise FigureError(f"mac_matrix_figure: MAC shape {m.shape} does not match "
+                          f"{len(test_hz)} test x {len(model_hz)} model modes")
+    nt, nm = m.shape
+    fig = Figure(figsize=(2.0 + 0.32 * max(nm, 4), 1.6 + 0.3 * max(nt, 4)), dpi=DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    im = ax.imshow(m, cmap="Blues", vmin=0.0, vmax=1.0, aspect="auto",
+                   interpolation="nearest")
+    for i in range(nt):
+        for j in range(nm):
+            if m[i, j] >= 0.5:
+                ax.text(j, i, f"{m[i, j]:.2f}", ha="center", va="center", fontsize=6,
+                        color="white" if m[i, j] > 0.8 else "black")
+    ax.set_xticks(np.arange(nm))
+    ax.set_xticklabels([f"{f:.1f}" for f in model_hz], fontsize=7, rotation=90)
+    ax.set_yticks(np.arange(nt))
+    ax.set_yticklabels([f"{f:.2f}" for f in test_hz], fontsize=7)
+    ax.set_xlabel("model mode [Hz]")
+    ax.set_ylabel("test mode [Hz]")
+    ax.set_title(title, fontsize=10)
+    fig.colorbar(im, ax=ax, fraction=0.05, pad=0.02, label="MAC")
+    return fig

@@ -144,6 +144,19 @@ def road_state_space(static: StaticSolution, speed_mps: float,
     return StateSpaceModel(A, B, n, inputs)
 
 
+def rig_state_space(static: StaticSolution) -> StateSpaceModel:
+    """The linearised coach on the rig, spindles held by the actuator rods (inputs: none; the
+    modes are those of :func:`~coach_rig_ros.vehicle.assembly.system_modes`, damped)."""
+    lin = linearise(static)
+    n = static.assembly.n_dof
+    minv = 1.0 / np.diag(lin.M)
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = -minv[:, None] * lin.K
+    A[n:, n:] = -minv[:, None] * lin.C
+    return StateSpaceModel(A, np.zeros((2 * n, 0)), n, ())
+
+
 def proving_ground_state_space(sim: object, speed_kmh: float) -> StateSpaceModel:
     """:func:`road_state_space` with the tyres and spin inertias the proving-ground run uses
     (``config/tyre.yaml``, the ``vpg:`` block of ``config/tracks.yaml``) for a simulator's
@@ -161,4 +174,5 @@ def proving_ground_state_space(sim: object, speed_kmh: float) -> StateSpaceModel
         [cfg.spin_inertia_front if f else cfg.spin_inertia_drive for f in front])
 
 
-__all__ = ["StateSpaceModel", "proving_ground_state_space", "road_state_space"]
+__all__ = ["StateSpaceModel", "proving_ground_state_space", "rig_state_space",
+           "road_state_space"]
