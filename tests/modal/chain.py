@@ -21,10 +21,16 @@ class Chain:
     C: np.ndarray
     K: np.ndarray
 
-    def modes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def state_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """First-order (A, B): state [x; v], inputs the forces at the masses."""
         n = self.M.shape[0]
         minv = np.linalg.inv(self.M)
         a = np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ self.K, -minv @ self.C]])
+        return a, np.vstack([np.zeros((n, n)), minv])
+
+    def modes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n = self.M.shape[0]
+        a, _ = self.state_matrices()
         mu, v = scipy.linalg.eig(a)
         keep = mu.imag > 0
         mu, v = mu[keep], v[:, keep]
@@ -38,8 +44,7 @@ class Chain:
         """Accelerations (N, n) under independent unit white forces at every mass."""
         n = self.M.shape[0]
         minv = np.linalg.inv(self.M)
-        a = np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ self.K, -minv @ self.C]])
-        b = np.vstack([np.zeros((n, n)), minv])
+        a, b = self.state_matrices()
         dt = 1.0 / sample_rate
         big = scipy.linalg.expm(np.block([[a, b], [np.zeros((n, 3 * n))]]) * dt)
         ad, bd = big[:2 * n, :2 * n], big[:2 * n, 2 * n:]

@@ -13,12 +13,8 @@ from tests.modal.chain import chain
 
 
 def _chain_state_space() -> tuple[StateSpaceModel, np.ndarray]:
-    c = chain(4)
-    n = 4
-    minv = np.linalg.inv(c.M)
-    a = np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ c.K, -minv @ c.C]])
-    b = np.vstack([np.zeros((n, n)), minv])
-    return StateSpaceModel(a, b, n, tuple(f"u{k}" for k in range(n))), np.eye(n)
+    a, b = chain(4).state_matrices()
+    return StateSpaceModel(a, b, 4, tuple(f"u{k}" for k in range(4))), np.eye(4)
 
 
 def test_modal_simulation_equals_the_zero_order_hold_recursion() -> None:
