@@ -17,6 +17,9 @@ oma:
   harmonics_hz: []          # known excitation frequencies (engine/driveline orders, ...)
   harmonic_tolerance: 0.03  # relative frequency match of a pole with a known excitation
   road_speed_tolerance: 0.08  # driven speed within this of the nominal: fitted to the road orders
+  series_min: 3             # >= this many weakly damped poles at k f0: excitation orders (0: off)
+  series_damping_max: 0.01  # "weakly damped" for the series rule
+  series_tolerance: 0.01    # relative match of a pole with k f0
   kurtosis_max: 2.2         # band-passed modal response below this kurtosis: a sinusoid
   include_hz: []            # user override: keep the mode nearest each frequency
   exclude_hz: []            # user override: drop the mode nearest each frequency

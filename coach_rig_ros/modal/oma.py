@@ -34,10 +34,12 @@ diagram for the report. The steps, each configurable in :class:`OMAConfig`:
 5. **Harmonics.** A pole near a known excitation frequency (``harmonics_hz``, e.g. wheel
    rotation orders at the test speed, or the orders :math:`k v / \lambda` of a track's periodic
    surfaces, :func:`road_harmonics`, at the driven speed :class:`RoadSurfaces` estimates from
-   the poles; within ``harmonic_tolerance``), one damped less than the
-   lower end of ``damping_range`` (a periodic road section of length ``L`` driven at ``v``
-   looks like a pole of damping :math:`\zeta \approx v / (2\pi f L)`: a few per mille),
-   or one whose band-passed
+   the poles; within ``harmonic_tolerance``); one damped less than the lower end of
+   ``damping_range`` (a periodic road section of length ``L`` driven at ``v`` looks like a
+   pole of damping :math:`\zeta \approx v / (2\pi f L)`: a few per mille); one of three or
+   more poles damped at most 1 % at the orders k f0 of one fundamental
+   (:func:`harmonic_series`: road or machine orders found without any test conditions); or
+   one whose band-passed
    modal response is not Gaussian is an excitation harmonic, not a structural mode: the
    response of a lightly damped mode to broadband excitation is Gaussian (kurtosis 3), a
    sinusoid's has kurtosis 1.5. The test projects the band-passed record (Butterworth, band
@@ -97,6 +99,9 @@ class OMAConfig:
         harmonics_hz: known excitation frequencies [Hz]; harmonic_tolerance: relative match.
         road_speed_tolerance: how far (relative) the driven speed may be from the test's
             nominal one when the road's orders are lined up with the poles.
+        series_min / series_damping_max / series_tolerance: a series of at least this many
+            poles damped at most this much at integer multiples of one fundamental (within
+            this relative tolerance) is taken for excitation orders (:func:`harmonic_series`).
         kurtosis_max: a modal response with kurtosis below this is a harmonic.
         include_hz / exclude_hz: user override of the selection [Hz].
     """
@@ -116,6 +121,9 @@ class OMAConfig:
     harmonics_hz: tuple[float, ...] = ()
     harmonic_tolerance: float = 0.03
     road_speed_tolerance: float = 0.08
+    series_min: int = 3
+    series_damping_max: float = 0.01
+    series_tolerance: float = 0.01
     kurtosis_max: float = 2.2
     include_hz: tuple[float, ...] = ()
     exclude_hz: tuple[float, ...] = ()
@@ -330,6 +338,45 @@ class RoadSurfaces:
         return float(np.average(speeds, weights=weights))
 
 
+def harmonic_series(poles: Sequence[tuple[float, float]],
+                    config: OMAConfig) -> tuple[Excitation, ...]:
+    """Excitations for series of weakly damped poles at integer multiples of one fundamental.
+
+    With no excitation known (a bag without test conditions), a periodic road surface or a
+    rotating part still shows as orders ``k f0``. Every pole ``(frequency, damping)`` damped
+    at most ``series_damping_max`` proposes fundamentals ``f / k`` (k = 1..4); a fundamental
+    matched (within ``series_tolerance``) by at least ``series_min`` such poles at distinct
+    orders is a series, and each member becomes an :class:`Excitation` (so the classification
+    reports it as a harmonic of that series). Three weakly damped structural modes falling on
+    one harmonic comb by chance is what this rule would misread; ``series_min: 0`` turns it off.
+    """
+    if config.series_min <= 0:
+        return ()
+    weak = [(f, z) for f, z in poles if z <= config.series_damping_max]
+    tol = config.series_tolerance
+    best: list[tuple[float, list[tuple[int, float]]]] = []
+    for f, _ in weak:
+        for k in range(1, 5):
+            f0 = f / k
+            members: dict[int, float] = {}
+            for g, _z in weak:
+                order = round(g / f0)
+                if order >= 1 and abs(g - order * f0) <= tol * g:
+                    members.setdefault(order, g)
+            if len(members) >= config.series_min:
+                best.append((f0, sorted(members.items())))
+    if not best:
+        return ()
+    out: dict[float, Excitation] = {}
+    for f0, series in sorted(best, key=lambda b: (-len(b[1]), -b[0])):
+        for order, g in series:
+            if g not in out:
+                out[g] = Excitation(g, config.series_damping_max,
+                                    f"order {order} of a {len(series)}-member series of "
+                                    f"weakly damped poles at {f0:.3f} Hz", order)
+    return tuple(out[g] for g in sorted(out))
+
+
 def analysis_rate(sample_rate: float, config: OMAConfig) -> tuple[float, int]:
     """(analysis rate, integer decimation factor) for a record sampled at ``sample_rate``."""
     target = config.analysis_rate_hz or 2.4 * config.fmax_hz
@@ -476,6 +523,7 @@ def identify(data: np.ndarray, sample_rate: float, channels: Sequence[str],
         speed = road.fit_speed([c[0] for c in centres], [c[1] for c in centres],
                                config.fmax_hz)
         known += road.harmonics(speed, 1.05 * config.fmax_hz)
+    known += harmonic_series(centres, config)
     modes: list[IdentifiedMode] = []
     harmonics: list[IdentifiedMode] = []
     for g, (f, z) in zip(kept, centres, strict=True):
@@ -526,5 +574,17 @@ def _dedupe(modes: list[IdentifiedMode]) -> list[IdentifiedMode]:
     return sorted(out, key=lambda m: m.frequency_hz)
 
 
-__all__ = ["Excitation", "IdentifiedMode", "OMAConfig", "OMAError", "OMAResult", "RoadSurfaces",
-           "analysis_rate", "condition", "default_block_rows", "identify", "road_harmonics"]
+__all__ = [
+    "Excitation",
+    "IdentifiedMode",
+    "OMAConfig",
+    "OMAError",
+    "OMAResult",
+    "RoadSurfaces",
+    "analysis_rate",
+    "condition",
+    "default_block_rows",
+    "harmonic_series",
+    "identify",
+    "road_harmonics",
+]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -161,3 +163,27 @@ def test_driven_speed_fitted_to_the_road_orders() -> None:
     assert road.fit_speed([6.56, 14.39], [0.02, 0.02], 45.0) == 40 / 3.6
     lowest = [e for e in road.harmonics(v, 45.0) if abs(e.frequency_hz - f[0]) < 0.03 * f[0]]
     assert min(lowest, key=lambda e: e.order).order == 1
+
+
+def test_a_series_of_weakly_damped_orders_is_found_without_test_conditions() -> None:
+    """Bursts at 10, 20 and 30 Hz (a periodic surface crossed for 4 s, orders 1-3) look like
+    poles damped 0.4, 0.2 and 0.1 %; with no excitation known they are recognised as one
+    series and reported as harmonics, and the chain's modes are all still there. Without the
+    rule the 10 Hz order (damped above the floor) passes for a mode."""
+    c = chain(6)
+    f0 = c.modes()[0]
+    y = c.simulate(120.0, RATE, seed=5, noise=0.05)
+    t = np.arange(y.shape[0]) / RATE
+    burst = ((t > 50.0) & (t < 54.0)).astype(float)
+    amp = 2.0 * np.std(y, axis=0)
+    for k, share in ((1, 1.0), (2, 0.6), (3, 0.4)):
+        y = y + share * amp * (burst * np.sin(2 * np.pi * 10.0 * k * t))[:, None] * np.cos(
+            np.arange(6) * 0.7 * k)[None, :]
+    res = identify(y, RATE, NAMES, CONFIG)
+    series = [h for h in res.harmonics if "series" in h.harmonic]
+    assert sorted(round(h.frequency_hz) for h in series) == [10, 20, 30]
+    assert len(res.modes) >= 5
+    assert all(np.min(np.abs(m.frequency_hz / f0 - 1)) < 0.01 for m in res.modes)
+    off = identify(y, RATE, NAMES, dataclasses.replace(CONFIG, series_min=0))
+    assert not [h for h in off.harmonics if "series" in h.harmonic]
+    assert any(abs(m.frequency_hz - 10.0) < 0.1 for m in off.modes)
