@@ -3,12 +3,12 @@
 For the nominal default coach on its tyres at 40 km/h (:mod:`coach_rig_ros.vehicle.
 linearised`) and for the model with one effect at the open-world suite's magnitudes, the
 complex modes at the accelerometers (:mod:`coach_rig_ros.modal.model`). Printed per effect:
-the relative frequency and damping change of each nominal mode that carries at least 2 % of
-the response under white wheel-centre forces, followed to the effect's model by MAC (with a
-penalty on the frequency change). This is what modal evidence can tell apart, against what the
+the relative frequency and damping change of each nominal mode that carries at least
+``--share`` (1.5 %) of the response under white wheel-centre forces, followed to the
+effect's model by MAC (with a penalty on the frequency change). This is what modal evidence can tell apart, against what the
 OMA resolves (frequency std ~0.4 %, damping std ~25 % on 60 s of proving ground).
 
-Run: ``python benchmarks/modal_signatures.py [--effects FAMILY:P=V,...;...]``.
+Run: ``python benchmarks/modal_signatures.py [--effects FAMILY:P=V,...;...] [--share 0.015]``.
 """
 
 from __future__ import annotations
@@ -57,10 +57,12 @@ def coach_modes(spec: ModelSpec, effects: Sequence[str], speed_kmh: float = 40.0
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--effects", default=";".join(EFFECTS), help="';'-separated effects")
+    ap.add_argument("--share", type=float, default=0.015, help="modes carrying at least this "
+                    "share of the response")
     a = ap.parse_args()
     spec = ModelSpec()
     nominal = coach_modes(spec, [])
-    keys = [k for k in range(len(nominal.frequency_hz)) if nominal.observed[k] >= 0.02]
+    keys = [k for k in range(len(nominal.frequency_hz)) if nominal.observed[k] >= a.share]
     print("nominal modes [Hz] (damping %): " + ", ".join(
         f"{nominal.frequency_hz[k]:.2f} ({100 * nominal.damping[k]:.1f})" for k in keys))
     print("per effect: frequency change % / damping change % of each of those modes")
