@@ -5,8 +5,9 @@ linearised`) and for the model with one effect at the open-world suite's magnitu
 complex modes at the accelerometers (:mod:`coach_rig_ros.modal.model`). Printed per effect:
 the relative frequency and damping change of each nominal mode that carries at least
 ``--share`` (1.5 %) of the response under white wheel-centre forces, followed to the
-effect's model by MAC (with a penalty on the frequency change). This is what modal evidence can tell apart, against what the
-OMA resolves (frequency std ~0.4 %, damping std ~25 % on 60 s of proving ground).
+effect's model by MAC (with a penalty on the frequency change). This is what modal evidence
+can tell apart, against what the OMA resolves (frequency std ~0.4 %, damping std ~25 % on
+60 s of proving ground).
 
 Run: ``python benchmarks/modal_signatures.py [--effects FAMILY:P=V,...;...] [--share 0.015]``.
 """
