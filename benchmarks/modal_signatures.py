@@ -28,9 +28,8 @@ from coach_rig_ros.modal.model import ModelModes, model_modes
 from coach_rig_ros.modal.shapes import mac_matrix
 from coach_rig_ros.simulation import ModelSpec
 from coach_rig_ros.synth.truth import apply_effects, as_effect, truth_tyres
-from coach_rig_ros.vehicle.linearised import road_state_space
+from coach_rig_ros.vehicle.linearised import proving_ground_state_space
 from coach_rig_ros.vehicle.tyre import load_tyres
-from coach_rig_ros.vehicle.vpg import load_vpg_config
 
 EFFECTS = ("mounts:scale=0.5", "mounts:scale=2.0", "joint:region=rear_overhang,scale=0.4",
            "joint:region=right_door_portals,scale=0.25", "damper:rebound=0.5,compression=0.7",
@@ -43,13 +42,7 @@ def coach_modes(spec: ModelSpec, effects: Sequence[str], speed_kmh: float = 40.0
     """The linearised coach with ``effects`` (tyre effects included) at its accelerometers."""
     effs = [as_effect(e) for e in effects]
     sim = apply_effects(spec, effs, mode="road")
-    tyres = truth_tyres(effs, load_tyres())
-    cfg = load_vpg_config()
-    front = [w.name.startswith("F") for w in sim.static.assembly.wheels]
-    model = road_state_space(
-        sim.static, speed_kmh / 3.6,
-        [tyres.get(cfg.front_tyre if f else cfg.drive_tyre) for f in front],
-        [cfg.spin_inertia_front if f else cfg.spin_inertia_drive for f in front])
+    model = proving_ground_state_space(sim, speed_kmh, truth_tyres(effs, load_tyres()))
     acc = [i for i, sp in enumerate(sim.sensors.specs) if sp.quantity == "acceleration"]
     return model_modes(model, sim.assembly, sim.sensors.Ca[acc],
                        [sim.sensors.specs[i].name for i in acc], 1.0, 45.0)

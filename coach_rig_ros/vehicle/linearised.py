@@ -41,7 +41,7 @@ import numpy as np
 import scipy.linalg
 
 from coach_rig_ros.vehicle.assembly import StaticSolution, linearise
-from coach_rig_ros.vehicle.tyre import TyreParams
+from coach_rig_ros.vehicle.tyre import TyreParams, TyreSet
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,20 +157,21 @@ def rig_state_space(static: StaticSolution) -> StateSpaceModel:
     return StateSpaceModel(A, np.zeros((2 * n, 0)), n, ())
 
 
-def proving_ground_state_space(sim: object, speed_kmh: float) -> StateSpaceModel:
-    """:func:`road_state_space` with the tyres and spin inertias the proving-ground run uses
-    (``config/tyre.yaml``, the ``vpg:`` block of ``config/tracks.yaml``) for a simulator's
-    static state (front wheels: the front tyre, others: the drive tyre)."""
+def proving_ground_state_space(sim: object, speed_kmh: float,
+                               tyres: TyreSet | None = None) -> StateSpaceModel:
+    """:func:`road_state_space` with the tyres (``tyres``, default ``config/tyre.yaml``) and
+    spin inertias the proving-ground run uses (the ``vpg:`` block of ``config/tracks.yaml``)
+    for a simulator's static state (front wheels: the front tyre, others: the drive tyre)."""
     from coach_rig_ros.vehicle.tyre import load_tyres
     from coach_rig_ros.vehicle.vpg import load_vpg_config
 
     cfg = load_vpg_config()
-    tyres = load_tyres()
+    tyre_set = tyres or load_tyres()
     static: StaticSolution = sim.static  # type: ignore[attr-defined]
     front = [w.name.startswith("F") for w in static.assembly.wheels]
     return road_state_space(
         static, speed_kmh / 3.6,
-        [tyres.get(cfg.front_tyre if f else cfg.drive_tyre) for f in front],
+        [tyre_set.get(cfg.front_tyre if f else cfg.drive_tyre) for f in front],
         [cfg.spin_inertia_front if f else cfg.spin_inertia_drive for f in front])
 
 
