@@ -8,7 +8,9 @@ one row per case and the rates the README records:
 
 * right cause (in family; ``ambiguous`` counts when the truth is among the names);
 * false causes on the no-effect bags;
-* out-of-family effects answered ``unexplained`` / ``ambiguous``, and confident wrong causes;
+* out-of-family effects answered ``unexplained`` / ``ambiguous`` or found as an instrument
+  fault (data quality), and confident wrong causes;
+* instrument faults reported on bags that have none (false alarms of the data-quality check);
 * coverage of the 95 % parameter intervals, and their median relative width.
 
 Baseline in the same run, ``--baseline``: the same bags diagnosed with noise-only weights
@@ -39,7 +41,9 @@ from tests.diagnosis.open_world import (
     Case,
     confident_wrong,
     coverage,
+    data_faults,
     false_cause,
+    honest_out,
     right_cause,
     run_case,
 )
@@ -68,10 +72,11 @@ def _row(case: Case, d: dict[str, Any]) -> str:
     params = ", ".join(f"{k} {v['value']:.4g} +- {1.96 * (v['std'] or float('nan')):.2g}"
                        for k, v in d["parameters"].items())
     ok = {"in": right_cause(case, d), "none": not false_cause(d),
-          "out": o["kind"] in ("unexplained", "ambiguous") and not confident_wrong(d)}[case.kind]
+          "out": honest_out(d)}[case.kind]
     base = d.get("baseline", {}).get("cause", "")
+    faults = ", ".join(data_faults(d)) or "-"
     return (f"| {case.id} | {case.effect or '-'} | {o['kind']} | {names} | {params or '-'} | "
-            f"{'yes' if ok else 'NO'} | {base} | {d['cost']['simulations']} |")
+            f"{faults} | {'yes' if ok else 'NO'} | {base} | {d['cost']['simulations']} |")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -94,8 +99,9 @@ def main(argv: list[str] | None = None) -> int:
     with ProcessPoolExecutor(a.workers, mp_context=ctx) as ex:
         futures = {c.id: ex.submit(_run, c, root, a.baseline, a.seconds) for c in cases}
         out = {k: f.result() for k, f in futures.items()}
-    print("| case | hidden | outcome | named | fitted (95 %) | right | noise-only | sims |")
-    print("|---|---|---|---|---|---|---|---:|")
+    print("| case | hidden | outcome | named | fitted (95 %) | data faults | right | "
+          "noise-only | sims |")
+    print("|---|---|---|---|---|---|---|---|---:|")
     for c in cases:
         print(_row(c, out[c.id]))
     ins = [c for c in cases if c.kind == "in"]
@@ -109,10 +115,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"false causes on no-effect bags: {sum(false_cause(out[c.id]) for c in nos)}"
               f"/{len(nos)}")
     if outs:
-        honest = sum(out[c.id]["outcome"]["kind"] in ("unexplained", "ambiguous")
-                     for c in outs)
-        print(f"out of family unexplained/ambiguous: {honest}/{len(outs)}; confident wrong "
-              f"causes: {sum(confident_wrong(out[c.id]) for c in outs)}")
+        honest = sum(honest_out(out[c.id]) for c in outs)
+        print(f"out of family unexplained/ambiguous/instrument fault: {honest}/{len(outs)}; "
+              f"confident wrong causes: {sum(confident_wrong(out[c.id]) for c in outs)}")
+    clean = [c for c in cases if c.kind != "out" or "clipping" not in (c.effect or "")]
+    alarms = [c.id for c in clean if data_faults(out[c.id])]
+    print(f"instrument faults reported on bags without one: {len(alarms)}/{len(clean)}"
+          + (f" ({', '.join(alarms)})" if alarms else ""))
     if cov:
         widths = sorted(w for _, _, w in cov)
         print(f"95 % intervals covering the truth: {sum(ok for _, ok, _ in cov)}/{len(cov)}; "

@@ -14,11 +14,11 @@ Tasks:
   effects ``args["effects"]`` (``Effect.as_dict`` forms) in the setup ``args["setup"]``
   (``mode`` vpg: the proving ground's track, speed_kmh, duration_s; ``mode`` rig: the drive
   bag played into the rig, which the worker must be able to read), correlated against the
-  measured bag
-  ``args["measured_bag"]`` with the correlation config ``args["correlation"]``
-  (``CorrelationConfig.to_dict``); returns ``CorrelationResult.to_dict()``. The worker keeps
-  its recently read bags and simulated histories, so repeated runs on one bag and track are
-  cheap. :class:`coach_rig_ros.diagnosis.pipeline.ExtendedRuns` builds the arguments.
+  measured bag ``args["measured_bag"]`` on its channels ``args["channels"]`` (None: all) with
+  the correlation config ``args["correlation"]`` (``CorrelationConfig.to_dict``); returns
+  ``CorrelationResult.to_dict()``. The worker keeps its recently read bags and simulated
+  histories, so repeated runs on one bag and track are cheap.
+  :class:`coach_rig_ros.diagnosis.pipeline.ExtendedRuns` builds the arguments.
 """
 
 from __future__ import annotations
@@ -70,7 +70,8 @@ def extended_model_correlation(args: dict[str, Any]) -> dict[str, Any]:
         config = CorrelationConfig.from_dict(args["correlation"])
     except (TypeError, KeyError, PipelineError) as exc:
         raise TaskError(f"extended_model_correlation: bad arguments ({exc})") from None
-    runs = ExtendedRuns(read_bag_cached(path), spec, setup, config)
+    runs = ExtendedRuns(read_bag_cached(path), spec, setup, config,
+                        channels=args.get("channels"))
     return runs.correlation(effects).to_dict()
 
 

@@ -53,3 +53,14 @@ diagnosis:
     # coach (e.g. the lateral spindle force of a wheel without lateral actuator on the rig)
     noise_floor: {acceleration: 0.001, stroke: 0.05, force: 20.0, strain: 0.5}
     noise_margin: 10.0
+  # Instrument faults of the measured channels, found before anything is fitted by comparing
+  # each channel with the nominal model's run of the same test (coach_rig_ros/signals/quality.py):
+  # a saturation the model also has (a bump stop, a tyre lifting off) is physics, not a fault.
+  data_quality:
+    exclude: true          # leave faulty channels out of the evidence (reported either way)
+    clip_band: 0.05        # extreme band: 5 % of the channel's range (min to max)
+    clip_fraction: 0.01    # a pile-up: >= 1 % of the samples in that band (a random response's
+                           # thinning tail puts ~0.1 % there, bump stops up to ~2 %) ...
+    clip_ratio: 20.0       # ... and >= 20 x the model's share (unclipped channels of the
+                           # realistic suite: at most 7.7 x; clipped at 1.5 x rms: 252 x)
+    stuck_s: 0.1           # a value held this long is a dropout (live channels never repeat)

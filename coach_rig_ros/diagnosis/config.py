@@ -20,6 +20,7 @@ from coach_rig_ros.diagnosis.discrepancy import DiscrepancyConfig
 from coach_rig_ros.diagnosis.screening import ScreenConfig
 from coach_rig_ros.diagnosis.selection import SelectionConfig
 from coach_rig_ros.diagnosis.sensitivity import CCFConfig, LadderConfig, LSQConfig
+from coach_rig_ros.signals.quality import QualityConfig
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,9 @@ class DiagnosisConfig:
         discrepancy: the discrepancy picture and the residual vector.
         budget: the model-form error budget (:mod:`.budget`): nuisance ensemble and its
             covariance in the residual weights.
+        data_quality: the screening of the measured channels for instrument faults
+            (clipped, stuck, flat, non-finite; :mod:`coach_rig_ros.signals.quality`) against
+            the nominal run, and whether faulty channels are left out of the evidence.
     """
 
     method: Literal["ccf", "lsq"] = "lsq"
@@ -60,6 +64,7 @@ class DiagnosisConfig:
     selection: SelectionConfig = field(default_factory=SelectionConfig)
     discrepancy: DiscrepancyConfig = field(default_factory=DiscrepancyConfig)
     budget: BudgetConfig = field(default_factory=BudgetConfig)
+    data_quality: QualityConfig = field(default_factory=QualityConfig)
 
 
 def load_diagnosis_config(path: str | Path | None = None) -> DiagnosisConfig:

@@ -111,6 +111,7 @@ from coach_rig_ros.diagnosis.setup import (
 from coach_rig_ros.diagnosis.verdict import significant, verdict, within_budget
 from coach_rig_ros.families import AnyExtension, Effect, PairedExtension
 from coach_rig_ros.signals.correlation import CorrelationConfig, CorrelationResult
+from coach_rig_ros.signals.quality import ChannelFault, channel_faults, faulty_channels
 from coach_rig_ros.simulation import ModelSpec
 
 
@@ -138,6 +139,7 @@ class DiagnosisRun:
     evidence: dict[str, Evidence] = field(default_factory=dict)
     own_rss: dict[str, float] = field(default_factory=dict)
     own_budgets: dict[str, ModelFormBudget] = field(default_factory=dict)
+    data_quality: tuple[ChannelFault, ...] = ()
     started: float = field(default_factory=time.perf_counter)
 
     @property
@@ -239,6 +241,15 @@ def start(measured_bag: str | Path, spec: ModelSpec, config: DiagnosisConfig,
     runs = ExtendedRuns(measured, spec, setup, correlation_config or load_correlation_config(),
                         cache=cache, remote=remote, measured_bag=measured_bag,
                         progress=progress)
+    faults = channel_faults(measured, runs.simulate(()), config.data_quality)
+    if faults and config.data_quality.exclude:
+        bad = set(faulty_channels(faults))
+        kept = [n for n in measured.names if n not in bad]
+        if not kept:
+            raise PipelineError(f"diagnosis: every channel of {measured_bag} has a data fault "
+                                f"({'; '.join(f'{f.channel}: {f.kind}' for f in faults)})")
+        runs = ExtendedRuns(measured, spec, setup, runs.config, cache=cache, remote=remote,
+                            measured_bag=measured_bag, progress=progress, channels=kept)
     nominal = runs.correlation(())
     picture = discrepancy_picture(nominal, cat, config.discrepancy)
     fams = tuple(families) if families is not None else plausible_families(picture, mode)
@@ -246,7 +257,8 @@ def start(measured_bag: str | Path, spec: ModelSpec, config: DiagnosisConfig,
         raise PipelineError("diagnosis: tyre_long acts on the tyres; a rig drives the spindles "
                             "(proving-ground mode only)")
     run = DiagnosisRun(str(measured_bag), spec, config, cat, setup, runs, nominal, picture,
-                       fams, map_fn, dict(methods or {}), tuple(joint_regions), started=t0)
+                       fams, map_fn, dict(methods or {}), tuple(joint_regions), started=t0,
+                       data_quality=faults)
     if config.budget.members > 0:
         run.ensemble, run.budget = nuisance_budget(runs, nominal, config, cat, map_fn)
     triads = suspect_triads(picture, cat) if sensor_locations is None else sensor_locations
@@ -519,7 +531,8 @@ def adopt(run: DiagnosisRun, explanation: Explanation, outcome: Outcome | None =
                      explanation, cause, params, effects, before, after,
                      relative_gain(before, after), run.n_runs,
                      time.perf_counter() - run.started, run.run_seconds, run.budget, outcome,
-                     tuple(run.evidence.values()))
+                     tuple(run.evidence.values()), run.data_quality,
+                     run.config.data_quality.exclude)
 
 
 def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,

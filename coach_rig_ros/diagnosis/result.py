@@ -22,6 +22,7 @@ from coach_rig_ros.diagnosis.selection import NONE
 from coach_rig_ros.diagnosis.setup import PipelineError, Setup
 from coach_rig_ros.families import Effect
 from coach_rig_ros.jsonio import from_json_float, json_float, schema_errors
+from coach_rig_ros.signals.quality import ChannelFault
 
 SCHEMA_ID = "coach_rig_ros/diagnosis/1"
 SCHEMA_PATH = Path(__file__).with_name("diagnosis_schema.json")
@@ -39,6 +40,17 @@ def _share_text(share: float | None) -> str:
 
 def _std_text(std: float | None) -> str:
     return "nan" if std is None else f"{std:.2g}"
+
+
+def data_quality_text(doc: dict[str, Any]) -> str:
+    """One line on the measured channels' faults of a ``diagnosis.json`` dict (empty when
+    there are none)."""
+    dq = doc.get("data_quality") or {"faults": []}
+    if not dq["faults"]:
+        return ""
+    what = "; ".join(f"{f['channel']} {f['kind']} ({f['detail']})" for f in dq["faults"])
+    left = "left out of the evidence" if dq["excluded"] else "kept in the evidence"
+    return f"data quality: {len(dq['faults'])} channel fault(s), {left}: {what}"
 
 
 def before_after_table(doc: dict[str, Any], markdown: bool = True) -> str:
@@ -59,6 +71,9 @@ def before_after_table(doc: dict[str, Any], markdown: bool = True) -> str:
         head = f"cause: {doc['cause']} ({ps})"
         if doc.get("budget") and outcome.get("share") is not None:
             head += f" -- {_share_text(outcome['share'])} of the excess misfit"
+    quality = data_quality_text(doc)
+    if quality:
+        head += "\n" + quality
     if markdown:
         lines = [head, "", "| set | metric | before | after | gain |",
                  "|---|---|---:|---:|---:|"]
@@ -160,6 +175,9 @@ class Diagnosis:
         n_runs: proving-ground simulations; seconds: wall time of :func:`diagnose`.
         calibrated: each screened hypothesis's ensemble-calibrated evidence
             (:class:`~.calibration.Evidence`; empty without a budget).
+        data_quality: faults of the measured channels
+            (:class:`~coach_rig_ros.signals.quality.ChannelFault`); ``excluded``: whether
+            those channels were left out of the evidence.
     """
 
     measured: str
@@ -181,6 +199,8 @@ class Diagnosis:
     budget: Any = None
     outcome: Outcome | None = None
     calibrated: tuple[Any, ...] = ()
+    data_quality: tuple[ChannelFault, ...] = ()
+    excluded: bool = True
 
     @property
     def effect(self) -> Effect | None:
@@ -242,6 +262,8 @@ class Diagnosis:
             "outcome": (Outcome("cause" if self.cause != NONE else "none",
                                 sel.reason) if self.outcome is None else self.outcome
                         ).to_dict(),
+            "data_quality": {"excluded": self.excluded,
+                             "faults": [f.to_dict() for f in self.data_quality]},
         }
 
 
@@ -258,4 +280,5 @@ def validate_diagnosis_dict(d: Any) -> None:
         raise PipelineError("diagnosis.json does not follow the schema: " + "; ".join(errors))
 
 __all__ = ["SCHEMA_ID", "SCHEMA_PATH", "TABLE_ROWS", "Diagnosis", "FittedParameter",
-           "before_after_table", "load_diagnosis_schema", "validate_diagnosis_dict"]
+           "before_after_table", "data_quality_text", "load_diagnosis_schema",
+           "validate_diagnosis_dict"]

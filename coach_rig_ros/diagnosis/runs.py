@@ -78,7 +78,8 @@ class ExtendedRuns:
 
     ``correlation(effects)`` runs ``TruthModel(spec, effects)`` in the setup (over the
     :class:`RunSetup`'s track, or on the rig playing the :class:`RigSetup`'s drive) and
-    correlates the response against ``measured`` on the measured channels. Results are
+    correlates the response against ``measured`` on the measured ``channels`` (default all;
+    a channel with a data fault, :mod:`coach_rig_ros.signals.quality`, is left out). Results are
     memoised by the effects (the nominal run ``()`` included), so the adopted extension's
     re-run is not simulated twice; :attr:`n_runs` counts the correlations computed (each a
     simulation unless the :class:`SimulationCache` had it). With ``remote`` (and
@@ -93,10 +94,12 @@ class ExtendedRuns:
                  correlation_config: CorrelationConfig, *,
                  cache: SimulationCache | None = SIMULATION_CACHE,
                  remote: RemoteFn | None = None, measured_bag: str | Path | None = None,
-                 progress: Callable[[int, tuple[Effect, ...]], None] | None = None) -> None:
+                 progress: Callable[[int, tuple[Effect, ...]], None] | None = None,
+                 channels: Sequence[str] | None = None) -> None:
         if remote is not None and measured_bag is None:
             raise PipelineError("remote runs need the measured bag's path")
         self.measured = measured
+        self.channels = None if channels is None else tuple(channels)
         self.spec = spec
         self.setup = setup
         self.config = correlation_config
@@ -114,7 +117,7 @@ class ExtendedRuns:
         same measured history, sharing cache, remote function and progress callback."""
         return ExtendedRuns(self.measured, spec, self.setup, self.config, cache=self.cache,
                             remote=self.remote, measured_bag=self.measured_bag,
-                            progress=self.progress)
+                            progress=self.progress, channels=self.channels)
 
     def in_setup(self, setup: Setup) -> ExtendedRuns:
         """Runs of the same model against the same measured history in another ``setup`` (e.g.
@@ -122,7 +125,7 @@ class ExtendedRuns:
         callback."""
         return ExtendedRuns(self.measured, self.spec, setup, self.config, cache=self.cache,
                             remote=self.remote, measured_bag=self.measured_bag,
-                            progress=self.progress)
+                            progress=self.progress, channels=self.channels)
 
     def simulate(self, effects: Sequence[Effect] = ()) -> TimeHistory:
         """The extended model's history in the setup (all catalog channels). Output-only
@@ -147,7 +150,8 @@ class ExtendedRuns:
         """Arguments of the ``extended_model_correlation`` task for ``effects``."""
         return {"model": dataclasses.asdict(self.spec), "setup": self.setup.to_dict(),
                 "effects": [e.as_dict() for e in effects], "measured_bag": self.measured_bag,
-                "correlation": self.config.to_dict()}
+                "correlation": self.config.to_dict(),
+                "channels": None if self.channels is None else list(self.channels)}
 
     def _compute(self, key: tuple[Effect, ...]) -> CorrelationResult:
         if self.remote is not None:
@@ -157,14 +161,15 @@ class ExtendedRuns:
 
     def _compute_here(self, key: tuple[Effect, ...]) -> CorrelationResult:
         sim = self.simulate(key)
-        missing = [n for n in self.measured.names if n not in sim.names]
+        names = self.measured.names if self.channels is None else self.channels
+        missing = [n for n in names if n not in sim.names]
         if missing:
             raise PipelineError(f"diagnosis: the simulation lacks measured channels {missing}")
         if sim.n_samples != self.measured.n_samples:
             raise PipelineError(f"diagnosis: simulated {sim.n_samples} samples, measured "
                                 f"{self.measured.n_samples} ({self.measured.source}); "
                                 "pass the measured duration")
-        return correlate(self.measured, sim, self.config, self.measured.names)
+        return correlate(self.measured, sim, self.config, names)
 
     def correlation(self, effects: Sequence[Effect] = ()) -> CorrelationResult:
         key = tuple(effects)

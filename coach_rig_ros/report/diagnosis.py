@@ -151,6 +151,17 @@ def _outcome_rows(o: dict[str, Any]) -> list[str]:
     return rows
 
 
+def _quality_rows(dq: dict[str, Any]) -> list[str]:
+    """The measured channels' instrument faults (clipped, stuck, flat, non-finite)."""
+    if not dq["faults"]:
+        return []
+    head = ("data quality (left out of the evidence)" if dq["excluded"]
+            else "data quality (kept in the evidence)")
+    return [f"<tr><th>{head}</th><td>" + "<br>".join(
+        f"<b>{html.escape(f['channel'])}</b> {html.escape(f['kind'])}: "
+        f"{html.escape(f['detail'])}" for f in dq["faults"]) + "</td></tr>"]
+
+
 def _calibrated_rows(evidence: list[dict[str, Any]]) -> list[str]:
     """The ensemble-calibrated evidence per screened hypothesis, strongest first."""
     if not evidence:
@@ -184,6 +195,7 @@ def _html(d: Any, doc: dict[str, Any], images: list[tuple[str, str, bytes]]) -> 
              f"<tr><th>cause</th><td><b>{esc(doc['cause'])}</b></td></tr>",
              f"<tr><th>selection</th><td>{esc(doc['reason'])}</td></tr>",
              *_outcome_rows(doc["outcome"]),
+             *_quality_rows(doc["data_quality"]),
              *([f"<tr><th>model-form budget</th><td>{esc(_budget_text(doc['budget']))}"
                 f"</td></tr>"] if doc.get("budget") else []),
              f"<tr><th>families tried</th><td>"

@@ -10,8 +10,9 @@ verdict) with the truth file deleted. Scoring reads the truth file's copy kept a
 * in-family: the right family (and region or triad) -- as the ``cause``, or among the names of
   an ``ambiguous`` answer;
 * no effect: ``none``;
-* out of family: ``unexplained``, or ``ambiguous``; never a confident single in-family cause
-  with a gain above 30 %;
+* out of family: ``unexplained``, or ``ambiguous``, or an instrument fault found by the data
+  quality screening (a clipped channel is not the coach's fault, and naming it is more than
+  ``unexplained`` says); never a confident single in-family cause with a gain above 30 %;
 * intervals: a fitted parameter's 95 % interval (value +- 1.96 std) covers the truth (for a
   rotated sensor: the hidden rotation plus that triad's drawn installation rotation).
 """
@@ -121,6 +122,18 @@ def confident_wrong(d: dict[str, Any]) -> bool:
     return d["outcome"]["kind"] == "cause" and g is not None and g > 0.30
 
 
+def data_faults(d: dict[str, Any]) -> list[str]:
+    """The channels the data-quality screening found faulty (``channel kind``)."""
+    return [f"{f['channel']} {f['kind']}" for f in d["data_quality"]["faults"]]
+
+
+def honest_out(d: dict[str, Any]) -> bool:
+    """Out of family: ``unexplained`` / ``ambiguous`` or an instrument fault found, and no
+    confident wrong cause."""
+    found = d["outcome"]["kind"] in ("unexplained", "ambiguous") or bool(data_faults(d))
+    return found and not confident_wrong(d)
+
+
 def truth_values(case: Case, d: dict[str, Any]) -> dict[str, float]:
     """The truth of the right hypothesis's parameters; a rotated sensor's angles include the
     triad's drawn installation rotation (small angles add)."""
@@ -151,4 +164,5 @@ def coverage(case: Case, d: dict[str, Any]) -> list[tuple[str, bool, float]]:
 
 
 __all__ = ["CASES", "IN_FAMILY", "NO_EFFECT", "OUT_OF_FAMILY", "Case", "confident_wrong",
-           "coverage", "false_cause", "right_cause", "run_case", "truth_values"]
+           "coverage", "data_faults", "false_cause", "honest_out", "right_cause", "run_case",
+           "truth_values"]

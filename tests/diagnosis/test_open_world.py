@@ -58,4 +58,6 @@ def test_at_most_one_false_cause_over_eight_no_effect_bags(
         assert d["truth"]["world"]["fidelity"] == "realistic"
         assert d["budget"] is not None and d["budget"]["centred"] is True
         assert d["budget"]["loo_rss_per_cell"] is not None
+        # no instrument fault where there is none (bump stops and lifting tyres are physics)
+        assert d["data_quality"]["faults"] == [], d["data_quality"]
         assert d["outcome"]["reason"]

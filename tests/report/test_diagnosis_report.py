@@ -92,12 +92,14 @@ def test_cli_diagnose_a_rig_measurement(tmp_path: Path) -> None:
 
 
 def test_cli_diagnose_reports_a_none_verdict(tmp_path: Path) -> None:
-    """A bag with no hidden effect, the bundled config (model-form budget on): ``none`` in
-    diagnosis.json (within the budget, nothing fitted), the table and the HTML page (PSD of
-    the worst channels, no 'after' heat map), and the CLI exits 0."""
+    """A bag with no hidden effect in the model but one accelerometer clipped (its amplifier
+    range set too small), the bundled config (model-form budget on): the clipped channel is
+    reported and left out of the evidence, and the rest is ``none`` in diagnosis.json (within
+    the budget, nothing fitted), the table and the HTML page (PSD of the worst channels, no
+    'after' heat map), and the CLI exits 0."""
     spec = ModelSpec(element_length=1.0, cb_modes=60, cache_dir=str(tmp_path / "cb"))
     bag = synthesize(tmp_path / "measured", duration_s=6.0, seed=11, model_spec=spec,
-                     fidelity="exact")
+                     fidelity="exact", effects=["clipping:channel=ACFNHZ,level=1.5"])
     out = tmp_path / "out"
     res = subprocess.run(
         [str(Path(sys.executable).with_name("coach-rig")), "diagnose", "--measured", str(bag),
@@ -112,7 +114,13 @@ def test_cli_diagnose_reports_a_none_verdict(tmp_path: Path) -> None:
 
     validate_diagnosis_dict(doc)
     assert res.stdout.startswith("cause: none (")
+    faults = doc["data_quality"]["faults"]
+    assert doc["data_quality"]["excluded"] and {f["channel"] for f in faults} == {"ACFNHZ"}
+    assert {f["kind"] for f in faults} == {"clipped"}
+    assert "data quality: 2 channel fault(s), left out of the evidence: ACFNHZ clipped" \
+        in res.stdout
+    assert doc["before"]["targets"]["n_channels"] == 31   # 32 accelerations, one left out
     page = (out / "diagnosis.html").read_text("utf-8")
-    assert "<b>none</b>" in page
+    assert "<b>none</b>" in page and "data quality (left out of the evidence)" in page
     assert (out / "diagnosis_psd.png").stat().st_size > 5000
     assert not (out / "diagnosis_heatmap_after.png").exists()
