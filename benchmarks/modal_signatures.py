@@ -20,12 +20,10 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from coach_rig_ros.modal.model import ModelModes, model_modes
-from coach_rig_ros.modal.shapes import mac_matrix
+from coach_rig_ros.modal.pairing import follow_modes
 from coach_rig_ros.simulation import ModelSpec
 from coach_rig_ros.synth.truth import apply_effects, as_effect, truth_tyres
 from coach_rig_ros.vehicle.linearised import proving_ground_state_space
@@ -64,10 +62,7 @@ def main() -> int:
         t0 = time.perf_counter()
         m = coach_modes(spec, [text])
         cells = []
-        for k in keys:
-            score = (mac_matrix(nominal.shapes[:, [k]], m.shapes)[0]
-                     - 5.0 * np.abs(m.frequency_hz / nominal.frequency_hz[k] - 1.0))
-            j = int(np.argmax(score))
+        for k, j in zip(keys, follow_modes(nominal, keys, m), strict=True):
             cells.append(f"{100 * (m.frequency_hz[j] / nominal.frequency_hz[k] - 1):+5.1f}/"
                          f"{100 * (m.damping[j] / nominal.damping[k] - 1):+4.0f}")
         print(f"{text[:44]:44s} " + " ".join(cells) + f"  ({time.perf_counter() - t0:.0f} s)")

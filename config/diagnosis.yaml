@@ -64,3 +64,13 @@ diagnosis:
     clip_ratio: 20.0       # ... and >= 20 x the model's share (unclipped channels of the
                            # realistic suite: at most 7.7 x; clipped at 1.5 x rms: 252 x)
     stuck_s: 0.1           # a value held this long is a dropout (live channels never repeat)
+  # Modal evidence (coach_rig_ros/diagnosis/modal_evidence.py): the measured body modes (OMA of
+  # the accelerations, config/modal.yaml) against the nominal model's linearised modes. They do
+  # not depend on the road, so they judge the band-energy verdict: a cause whose fit moves the
+  # modes away from the test is not named, a `none` whose modes are off is `unexplained`.
+  modal:
+    enabled: true
+    min_duration_s: 20.0   # shorter records are not analysed (six segments of a few seconds)
+    alpha: 0.01            # level of the modal chi-square tests
+    max_model_damping: 0.06  # damping compared only for lightly damped model modes (a 16 %
+                             # damped axle mode is not identified to any use by minutes of data)

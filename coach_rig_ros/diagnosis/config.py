@@ -17,6 +17,7 @@ from coach_rig_ros.channels import config_dir
 from coach_rig_ros.config import build, load
 from coach_rig_ros.diagnosis.budget import BudgetConfig
 from coach_rig_ros.diagnosis.discrepancy import DiscrepancyConfig
+from coach_rig_ros.diagnosis.modal_evidence import ModalConfig
 from coach_rig_ros.diagnosis.screening import ScreenConfig
 from coach_rig_ros.diagnosis.selection import SelectionConfig
 from coach_rig_ros.diagnosis.sensitivity import CCFConfig, LadderConfig, LSQConfig
@@ -49,6 +50,8 @@ class DiagnosisConfig:
         data_quality: the screening of the measured channels for instrument faults
             (clipped, stuck, flat, non-finite; :mod:`coach_rig_ros.signals.quality`) against
             the nominal run, and whether faulty channels are left out of the evidence.
+        modal: the modal evidence (:mod:`.modal_evidence`): the measured body modes against
+            the model's, road-invariant, judging the band-energy verdict.
     """
 
     method: Literal["ccf", "lsq"] = "lsq"
@@ -65,6 +68,7 @@ class DiagnosisConfig:
     discrepancy: DiscrepancyConfig = field(default_factory=DiscrepancyConfig)
     budget: BudgetConfig = field(default_factory=BudgetConfig)
     data_quality: QualityConfig = field(default_factory=QualityConfig)
+    modal: ModalConfig = field(default_factory=ModalConfig)
 
 
 def load_diagnosis_config(path: str | Path | None = None) -> DiagnosisConfig:

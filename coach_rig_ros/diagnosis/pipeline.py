@@ -53,6 +53,7 @@ parallel and serial give the same numbers.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -83,6 +84,14 @@ from coach_rig_ros.diagnosis.hypotheses import (
 )
 from coach_rig_ros.diagnosis.intervals import physical_std, sandwich_covariance
 from coach_rig_ros.diagnosis.metrics import metrics, relative_gain
+from coach_rig_ros.diagnosis.modal_evidence import (
+    ModalEvidence,
+    OMAError,
+    evaluate_hypotheses,
+    member_modes,
+    modal_evidence,
+    modal_verdict,
+)
 from coach_rig_ros.diagnosis.result import (
     Diagnosis,
     FittedParameter,
@@ -107,12 +116,16 @@ from coach_rig_ros.diagnosis.setup import (
     PipelineError,
     Setup,
     resolve_setup,
+    setup_conditions,
 )
 from coach_rig_ros.diagnosis.verdict import significant, verdict, within_budget
 from coach_rig_ros.families import AnyExtension, Effect, PairedExtension
+from coach_rig_ros.modal.measured import acceleration_channels
 from coach_rig_ros.signals.correlation import CorrelationConfig, CorrelationResult
 from coach_rig_ros.signals.quality import ChannelFault, channel_faults, faulty_channels
 from coach_rig_ros.simulation import ModelSpec
+from coach_rig_ros.structure.threads import blas_threads
+from coach_rig_ros.timehistory import TimeHistory
 
 
 @dataclass
@@ -140,6 +153,9 @@ class DiagnosisRun:
     own_rss: dict[str, float] = field(default_factory=dict)
     own_budgets: dict[str, ModelFormBudget] = field(default_factory=dict)
     data_quality: tuple[ChannelFault, ...] = ()
+    measured: TimeHistory | None = None
+    modal: ModalEvidence | None = None
+    modal_note: str = ""
     started: float = field(default_factory=time.perf_counter)
 
     @property
@@ -258,7 +274,7 @@ def start(measured_bag: str | Path, spec: ModelSpec, config: DiagnosisConfig,
                             "(proving-ground mode only)")
     run = DiagnosisRun(str(measured_bag), spec, config, cat, setup, runs, nominal, picture,
                        fams, map_fn, dict(methods or {}), tuple(joint_regions), started=t0,
-                       data_quality=faults)
+                       data_quality=faults, measured=measured)
     if config.budget.members > 0:
         run.ensemble, run.budget = nuisance_budget(runs, nominal, config, cat, map_fn)
     triads = suspect_triads(picture, cat) if sensor_locations is None else sensor_locations
@@ -324,6 +340,47 @@ def _cell_groups(labels: Sequence[tuple[str, str]], catalog: ChannelCatalog, gro
     """Each cell's group for the budget's common levels: quantity x band (None: ungrouped)."""
     quantity = {c.name: c.quantity for c in catalog.channels}
     return [f"{quantity.get(ch, ch)} {band}" for ch, band in labels] if grouped else None
+
+
+def identify_modes(measured: TimeHistory, spec: ModelSpec, setup: Setup,
+                   config: DiagnosisConfig, ensemble: Sequence[ExtendedRuns],
+                   faults: Sequence[ChannelFault] = ()) -> tuple[ModalEvidence | None, str]:
+    """The modal evidence (:mod:`.modal_evidence`) of ``measured`` and a note on why there is
+    none: the measured body modes (faulty channels left out) against the nominal model's
+    prediction -- the modes identified on the records of the budget's nuisance draws in
+    ``ensemble`` (simulated here when a worker pool ran them; memoised per process) and the
+    finer mesh's bias -- when the record is long enough. A record the OMA cannot analyse
+    gives a note, not an error: the band-energy diagnosis stands on its own."""
+    cfg = config.modal
+    if not cfg.enabled:
+        return None, "modal.enabled is false"
+    if setup.duration_s < cfg.min_duration_s:
+        return None, (f"record of {setup.duration_s:g} s is shorter than "
+                      f"modal.min_duration_s = {cfg.min_duration_s:g} s")
+    bad = set(faulty_channels(faults))
+    channels = [c for c in acceleration_channels(measured) if c not in bad]
+    conditions = setup_conditions(setup)
+    fine = next(((m.spec, config.budget.refinement[0]) for m in ensemble if m.spec != spec),
+                None)
+    try:   # one BLAS thread: the same numbers in any process, and no oversubscription of
+        # the cores when several diagnoses run side by side (a 2048-row eigh per SSI)
+        with blas_threads():
+            members = [member_modes((m.spec, m.setup.key()),
+                                    functools.partial(m.simulate, ()), channels, conditions)
+                       for m in ensemble if isinstance(m.setup, NuisanceSetup)]
+            evidence = modal_evidence(measured, channels, conditions, spec, cfg, members,
+                                      fine)
+    except OMAError as exc:
+        return None, f"no modal evidence: {exc}"
+    return evidence, ("" if evidence is not None
+                      else "no identified mode pairs with a mode of the model")
+
+
+def measured_modes(run: DiagnosisRun) -> None:
+    """Stage 1c: the modal evidence of the run (:func:`identify_modes`)."""
+    if run.measured is not None:
+        run.modal, run.modal_note = identify_modes(run.measured, run.spec, run.setup,
+                                                   run.config, run.ensemble, run.data_quality)
 
 
 def screen_singles(run: DiagnosisRun) -> Explanation:
@@ -507,6 +564,18 @@ def parameter_intervals(run: DiagnosisRun, fit: Any) -> tuple[np.ndarray, str]:
     return physical_std(cov, fit.dxdc), "model-form"
 
 
+def modal_check(run: DiagnosisRun, explanation: Explanation, outcome: Outcome) -> Outcome:
+    """Stage 5b: the band-energy verdict against the modal evidence
+    (:func:`~.modal_evidence.modal_verdict`), every candidate it names evaluated at its fit
+    (one linearisation each)."""
+    if run.modal is None:
+        return outcome
+    fitted = {f.name: run.fitted_effects(f)[1] for f in explanation.fits
+              if f.name in outcome.candidates}
+    evaluate_hypotheses(run.modal, setup_conditions(run.setup), run.spec, fitted)
+    return modal_verdict(run.modal, outcome)
+
+
 def adopt(run: DiagnosisRun, explanation: Explanation, outcome: Outcome | None = None
           ) -> Diagnosis:
     """Stage 6: the cause's extension re-run, metrics before -> after (nothing is adopted
@@ -532,7 +601,7 @@ def adopt(run: DiagnosisRun, explanation: Explanation, outcome: Outcome | None =
                      relative_gain(before, after), run.n_runs,
                      time.perf_counter() - run.started, run.run_seconds, run.budget, outcome,
                      tuple(run.evidence.values()), run.data_quality,
-                     run.config.data_quality.exclude)
+                     run.config.data_quality.exclude, run.modal, run.modal_note)
 
 
 def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
@@ -578,15 +647,17 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
                 correlation_config=correlation_config, methods=methods,
                 joint_regions=joint_regions, sensor_locations=sensor_locations,
                 catalog=catalog, remote=remote, cache=cache, progress=progress)
+    measured_modes(run)
     explanation = screen_singles(run)
     if not within_budget(run, explanation.nominal):  # else nothing to refine: none
         explanation = refine_lack_of_fit(run, explanation)
         explanation = try_pairs(run, explanation)
         own_budget(run, explanation)
-    return adopt(run, explanation, verdict(run, explanation))
+    return adopt(run, explanation, modal_check(run, explanation, verdict(run, explanation)))
 
 
 __all__ = ["DEFAULT_JOINT_REGIONS", "EXTENSION_FAMILIES", "MODES", "SIMULATION_CACHE",
            "Diagnosis", "DiagnosisRun", "ExtendedRuns", "PipelineError", "adopt",
-           "before_after_table", "diagnose", "refine_lack_of_fit", "screen_singles", "start",
+           "before_after_table", "diagnose", "identify_modes", "refine_lack_of_fit",
+           "screen_singles", "start",
            "try_pairs", "validate_diagnosis_dict"]

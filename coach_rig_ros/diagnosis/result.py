@@ -53,6 +53,17 @@ def data_quality_text(doc: dict[str, Any]) -> str:
     return f"data quality: {len(dq['faults'])} channel fault(s), {left}: {what}"
 
 
+def modal_text(doc: dict[str, Any]) -> str:
+    """One line on the modal evidence of a ``diagnosis.json`` dict (empty without it)."""
+    m = doc.get("modal")
+    if not m:
+        return ""
+    state = "inconsistent with" if m["inconsistent"] else "consistent with"
+    return (f"modes: {len(m['pairs'])} of {len(m['test_modes_hz'])} identified modes paired, "
+            f"{state} the nominal model (chi2 {m['chi2']:.1f} on {m['dof']} terms, "
+            f"p = {m['p_value']:.2g})")
+
+
 def before_after_table(doc: dict[str, Any], markdown: bool = True) -> str:
     """The before -> after table of a ``diagnosis.json`` dict ``doc``: the cause with its
     parameters, then per set (targets, non-targets) and metric (:data:`TABLE_ROWS`) the value
@@ -71,9 +82,9 @@ def before_after_table(doc: dict[str, Any], markdown: bool = True) -> str:
         head = f"cause: {doc['cause']} ({ps})"
         if doc.get("budget") and outcome.get("share") is not None:
             head += f" -- {_share_text(outcome['share'])} of the excess misfit"
-    quality = data_quality_text(doc)
-    if quality:
-        head += "\n" + quality
+    for extra in (data_quality_text(doc), modal_text(doc)):
+        if extra:
+            head += "\n" + extra
     if markdown:
         lines = [head, "", "| set | metric | before | after | gain |",
                  "|---|---|---:|---:|---:|"]
@@ -178,6 +189,8 @@ class Diagnosis:
         data_quality: faults of the measured channels
             (:class:`~coach_rig_ros.signals.quality.ChannelFault`); ``excluded``: whether
             those channels were left out of the evidence.
+        modal: the modal evidence (:class:`~.modal_evidence.ModalEvidence`; None when the
+            record was too short or the OMA found no pair, ``modal_note`` says which).
     """
 
     measured: str
@@ -201,6 +214,8 @@ class Diagnosis:
     calibrated: tuple[Any, ...] = ()
     data_quality: tuple[ChannelFault, ...] = ()
     excluded: bool = True
+    modal: Any = None
+    modal_note: str = ""
 
     @property
     def effect(self) -> Effect | None:
@@ -264,6 +279,8 @@ class Diagnosis:
                         ).to_dict(),
             "data_quality": {"excluded": self.excluded,
                              "faults": [f.to_dict() for f in self.data_quality]},
+            "modal": (None if self.modal is None else self.modal.to_dict()),
+            "modal_note": self.modal_note,
         }
 
 
@@ -280,5 +297,5 @@ def validate_diagnosis_dict(d: Any) -> None:
         raise PipelineError("diagnosis.json does not follow the schema: " + "; ".join(errors))
 
 __all__ = ["SCHEMA_ID", "SCHEMA_PATH", "TABLE_ROWS", "Diagnosis", "FittedParameter",
-           "before_after_table", "data_quality_text", "load_diagnosis_schema",
+           "before_after_table", "data_quality_text", "load_diagnosis_schema", "modal_text",
            "validate_diagnosis_dict"]

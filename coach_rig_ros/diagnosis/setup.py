@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from coach_rig_ros.bags import bag_version, read_bag_cached
+from coach_rig_ros.conditions import TestConditions
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.timehistory import TimeHistory
 
@@ -155,6 +156,17 @@ Setup = RunSetup | RigSetup | NuisanceSetup
 MODES = ("vpg", "rig")
 
 
+def setup_conditions(setup: Setup) -> TestConditions:
+    """The test conditions of ``setup`` (a nuisance draw: of its base), as a measurement's
+    metadata would state them (:mod:`coach_rig_ros.conditions`)."""
+    base = setup.base if isinstance(setup, NuisanceSetup) else setup
+    if isinstance(base, RunSetup):
+        return TestConditions(track=base.track, speed_kmh=base.speed_kmh,
+                              duration_s=base.duration_s, source=base.source)
+    return TestConditions(mode="rig", drive=str(base.drive), duration_s=base.duration_s,
+                          source=base.source)
+
+
 def setup_from_dict(d: Mapping[str, Any], source: str | None = None) -> Setup:
     """The setup of :meth:`RunSetup.to_dict` / :meth:`RigSetup.to_dict` (``source`` replaces
     the recorded one)."""
@@ -225,4 +237,4 @@ def resolve_setup(measured_bag: str | Path, measured: TimeHistory, track: str | 
 
 
 __all__ = ["MODES", "PipelineError", "RigSetup", "RunSetup", "Setup", "resolve_setup",
-           "setup_from_dict"]
+           "setup_conditions", "setup_from_dict"]

@@ -141,16 +141,21 @@ def bag_modes(th: TimeHistory, config: OMAConfig | None = None,
 
 
 def model_modes_for(bm: BagModes, conditions: TestConditions | None, spec: Any,
-                    speed_kmh: float | None = None) -> ModelModes:
+                    speed_kmh: float | None = None, effects: Sequence[Any] = ()) -> ModelModes:
     """The model's modes at the bag's OMA channels for its test: on the tyres at the driven
     speed (``speed_kmh``, else the speed fitted to the road's orders, else the test's, else
     the default track's) for a proving-ground test, with the spindles held for a rig test.
-    Shapes are in m/s^2 per channel like the OMA's, so the MAC compares like with like."""
-    from coach_rig_ros.simulation import build_simulator
+    Shapes are in m/s^2 per channel like the OMA's, so the MAC compares like with like.
+    ``effects``: model extensions (:mod:`coach_rig_ros.families`; tyre effects included, those
+    acting on the outputs only -- a rotated sensor, a clipped channel -- left out: they do not
+    change the coach's modes)."""
+    from coach_rig_ros.families import as_effect
+    from coach_rig_ros.synth.truth import apply_effects, output_only, truth_tyres
     from coach_rig_ros.vehicle.linearised import proving_ground_state_space, rig_state_space
 
     rig = conditions is not None and conditions.mode == "rig"
-    sim = build_simulator(spec, mode="rig" if rig else "road")
+    effs = [e for e in map(as_effect, effects) if not output_only(e)]
+    sim = apply_effects(spec, effs, mode="rig" if rig else "road")
     sensors = sim.sensors
     assert sensors is not None  # build_simulator gives every catalog channel
     specs = {sp.name: (i, sp) for i, sp in enumerate(sensors.specs)}
@@ -174,7 +179,8 @@ def model_modes_for(bm: BagModes, conditions: TestConditions | None, spec: Any,
 
             speed_kmh = load_tracks().get(
                 conditions.track if conditions is not None else None).speed_kmh
-        model = proving_ground_state_space(sim, speed_kmh)
+        model = proving_ground_state_space(sim, speed_kmh,
+                                           truth_tyres(effs) if effs else None)
     cfg = bm.oma.config
     return model_modes(model, sim.assembly, ca, names, cfg.fmin_hz, cfg.fmax_hz)
 

@@ -62,6 +62,19 @@ class Pairing:
                 "unseen_model_hz": [float(model.frequency_hz[j]) for j in self.unseen_model]}
 
 
+def follow_modes(reference: ModelModes, keys: Sequence[int], other: ModelModes,
+                 penalty: float = 5.0) -> np.ndarray:
+    """Indices into ``other`` of the modes ``keys`` of ``reference`` (the same coach, one
+    parameter changed): for each, the mode of ``other`` that maximises
+    MAC - ``penalty`` x |f_other / f_reference - 1| (shapes at the same channels). A mode
+    followed through a small change keeps its shape; the frequency term keeps two modes of
+    similar shape apart."""
+    mac = mac_matrix(reference.shapes[:, list(keys)], other.shapes)
+    score = mac - penalty * np.abs(other.frequency_hz[None, :]
+                                   / reference.frequency_hz[list(keys), None] - 1.0)
+    return np.argmax(score, axis=1)
+
+
 def pair_modes(test: Sequence[IdentifiedMode], model: ModelModes, mac_min: float = 0.7,
                window: float = 0.15, seen_share: float = 0.02) -> Pairing:
     """Pair ``test`` modes with ``model`` modes (module docstring); shapes must be at the
@@ -93,4 +106,4 @@ def pair_modes(test: Sequence[IdentifiedMode], model: ModelModes, mac_min: float
                    unseen, mac, mac_min, window, seen_share)
 
 
-__all__ = ["ModePair", "Pairing", "pair_modes"]
+__all__ = ["ModePair", "Pairing", "follow_modes", "pair_modes"]

@@ -112,6 +112,11 @@ def write_diagnosis_report(diagnosis: Any, measured: TimeHistory, before: TimeHi
                                  if after is not None else "PSD - worst channels", lp,
                                  psd_after=None if p_a is None else p_a.values),
              "diagnosis_psd.png", "PSD overlays, measured / nominal / extended", tight=False)
+    if d.modal is not None:   # the measured modes' own page, linked from the section
+        from coach_rig_ros.report.modal import write_modal_report
+
+        d.modal.bag.write(out, d.modal.model, d.modal.pairing)
+        write_modal_report(d.modal.bag, out, d.modal.model, d.modal.pairing)
     page = _html(d, doc, images)
     target = out / "diagnosis.html"
     with atomic_write(target, "w", encoding="utf-8") as fh:
@@ -160,6 +165,46 @@ def _quality_rows(dq: dict[str, Any]) -> list[str]:
     return [f"<tr><th>{head}</th><td>" + "<br>".join(
         f"<b>{html.escape(f['channel'])}</b> {html.escape(f['kind'])}: "
         f"{html.escape(f['detail'])}" for f in dq["faults"]) + "</td></tr>"]
+
+
+def _modal_rows(doc: dict[str, Any]) -> list[str]:
+    """The modal evidence: the paired modes against the model's prediction, the statistic
+    and each evaluated hypothesis's judgement, with a link to ``modal.html``."""
+    esc = html.escape
+    m = doc.get("modal")
+    if not m:
+        note = doc.get("modal_note") or ""
+        return [f"<h2>Modal evidence</h2><p>None: {esc(note)}.</p>"] if note else []
+
+    def num(v: float | None, scale: float = 1.0, fmt: str = ".3g") -> str:
+        return "-" if v is None else format(scale * v, fmt)
+
+    rows = ["<h2>Modal evidence (road-invariant)</h2>",
+            f"<p>{len(m['pairs'])} of {len(m['test_modes_hz'])} identified modes paired with "
+            f"the model's; prediction from {m['members']} nuisance draws' records; "
+            f"&chi;<sup>2</sup> = {m['chi2']:.1f} on {m['dof']} terms, p = "
+            f"{m['p_value']:.2g} ({'inconsistent' if m['inconsistent'] else 'consistent'} at "
+            f"&alpha; = {m['alpha']:g}). Stabilisation diagram, MAC matrix and every "
+            f"identified mode: <a href='modal.html'>modal.html</a>.</p>",
+            "<table><tr><th>test f [Hz]</th><th>predicted f [Hz]</th><th>&Delta;f [%]</th>"
+            "<th>&sigma; [%]</th><th>&zeta; test [%]</th><th>&zeta; predicted [%]</th>"
+            "<th>MAC</th><th>model mode is mostly</th></tr>"]
+    for r in m["pairs"]:
+        df = None if r["ln_f"] is None else 100 * math.expm1(r["ln_f"])
+        rows.append(f"<tr><td>{r['test_hz']:.3f}</td><td>{num(r['predicted_hz'], 1, '.3f')}"
+                    f"</td><td>{num(df, 1, '+.2f')}</td><td>{num(r['std_ln_f'], 100, '.2f')}"
+                    f"</td><td>{100 * r['test_damping']:.2f}</td>"
+                    f"<td>{num(r['predicted_damping'], 100, '.2f')}</td><td>{r['mac']:.2f}</td>"
+                    f"<td class='name'>{esc(r['group'])}</td></tr>")
+    rows.append("</table>")
+    if m["hypotheses"]:
+        rows.append("<table><tr><th>hypothesis at its fit</th><th>&chi;<sup>2</sup></th>"
+                    "<th>the modes</th></tr>")
+        for n, h in m["hypotheses"].items():
+            rows.append(f"<tr><td class='name'>{esc(n)}</td><td>{h['chi2']:.1f}</td>"
+                        f"<td>{esc(h['judgement'])}</td></tr>")
+        rows.append("</table>")
+    return rows
 
 
 def _calibrated_rows(evidence: list[dict[str, Any]]) -> list[str]:
@@ -230,6 +275,7 @@ def _html(d: Any, doc: dict[str, Any], images: list[tuple[str, str, bytes]]) -> 
                      f"<td>{'yes' if c['significant'] else 'no'}</td></tr>")
     parts.append("</table>")
     parts.extend(_calibrated_rows((doc.get("budget") or {}).get("evidence") or []))
+    parts.extend(_modal_rows(doc))
     parts.append("<h2>Evidence</h2><pre>" + esc(doc["evidence"]["summary"]) + "</pre>")
     parts.extend(embedded_figure(file, caption, data) for file, caption, data in images)
     parts.append("</body></html>")

@@ -40,6 +40,7 @@ one channel (a gain error is a rotated or mis-scaled sensor to the diagnosis).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -175,7 +176,7 @@ def channel_faults(measured: TimeHistory, reference: TimeHistory | None = None,
     return tuple(faults)
 
 
-def faulty_channels(faults: tuple[ChannelFault, ...]) -> tuple[str, ...]:
+def faulty_channels(faults: Sequence[ChannelFault]) -> tuple[str, ...]:
     """The channels named by ``faults``, once each, in their order."""
     return tuple(dict.fromkeys(f.channel for f in faults))
 

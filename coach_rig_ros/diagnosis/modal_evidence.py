@@ -1,0 +1,425 @@
+r"""Modal evidence in the diagnosis: the measured modes against the model's, road-invariant.
+
+Band energies depend on the road realisation, the speed and the excitation; a mode's
+frequency and damping do not. With a record long enough for an operational modal analysis
+(``modal.min_duration_s``), the diagnosis identifies the measured body modes
+(:func:`~coach_rig_ros.modal.measured.bag_modes`: SSI-cov with the road's harmonics
+excluded), pairs them with the nominal model's linearised modes at the accelerometers
+(:func:`~coach_rig_ros.modal.pairing.pair_modes`: MAC >= 0.7, frequencies within 15 %) and
+forms, per pair :math:`i`, the residuals
+
+.. math::  r_{f,i} = \ln(f_i^{test} / f_i^{model}), \qquad
+           r_{\zeta,i} = \ln(\zeta_i^{test} / \zeta_i^{model})
+
+with the variance :math:`v = v^{id} + v^{mf}`:
+
+* :math:`v^{id}` -- the identification's own: the segment-scatter standard deviation of the
+  estimate (:mod:`coach_rig_ros.modal.oma`: six segments, five degrees of freedom) relative to
+  the value, inflated by :math:`\nu/(\nu - 2) = 5/3` so that the square of a Student-t
+  variable with five degrees of freedom has mean 1 like a :math:`\chi^2_1` term;
+* :math:`v^{mf}` -- the model-form part, the same idea as the band-energy budget
+  (:mod:`.budget`): the variance of the nominal model's mode over the budget's nuisance draws
+  (their manufacturing scatter of every stiffness, damping and mass; each mode followed into
+  the drawn model by :func:`~coach_rig_ros.modal.pairing.follow_modes`) plus the square of
+  its discretisation bias (the mode on the budget's finer mesh, Richardson-extrapolated as
+  the band energies' mesh bias is). Road, speed and sensor installation are nuisances of
+  the band energies; the linearised modes do not depend on the first two, and a rotated
+  sensor changes the MAC, not the frequency.
+
+A damping ratio is only used where the model's mode is lightly damped (below
+``max_model_damping``: a 16 % damped axle mode is not identified to any useful accuracy by a
+few minutes of data).
+
+The statistic of a model (nominal or extended) is
+:math:`\chi^2 = \sum_i r_{f,i}^2 / v_{f,i} + r_{\zeta,i}^2 / v_{\zeta,i}` over the terms with
+a finite variance, on the pairs of the *nominal* model (an extended model's modes are the
+nominal ones followed into it), so every model is judged on the same test modes with the same
+degrees of freedom :math:`m`. Under a correct model it is about :math:`\chi^2_m`.
+
+What the diagnosis does with it (:func:`modal_verdict`, after the band-energy verdict of
+:mod:`.verdict`):
+
+* the nominal model's modes are **inconsistent** with the test when
+  :math:`P(\chi^2_m > \chi^2_0) < \alpha` (``modal.alpha``);
+* a hypothesis at its fit is **contradicted** by the modes when its statistic exceeds the
+  nominal one by more than :math:`\chi^2_1(1 - \alpha)` and is itself inconsistent with the
+  test; it is **supported** when it lowers the statistic by more than that;
+* a named ``cause`` the modes contradict becomes ``unexplained`` (the band energies point at
+  it, the road-invariant evidence does not), an ``ambiguous`` answer whose candidates the modes
+  separate -- exactly one not contradicted and supported -- names that one, and a ``none``
+  whose modes are inconsistent with the nominal model becomes ``unexplained``, with the modes
+  that sit furthest off as where.
+
+The OMA itself has limits, so does this evidence: it sees what moves the body modes that the
+sensors observe (body stiffness and joints, mounts, payload, body damping; the modal
+signatures of the families are in ``docs/modal.md``), not what hides in the suspension's
+heavily damped modes (worn dampers move the body modes' damping by under 5 %).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+import warnings
+from collections import OrderedDict
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy import stats
+
+from coach_rig_ros.conditions import TestConditions
+from coach_rig_ros.modal.measured import BagModes, bag_modes, load_modal_config, model_modes_for
+from coach_rig_ros.modal.model import ModelModes
+from coach_rig_ros.modal.oma import OMAError
+from coach_rig_ros.modal.pairing import Pairing, follow_modes, pair_modes
+from coach_rig_ros.timehistory import TimeHistory
+
+if TYPE_CHECKING:
+    from coach_rig_ros.diagnosis.result import Outcome
+
+T_DOF = 5
+"""Degrees of freedom of the segment-scatter standard deviations (six segments)."""
+
+T_INFLATION = T_DOF / (T_DOF - 2.0)
+"""Variance of a Student-t variable with :data:`T_DOF` degrees of freedom."""
+
+
+@dataclass(frozen=True)
+class ModalConfig:
+    """Modal evidence in the diagnosis (module docstring).
+
+    Attributes:
+        enabled: identify the measured modes when the record is long enough.
+        min_duration_s: the shortest record analysed [s] (six segments of a few seconds each,
+            several hundred periods of the torsion mode).
+        alpha: level of the modal tests (inconsistent nominal modes, contradicted or
+            supported hypotheses).
+        max_model_damping: damping ratios are compared only for model modes below it.
+    """
+
+    enabled: bool = True
+    min_duration_s: float = 20.0
+    alpha: float = 0.01
+    max_model_damping: float = 0.06
+
+    def validate(self) -> None:
+        if self.min_duration_s <= 0.0:
+            raise ValueError(f"min_duration_s must be > 0, got {self.min_duration_s}")
+        if not 0.0 < self.alpha < 0.5:
+            raise ValueError(f"alpha must be in (0, 0.5), got {self.alpha}")
+        if not 0.0 < self.max_model_damping < 1.0:
+            raise ValueError(f"max_model_damping must be in (0, 1), got "
+                             f"{self.max_model_damping}")
+
+
+@dataclass(frozen=True)
+class ModeResidual:
+    """One paired mode: the test's frequency [Hz] and damping [-], the nominal model's
+    prediction of what the identification gives (:func:`modal_evidence`), MAC with the
+    model's shape, the log residuals and their standard deviations (NaN: term not used)."""
+
+    test_hz: float
+    predicted_hz: float
+    mac: float
+    group: str
+    ln_f: float
+    std_ln_f: float
+    test_damping: float
+    predicted_damping: float
+    ln_zeta: float
+    std_ln_zeta: float
+
+    @property
+    def z_f(self) -> float:
+        """Frequency residual over its standard deviation (0 where it is not used)."""
+        return self.ln_f / self.std_ln_f if math.isfinite(self.std_ln_f) else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        def num(v: float) -> float | None:
+            return None if not math.isfinite(v) else float(v)
+        return {"test_hz": self.test_hz, "predicted_hz": num(self.predicted_hz),
+                "mac": self.mac, "group": self.group, "ln_f": num(self.ln_f),
+                "std_ln_f": num(self.std_ln_f), "test_damping": self.test_damping,
+                "predicted_damping": num(self.predicted_damping), "ln_zeta": num(self.ln_zeta),
+                "std_ln_zeta": num(self.std_ln_zeta)}
+
+
+@dataclass(frozen=True, eq=False)
+class ModalEvidence:
+    """The measured modes against the nominal model's prediction (module docstring).
+
+    ``keys``: the nominal model mode of each residual; ``pred_f`` / ``pred_zeta``: the
+    prediction of the identified frequency [Hz] and damping; ``var_f`` / ``var_zeta``: the
+    variances of the log residuals (NaN: term not used); ``chi2`` / ``dof`` / ``p_value``:
+    the nominal model's statistic; ``members``: ensemble members behind the prediction (0:
+    the linearised modes and the identification variance alone); ``hypotheses``: name -> the
+    statistic of that hypothesis at its fit (:func:`hypothesis_statistic`)."""
+
+    bag: BagModes
+    model: ModelModes
+    pairing: Pairing
+    residuals: tuple[ModeResidual, ...]
+    keys: tuple[int, ...]
+    pred_f: np.ndarray
+    pred_zeta: np.ndarray
+    var_f: np.ndarray
+    var_zeta: np.ndarray
+    chi2: float
+    dof: int
+    p_value: float
+    alpha: float
+    members: int = 0
+    hypotheses: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def critical_change(self) -> float:
+        """The change of the statistic that one parameter explains at level ``alpha``."""
+        return float(stats.chi2.ppf(1.0 - self.alpha, 1))
+
+    @property
+    def inconsistent(self) -> bool:
+        return self.dof > 0 and self.p_value < self.alpha
+
+    def consistent_at(self, chi2: float) -> bool:
+        return self.dof == 0 or float(stats.chi2.sf(chi2, self.dof)) >= self.alpha
+
+    def judgement(self, name: str) -> str:
+        """``supported``, ``contradicted`` or ``neutral`` for hypothesis ``name`` (module
+        docstring); ``unknown`` if it was not evaluated."""
+        if name not in self.hypotheses:
+            return "unknown"
+        c = self.hypotheses[name]
+        if c > self.chi2 + self.critical_change and not self.consistent_at(c):
+            return "contradicted"
+        if c < self.chi2 - self.critical_change:
+            return "supported"
+        return "neutral"
+
+    def terms(self) -> int:
+        """How many residuals the statistic sums (those with a finite variance)."""
+        rz = np.array([r.ln_zeta for r in self.residuals])
+        return int(np.isfinite(self.var_f).sum()
+                   + (np.isfinite(self.var_zeta) & np.isfinite(rz)).sum())
+
+    def statistic(self, frequency_hz: np.ndarray, damping: np.ndarray) -> float:
+        r""":math:`\chi^2` of a model whose linearised modes ``keys`` have these frequencies
+        and damping ratios: the prediction shifted by their change from the nominal model's
+        linearised modes (the nominal model itself: no shift)."""
+        f_test = np.array([r.test_hz for r in self.residuals])
+        z_test = np.array([r.test_damping for r in self.residuals])
+        keys = list(self.keys)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rf = np.log(f_test / self.pred_f) - np.log(frequency_hz
+                                                       / self.model.frequency_hz[keys])
+            rz = np.log(z_test / self.pred_zeta) - np.log(damping / self.model.damping[keys])
+        use_f = np.isfinite(self.var_f) & np.isfinite(rf)
+        use_z = np.isfinite(self.var_zeta) & np.isfinite(rz)
+        return float(np.sum(rf[use_f] ** 2 / self.var_f[use_f])
+                     + np.sum(rz[use_z] ** 2 / self.var_zeta[use_z]))
+
+    def worst(self, n: int = 3) -> tuple[str, ...]:
+        """The pairs furthest off in frequency, as text."""
+        order = sorted(range(len(self.residuals)), key=lambda i: -abs(self.residuals[i].z_f))
+        return tuple(
+            f"mode {r.test_hz:.2f} Hz ({r.group}): {100 * math.expm1(r.ln_f):+.1f} % against "
+            f"the model's {r.predicted_hz:.2f} Hz (z = {r.z_f:+.1f})"
+            for r in (self.residuals[i] for i in order[:n]))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"chi2": self.chi2, "dof": self.dof, "p_value": self.p_value,
+                "alpha": self.alpha, "inconsistent": self.inconsistent,
+                "members": self.members,
+                "driven_speed_kmh": (None if self.bag.oma.road_speed_mps is None
+                                     else 3.6 * self.bag.oma.road_speed_mps),
+                "test_modes_hz": [m.frequency_hz for m in self.bag.oma.modes],
+                "pairs": [r.to_dict() for r in self.residuals],
+                "unpaired_test_hz": [self.bag.oma.modes[i].frequency_hz
+                                     for i in self.pairing.unpaired_test],
+                "hypotheses": {n: {"chi2": c, "judgement": self.judgement(n)}
+                               for n, c in self.hypotheses.items()}}
+
+
+def _followed(nominal: ModelModes, keys: Sequence[int], other: ModelModes
+              ) -> tuple[np.ndarray, np.ndarray]:
+    j = follow_modes(nominal, keys, other)
+    return other.frequency_hz[j], other.damping[j]
+
+
+_MEMBER_MODES: OrderedDict[tuple[Any, ...], BagModes] = OrderedDict()
+_MEMBER_LOCK = threading.Lock()
+MEMBER_CACHE = 64
+"""Identified modes of ensemble members kept per process (a member's record depends on the
+model, the test and its nuisance draw, never on the measured bag)."""
+
+
+def member_modes(key: tuple[Any, ...], history: Callable[[], TimeHistory],
+                 channels: Sequence[str], conditions: TestConditions) -> BagModes:
+    """The OMA of one ensemble member's record (``history()``, simulated or from the cache),
+    memoised by ``key`` (the member's model and setup) and the channels."""
+    k = (*key, tuple(channels))
+    with _MEMBER_LOCK:
+        hit = _MEMBER_MODES.get(k)
+    if hit is not None:
+        return hit
+    bm = bag_modes(history(), load_modal_config(), conditions, channels)
+    with _MEMBER_LOCK:
+        _MEMBER_MODES[k] = bm
+        while len(_MEMBER_MODES) > MEMBER_CACHE:
+            _MEMBER_MODES.popitem(last=False)
+    return bm
+
+
+def _paired_values(modes: Sequence[BagModes], model: ModelModes) -> tuple[np.ndarray,
+                                                                           np.ndarray]:
+    """(K, n_model) identified frequency and damping of each member's mode paired with each
+    model mode (NaN where none)."""
+    f = np.full((len(modes), len(model.frequency_hz)), np.nan)
+    z = np.full_like(f, np.nan)
+    for k, bm in enumerate(modes):
+        for p in pair_modes(bm.oma.modes, model).pairs:
+            f[k, p.model] = bm.oma.modes[p.test].frequency_hz
+            z[k, p.model] = bm.oma.modes[p.test].damping
+    return f, z
+
+
+def modal_evidence(measured: TimeHistory, channels: Sequence[str],
+                   conditions: TestConditions, spec: Any, config: ModalConfig,
+                   members: Sequence[BagModes] = (), fine: tuple[Any, float] | None = None
+                   ) -> ModalEvidence | None:
+    """The measured modes of ``channels`` (accelerometers) against the prediction of the
+    nominal ``spec`` in the test ``conditions`` (module docstring): the mean of the modes
+    identified on the ensemble ``members``' records (:func:`member_modes`), with their
+    scatter as the model-form variance, or -- without members -- the linearised modes with
+    the identification variance alone; ``fine``: (finer spec, its element factor) for the
+    discretisation bias. None when no test mode pairs with a model mode."""
+    bm = bag_modes(measured, load_modal_config(), conditions, channels)
+    model = model_modes_for(bm, conditions, spec)
+    pairing = pair_modes(bm.oma.modes, model)
+    if not pairing.pairs:
+        return None
+    keys = [p.model for p in pairing.pairs]
+    f_lin, z_lin = model.frequency_hz[keys], model.damping[keys]
+    n_min = max(4, (len(members) + 1) // 2)
+    if members:
+        fm, zm = _paired_values(members, model)
+        fm, zm = np.log(fm[:, keys]), np.log(zm[:, keys])
+        found = np.isfinite(fm).sum(axis=0)
+        inflate = 1.0 + 1.0 / np.maximum(found, 1)
+        with warnings.catch_warnings():   # a mode no member found: NaN, left out below
+            warnings.simplefilter("ignore", RuntimeWarning)
+            pred_f, pred_z = np.nanmean(fm, axis=0), np.nanmean(zm, axis=0)
+            var_f = np.nanvar(fm, axis=0, ddof=1) * inflate
+            var_z = np.nanvar(zm, axis=0, ddof=1) * inflate
+        enough = found >= n_min
+        var_f[~enough] = np.nan
+        var_z[~enough] = np.nan
+    else:
+        pred_f, pred_z = np.log(f_lin), np.log(z_lin)
+        var_f = np.full(len(keys), np.nan)
+        var_z = np.full(len(keys), np.nan)
+        for i, p in enumerate(pairing.pairs):
+            t = bm.oma.modes[p.test]
+            var_f[i] = T_INFLATION * (t.frequency_std_hz / t.frequency_hz) ** 2
+            if t.damping > 0 and z_lin[i] <= config.max_model_damping:
+                var_z[i] = T_INFLATION * (t.damping_std / t.damping) ** 2
+    if fine is not None:
+        fine_spec, factor = fine
+        ff, fz = _followed(model, keys, model_modes_for(bm, conditions, fine_spec))
+        corr = 1.0 - factor * factor if factor < 1 else 1.0
+        var_f = var_f + (np.log(ff / f_lin) / corr) ** 2
+        var_z = var_z + (np.log(fz / z_lin) / corr) ** 2
+    residuals = []
+    for i, (p, k) in enumerate(zip(pairing.pairs, keys, strict=True)):
+        t = bm.oma.modes[p.test]
+        residuals.append(ModeResidual(
+            t.frequency_hz, float(math.exp(pred_f[i])), p.mac, model.dominant_group(k),
+            math.log(t.frequency_hz / math.exp(pred_f[i])), math.sqrt(var_f[i]),
+            t.damping, float(math.exp(pred_z[i])),
+            math.log(t.damping / math.exp(pred_z[i])) if t.damping > 0 else math.nan,
+            math.sqrt(var_z[i])))
+    ev = ModalEvidence(bm, model, pairing, tuple(residuals), tuple(keys), np.exp(pred_f),
+                       np.exp(pred_z), var_f, var_z, 0.0, 0, 1.0, config.alpha,
+                       len(members))
+    chi2 = ev.statistic(f_lin, z_lin)
+    dof = ev.terms()
+    return dataclasses.replace(ev, chi2=chi2, dof=dof,
+                               p_value=float(stats.chi2.sf(chi2, dof)) if dof else 1.0)
+
+
+def hypothesis_statistic(evidence: ModalEvidence, conditions: TestConditions, spec: Any,
+                         effects: Sequence[Any]) -> float:
+    """The statistic of the nominal ``spec`` extended by ``effects`` (a hypothesis at its
+    fit): the nominal pairs' modes followed into the extended model."""
+    other = model_modes_for(evidence.bag, conditions, spec, effects=effects)
+    f, z = _followed(evidence.model, evidence.keys, other)
+    return evidence.statistic(f, z)
+
+
+def evaluate_hypotheses(evidence: ModalEvidence, conditions: TestConditions, spec: Any,
+                        fitted: Mapping[str, Sequence[Any]]) -> None:
+    """:attr:`ModalEvidence.hypotheses` for each name -> its fitted effects."""
+    for name, effects in fitted.items():
+        if name not in evidence.hypotheses:
+            evidence.hypotheses[name] = hypothesis_statistic(evidence, conditions, spec,
+                                                             effects)
+
+
+def _with_reason(outcome: Outcome, text: str) -> Outcome:
+    return dataclasses.replace(outcome, reason=f"{outcome.reason}; {text}")
+
+
+def modal_verdict(evidence: ModalEvidence, outcome: Outcome) -> Outcome:
+    """The band-energy ``outcome`` (:func:`~.verdict.verdict`) judged by the modal evidence
+    (module docstring): a contradicted cause becomes ``unexplained``, an ambiguity the modes
+    resolve names its one supported candidate, a ``none`` with inconsistent modes becomes
+    ``unexplained``; otherwise the outcome stands, its reason saying what the modes said."""
+    from coach_rig_ros.diagnosis.result import Outcome  # result -> config -> this module
+
+    stat = (f"modal chi2 {evidence.chi2:.1f} on {evidence.dof} terms, p = "
+            f"{evidence.p_value:.2g}")
+
+    def said(name: str) -> str:
+        return (f"{name} {evidence.judgement(name)} by the identified modes (chi2 "
+                f"{evidence.chi2:.1f} -> {evidence.hypotheses[name]:.1f} on {evidence.dof} "
+                f"terms)")
+
+    names = [n for n in outcome.candidates if n in evidence.hypotheses]
+    if outcome.kind == "cause" and names:
+        name = names[0]
+        if evidence.judgement(name) == "contradicted":
+            return Outcome("unexplained",
+                           f"{name} explains the band energies ({outcome.reason}), but its "
+                           f"fit contradicts the identified modes, which do not depend on the "
+                           f"road: {said(name)}", None, (name,),
+                           (math.nan if outcome.share is None else outcome.share,),
+                           evidence.worst())
+        return _with_reason(outcome, said(name))
+    if outcome.kind == "ambiguous" and names:
+        judged = {n: evidence.judgement(n) for n in names}
+        keep = [n for n in outcome.candidates if judged.get(n) != "contradicted"]
+        if len(keep) == 1 and judged.get(keep[0]) == "supported":
+            i = outcome.candidates.index(keep[0])
+            others = ", ".join(n for n in outcome.candidates if n != keep[0])
+            return Outcome("cause",
+                           f"{outcome.reason}; of these the identified modes (road-invariant) "
+                           f"support {keep[0]} and contradict {others}: "
+                           + "; ".join(said(n) for n in names),
+                           outcome.shares[i], (keep[0],), (outcome.shares[i],))
+        return _with_reason(outcome, "; ".join(said(n) for n in names))
+    if outcome.kind == "none" and evidence.inconsistent:
+        return Outcome("unexplained",
+                       f"{outcome.reason}; but the identified modes, which do not depend on "
+                       f"the road, are not the model's within their identification and "
+                       f"model-form uncertainty ({stat} < {evidence.alpha:g})", None, (), (),
+                       evidence.worst())
+    tail = "; ".join(said(n) for n in names)
+    return _with_reason(outcome, f"the identified modes agree with the model ({stat})"
+                        if outcome.kind == "none" else (tail or stat))
+
+
+__all__ = ["T_DOF", "T_INFLATION", "ModalConfig", "ModalEvidence", "ModeResidual",
+           "OMAError", "evaluate_hypotheses", "hypothesis_statistic", "modal_evidence",
+           "modal_verdict"]
