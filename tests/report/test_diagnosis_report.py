@@ -120,7 +120,10 @@ def test_cli_diagnose_reports_a_none_verdict(tmp_path: Path) -> None:
     assert "data quality: 2 channel fault(s), left out of the evidence: ACFNHZ clipped" \
         in res.stdout
     assert doc["before"]["targets"]["n_channels"] == 31   # 32 accelerations, one left out
+    # 6 s are too short for the modal evidence, and the answer says so
+    assert doc["modal"] is None and "shorter than modal.min_duration_s" in doc["modal_note"]
     page = (out / "diagnosis.html").read_text("utf-8")
     assert "<b>none</b>" in page and "data quality (left out of the evidence)" in page
+    assert "<h2>Modal evidence</h2><p>None: record of 6 s is shorter" in page
     assert (out / "diagnosis_psd.png").stat().st_size > 5000
     assert not (out / "diagnosis_heatmap_after.png").exists()
