@@ -61,8 +61,10 @@ diagnosis:
     clip_band: 0.05        # extreme band: 5 % of the channel's range (min to max)
     clip_fraction: 0.01    # a pile-up: >= 1 % of the samples in that band (a random response's
                            # thinning tail puts ~0.1 % there, bump stops up to ~2 %) ...
-    clip_ratio: 20.0       # ... and >= 20 x the model's share (unclipped channels of the
-                           # realistic suite: at most 7.7 x; clipped at 1.5 x rms: 252 x)
+    clip_ratio: 20.0       # ... and >= 20 x the model's share, where the model goes beyond
+                           # that level (unclipped channels of the realistic suite: up to 20.4 x,
+                           # a tyre lifting off at the model's own bound; clipped at 1.5 x rms:
+                           # 252 x)
     stuck_s: 0.1           # a value held this long is a dropout (live channels never repeat)
   # Modal evidence (coach_rig_ros/diagnosis/modal_evidence.py): the measured body modes (OMA of
   # the accelerations, config/modal.yaml) against the nominal model's linearised modes. They do

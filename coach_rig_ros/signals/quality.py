@@ -27,11 +27,16 @@ Faults (:class:`ChannelFault` ``kind``):
   Gaussian clipped at 1.5 x rms: 6.7 % per side, spread over the band by the sensor noise and
   the DAQ's anti-alias filter, which act after the clip). The side is clipped when its pile-up is at
   least ``clip_fraction`` *and* ``clip_ratio`` times the model's pile-up on the same side
-  (counted at least one sample), so a saturation the model reproduces is not a fault.
-  Measured on the realistic suite (30 s bags, 54 channels, both sides, 4 worlds): the largest
-  measured/model ratio of an unclipped channel 7.7 at a pile-up of 1.35 % (a tyre lifting off
-  more often than in the model, on another road); the channel clipped at 1.5 x rms: 8.2 % and
-  252 x.
+  (counted at least one sample), so a saturation the model reproduces is not a fault; and
+  only where the model's response goes beyond the pile-up's level by more than the band's
+  width: a physical bound stops the model there too (a tyre lifting off more often on
+  another road piles the measured wheel force up at zero, 3.7 % of the samples against the
+  model's 0.18 % on one no-effect bag of the suite, but the model's force never goes below
+  zero either), an amplifier's range does not.
+  Measured on the realistic suite (30 s bags, 54 channels, both sides, 12 worlds): the
+  largest measured/model ratio of an unclipped channel 20.4 at a pile-up of 3.7 % (the tyre
+  lifting off above, at the model's own bound); the channel clipped at 1.5 x rms: 8.2 % and
+  252 x, at 0.62 g where the model reaches 1.25 g.
 
 What is not detected here: spikes, offsets and drifts, a wrong calibration factor or sign --
 those are within the signal's range and the model's band energies see them as a model error of
@@ -129,11 +134,13 @@ def _clip_faults(name: str, x: np.ndarray, ref: np.ndarray | None, unit: str,
     floor = 1.0 / x.size
     faults = []
     rms = float(np.sqrt(np.mean(x * x)))
+    width = config.clip_band * float(np.ptp(x))
     for side, (pm, ps), sign in (("upper", (m[0], s[0]), 1.0), ("lower", (m[1], s[1]), -1.0)):
         if pm >= config.clip_fraction and pm >= config.clip_ratio * max(ps, floor):
             y = sign * x
-            edge = float(np.max(y)) - config.clip_band * float(np.ptp(x))
-            level = sign * float(np.median(y[y >= edge]))
+            level = sign * float(np.median(y[y >= float(np.max(y)) - width]))
+            if ref is not None and float(np.max(sign * ref)) - sign * level <= width:
+                continue   # the model reaches that level and no further: a physical bound
             faults.append(ChannelFault(
                 name, "clipped", pm,
                 f"{side} side clipped at {level:.4g} {unit} ({abs(level) / rms:.2g} x rms): "

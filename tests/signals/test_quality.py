@@ -54,8 +54,8 @@ def test_pile_up_and_constant_runs() -> None:
 
 
 def test_every_fault_kind_is_found_on_its_channel_only() -> None:
-    model = _random(8192, 2, channels=6)
-    meas = _random(8192, 3, channels=6)
+    model = _random(8192, 2, channels=7)
+    meas = _random(8192, 3, channels=7)
     c = 1.5 * np.std(meas[:, 1])
     meas[:, 1] = np.clip(meas[:, 1], -c, c)                   # clipped
     meas[3000:3200, 2] = meas[2999, 2]                          # held for 0.39 s
@@ -64,6 +64,12 @@ def test_every_fault_kind_is_found_on_its_channel_only() -> None:
     top = np.quantile(model[:, 5], 0.9)
     model[:, 5] = np.minimum(model[:, 5], top)                  # a bump stop ...
     meas[:, 5] = np.minimum(meas[:, 5], np.quantile(meas[:, 5], 0.9))   # ... in both
+    # a tyre that lifts off far more often on the measured road (force at its bound, zero,
+    # for 5 % of the samples, the model's for 0.2 %): the model reaches the same bound
+    sd = np.std(model[:, 6])
+    model[:, 6] = np.maximum(model[:, 6] + 3.3 * sd, 0.0)
+    meas[:, 6] = np.maximum(meas[:, 6] + 1.64 * np.std(meas[:, 6]), 0.0)
+    assert pile_up(meas[:, 6], 0.05)[1] > 20 * pile_up(model[:, 6], 0.05)[1]
     faults = channel_faults(_history(meas), _history(model))
     kinds = {(f.channel, f.kind) for f in faults}
     assert kinds == {("CH1", "clipped"), ("CH2", "stuck"), ("CH3", "flat"),
@@ -74,9 +80,9 @@ def test_every_fault_kind_is_found_on_its_channel_only() -> None:
     assert all(0.067 < f.fraction < 0.12 for f in clip)
     stuck = next(f for f in faults if f.kind == "stuck")
     assert stuck.fraction == pytest.approx(201 / 8192)
-    # without the model, the shared bump stop is a fault too
+    # without the model, the shared bump stop and the lift-off are faults too
     alone = {(f.channel, f.kind) for f in channel_faults(_history(meas))}
-    assert ("CH5", "clipped") in alone
+    assert {("CH5", "clipped"), ("CH6", "clipped")} <= alone
 
 
 def test_a_mild_clip_is_found_and_a_clean_record_is_not() -> None:
