@@ -6,7 +6,7 @@ case can be measured on a stored band-energy diagnosis (``<root>/<id>.diagnosis.
 from ``benchmarks/open_world.py --root R --seconds 30`` before the modal stage existed): the
 case's bag is synthesized again from its seed (the same bag: the synthesizer is deterministic),
 its modes are identified and predicted exactly as the pipeline does
-(:func:`~coach_rig_ros.diagnosis.pipeline.measured_modes` -- the budget's 16 nuisance draws'
+(:func:`~coach_rig_ros.diagnosis.modal_evidence.identify_modes` -- the budget's 16 nuisance draws'
 records, the finer mesh's bias), every candidate the stored outcome names is evaluated at its
 stored fit, and :func:`~coach_rig_ros.diagnosis.modal_evidence.modal_verdict` gives the new
 outcome. Printed per case: the stored and the new outcome, the modal statistic and each
@@ -54,8 +54,12 @@ def rejudge(case: Case, doc: dict[str, Any], work: Path, seconds: float) -> dict
     from coach_rig_ros.bags import read_bag
     from coach_rig_ros.diagnosis.config import load_diagnosis_config
     from coach_rig_ros.diagnosis.hypotheses import extensions
-    from coach_rig_ros.diagnosis.modal_evidence import evaluate_hypotheses, modal_verdict
-    from coach_rig_ros.diagnosis.pipeline import ENSEMBLE_SEED0, identify_modes
+    from coach_rig_ros.diagnosis.modal_evidence import (
+        evaluate_hypotheses,
+        identify_modes,
+        modal_verdict,
+    )
+    from coach_rig_ros.diagnosis.pipeline import ENSEMBLE_SEED0
     from coach_rig_ros.diagnosis.runs import ExtendedRuns
     from coach_rig_ros.diagnosis.setup import NuisanceSetup, resolve_setup, setup_conditions
     from coach_rig_ros.simulation import ModelSpec

@@ -59,6 +59,7 @@ heavily damped modes (worn dampers move the body modes' damping by under 5 %).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import threading
 import warnings
@@ -71,14 +72,27 @@ import numpy as np
 from scipy import stats
 
 from coach_rig_ros.conditions import TestConditions
-from coach_rig_ros.modal.measured import BagModes, bag_modes, load_modal_config, model_modes_for
+from coach_rig_ros.diagnosis.runs import ExtendedRuns
+from coach_rig_ros.diagnosis.setup import NuisanceSetup, Setup, setup_conditions
+from coach_rig_ros.modal.measured import (
+    BagModes,
+    acceleration_channels,
+    bag_modes,
+    load_modal_config,
+    model_modes_for,
+)
 from coach_rig_ros.modal.model import ModelModes
 from coach_rig_ros.modal.oma import OMAError
 from coach_rig_ros.modal.pairing import Pairing, follow_modes, pair_modes
+from coach_rig_ros.signals.quality import faulty_channels
+from coach_rig_ros.simulation import ModelSpec
+from coach_rig_ros.structure.threads import blas_threads
 from coach_rig_ros.timehistory import TimeHistory
 
 if TYPE_CHECKING:
+    from coach_rig_ros.diagnosis.config import DiagnosisConfig
     from coach_rig_ros.diagnosis.result import Outcome
+    from coach_rig_ros.signals.quality import ChannelFault
 
 T_DOF = 5
 """Degrees of freedom of the segment-scatter standard deviations (six segments)."""
@@ -349,6 +363,40 @@ def modal_evidence(measured: TimeHistory, channels: Sequence[str],
                                p_value=float(stats.chi2.sf(chi2, dof)) if dof else 1.0)
 
 
+def identify_modes(measured: TimeHistory, spec: ModelSpec, setup: Setup,
+                   config: DiagnosisConfig, ensemble: Sequence[ExtendedRuns],
+                   faults: Sequence[ChannelFault] = ()) -> tuple[ModalEvidence | None, str]:
+    """The modal evidence (:mod:`.modal_evidence`) of ``measured`` and a note on why there is
+    none: the measured body modes (faulty channels left out) against the nominal model's
+    prediction -- the modes identified on the records of the budget's nuisance draws in
+    ``ensemble`` (simulated here when a worker pool ran them; memoised per process) and the
+    finer mesh's bias -- when the record is long enough. A record the OMA cannot analyse
+    gives a note, not an error: the band-energy diagnosis stands on its own."""
+    cfg = config.modal
+    if not cfg.enabled:
+        return None, "modal.enabled is false"
+    if setup.duration_s < cfg.min_duration_s:
+        return None, (f"record of {setup.duration_s:g} s is shorter than "
+                      f"modal.min_duration_s = {cfg.min_duration_s:g} s")
+    bad = set(faulty_channels(faults))
+    channels = [c for c in acceleration_channels(measured) if c not in bad]
+    conditions = setup_conditions(setup)
+    fine = next(((m.spec, config.budget.refinement[0]) for m in ensemble if m.spec != spec),
+                None)
+    try:   # one BLAS thread: the same numbers in any process, and no oversubscription of
+        # the cores when several diagnoses run side by side (a 2048-row eigh per SSI)
+        with blas_threads():
+            members = [member_modes((m.spec, m.setup.key()),
+                                    functools.partial(m.simulate, ()), channels, conditions)
+                       for m in ensemble if isinstance(m.setup, NuisanceSetup)]
+            evidence = modal_evidence(measured, channels, conditions, spec, cfg, members,
+                                      fine)
+    except OMAError as exc:
+        return None, f"no modal evidence: {exc}"
+    return evidence, ("" if evidence is not None
+                      else "no identified mode pairs with a mode of the model")
+
+
 def hypothesis_statistic(evidence: ModalEvidence, conditions: TestConditions, spec: Any,
                          effects: Sequence[Any]) -> float:
     """The statistic of the nominal ``spec`` extended by ``effects`` (a hypothesis at its
@@ -421,5 +469,6 @@ def modal_verdict(evidence: ModalEvidence, outcome: Outcome) -> Outcome:
 
 
 __all__ = ["T_DOF", "T_INFLATION", "ModalConfig", "ModalEvidence", "ModeResidual",
-           "OMAError", "evaluate_hypotheses", "hypothesis_statistic", "modal_evidence",
+           "OMAError", "evaluate_hypotheses", "hypothesis_statistic", "identify_modes",
+           "member_modes", "modal_evidence",
            "modal_verdict"]

@@ -53,7 +53,6 @@ parallel and serial give the same numbers.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -86,10 +85,8 @@ from coach_rig_ros.diagnosis.intervals import physical_std, sandwich_covariance
 from coach_rig_ros.diagnosis.metrics import metrics, relative_gain
 from coach_rig_ros.diagnosis.modal_evidence import (
     ModalEvidence,
-    OMAError,
     evaluate_hypotheses,
-    member_modes,
-    modal_evidence,
+    identify_modes,
     modal_verdict,
 )
 from coach_rig_ros.diagnosis.result import (
@@ -120,11 +117,9 @@ from coach_rig_ros.diagnosis.setup import (
 )
 from coach_rig_ros.diagnosis.verdict import significant, verdict, within_budget
 from coach_rig_ros.families import AnyExtension, Effect, PairedExtension
-from coach_rig_ros.modal.measured import acceleration_channels
 from coach_rig_ros.signals.correlation import CorrelationConfig, CorrelationResult
 from coach_rig_ros.signals.quality import ChannelFault, channel_faults, faulty_channels
 from coach_rig_ros.simulation import ModelSpec
-from coach_rig_ros.structure.threads import blas_threads
 from coach_rig_ros.timehistory import TimeHistory
 
 
@@ -340,40 +335,6 @@ def _cell_groups(labels: Sequence[tuple[str, str]], catalog: ChannelCatalog, gro
     """Each cell's group for the budget's common levels: quantity x band (None: ungrouped)."""
     quantity = {c.name: c.quantity for c in catalog.channels}
     return [f"{quantity.get(ch, ch)} {band}" for ch, band in labels] if grouped else None
-
-
-def identify_modes(measured: TimeHistory, spec: ModelSpec, setup: Setup,
-                   config: DiagnosisConfig, ensemble: Sequence[ExtendedRuns],
-                   faults: Sequence[ChannelFault] = ()) -> tuple[ModalEvidence | None, str]:
-    """The modal evidence (:mod:`.modal_evidence`) of ``measured`` and a note on why there is
-    none: the measured body modes (faulty channels left out) against the nominal model's
-    prediction -- the modes identified on the records of the budget's nuisance draws in
-    ``ensemble`` (simulated here when a worker pool ran them; memoised per process) and the
-    finer mesh's bias -- when the record is long enough. A record the OMA cannot analyse
-    gives a note, not an error: the band-energy diagnosis stands on its own."""
-    cfg = config.modal
-    if not cfg.enabled:
-        return None, "modal.enabled is false"
-    if setup.duration_s < cfg.min_duration_s:
-        return None, (f"record of {setup.duration_s:g} s is shorter than "
-                      f"modal.min_duration_s = {cfg.min_duration_s:g} s")
-    bad = set(faulty_channels(faults))
-    channels = [c for c in acceleration_channels(measured) if c not in bad]
-    conditions = setup_conditions(setup)
-    fine = next(((m.spec, config.budget.refinement[0]) for m in ensemble if m.spec != spec),
-                None)
-    try:   # one BLAS thread: the same numbers in any process, and no oversubscription of
-        # the cores when several diagnoses run side by side (a 2048-row eigh per SSI)
-        with blas_threads():
-            members = [member_modes((m.spec, m.setup.key()),
-                                    functools.partial(m.simulate, ()), channels, conditions)
-                       for m in ensemble if isinstance(m.setup, NuisanceSetup)]
-            evidence = modal_evidence(measured, channels, conditions, spec, cfg, members,
-                                      fine)
-    except OMAError as exc:
-        return None, f"no modal evidence: {exc}"
-    return evidence, ("" if evidence is not None
-                      else "no identified mode pairs with a mode of the model")
 
 
 def measured_modes(run: DiagnosisRun) -> None:

@@ -98,3 +98,59 @@ def test_the_verdict_follows_the_modes() -> None:
     assert loose.inconsistent
     out = modal_verdict(loose, Outcome("none", "within the budget"))
     assert out.kind == "unexplained" and out.where[0].startswith("mode 6.50 Hz")
+
+
+@pytest.mark.slow
+def test_identify_modes_on_a_realistic_bag(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """The pipeline's modal stage on a 20 s no-effect bag of the small coach in the realistic
+    world, with four nuisance draws of the budget as the ensemble: the measured modes pair with
+    the model's, the prediction comes from the members' records (each identified once per
+    process), the nominal model judged as a hypothesis has exactly its own statistic, and the
+    nominal model is consistent with the test."""
+    import dataclasses
+
+    from coach_rig_ros.analysis import load_correlation_config
+    from coach_rig_ros.bags import read_bag
+    from coach_rig_ros.diagnosis import modal_evidence as me
+    from coach_rig_ros.diagnosis.config import load_diagnosis_config
+    from coach_rig_ros.diagnosis.pipeline import ENSEMBLE_SEED0
+    from coach_rig_ros.diagnosis.runs import ExtendedRuns
+    from coach_rig_ros.diagnosis.setup import NuisanceSetup, resolve_setup, setup_conditions
+    from coach_rig_ros.simulation import ModelSpec
+    from coach_rig_ros.synth.synthesize import synthesize
+
+    spec = ModelSpec(element_length=1.0, cb_modes=60, cache_dir=str(tmp_path / "cb"))
+    bag = synthesize(tmp_path / "m", duration_s=20.0, seed=300, model_spec=spec,
+                     fidelity="realistic")
+    measured = read_bag(bag)
+    runs = ExtendedRuns(measured, spec, resolve_setup(bag, measured), load_correlation_config())
+    cfg = load_diagnosis_config()
+    members = tuple(runs.in_setup(NuisanceSetup(runs.setup, cfg.budget.world,
+                                                ENSEMBLE_SEED0 + k)) for k in range(4))
+    simulated = []
+    plain = ExtendedRuns.simulate
+
+    def counting(self: ExtendedRuns, effects: tuple = ()) -> object:  # type: ignore[type-arg]
+        simulated.append(self.setup.key())
+        return plain(self, effects)
+
+    me._MEMBER_MODES.clear()
+    monkeypatch.setattr(ExtendedRuns, "simulate", counting)
+    ev, note = me.identify_modes(measured, spec, runs.setup, cfg, members)
+    assert ev is not None, note
+    again, _ = me.identify_modes(measured, spec, runs.setup, cfg, members)
+    assert len(simulated) == 4          # the second diagnosis reused the members' modes
+    assert ev.members == 4 and again is not None and again.chi2 == ev.chi2
+    assert ev.residuals and all(0.7 <= r.mac <= 1.0 for r in ev.residuals)
+    # a paired mode is a term where at least max(4, half) of the members' records found it
+    member_bags = [me._MEMBER_MODES[k] for k in me._MEMBER_MODES]
+    f_members, _ = me._paired_values(member_bags, ev.model)
+    found = np.isfinite(f_members[:, list(ev.keys)]).sum(axis=0)
+    assert np.array_equal(np.isfinite(ev.var_f), found >= 4)
+    assert ev.dof == ev.terms() and np.all(ev.var_f[found >= 4] > 0)
+    cond = setup_conditions(runs.setup)
+    assert me.hypothesis_statistic(ev, cond, spec, []) == pytest.approx(ev.chi2, abs=1e-9)
+    assert not ev.inconsistent, ev.worst()
+    d = ev.to_dict()
+    assert d["members"] == 4 and len(d["pairs"]) == len(ev.residuals)
+    assert dataclasses.is_dataclass(ev)
