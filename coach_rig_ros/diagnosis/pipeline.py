@@ -9,12 +9,17 @@ over one :class:`DiagnosisRun`:
    with the measurement, :mod:`coach_rig_ros.conditions`; never from a synthesizer's truth
    file, which holds the answer), the **nominal run** (:mod:`.runs`:
    simulated in that setup, cached, correlated against the measured bag with
-   ``config/correlation.yaml``), its :func:`~.discrepancy.discrepancy_picture`, and the
+   ``config/correlation.yaml``; channels with an instrument fault -- clipped, stuck, flat,
+   non-finite, :mod:`coach_rig_ros.signals.quality`, found against that run -- are reported
+   and left out), its :func:`~.discrepancy.discrepancy_picture`, and the
    **hypotheses** (:mod:`.hypotheses`): every family of :mod:`coach_rig_ros.families` that is
    plausible for the picture (or the ``families`` asked for) as parameterised model
    extensions. A hypothesis's residuals :math:`r(\theta)` are
    :func:`~.discrepancy.band_residuals` (weighted log band-energy ratios on the nominal run's
    cells) of the extended model run in the same setup.
+   Then :func:`measured_modes`: on a record long enough, the measured body modes against
+   the nominal model's prediction (:mod:`.modal_evidence`), evidence that does not depend on
+   the road.
 2. :func:`screen_singles` -- every hypothesis is screened and the kept ones fitted
    (:func:`~.explain.explain`; LM by default, per-family routes via ``methods``:
    ``{"damping": "ccf"}`` for the thesis route, ``{"modes": "ladder"}`` for the integer mode
@@ -39,7 +44,9 @@ over one :class:`DiagnosisRun`:
    the nominal model and beats the single by the same guard (margin + nested F-test).
 5. :func:`own_budget` -- a significant candidate whose fit still leaves more than the
    budget allows is judged against its own model-form budget (the ensemble's nuisance
-   draws re-run with the fitted extension), then :func:`~.verdict.verdict` names the outcome.
+   draws re-run with the fitted extension), then :func:`~.verdict.verdict` names the outcome
+   and :func:`modal_check` judges it by the modal evidence (a cause the modes contradict is
+   ``unexplained``; :func:`~.modal_evidence.modal_verdict`).
 6. :func:`adopt` -- the cause's fit is re-run (memoised: the fit's last evaluation), correlated
    again, and :mod:`.metrics` before -> after reported for targets and non-targets
    (:class:`~.result.Diagnosis`); its parameters' intervals are taken under the extended
@@ -254,13 +261,7 @@ def start(measured_bag: str | Path, spec: ModelSpec, config: DiagnosisConfig,
                         progress=progress)
     faults = channel_faults(measured, runs.simulate(()), config.data_quality)
     if faults and config.data_quality.exclude:
-        bad = set(faulty_channels(faults))
-        kept = [n for n in measured.names if n not in bad]
-        if not kept:
-            raise PipelineError(f"diagnosis: every channel of {measured_bag} has a data fault "
-                                f"({'; '.join(f'{f.channel}: {f.kind}' for f in faults)})")
-        runs = ExtendedRuns(measured, spec, setup, runs.config, cache=cache, remote=remote,
-                            measured_bag=measured_bag, progress=progress, channels=kept)
+        runs = runs.without(faulty_channels(faults))
     nominal = runs.correlation(())
     picture = discrepancy_picture(nominal, cat, config.discrepancy)
     fams = tuple(families) if families is not None else plausible_families(picture, mode)
@@ -619,6 +620,5 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
 
 __all__ = ["DEFAULT_JOINT_REGIONS", "EXTENSION_FAMILIES", "MODES", "SIMULATION_CACHE",
            "Diagnosis", "DiagnosisRun", "ExtendedRuns", "PipelineError", "adopt",
-           "before_after_table", "diagnose", "identify_modes", "refine_lack_of_fit",
-           "screen_singles", "start",
+           "before_after_table", "diagnose", "refine_lack_of_fit", "screen_singles", "start",
            "try_pairs", "validate_diagnosis_dict"]

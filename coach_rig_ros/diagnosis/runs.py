@@ -127,6 +127,19 @@ class ExtendedRuns:
                             remote=self.remote, measured_bag=self.measured_bag,
                             progress=self.progress, channels=self.channels)
 
+    def without(self, channels: Sequence[str]) -> ExtendedRuns:
+        """The same runs correlated on the measured channels except ``channels`` (e.g. those
+        with an instrument fault); :class:`PipelineError` if none would be left."""
+        drop = set(channels)
+        kept = [n for n in (self.channels or self.measured.names) if n not in drop]
+        if not kept:
+            raise PipelineError(f"diagnosis: no measured channel of "
+                                f"{self.measured_bag or self.measured.source} is left without "
+                                f"{sorted(drop)}")
+        return ExtendedRuns(self.measured, self.spec, self.setup, self.config, cache=self.cache,
+                            remote=self.remote, measured_bag=self.measured_bag,
+                            progress=self.progress, channels=kept)
+
     def simulate(self, effects: Sequence[Effect] = ()) -> TimeHistory:
         """The extended model's history in the setup (all catalog channels). Output-only
         effects (e.g. a rotated sensor, :func:`~coach_rig_ros.synth.truth.output_only`) are applied

@@ -279,3 +279,20 @@ def test_paired_extension_names_parameters_and_drops_members_at_rest() -> None:
     # 'modes+damping', and the joint LM refused the integer mode count)
     modes, = extensions(("modes",), cb_modes=60)
     assert pair_partners(strain, modes, "vpg", ("rear_overhang",), 60) == ()  # type: ignore[arg-type]
+
+
+def test_runs_without_faulty_channels() -> None:
+    """The runs correlated on the measured channels minus the faulty ones, carried to the
+    workers' task arguments; nothing left is an error naming the bag."""
+    from coach_rig_ros.analysis import load_correlation_config
+    from coach_rig_ros.timehistory import TimeHistory
+
+    m = TimeHistory(("A", "B", "C"), ("g",) * 3, 512.0, np.zeros((8, 3)), source="m.bag")
+    runs = ExtendedRuns(m, SPEC, RunSetup(None, None, 2.0, "arguments"),
+                        load_correlation_config(), measured_bag="m.bag")
+    fewer = runs.without(["B"])
+    assert fewer.channels == ("A", "C") and fewer.task_args()["channels"] == ["A", "C"]
+    assert runs.task_args()["channels"] is None
+    assert fewer.in_setup(runs.setup).channels == ("A", "C")
+    with pytest.raises(PipelineError, match=r"m\.bag"):
+        fewer.without(["A", "C"])
