@@ -20,7 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[3]))
 
-from tests.lab_data import lab_dirs  # noqa: E402
+from tests.lab_data import lab_dirs
 
 MISSING = " *missing*"
 """The NaN placeholder of a formatted real field (10 characters)."""
