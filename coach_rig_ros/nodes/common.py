@@ -73,17 +73,34 @@ def declare(node: Node, params: Sequence[Param]) -> dict[str, Any]:
     refused ("Trying to set a read-only parameter") instead of being accepted and ignored.
     Set them at start-up (``--name value`` or ``--ros-args -p name:=value``).
 
-    An empty list default is declared dynamically typed: rclpy infers a byte array from
-    ``[]``, which would refuse the strings a user passes (the alternative, ``[""]``, shows a
-    phantom empty entry in ``ros2 param get``)."""
+    An empty list default is a **string array** (every list parameter here names channels or
+    topics): rclpy would infer a byte array from ``[]`` (``ros2 param get`` then says "Byte
+    values are: []" and a list of names is refused), and ``[""]`` shows a phantom empty entry.
+    So it is declared with its type, set to ``[]`` unless the command line gave a value, and
+    then made read-only."""
     values = {}
     for p in params:
-        empty_list = isinstance(p.default, list | tuple) and not p.default
-        node.declare_parameter(p.name, list(p.default) if empty_list else p.default,
-                               ParameterDescriptor(description=p.description, read_only=True,
-                                                   dynamic_typing=empty_list))
+        if isinstance(p.default, list | tuple) and not p.default:
+            _declare_empty_string_array(node, p)
+        else:
+            node.declare_parameter(p.name, p.default, ParameterDescriptor(
+                description=p.description, read_only=True))
         values[p.name] = node.get_parameter(p.name).value
     return values
+
+
+def _declare_empty_string_array(node: Node, p: Param) -> None:
+    from rclpy.exceptions import ParameterUninitializedException
+    from rclpy.parameter import Parameter
+
+    kind = Parameter.Type.STRING_ARRAY
+    node.declare_parameter(p.name, kind, ParameterDescriptor(description=p.description))
+    try:
+        node.get_parameter(p.name)
+    except ParameterUninitializedException:   # no override on the command line
+        node.set_parameters([Parameter(p.name, kind, [])])
+    node.set_descriptor(p.name, ParameterDescriptor(description=p.description, read_only=True,
+                                                    type=kind.value))
 
 
 def parse_cli(prog: str, description: str, params: Sequence[Param],

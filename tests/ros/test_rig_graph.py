@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -43,6 +44,41 @@ def test_rig_node_equals_offline_chain(tmp_path: Path, mode: str) -> None:
     np.testing.assert_array_equal(online.data, expected)
 
 
+def _call(node: Any, executor: Any, srv: type, name: str, request: object) -> Any:
+    """One call of service ``name`` from ``node``, spun on ``executor``."""
+    client = node.create_client(srv, name)
+    assert client.wait_for_service(timeout_sec=30.0), name
+    future = client.call_async(request)
+    executor.spin_until_future_complete(future, timeout_sec=30.0)
+    assert future.done(), name
+    return future.result()
+
+
+def test_an_empty_list_parameter_is_a_string_array() -> None:
+    """``ros2 param get /iteration targets`` said "Byte values are: []" (rclpy types an empty
+    list as bytes, which refuses channel names): an empty list parameter is an empty string
+    array, read-only; one given on the command line keeps its value."""
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import DescribeParameters, GetParameters
+
+    from tests.faults.live import live_node
+
+    specs = [NodeSpec("iteration", ("--action", "true"), namespace="/empty"),
+             NodeSpec("iteration", ("--action", "true", "--targets", "ACFNHZ", "ACFNVZ"),
+                      namespace="/given")]
+    with Graph(specs, echo=False), live_node("param_client") as (node, executor):
+        for ns, want in (("/empty", []), ("/given", ["ACFNHZ", "ACFNVZ"])):
+            got = _call(node, executor, GetParameters, f"{ns}/iteration/get_parameters",
+                        GetParameters.Request(names=["targets"]))
+            (value,) = got.values
+            assert value.type == ParameterType.PARAMETER_STRING_ARRAY, (ns, value.type)
+            assert list(value.string_array_value) == want
+            (d,) = _call(node, executor, DescribeParameters,
+                         f"{ns}/iteration/describe_parameters",
+                         DescribeParameters.Request(names=["targets"])).descriptors
+            assert d.read_only and d.type == ParameterType.PARAMETER_STRING_ARRAY
+
+
 def test_a_parameter_set_on_a_running_node_is_refused_not_ignored(tmp_path: Path) -> None:
     """``ros2 param set /rig layout 11ch`` used to be accepted and ignored (the node reads its
     parameters once): every parameter is read-only, so the set is refused with the reason,
@@ -54,19 +90,12 @@ def test_a_parameter_set_on_a_running_node_is_refused_not_ignored(tmp_path: Path
 
     with Graph([NodeSpec("rig", ("--layout", "10ch"))], echo=False), \
             live_node("param_client") as (node, executor):
-        def call(srv: type, name: str, request: object) -> object:
-            client = node.create_client(srv, name)
-            assert client.wait_for_service(timeout_sec=30.0), name
-            future = client.call_async(request)
-            executor.spin_until_future_complete(future, timeout_sec=30.0)
-            assert future.done(), name
-            return future.result()
-
-        described = call(DescribeParameters, "/rig/describe_parameters",
-                         DescribeParameters.Request(names=["layout", "control"]))
+        described = _call(node, executor, DescribeParameters, "/rig/describe_parameters",
+                          DescribeParameters.Request(names=["layout", "control"]))
         assert [d.read_only for d in described.descriptors] == [True, True]
-        result = call(SetParameters, "/rig/set_parameters", SetParameters.Request(
-            parameters=[Parameter("layout", value="11ch").to_parameter_msg()]))
+        result = _call(node, executor, SetParameters, "/rig/set_parameters",
+                       SetParameters.Request(parameters=[
+                           Parameter("layout", value="11ch").to_parameter_msg()]))
         (r,) = result.results
         assert not r.successful and "read-only" in r.reason
 
