@@ -154,7 +154,8 @@ class ExtendedRuns:
         hit = self.cache.get(key) if self.cache is not None else None
         if hit is not None:
             return hit
-        history = self.setup.run(TruthModel(self.spec, tuple(effects)))
+        with blas_threads():   # the numbers of a run must not depend on who asked for it
+            history = self.setup.run(TruthModel(self.spec, tuple(effects)))
         if self.cache is not None:
             self.cache.put(key, history)
         return history
