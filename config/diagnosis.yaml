@@ -74,5 +74,6 @@ diagnosis:
     enabled: true
     min_duration_s: 20.0   # shorter records are not analysed (six segments of a few seconds)
     alpha: 0.01            # level of the modal chi-square tests
-    max_model_damping: 0.06  # damping compared only for lightly damped model modes (a 16 %
-                             # damped axle mode is not identified to any use by minutes of data)
+    max_model_damping: 0.06  # without a budget's members: damping compared only for lightly
+                             # damped model modes (a 16 % damped axle mode is not identified
+                             # to any use by minutes of data)

@@ -8,33 +8,42 @@ excluded), pairs them with the nominal model's linearised modes at the accelerom
 (:func:`~coach_rig_ros.modal.pairing.pair_modes`: MAC >= 0.7, frequencies within 15 %) and
 forms, per pair :math:`i`, the residuals
 
-.. math::  r_{f,i} = \ln(f_i^{test} / f_i^{model}), \qquad
-           r_{\zeta,i} = \ln(\zeta_i^{test} / \zeta_i^{model})
+.. math::  r_{f,i} = \ln f_i^{test} - \hat\mu_{f,i}, \qquad
+           r_{\zeta,i} = \ln \zeta_i^{test} - \hat\mu_{\zeta,i}
 
-with the variance :math:`v = v^{id} + v^{mf}`:
+against what the nominal model predicts **the identification gives**, not against its
+linearised modes: :math:`\hat\mu` is the mean of :math:`\ln f` (:math:`\ln \zeta`) of the
+same mode identified by the same OMA on the records of the model-form budget's :math:`K`
+nuisance draws (:mod:`.budget`: the nominal model over other road realisations, speeds,
+manufacturing scatter, sensor installation and the DAQ; each member's modes paired with the
+model's the same way), and the variance is
 
-* :math:`v^{id}` -- the identification's own: the segment-scatter standard deviation of the
-  estimate (:mod:`coach_rig_ros.modal.oma`: six segments, five degrees of freedom) relative to
-  the value, inflated by :math:`\nu/(\nu - 2) = 5/3` so that the square of a Student-t
-  variable with five degrees of freedom has mean 1 like a :math:`\chi^2_1` term;
-* :math:`v^{mf}` -- the model-form part, the same idea as the band-energy budget
-  (:mod:`.budget`): the variance of the nominal model's mode over the budget's nuisance draws
-  (their manufacturing scatter of every stiffness, damping and mass; each mode followed into
-  the drawn model by :func:`~coach_rig_ros.modal.pairing.follow_modes`) plus the square of
-  its discretisation bias (the mode on the budget's finer mesh, Richardson-extrapolated as
-  the band energies' mesh bias is). Road, speed and sensor installation are nuisances of
-  the band energies; the linearised modes do not depend on the first two, and a rotated
-  sensor changes the MAC, not the frequency.
+.. math::  v_i = (1 + 1/K_i)\, s_i^2 + b_i^2,
 
-A damping ratio is only used where the model's mode is lightly damped (below
-``max_model_damping``: a 16 % damped axle mode is not identified to any useful accuracy by a
-few minutes of data).
+:math:`s_i^2` the members' sample variance (their spread is the identification's scatter and
+the nuisances' together, as the test's is), :math:`K_i` the members that found mode
+:math:`i` -- it counts only where :math:`K_i \ge \max(4, K/2)` -- and :math:`b_i` the finer
+mesh's bias of the linearised mode (Richardson-extrapolated as the band energies' mesh bias
+is). Why not the linearised modes themselves: on the realistic world's roads the identified
+first torsion of the small coach sits 1.4-2.2 % below the linearised one while it matches on
+the model's own road (amplitude and road colour), and the linearised body bounce (1.36 Hz,
+33 % damped: the dampers at their slope at rest) is not the 1.54 Hz, 3.5 % damped mode the
+records show; the members reproduce both. Without members (no budget), the prediction is the
+linearised mode and :math:`v_i` the identification's own segment-scatter variance inflated by
+:math:`\nu/(\nu - 2) = 5/3` (six segments, five degrees of freedom: the square of a Student-t
+variable then has mean 1 like a :math:`\chi^2_1` term), damping only for model modes damped
+below ``max_model_damping``.
+
+A hypothesis at its fit (an extended model) shifts the prediction by its linearised modes'
+change from the nominal model's (:math:`\ln f^{lin}_{H,i} - \ln f^{lin}_{0,i}`, each
+nominal mode followed into the extended model by
+:func:`~coach_rig_ros.modal.pairing.follow_modes`).
 
 The statistic of a model (nominal or extended) is
 :math:`\chi^2 = \sum_i r_{f,i}^2 / v_{f,i} + r_{\zeta,i}^2 / v_{\zeta,i}` over the terms with
-a finite variance, on the pairs of the *nominal* model (an extended model's modes are the
-nominal ones followed into it), so every model is judged on the same test modes with the same
-degrees of freedom :math:`m`. Under a correct model it is about :math:`\chi^2_m`.
+a finite variance, on the pairs of the *nominal* model, so every model is judged on the same
+test modes with the same degrees of freedom :math:`m`. Under a correct model it is about
+:math:`\chi^2_m`.
 
 What the diagnosis does with it (:func:`modal_verdict`, after the band-energy verdict of
 :mod:`.verdict`):
@@ -111,7 +120,8 @@ class ModalConfig:
             several hundred periods of the torsion mode).
         alpha: level of the modal tests (inconsistent nominal modes, contradicted or
             supported hypotheses).
-        max_model_damping: damping ratios are compared only for model modes below it.
+        max_model_damping: without ensemble members (no budget), damping ratios are compared
+            only for model modes damped below it.
     """
 
     enabled: bool = True
