@@ -113,7 +113,8 @@ def test_cli_diagnose_reports_a_none_verdict(tmp_path: Path) -> None:
     from coach_rig_ros.diagnosis.result import validate_diagnosis_dict
 
     validate_diagnosis_dict(doc)
-    assert res.stdout.startswith("cause: none (")
+    # the table says why the verdict is none, not what the selection alone would have said
+    assert res.stdout.splitlines()[0] == f"cause: none ({doc['outcome']['reason']})"
     faults = doc["data_quality"]["faults"]
     assert doc["data_quality"]["excluded"] and {f["channel"] for f in faults} == {"ACFNHZ"}
     assert {f["kind"] for f in faults} == {"clipped"}
