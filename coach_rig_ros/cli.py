@@ -8,16 +8,15 @@ one line naming the file/key/channel, with exit code 2.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import shlex
 import signal
 import sys
 import threading
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
 
+from coach_rig_ros.cliargs import model_args
 from coach_rig_ros.errors import CoachRigError
 
 Handler = Callable[[argparse.Namespace], int]
@@ -224,237 +223,30 @@ def _cmd_model_export(a: argparse.Namespace) -> int:
 
 
 def _cmd_iterate(a: argparse.Namespace) -> int:
-    import json as _json
+    from coach_rig_ros.jobs import IterationRequest, run_iteration
 
-    from coach_rig_ros.analysis import analyze
-    from coach_rig_ros.bags import read_bag, write_bag
-    from coach_rig_ros.formats.importer import export
-    from coach_rig_ros.iteration.job import load_iteration_config, run_job
-    from coach_rig_ros.iteration.plants import (
-        rig_plant,
-        select_targets,
-        vehicle_plant,
-    )
-    from coach_rig_ros.rig.layout import load_layout
-    from coach_rig_ros.simulation import (
-        ModelSpec,
-        build_simulator,
-        parse_damping,
-        rig_inputs_for,
-    )
-
-    layout = load_layout(a.rig)
-    measured = read_bag(a.measured, topic=a.topic or None)
-    target = select_targets(measured, a.targets, a.plant, layout, str(a.measured))
-    overrides: dict = _json.loads(a.config_overrides) if a.config_overrides else {}
-    overrides.setdefault("n_drives", layout.n_channels)
-    if a.max_iterations is not None:
-        overrides["max_iterations"] = a.max_iterations
-    if a.target_tddi is not None:
-        overrides["target_tddi"] = a.target_tddi
-    cfg = load_iteration_config(a.config, overrides)
-    out = Path(a.out)
-    units = layout.drive_units(a.control)
-    spec = ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes,
-                     damping=parse_damping(a.damping), cache_dir=a.cache_dir,
-                     rig_inputs=rig_inputs_for(a.rig))
-    if a.graph and a.limit:
-        raise CoachRigError("iterate --limit runs offline only (its nonlinear solve plays "
-                            "the model in-process); drop --graph")
-    limit = None
-    if a.graph:
-        from coach_rig_ros.graph import Graph, iteration_specs
-
-        out.mkdir(parents=True, exist_ok=True)
-        tbag = write_bag(out / "target", {"/measured/sensors": target}, overwrite=True)
-        sim_args = ("--cb-modes", str(a.cb_modes), "--damping", str(a.damping),
-                    *(("--element-length", str(a.element_length)) if a.element_length else ()),
-                    *(("--cache-dir", a.cache_dir) if a.cache_dir else ()))
-        specs = iteration_specs(tbag, out, _json.dumps(overrides), layout=a.rig,
-                                control=a.control, plant=a.plant, simulator_args=sim_args,
-                                config=a.config, targets=target.names)
-        with Graph(specs, echo=False, startup_timeout=600) as g:
-            from coach_rig_ros.nodes.inspect import StatusFollower
-
-            bar = _IterationBar(cfg.max_iterations)
-            with StatusFollower("/iteration/status", bar.on_status):
-                try:
-                    codes = g.wait(nodes=["iteration", "replay", "analyzer"])
-                finally:
-                    bar.close()
-        if any(codes.values()):
-            raise CoachRigError(f"iterate: nodes failed: {codes}")
-        status = _json.loads((out / "iteration.json").read_text())["status"]
-        summary = _json.loads((out / "report" / "report.json").read_text())["summary"]
-        report_html: Path | None = out / "report" / "report.html"
-    else:
-        from tqdm import tqdm
-
-        fs = target.sample_rate
-        plant = (rig_plant(layout, a.control, fs, target.names) if a.plant == "rig" else
-                 vehicle_plant(layout, a.control, fs, build_simulator(spec), target.names))
-        bar = tqdm(total=cfg.max_iterations + 1, desc="identification", unit="it")
-
-        def progress(phase: str, i: int, m: Mapping[str, float]) -> None:
-            bar.set_description(phase)
-            if "mean_tddi" in m:
-                bar.set_postfix(mean_tddi=f"{m['mean_tddi']:.4f}")
-
-        def limit_progress(run: int, mean_tddi: float) -> None:
-            bar.set_description(f"limit (run {run} on the plant)")
-            bar.set_postfix(mean_tddi=f"{mean_tddi:.4f}")
-
-        job = run_job(plant, target, cfg, out, layout.names, units, callback=progress,
-                      after_step=lambda it: bar.update(1), limit=a.limit,
-                      limit_callback=limit_progress)
-        bar.close()
-        limit = job.limit
-        status = job.result.status
-        res = analyze(target, read_bag(out / "response").select(list(target.names)), None,
-                      None, out / "report")
-        summary, report_html = res.result.to_dict()["summary"], res.report_html
-    drive = read_bag(out / "drive")
-    export(drive, out / "drive.drv")
-    print(f"{status}: mean TDDI {summary['mean_tddi']:.4f} (max {summary['max_tddi']:.4f} "
-          f"{summary['max_tddi_channel']}), mean Drel {summary['mean_drel']:.3f}")
-    print(f"drive: {out / 'drive'} and {out / 'drive.drv'}; history: {out / 'iteration.json'}; "
-          f"report: {report_html}")
-    if limit is not None:
-        print("reachable limit (TDDI floors per channel; linear: least-squares drive through "
-              "the FRF, plant: that drive played, nonlin: iterated on the plant to convergence, "
-              f"{limit.nonlinear_runs} runs, {'converged' if limit.converged else 'NOT converged'}"
-              "):")
-        print(limit.table())
-        best = _json.loads((out / "iteration.json").read_text())["best_mean_tddi"]
-        nl = limit.mean_nonlinear
-        if best is not None and nl:
-            print(f"iteration best mean TDDI {best:.4f} = {best / nl:.3f} x the nonlinear limit "
-                  f"{nl:.4f} (iteration's share {best - nl:.4f}, rig's {nl:.4f})")
+    outcome = run_iteration(IterationRequest(
+        measured=a.measured, out=a.out, plant=a.plant, targets=a.targets,
+        element_length=a.element_length, cb_modes=a.cb_modes, damping=a.damping,
+        cache_dir=a.cache_dir, rig=a.rig, control=a.control, max_iterations=a.max_iterations,
+        target_tddi=a.target_tddi, config=a.config,
+        overrides=json.loads(a.config_overrides) if a.config_overrides else {},
+        topic=a.topic, graph=a.graph, limit=a.limit))
+    print(outcome.text())
     return 0
-
-
-class _IterationBar:
-    """tqdm bar of a graph iteration, fed by the iteration node's status topic."""
-
-    def __init__(self, max_iterations: int) -> None:
-        from tqdm import tqdm
-
-        self.bar = tqdm(total=max_iterations + 1, desc="waiting", unit="it")
-        self.shown = -1
-
-    def on_status(self, st: Any) -> None:
-        if st.channels:  # the record of a completed iteration
-            if st.iteration > self.shown:
-                self.bar.update(st.iteration - self.shown)
-                self.shown = st.iteration
-                self.bar.set_postfix(mean_tddi=f"{st.mean_tddi:.4f}", gain=f"{st.gain:.2f}")
-            return
-        self.bar.set_description(st.phase)  # a phase change: idle, identification, ..., done
-        if st.phase in ("idle", "done", "stopped", "failed") and st.message:
-            self.bar.set_postfix_str(st.message[:60])
-
-    def close(self) -> None:
-        self.bar.close()
 
 
 def _cmd_diagnose(a: argparse.Namespace) -> int:
-    import json as _json
+    from coach_rig_ros.jobs import DiagnosisRequest, run_diagnosis
 
-    from tqdm import tqdm
-
-    from coach_rig_ros.diagnosis.config import load_diagnosis_config
-    from coach_rig_ros.diagnosis.pipeline import diagnose
-    from coach_rig_ros.formats.atomic import atomic_write
-    from coach_rig_ros.simulation import ModelSpec
-
-    if a.drive and a.mode != "rig":
-        raise CoachRigError("diagnose: --drive is the rig drive of a rig measurement "
-                            "(--mode rig)")
-    if a.workers < 1:
-        raise CoachRigError(f"diagnose: --workers must be >= 1, got {a.workers}")
-    spec = ModelSpec(element_length=a.element_length, cb_modes=a.cb_modes,
-                     cache_dir=a.cache_dir)
-    families = [f for f in a.families.split(",") if f] or None
-    cfg = load_diagnosis_config(a.config) if a.config else None
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    bar = tqdm(desc="diagnosis runs", unit="run", disable=a.quiet)
-
-    def progress(n: int, effects: tuple) -> None:
-        bar.set_postfix_str(effects[0].text() if effects else "nominal", refresh=False)
-        bar.update(1)
-
-    try:
-        with _diagnosis_pool(a) as (map_fn, remote):
-            d = diagnose(a.measured, spec, cfg, families=families, map_fn=map_fn,
-                         mode=a.mode, drive=a.drive, test_log=a.test_log, remote=remote,
-                         progress=progress)
-    finally:
-        bar.close()
-    with atomic_write(out / "diagnosis.json", "w", encoding="utf-8") as f:
-        f.write(_json.dumps(d.to_dict(), indent=1, allow_nan=False))
-    page = _diagnosis_report(d, spec, cfg, out)
-    print(d.table_text())
-    where = "rig" if d.setup.mode == "rig" else "proving-ground"
-    print(f"diagnosis: {out / 'diagnosis.json'} ({d.n_runs} {where} runs, "
-          f"{d.seconds:.0f} s); report: {page}")
+    outcome = run_diagnosis(DiagnosisRequest(
+        measured=a.measured, out=a.out, mode=a.mode, drive=a.drive, test_log=a.test_log,
+        families=tuple(f for f in a.families.split(",") if f), workers=a.workers,
+        worker_namespaces=tuple(n for n in a.worker_namespaces.split(",") if n),
+        config=a.config, element_length=a.element_length, cb_modes=a.cb_modes,
+        cache_dir=a.cache_dir, progress=not a.quiet))
+    print(outcome.text())
     return 0
-
-
-def _diagnosis_report(d: Any, spec: Any, cfg: Any, out: Path) -> Path:
-    """``diagnosis.html`` of ``d``: the nominal and extended runs re-simulated here (cached
-    when the diagnosis ran in this process)."""
-    from coach_rig_ros.analysis import load_correlation_config
-    from coach_rig_ros.bags import read_bag
-    from coach_rig_ros.diagnosis.config import load_diagnosis_config
-    from coach_rig_ros.diagnosis.runs import ExtendedRuns
-    from coach_rig_ros.report.diagnosis import write_diagnosis_report
-
-    ccfg = load_correlation_config()
-    runs = ExtendedRuns(read_bag(d.measured), spec, d.setup, ccfg)
-    before = runs.simulate(())
-    after = runs.simulate(d.effects) if d.effects else None
-    margin = (cfg or load_diagnosis_config()).selection.delta_min
-    return write_diagnosis_report(d, runs.measured, before, after, ccfg, out, margin=margin)
-
-
-@contextlib.contextmanager
-def _diagnosis_pool(a: argparse.Namespace) -> Iterator[tuple[Any, Any]]:
-    """``(map_fn, remote)`` of ``diagnose``: serial in this process for ``--workers 1``
-    without ``--worker-namespaces``; else a DDS pool of worker nodes (started here, one per
-    worker, or the running ones named) with a thread pool as wide as the pool."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    names = [n for n in a.worker_namespaces.split(",") if n]
-    if a.workers == 1 and not names:
-        yield map, None
-        return
-    from coach_rig_ros.graph import Graph, NodeSpec
-    from coach_rig_ros.nodes.pool import DDSPool
-
-    started = [] if names else [f"/diagnose/w{i + 1}" for i in range(a.workers)]
-    specs = [NodeSpec("worker", ("--lease-s", "2.0"), namespace=ns) for ns in started]
-    with contextlib.ExitStack() as stack:
-        if specs:
-            stack.enter_context(Graph(specs, echo=False))
-        pool = stack.enter_context(DDSPool(names or started, lease_s=2.0))
-        threads = stack.enter_context(ThreadPoolExecutor(len(pool.workers)))
-
-        def remote(args: dict[str, Any]) -> dict[str, Any]:
-            return pool.call("extended_model_correlation", args)
-
-        yield threads.map, remote
-        for line in pool.log:
-            print(f"pool: {line}")
-
-
-def _cb_modes_arg(s: argparse.ArgumentParser) -> None:
-    """``--cb-modes``: the nominal model's fixed-interface mode count (one default)."""
-    from coach_rig_ros.simulation import ModelSpec
-
-    s.add_argument("--cb-modes", type=int, default=ModelSpec().cb_modes,
-                   help="fixed-interface Craig-Bampton modes of the body (default: "
-                        f"{ModelSpec().cb_modes})")
 
 
 def _node_specs(items: Sequence[str], namespace: str) -> list:
@@ -550,7 +342,8 @@ def _cmd_demo(a: argparse.Namespace) -> int:
 
     return run_demo(Path(a.out), duration=a.duration, domain_id=a.domain, effect=a.effect,
                     element_length=a.element_length, cb_modes=a.cb_modes,
-                    workers=a.workers, rig_iterations=a.rig_iterations)
+                    workers=a.workers, rig_iterations=a.rig_iterations,
+                    fidelity=a.fidelity)
 
 
 # ------------------------------------------------------------------------------ parser
@@ -635,10 +428,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--targets", default="",
                    help="target channels (default: accelerations for vehicle, the actuators "
                         "for rig)")
-    s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
-    _cb_modes_arg(s)
-    s.add_argument("--damping", default="adams_default", help="body damping law or ratio")
-    s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
+    model_args(s, damping=True, cache=True)
     s.add_argument("--rig", default="10ch", help="10ch | 11ch")
     s.add_argument("--control", choices=("displacement", "pairwise"), default="displacement",
                    help="rig control: displacement, or pairwise force/displacement")
@@ -663,12 +453,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--spindle", required=True, help="bag of rig actuator displacements [m]")
     s.add_argument("--out", required=True, help="bag to write (topic /coach/sensors)")
     s.add_argument("--body", default=None, help="body YAML (default: bundled)")
-    s.add_argument("--element-length", type=float, default=None, help="mesh size [m]")
-    _cb_modes_arg(s)
-    s.add_argument("--damping", default="adams_default",
-                   help="adams_default | thesis_step | thesis_nested_if | a constant ratio")
+    model_args(s, damping=True, cache=True)
     s.add_argument("--vehicle", default=None, help="vehicle YAML (default: bundled)")
-    s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
     s.add_argument("--block-size", type=int, default=128, help="samples per bag message")
     s.add_argument("--topic", default="", help="topic to write (default: /coach/sensors)")
     s.add_argument("--overwrite", action="store_true", help="replace an existing bag")
@@ -681,8 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--modes", default="100,170,290", help="fixed-interface mode counts")
     s.add_argument("--out", required=True, help="directory for the study's figures and JSON")
     s.add_argument("--duration", type=float, default=60.0, help="[s] of coloured noise")
-    s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
-    s.add_argument("--damping", default="adams_default", help="body damping law or ratio")
+    model_args(s, cb_modes=False, damping=True)
     s.add_argument("--seed", type=int, default=0, help="noise seed")
     s.add_argument("--plot", type=int, default=4, help="channels to plot")
     s.set_defaults(func=_cmd_study_modes)
@@ -692,11 +477,10 @@ def build_parser() -> argparse.ArgumentParser:
     s = model.add_parser("info", help="mass, CoG, dof count, mode table (torsion/bending) of "
                                       "the body")
     s.add_argument("--body", default=None, help="body YAML (default: bundled config/body.yaml)")
-    s.add_argument("--element-length", type=float, default=None, help="mesh size [m]")
+    model_args(s, cb_modes=False, cache=True)
     s.add_argument("--cb-modes", type=int, default=0,
                    help="also reduce with this many fixed-interface modes (Craig-Bampton)")
     s.add_argument("--modes", type=int, default=26, help="rows of the mode table")
-    s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
     s.set_defaults(func=_cmd_model_info)
     s = model.add_parser("import", help="read your own body from Nastran bulk data (BDF): "
                                         "sizes, mass, CoG, constraints, skipped cards, modes")
@@ -715,7 +499,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--format", default="bdf", choices=["bdf"], help="output format")
     s.add_argument("--out", required=True, help="output deck")
     s.add_argument("--body", default=None, help="body YAML (default: bundled config/body.yaml)")
-    s.add_argument("--element-length", type=float, default=None, help="mesh size [m]")
+    model_args(s, cb_modes=False)
     s.set_defaults(func=_cmd_model_export)
 
     from coach_rig_ros.synth.cli import register as register_synth
@@ -739,9 +523,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "when the bag's metadata has none")
     s.add_argument("--model", action="store_true", help="pair the modes with the model's "
                    "(linearised on its tyres at the driven speed, or on the rig) by MAC")
-    s.add_argument("--element-length", type=float, default=None, help="with --model: mesh "
-                   "size [m] (default: the bundled body's)")
-    _cb_modes_arg(s)
+    model_args(s)   # with --model
     s.set_defaults(func=_cmd_modal)
 
     s = sub.add_parser("diagnose", help="what the simulation gets wrong, why, and the gain of "
@@ -768,9 +550,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="use running worker nodes instead (comma-separated namespaces, e.g. "
                         "on other hosts of the ROS domain; the bag path must be valid there)")
     s.add_argument("--config", default=None, help="diagnosis YAML (default: bundled)")
-    s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
-    _cb_modes_arg(s)
-    s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
+    model_args(s, cache=True)
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_diagnose)
 
@@ -809,8 +589,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="drive iterations of the rig step")
     s.add_argument("--effect", default="damping",
                    help="hidden effect of the truth coach (see synthesize --list-effects)")
-    s.add_argument("--element-length", type=float, default=None, help="body mesh size [m]")
-    _cb_modes_arg(s)
+    s.add_argument("--fidelity", choices=("realistic", "exact"), default="realistic",
+                   help="measured world: realistic (differs from the model in form too; the "
+                   "diagnosis weighs it with its model-form budget) or exact (the closed "
+                   "world: the model plus the hidden effect, noise-only weights)")
+    model_args(s)
     s.set_defaults(func=_cmd_demo)
     return p
 

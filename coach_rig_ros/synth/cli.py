@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from coach_rig_ros.cliargs import model_args
 from coach_rig_ros.simulation import ModelSpec
 
 
@@ -27,7 +28,7 @@ def _cmd_synthesize(a: argparse.Namespace) -> int:
         return 0
     if not a.out:
         raise SynthError("synthesize: --out BAG is required (or --list-effects)")
-    from coach_rig_ros.simulation import ModelSpec, parse_damping
+    from coach_rig_ros.simulation import parse_damping
 
     effects = [parse_effect(t) for t in a.effect or []]
     spec = ModelSpec(body_config=a.body, element_length=a.element_length, cb_modes=a.cb_modes,
@@ -67,12 +68,7 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                    help="hidden effect (repeatable); see --list-effects")
     s.add_argument("--list-effects", action="store_true",
                    help="print the effect families, their parameters and exit")
-    s.add_argument("--element-length", type=float, default=None, help="mesh size [m]")
-    s.add_argument("--cb-modes", type=int, default=ModelSpec().cb_modes,
-                   help="nominal fixed-interface modes")
-    s.add_argument("--damping", default="adams_default",
-                   help="nominal damping: adams_default | thesis_step | thesis_nested_if | a "
-                        "constant ratio")
+    model_args(s, damping=True)   # the nominal model the truth is built on
     s.add_argument("--body", default=None, help="body YAML (default: bundled)")
     s.add_argument("--vehicle", default=None, help="vehicle YAML (default: bundled)")
     s.add_argument("--overwrite", action="store_true", help="replace an existing bag")

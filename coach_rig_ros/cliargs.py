@@ -1,0 +1,27 @@
+"""Command-line options that several verbs share, declared once (``coach-rig`` and its
+``synthesize`` verb)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def model_args(s: argparse.ArgumentParser, *, cb_modes: bool = True, damping: bool = False,
+               cache: bool = False) -> None:
+    """The coach model's options (:class:`~coach_rig_ros.simulation.ModelSpec` fields), declared
+    once: ``--element-length``, ``--cb-modes`` (the nominal model's fixed-interface mode count,
+    one default), and where the verb uses them ``--damping`` and ``--cache-dir``."""
+    from coach_rig_ros.simulation import ModelSpec
+
+    s.add_argument("--element-length", type=float, default=None,
+                   help="body mesh size [m] (default: the body YAML's)")
+    if cb_modes:
+        s.add_argument("--cb-modes", type=int, default=ModelSpec().cb_modes,
+                       help="fixed-interface Craig-Bampton modes of the body (default: "
+                            f"{ModelSpec().cb_modes})")
+    if damping:
+        s.add_argument("--damping", default="adams_default",
+                       help="body damping: adams_default | thesis_step | thesis_nested_if | "
+                            "a constant ratio")
+    if cache:
+        s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
