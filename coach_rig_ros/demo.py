@@ -1,23 +1,33 @@
 """``make demo`` / ``coach-rig demo``: the whole story end to end on the bundled default.
 
-1. **Measured data**: the synthesizer drives the *truth* coach -- the nominal model with a
+1. **Measured data**: the synthesizer drives the *truth* coach over the default proving-ground
+   track and writes a measured bag (54 recorded channels, sensor noise). The truth has a
    hidden effect (default: structural damping after the thesis's banded law, expression #2)
-   -- over the default proving-ground track and writes a measured bag (54 recorded channels,
-   sensor noise).
-2. **Simulation**: the *nominal* coach runs the same track in the virtual proving ground.
+   and, in the default ``realistic`` world, differs from the model in form too: manufacturing
+   scatter, a finer body mesh, another realisation of the road, the driver's speed, sensor
+   installation and DAQ (``config/synth.yaml`` ``world:``). ``fidelity="exact"`` keeps the
+   closed world (the model plus the hidden effect).
+2. **Simulation**: the *nominal* coach runs the same track in the virtual proving ground (the
+   track as the bag's metadata describes it: the model's road, not the truth's).
 3. **Graph, correlation**: two ``replay`` nodes play the measured and the simulated bag
    (lock-step) into the ``analyzer`` node over real DDS, which correlates them and writes the
    report; the discrepancy picture names the groups and bands the model gets wrong.
-4. **Rig iteration**: ``coach-rig iterate --graph`` -- replay of the measured accelerations
-   into the ``iteration`` node, which identifies and iterates the 10-channel rig drive through
-   the ``rig`` and ``simulator`` nodes (nominal coach): the rig reproduces the targets while
-   the non-target channels keep the model's error.
-5. **Diagnosis**: ``diagnose`` on a pool of ``worker`` nodes over DDS (``--workers``) screens
-   and fits every plausible extension, names the cause (or ``none``) and its parameters.
-6. **Extension, re-run**: the extended coach runs the track again; its bag is replayed into
-   the analyzer beside the measured one (the "after" report), and the diagnosis section
-   (``diagnosis.html``) is written next to the first report and linked from it.
-7. **Before -> after** table of targets and non-targets (the numbers of ``diagnosis.json``).
+4. **Rig iteration**: the iteration job through the graph -- replay of the measured
+   accelerations into the ``iteration`` node, which identifies and iterates the 10-channel rig
+   drive through the ``rig`` and ``simulator`` nodes (nominal coach): the rig reproduces the
+   targets while the non-target channels keep the model's error.
+5. **Diagnosis**: the diagnosis job on a pool of ``worker`` nodes over DDS (``workers``)
+   screens and fits every plausible extension and reaches an outcome -- a named cause with
+   its parameters, ``none``, ``unexplained`` (where the discrepancy sits) or ``ambiguous`` --
+   weighing the realistic world's discrepancy with the model-form budget (the closed world:
+   noise-only weights).
+6. **Extension, re-run**: a named cause's extended coach runs the track again; its bag is
+   replayed into the analyzer beside the measured one (the "after" report), and the
+   diagnosis section (``diagnosis.html``) is written next to the first report and linked
+   from it.
+7. **Before -> after** table of targets and non-targets (the numbers of ``diagnosis.json``),
+   and the outcome scored against the truth sidecar (which the diagnosis never reads): what
+   it named rightly, what it missed, what it left unexplained.
 """
 
 from __future__ import annotations
@@ -25,14 +35,19 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from coach_rig_ros.bags import MEASURED_TOPIC, write_bag
 from coach_rig_ros.diagnosis.result import before_after_table
 from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.families.base import Effect
+from coach_rig_ros.jobs import DiagnosisRequest, IterationRequest, run_diagnosis, run_iteration
 from coach_rig_ros.jsonio import json_value
+from coach_rig_ros.synth.synthesize import read_truth
 
 DEFAULT_EFFECT = "damping"
 SIMULATED_TOPIC = "/coach/sensors"
@@ -66,8 +81,8 @@ def _correlate_in_graph(measured: Path, simulated: Path, report_dir: Path, run_i
 
 def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
              effect: str = DEFAULT_EFFECT, element_length: float | None = None,
-             cb_modes: int | None = None, workers: int = 2, rig_iterations: int = 3) -> int:
-    from coach_rig_ros import cli
+             cb_modes: int | None = None, workers: int = 2, rig_iterations: int = 3,
+             fidelity: str = "realistic") -> int:
     from coach_rig_ros.analysis import load_correlation_config
     from coach_rig_ros.diagnosis.discrepancy import discrepancy_picture
     from coach_rig_ros.diagnosis.runs import ExtendedRuns
@@ -82,16 +97,15 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
     os.environ["ROS_DOMAIN_ID"] = str(domain_id)   # every graph and pool below
     cb_modes = ModelSpec().cb_modes if cb_modes is None else cb_modes
     spec = ModelSpec(element_length=element_length, cb_modes=cb_modes)
-    model_args = [*(["--element-length", str(element_length)] if element_length else []),
-                  "--cb-modes", str(cb_modes)]
 
     t0 = time.perf_counter()
-    # the closed world (truth = model + the hidden effect) until the diagnosis weighs the
-    # realistic world's model-form error (README: what the diagnosis can and cannot tell)
+    # realistic: the truth coach differs from the model in form too (scatter, a finer body,
+    # another road, sensor installation; config/synth.yaml world:), and the diagnosis weighs
+    # that with its model-form budget; exact: the closed world (model + the hidden effect)
     measured = synthesize(out / "measured", duration_s=duration, effects=[effect],
-                          model_spec=spec, overwrite=True, fidelity="exact")
+                          model_spec=spec, overwrite=True, fidelity=fidelity)
     _step(1, f"measured bag {measured} from the truth coach (hidden effect: {effect}; "
-             f"{time.perf_counter() - t0:.0f} s)")
+             f"{fidelity} world; {time.perf_counter() - t0:.0f} s)")
 
     t0 = time.perf_counter()
     # the setup diagnose resolves (the bag metadata's road): shared simulation cache
@@ -117,26 +131,30 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
     t0 = time.perf_counter()
     _step(4, f"rig iteration over the ROS graph (replay -> iteration <-> rig <-> simulator, "
              f"{rig_iterations} iterations, 10-channel displacement control):")
-    rc = cli.main(["iterate", "--measured", str(measured), "--out", str(out / "rig"),
-                   "--graph", "--max-iterations", str(rig_iterations), *model_args])
-    if rc:
-        raise CoachRigError(f"demo: rig iteration failed (exit {rc})")
+    rig = run_iteration(IterationRequest(measured=str(measured), out=str(out / "rig"),
+                                         graph=True, max_iterations=rig_iterations,
+                                         element_length=element_length, cb_modes=cb_modes))
+    print(rig.text())
     _step(4, f"rig iteration done in {time.perf_counter() - t0:.0f} s")
 
     t0 = time.perf_counter()
     _step(5, f"diagnosis on {workers} worker node(s) over DDS:")
-    # the closed world: noise-only weights (no model-form budget), as the bag above is the
-    # model's own output plus the hidden effect (README: On data the model did not make)
-    closed = out / "closed_world_diagnosis.yaml"
-    closed.write_text("diagnosis:\n  budget: {members: 0}\n", encoding="utf-8")
-    rc = cli.main(["diagnose", "--measured", str(measured), "--out", str(report_dir),
-                   "--workers", str(workers), "--config", str(closed), *model_args])
-    if rc:
-        raise CoachRigError(f"demo: diagnosis failed (exit {rc})")
+    config = None
+    if fidelity == "exact":
+        # the closed world: noise-only weights (no model-form budget), as the bag above is
+        # the model's own output plus the hidden effect (README: On data the model did not
+        # make); the realistic world takes the bundled config with its budget
+        closed = out / "closed_world_diagnosis.yaml"
+        closed.write_text("diagnosis:\n  budget: {members: 0}\n", encoding="utf-8")
+        config = str(closed)
+    found = run_diagnosis(DiagnosisRequest(measured=str(measured), out=str(report_dir),
+                                           workers=workers, config=config,
+                                           element_length=element_length, cb_modes=cb_modes))
+    print(found.text())
     doc = json.loads((report_dir / "diagnosis.json").read_text("utf-8"))
     _step(5, f"diagnosis done in {time.perf_counter() - t0:.0f} s: cause {doc['cause']}")
 
-    if doc["cause"] != "none":
+    if doc["effects"]:   # a named cause (none, unexplained, ambiguous adopt nothing)
         from coach_rig_ros.families import effect_from_dict
 
         t0 = time.perf_counter()
@@ -151,15 +169,58 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
                  f"{s0.mean_tddi:.3f} -> {s1.mean_tddi:.3f}, mean |ln Drel| "
                  f"{s0.mean_abs_log_drel:.3f} -> {s1.mean_abs_log_drel:.3f}")
     else:
-        _step(6, "no significant model error: nothing to extend")
+        _step(6, f"outcome {doc['outcome']['kind']}: nothing adopted, nothing to re-run")
 
     _step(7, f"before -> after (diagnosis.json, {time.perf_counter() - t_start:.0f} s in "
              "all):")
     print(before_after_table(doc))
+    print(score_text(doc, read_truth(measured).effects))
     print(f"report: {report_dir / 'report.html'} (diagnosis: {report_dir / 'diagnosis.html'}"
           + (f"; extended model: {out / 'report_extended' / 'report.html'})"
-             if doc["cause"] != "none" else ")"))
+             if doc["effects"] else ")"))
     return 0
+
+
+def expected_hypothesis(effect: Effect) -> str:
+    """The hypothesis name that names ``effect`` rightly: its family, with the region of a
+    joint or the triad of a rotated sensor (``joint:rear_overhang``, ``sensor:ACDOV``)."""
+    where = dict(effect.params)
+    for key in ("region", "location"):
+        if key in where:
+            return f"{effect.family}:{where[key]}"
+    return effect.family
+
+
+def score_text(doc: dict[str, Any], hidden: Sequence[Effect]) -> str:
+    """The diagnosis ``doc`` scored against the hidden effects (the truth sidecar, which the
+    diagnosis never reads): which it named rightly, which it missed, what it named that was
+    not hidden. A hypothesis names an effect when its family (and region / triad) agrees,
+    refinements included (``damping:banded`` names ``damping``); ``ambiguous`` counts where
+    the hidden one is among its names."""
+    outcome = doc["outcome"]
+    named = ([c["name"] for c in outcome["candidates"]]
+             if outcome["kind"] in ("cause", "ambiguous") else [])
+    parts = [p for n in named for p in n.split("+")]
+    expected = [expected_hypothesis(e) for e in hidden]
+
+    def names(exp: str, part: str) -> bool:
+        return part == exp or (":" not in exp and part.split(":")[0] == exp)
+
+    right = [x for x in expected if any(names(x, p) for p in parts)]
+    missed = [x for x in expected if x not in right]
+    wrong = [p for p in parts if not any(names(x, p) for x in expected)]
+    lines = [f"hidden (truth sidecar, for scoring only): "
+             f"{', '.join(e.text() for e in hidden) or 'nothing'}; outcome {outcome['kind']}"]
+    if right:
+        lines.append(f"  named rightly: {', '.join(right)}")
+    if missed:
+        lines.append(f"  not named: {', '.join(missed)}")
+    if wrong and outcome["kind"] == "cause":
+        lines.append(f"  named but not hidden: {', '.join(wrong)}")
+    if outcome["kind"] == "unexplained":
+        lines.append("  left unexplained: beyond the model-form budget, and no extension "
+                     "explains it within it (where it sits: above)")
+    return "\n".join(lines)
 
 
 def _group_table(result: object) -> str:

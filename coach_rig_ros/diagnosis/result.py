@@ -74,6 +74,8 @@ def before_after_table(doc: dict[str, Any], markdown: bool = True) -> str:
         names = ", ".join(f"{c['name']} ({_share_text(c['share'])})"
                           for c in outcome["candidates"])
         head = f"outcome: {outcome['kind']} ({outcome['reason']}); candidates: {names or '-'}"
+        if outcome.get("where"):
+            head += "\nwhere it sits: " + "; ".join(outcome["where"])
     elif doc["cause"] == NONE:   # why the verdict says none (the selection's may disagree)
         head = f"cause: none ({outcome.get('reason') or doc['reason']})"
     else:
