@@ -70,10 +70,12 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import os
 import threading
 import warnings
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -277,6 +279,8 @@ _MEMBER_LOCK = threading.Lock()
 MEMBER_CACHE = 64
 """Identified modes of ensemble members kept per process (a member's record depends on the
 model, the test and its nuisance draw, never on the measured bag)."""
+MODAL_THREADS = os.cpu_count() or 1
+"""Threads identifying the ensemble members' modes (one per core)."""
 
 
 def member_modes(key: tuple[Any, ...], history: Callable[[], TimeHistory],
@@ -393,12 +397,20 @@ def identify_modes(measured: TimeHistory, spec: ModelSpec, setup: Setup,
     conditions = setup_conditions(setup)
     fine = next(((m.spec, config.budget.refinement[0]) for m in ensemble if m.spec != spec),
                 None)
+    draws = [m for m in ensemble if isinstance(m.setup, NuisanceSetup)]
+
+    def identified(m: ExtendedRuns) -> BagModes:
+        return member_modes((m.spec, m.setup.key()), functools.partial(m.simulate, ()),
+                            channels, conditions)
+
     try:   # one BLAS thread: the same numbers in any process, and no oversubscription of
-        # the cores when several diagnoses run side by side (a 2048-row eigh per SSI)
-        with blas_threads():
-            members = [member_modes((m.spec, m.setup.key()),
-                                    functools.partial(m.simulate, ()), channels, conditions)
-                       for m in ensemble if isinstance(m.setup, NuisanceSetup)]
+        # the cores when several diagnoses run side by side (a 2048-row eigh per SSI); held
+        # around the threads so that no thread's own limit is undone by another's exit. The
+        # members on threads, one per core: the proving-ground loop and LAPACK release the
+        # GIL, and each member's modes depend on its record alone (the same in any order)
+        with blas_threads(), ThreadPoolExecutor(max(1, min(len(draws), MODAL_THREADS))
+                                                ) as threads:
+            members = list(threads.map(identified, draws))
             evidence = modal_evidence(measured, channels, conditions, spec, cfg, members,
                                       fine)
     except OMAError as exc:
