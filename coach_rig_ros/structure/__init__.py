@@ -6,7 +6,9 @@
 * :mod:`.shell` — flat MITC4/QM6 quadrilateral and MITC3/CST triangle shells, consistent or
   lumped mass, Z1/Z2 surface strain recovery.
 * :mod:`.nastran` — Nastran bulk-data import (pyNastran reads the cards), verification
-  eigen-solve, Craig-Bampton body of an imported model, BDF export of the beam body.
+  eigen-solve, Craig-Bampton body of an imported model, BDF export of the beam body; a
+  package (deck reading and card check, card builder, beam mass, model and eigen-solve,
+  interface and gauges, reduction, report, export, body YAML).
 * :mod:`.bodyinwhite` — procedural body-in-white from ``config/body.yaml`` (regions, doors,
   attachment points, gauges, mass tuning, joint-stiffness scaling).
 * :mod:`.modeshapes` — free-free modes and automatic mode-type labels.
