@@ -191,6 +191,28 @@ def expected_hypothesis(effect: Effect) -> str:
     return effect.family
 
 
+def parameter_coverage(doc: dict[str, Any], hidden: Sequence[Effect]) -> list[str]:
+    """Per fitted parameter of a named cause that a hidden effect of the same family also has
+    (``r1`` of ``damping:banded`` and of the hidden ``damping``): the value, its 95 % interval
+    (+- 1.96 std) and whether that covers the hidden value. A truth on another mesh or with
+    scatter is not exactly the model's parameter, so a miss is a finding, not a rounding."""
+    outcome = doc["outcome"]
+    if outcome["kind"] != "cause" or "+" in outcome["candidates"][0]["name"]:
+        return []   # a pair's parameters are not told apart by family here
+    family = outcome["candidates"][0]["name"].split(":")[0]
+    truth = {k: v for e in hidden if e.family == family for k, v in e.params
+             if isinstance(v, float | int)}
+    out = []
+    for name, p in doc.get("parameters", {}).items():
+        if name not in truth or p["std"] is None:
+            continue
+        lo, hi = p["value"] - 1.96 * p["std"], p["value"] + 1.96 * p["std"]
+        covers = lo <= truth[name] <= hi
+        out.append(f"{name} = {p['value']:.4g}, 95 % {lo:.4g} .. {hi:.4g} ({p['interval']}): "
+                   f"hidden {truth[name]:.4g} {'covered' if covers else 'NOT covered'}")
+    return out
+
+
 def score_text(doc: dict[str, Any], hidden: Sequence[Effect]) -> str:
     """The diagnosis ``doc`` scored against the hidden effects (the truth sidecar, which the
     diagnosis never reads): which it named rightly, which it missed, what it named that was
@@ -213,6 +235,7 @@ def score_text(doc: dict[str, Any], hidden: Sequence[Effect]) -> str:
              f"{', '.join(e.text() for e in hidden) or 'nothing'}; outcome {outcome['kind']}"]
     if right:
         lines.append(f"  named rightly: {', '.join(right)}")
+        lines += [f"  {line}" for line in parameter_coverage(doc, hidden)]
     if missed:
         lines.append(f"  not named: {', '.join(missed)}")
     if wrong and outcome["kind"] == "cause":

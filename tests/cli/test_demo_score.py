@@ -58,3 +58,13 @@ def test_the_table_says_where_an_unexplained_discrepancy_sits() -> None:
     assert lines[0].startswith("outcome: unexplained (why); candidates: damper (explains 50 %)")
     assert lines[1] == ("where it sits: accelerations, 3-8 Hz: under 0.5x; strains, 0-3 Hz: "
                         "over 2x")
+
+
+def test_the_fitted_parameters_are_scored_against_the_hidden_values() -> None:
+    doc = {**_outcome("cause", "damping:banded"), "cause": "damping:banded",
+           "parameters": {"r1": {"value": 0.042, "std": 0.0049, "interval": "model-form"},
+                          "r4": {"value": 0.12, "std": 0.02, "interval": "model-form"}}}
+    hidden = (parse_effect("damping:r1=0.034,r2=0.092,r3=0.27,r4=0.211"),)
+    text = score_text(doc, hidden)
+    assert "r1 = 0.042, 95 % 0.0324 .. 0.0516 (model-form): hidden 0.034 covered" in text
+    assert "r4 = 0.12, 95 % 0.0808 .. 0.1592 (model-form): hidden 0.211 NOT covered" in text
