@@ -16,7 +16,7 @@ import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from coach_rig_ros.cliargs import model_args
+from coach_rig_ros.cliargs import effect_args, model_args
 from coach_rig_ros.errors import CoachRigError
 
 Handler = Callable[[argparse.Namespace], int]
@@ -147,13 +147,14 @@ def _cmd_analyze(a: argparse.Namespace) -> int:
 
 def _cmd_simulate(a: argparse.Namespace) -> int:
     from coach_rig_ros.bags import read_bag, write_bag
-    from coach_rig_ros.simulation import ModelSpec, build_simulator, parse_damping, simulate
+    from coach_rig_ros.simulation import ModelSpec, parse_damping, simulate
+    from coach_rig_ros.synth.truth import extended_simulator
 
     spindle = read_bag(a.spindle, topic=a.topic or None)
     spec = ModelSpec(body_config=a.body, element_length=a.element_length,
                      cb_modes=a.cb_modes, damping=parse_damping(a.damping),
                      vehicle_config=a.vehicle, cache_dir=a.cache_dir)
-    out = simulate(build_simulator(spec), spindle, a.block_size)
+    out = simulate(extended_simulator(spec, a.effect), spindle, a.block_size)
     write_bag(a.out, {"/coach/sensors": out}, overwrite=a.overwrite)
     print(f"wrote {a.out}: {len(out.names)} channels x {out.n_samples} samples "
           f"({out.duration:.1f} s at {out.sample_rate:g} Hz)")
@@ -231,7 +232,7 @@ def _cmd_iterate(a: argparse.Namespace) -> int:
         cache_dir=a.cache_dir, rig=a.rig, control=a.control, max_iterations=a.max_iterations,
         target_tddi=a.target_tddi, config=a.config,
         overrides=json.loads(a.config_overrides) if a.config_overrides else {},
-        topic=a.topic, graph=a.graph, limit=a.limit))
+        topic=a.topic, graph=a.graph, limit=a.limit, effects=tuple(a.effect)))
     print(outcome.text())
     return 0
 
@@ -442,6 +443,8 @@ def build_parser() -> argparse.ArgumentParser:
     g = s.add_mutually_exclusive_group()
     g.add_argument("--graph", action="store_true", help="run through the ROS graph's nodes")
     g.add_argument("--offline", action="store_true", help="run the cores in-process (default)")
+    effect_args(s, "extend the coach, e.g. by the cause and parameters a diagnosis named "
+                   "(its diagnosis.json effects)")
     s.add_argument("--limit", action="store_true",
                    help="also compute the reachable limit (least-squares drive over the FRF, "
                         "the RPC loop on the plant to convergence): TDDI floors per channel, "
@@ -455,6 +458,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--body", default=None, help="body YAML (default: bundled)")
     model_args(s, damping=True, cache=True)
     s.add_argument("--vehicle", default=None, help="vehicle YAML (default: bundled)")
+    effect_args(s, "extend the coach, e.g. by the cause a diagnosis named")
     s.add_argument("--block-size", type=int, default=128, help="samples per bag message")
     s.add_argument("--topic", default="", help="topic to write (default: /coach/sensors)")
     s.add_argument("--overwrite", action="store_true", help="replace an existing bag")

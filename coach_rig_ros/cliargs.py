@@ -25,3 +25,11 @@ def model_args(s: argparse.ArgumentParser, *, cb_modes: bool = True, damping: bo
                             "a constant ratio")
     if cache:
         s.add_argument("--cache-dir", default=None, help="reduction cache (default: user cache)")
+
+
+def effect_args(s: argparse.ArgumentParser, what: str) -> None:
+    """``--effect FAMILY[:PARAM=VALUE,...]`` (repeatable, into ``effect``): effects of the
+    families (``synthesize --list-effects``); ``what`` says what they are to this verb."""
+    s.add_argument("--effect", action="append", default=[],
+                   metavar="FAMILY[:PARAM=VALUE,...]",
+                   help=f"{what} (repeatable); see synthesize --list-effects")

@@ -45,6 +45,8 @@ class IterationRequest:
         config: iteration YAML (None: bundled); overrides: merged into it.
         graph: through the ROS graph's nodes (else offline, in this process).
         limit: also compute the reachable limit (offline only).
+        effects: model extensions of the coach (effect text forms, e.g. the cause a diagnosis
+            named: the extended coach is driven to the targets); empty: the nominal model.
         progress: show a progress bar.
     """
 
@@ -65,6 +67,7 @@ class IterationRequest:
     topic: str = ""
     graph: bool = False
     limit: bool = False
+    effects: tuple[str, ...] = ()
     progress: bool = True
 
 
@@ -134,8 +137,12 @@ def run_iteration(req: IterationRequest) -> IterationOutcome:
     from coach_rig_ros.iteration.job import load_iteration_config
     from coach_rig_ros.iteration.plants import select_targets
     from coach_rig_ros.rig.layout import load_layout
+    from coach_rig_ros.synth.truth import effects_text, parse_effects_text
 
     layout = load_layout(req.rig)
+    effects = parse_effects_text(";".join(req.effects))
+    if effects and req.plant != "vehicle":
+        raise CoachRigError("iterate --effect extends the coach: plant 'vehicle' only")
     measured = read_bag(req.measured, topic=req.topic or None)
     target = select_targets(measured, req.targets, req.plant, layout, str(req.measured))
     overrides: dict[str, Any] = dict(req.overrides)
@@ -160,7 +167,8 @@ def run_iteration(req: IterationRequest) -> IterationOutcome:
                     "--damping", str(req.damping),
                     *(("--element-length", str(req.element_length))
                       if req.element_length else ()),
-                    *(("--cache-dir", req.cache_dir) if req.cache_dir else ()))
+                    *(("--cache-dir", req.cache_dir) if req.cache_dir else ()),
+                    *(("--effects", effects_text(effects)) if effects else ()))
         specs = iteration_specs(tbag, out, json.dumps(overrides), layout=req.rig,
                                 control=req.control, plant=req.plant, simulator_args=sim_args,
                                 config=req.config, targets=target.names)
@@ -177,14 +185,15 @@ def run_iteration(req: IterationRequest) -> IterationOutcome:
         summary = json.loads((out / "report" / "report.json").read_text())["summary"]
         report_html: Path | None = out / "report" / "report.html"
     else:
-        status, summary, report_html, limit = _iterate_offline(req, layout, target, cfg, out)
+        status, summary, report_html, limit = _iterate_offline(req, layout, target, cfg, out,
+                                                               effects)
     export(read_bag(out / "drive"), out / "drive.drv")
     best = json.loads((out / "iteration.json").read_text()).get("best_mean_tddi")
     return IterationOutcome(status, summary, out, report_html, limit, best)
 
 
-def _iterate_offline(req: IterationRequest, layout: Any, target: Any, cfg: Any, out: Path
-                     ) -> tuple[str, dict[str, Any], Path | None, Any]:
+def _iterate_offline(req: IterationRequest, layout: Any, target: Any, cfg: Any, out: Path,
+                     effects: tuple[Any, ...]) -> tuple[str, dict[str, Any], Path | None, Any]:
     """The offline path of :func:`run_iteration`: the plant in this process."""
     from tqdm import tqdm
 
@@ -192,12 +201,8 @@ def _iterate_offline(req: IterationRequest, layout: Any, target: Any, cfg: Any, 
     from coach_rig_ros.bags import read_bag
     from coach_rig_ros.iteration.job import run_job
     from coach_rig_ros.iteration.plants import rig_plant, vehicle_plant
-    from coach_rig_ros.simulation import (
-        ModelSpec,
-        build_simulator,
-        parse_damping,
-        rig_inputs_for,
-    )
+    from coach_rig_ros.simulation import ModelSpec, parse_damping, rig_inputs_for
+    from coach_rig_ros.synth.truth import extended_simulator
 
     fs = target.sample_rate
     if req.plant == "rig":
@@ -207,7 +212,8 @@ def _iterate_offline(req: IterationRequest, layout: Any, target: Any, cfg: Any, 
                          **({} if req.cb_modes is None else {"cb_modes": req.cb_modes}),
                          damping=parse_damping(req.damping), cache_dir=req.cache_dir,
                          rig_inputs=rig_inputs_for(req.rig))
-        plant = vehicle_plant(layout, req.control, fs, build_simulator(spec), target.names)
+        plant = vehicle_plant(layout, req.control, fs, extended_simulator(spec, effects),
+                              target.names)
     bar = tqdm(total=cfg.max_iterations + 1, desc="identification", unit="it",
                disable=not req.progress)
 

@@ -8,7 +8,9 @@ every run) and publishes every sensor channel of the catalog on ``/coach/sensors
 out per block in, same ``seq``/``first_sample``/``run_id``) and, with ``publish_clock``,
 ``/clock`` (simulation time; off by default -- one clock owner per graph, the replay).
 The model is built by :func:`coach_rig_ros.simulation.build_simulator` from the same spec as
-``coach-rig simulate``, so both give identical numbers. A divergence of the integration
+``coach-rig simulate``, so both give identical numbers; with ``effects`` (e.g. the cause a
+diagnosis named) by :func:`coach_rig_ros.synth.truth.extended_simulator`, as ``coach-rig
+iterate --effect``. A divergence of the integration
 (:class:`~coach_rig_ros.simulation.SimulationDivergence`: NaN/Inf, Newton non-convergence,
 runaway energy) publishes nothing for that block and stops the node with exit code 4 and a
 message naming topic, seq, block sample and dof / row / channel. ``~/command``: ``reset``
@@ -45,12 +47,12 @@ from coach_rig_ros.simulation import (
     ModelSpec,
     SimulationDivergence,
     SimulationError,
-    build_simulator,
     configure_force_control,
     parse_damping,
     rig_inputs_for,
     rig_to_spindle,
 )
+from coach_rig_ros.synth.truth import extended_simulator, parse_effects_text
 from coach_rig_ros.timehistory import TimeHistory
 
 PARAMS = (
@@ -62,6 +64,9 @@ PARAMS = (
           "fixed-interface normal modes of the Craig-Bampton body"),
     Param("damping", "adams_default", "body damping law: adams_default | thesis_step | "
                                       "thesis_nested_if | a constant ratio"),
+    Param("effects", "", "model extensions, e.g. the cause a diagnosis named: effect text "
+                         "forms FAMILY:PARAM=VALUE,... joined by ';' (empty = the nominal "
+                         "model)"),
     Param("vehicle_config", "", "vehicle YAML (empty = bundled config/vehicle.yaml)"),
     Param("cache_dir", "", "reduction cache directory (empty = user cache)"),
     Param("rig_layout", "", "rig layout whose spindle directions are driven, e.g. 11ch "
@@ -90,6 +95,7 @@ class SimulatorNode(ShellNode):
             Parameter(k, value=v) for k, v in overrides.items()], **node_kwargs)
         self.cfg = declare(self, PARAMS)
         self.spec = spec_from(self.cfg)
+        self.effects = parse_effects_text(self.cfg["effects"])
         self._build()
         self.checker: BlockChecker | None = None   # the current run's (a new one at seq 0)
         self.pub = GatedPublisher(self, ChannelBlock, self.cfg["sensors_topic"], BLOCK_QOS,
@@ -101,7 +107,7 @@ class SimulatorNode(ShellNode):
         self.create_service(Command, "~/command", self._on_command)
 
     def _build(self) -> None:
-        self.sim = build_simulator(self.spec)
+        self.sim = extended_simulator(self.spec, self.effects)
         sensors = self.sim.sensors
         if sensors is None:
             raise SimulationError("simulator: the model has no sensors")

@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from coach_rig_ros.cliargs import model_args
+from coach_rig_ros.cliargs import effect_args, model_args
 from coach_rig_ros.simulation import ModelSpec
 
 
@@ -30,7 +30,7 @@ def _cmd_synthesize(a: argparse.Namespace) -> int:
         raise SynthError("synthesize: --out BAG is required (or --list-effects)")
     from coach_rig_ros.simulation import parse_damping
 
-    effects = [parse_effect(t) for t in a.effect or []]
+    effects = [parse_effect(t) for t in a.effect]
     spec = ModelSpec(body_config=a.body, element_length=a.element_length, cb_modes=a.cb_modes,
                      damping=parse_damping(a.damping), vehicle_config=a.vehicle)
     out = synthesize(a.out, track=a.track, speed_kmh=a.speed, duration_s=a.duration,
@@ -64,8 +64,7 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                         "world:); exact: the closed world (model + hidden effects only)")
     s.add_argument("--world-seed", type=int, default=None,
                    help="seed of the world's nuisance draws (default: --seed)")
-    s.add_argument("--effect", action="append", default=[], metavar="FAMILY[:PARAM=VALUE,...]",
-                   help="hidden effect (repeatable); see --list-effects")
+    effect_args(s, "hidden effect of the truth coach")
     s.add_argument("--list-effects", action="store_true",
                    help="print the effect families, their parameters and exit")
     model_args(s, damping=True)   # the nominal model the truth is built on

@@ -20,7 +20,12 @@ from typing import Any
 
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.families import Effect, ModelParts, as_effect, families, family
-from coach_rig_ros.simulation import ModelSpec, accelerometer_points, build_flexbody
+from coach_rig_ros.simulation import (
+    ModelSpec,
+    accelerometer_points,
+    build_flexbody,
+    build_simulator,
+)
 from coach_rig_ros.structure.flexbody import FlexBody
 from coach_rig_ros.vehicle.tyre import TyreSet, load_tyres
 
@@ -151,5 +156,39 @@ def apply_effects(model_spec: ModelSpec, effects: Iterable[Effect | str] = (),
     return sim
 
 
-__all__ = ["TruthError", "TruthModel", "apply_effects", "apply_to_outputs", "output_only",
-           "truth_body", "truth_damping", "truth_tyres", "truth_vehicle"]
+def extended_simulator(model_spec: ModelSpec, effects: Iterable[Effect | str] = (),
+                       mode: str = "rig") -> Any:
+    """The simulator of the nominal ``model_spec``, extended by ``effects`` (e.g. the cause a
+    diagnosis named): :func:`~coach_rig_ros.simulation.build_simulator` itself without
+    effects (the nominal model, bit for bit), else :func:`apply_effects`."""
+    effs = tuple(effects)
+    if not effs:
+        return build_simulator(model_spec, mode=mode)
+    return apply_effects(model_spec, effs, mode)
+
+
+def parse_effects_text(text: str) -> tuple[Effect, ...]:
+    """``FAMILY:P=V,...;FAMILY:...`` (:meth:`Effect.text` forms joined by ``;``, the form a
+    node parameter carries) -> effects; empty text: none."""
+    return tuple(as_effect(t) for t in text.split(";") if t.strip())
+
+
+def effects_text(effects: Iterable[Effect]) -> str:
+    """The inverse of :func:`parse_effects_text` (values in ``repr``: exact round trip)."""
+    return ";".join(e.text() for e in effects)
+
+
+__all__ = [
+    "TruthError",
+    "TruthModel",
+    "apply_effects",
+    "apply_to_outputs",
+    "effects_text",
+    "extended_simulator",
+    "output_only",
+    "parse_effects_text",
+    "truth_body",
+    "truth_damping",
+    "truth_tyres",
+    "truth_vehicle",
+]

@@ -21,7 +21,10 @@ pytestmark = pytest.mark.ros
 MESH = "1.0"  # coarse test mesh (~3.7k dof) with 60 fixed-interface modes
 
 
-def test_simulator_node_equals_offline(tmp_path: Path) -> None:
+@pytest.mark.parametrize("effect", ["", "mounts:scale=0.5,mount=all"])
+def test_simulator_node_equals_offline(tmp_path: Path, effect: str) -> None:
+    """Nominal, and extended by an effect (``--effects`` of the node, ``--effect`` of the CLI:
+    e.g. the cause a diagnosis named) -- the same numbers to the last bit."""
     layout = load_layout("10ch")
     rng = np.random.default_rng(4)
     sos = signal.butter(2, [0.5, 15.0], btype="bandpass", fs=512.0, output="sos")
@@ -30,7 +33,7 @@ def test_simulator_node_equals_offline(tmp_path: Path) -> None:
     dbag = write_bag(tmp_path / "drive", {"/rig/drive": drive})
     model = ("--element-length", MESH, "--cb-modes", "60", "--cache-dir", str(tmp_path / "c"))
     specs = [NodeSpec("recorder", ("--topics", "/coach/sensors", "--out", str(tmp_path / "g"))),
-             NodeSpec("simulator", model),
+             NodeSpec("simulator", (*model, *(("--effects", effect) if effect else ()))),
              NodeSpec("rig", ()),
              NodeSpec("replay", ("--bag", str(dbag), "--rate", "0"))]
     with Graph(specs, echo=False, startup_timeout=240) as g:
@@ -42,13 +45,19 @@ def test_simulator_node_equals_offline(tmp_path: Path) -> None:
     actuated, _ = ActuatorChain(layout, "displacement", 512.0).actuated(drive.data)
     sbag = write_bag(tmp_path / "spindle", {"/rig/spindle": TimeHistory(
         layout.names, ("m",) * 10, 512.0, actuated)})
-    assert main(["simulate", "--spindle", str(sbag), "--out", str(tmp_path / "off"),
-                 "--element-length", MESH, "--cb-modes", "60",
-                 "--cache-dir", str(tmp_path / "c")]) == 0
-    offline = read_bag(tmp_path / "off")
-    assert online.names == offline.names and online.units == offline.units
-    np.testing.assert_array_equal(online.data, offline.data)
+    def offline(out: str, *extra: str) -> TimeHistory:
+        assert main(["simulate", "--spindle", str(sbag), "--out", str(tmp_path / out),
+                     "--element-length", MESH, "--cb-modes", "60",
+                     "--cache-dir", str(tmp_path / "c"), *extra]) == 0
+        return read_bag(tmp_path / out)
+
+    off = offline("off", *(("--effect", effect) if effect else ()))
+    assert online.names == off.names and online.units == off.units
+    np.testing.assert_array_equal(online.data, off.data)
     assert np.std(online.channel("ACFOHZ")) > 0.0 and np.isfinite(online.data).all()
+    if effect:   # and the extension is really in the model: softer mounts move the powertrain
+        nominal = offline("nominal")
+        assert not np.array_equal(off.data, nominal.data)
 
 
 def test_reset_in_the_middle_of_a_run_is_refused_and_between_runs_accepted(
