@@ -25,7 +25,12 @@
    replayed into the analyzer beside the measured one (the "after" report), and the
    diagnosis section (``diagnosis.html``) is written next to the first report and linked
    from it.
-7. **Before -> after** table of targets and non-targets (the numbers of ``diagnosis.json``),
+7. **The extended coach on the rig**: the drive iterated again to the same targets with the
+   named cause in the simulator node, both final drives played through their coaches and every
+   channel correlated by the analyzer -- the gain where time histories can be compared (on
+   the proving ground the road is another realisation; TDDI of two independent realisations
+   stays near sqrt(2)): targets, strains, damper strokes (:func:`rig_table`).
+8. **Before -> after** table of targets and non-targets (the numbers of ``diagnosis.json``),
    and the outcome scored against the truth sidecar (which the diagnosis never reads): what
    it named rightly, what it missed, what it left unexplained.
 """
@@ -33,6 +38,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from collections.abc import Sequence
@@ -44,6 +50,7 @@ import numpy as np
 from coach_rig_ros.bags import MEASURED_TOPIC, write_bag
 from coach_rig_ros.diagnosis.result import before_after_table
 from coach_rig_ros.errors import CoachRigError
+from coach_rig_ros.families import effect_from_dict
 from coach_rig_ros.families.base import Effect
 from coach_rig_ros.jobs import DiagnosisRequest, IterationRequest, run_diagnosis, run_iteration
 from coach_rig_ros.jsonio import json_value
@@ -51,7 +58,7 @@ from coach_rig_ros.synth.synthesize import read_truth
 
 DEFAULT_EFFECT = "damping"
 SIMULATED_TOPIC = "/coach/sensors"
-N_STEPS = 7
+N_STEPS = 8
 
 
 def _step(k: int, text: str) -> None:
@@ -155,8 +162,6 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
     _step(5, f"diagnosis done in {time.perf_counter() - t0:.0f} s: cause {doc['cause']}")
 
     if doc["effects"]:   # a named cause (none, unexplained, ambiguous adopt nothing)
-        from coach_rig_ros.families import effect_from_dict
-
         t0 = time.perf_counter()
         extended = runs.simulate(tuple(effect_from_dict(e) for e in doc["effects"]))
         sim_after = write_bag(out / "simulated_extended", {SIMULATED_TOPIC: extended},
@@ -171,7 +176,19 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
     else:
         _step(6, f"outcome {doc['outcome']['kind']}: nothing adopted, nothing to re-run")
 
-    _step(7, f"before -> after (diagnosis.json, {time.perf_counter() - t_start:.0f} s in "
+    if doc["effects"]:
+        t0 = time.perf_counter()
+        _step(7, "the extended coach on the rig: the drive iterated again, through the graph, "
+                 "to the same targets with the named cause in the simulator:")
+        effects = tuple(effect_from_dict(e) for e in doc["effects"])
+        table = rig_comparison(measured, out, spec, effects, rig_iterations, domain_id)
+        _step(7, f"both final drives played through their coaches, every channel replayed "
+                 f"into the analyzer beside the measured bag ({time.perf_counter() - t0:.0f} s):")
+        print(table)
+    else:
+        _step(7, "no cause named: no extended coach to drive on the rig")
+
+    _step(8, f"before -> after (diagnosis.json, {time.perf_counter() - t_start:.0f} s in "
              "all):")
     print(before_after_table(doc))
     print(score_text(doc, read_truth(measured).effects))
@@ -179,6 +196,74 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
           + (f"; extended model: {out / 'report_extended' / 'report.html'})"
              if doc["effects"] else ")"))
     return 0
+
+
+def rig_comparison(measured: Path, out: Path, spec: Any, effects: Sequence[Effect],
+                   rig_iterations: int, domain_id: int) -> str:
+    """The thesis's protocol for the gain of an extension: the rig drive iterated to the
+    measured targets with the extended coach in the simulator (``out/rig_extended``, through
+    the graph), then both final drives -- the nominal coach's of ``out/rig`` and this one --
+    played through their coaches and every channel correlated against the measured bag by the
+    analyzer node; :func:`rig_table` of the two."""
+    rig_ext = run_iteration(IterationRequest(
+        measured=str(measured), out=str(out / "rig_extended"), graph=True,
+        max_iterations=rig_iterations, element_length=spec.element_length,
+        cb_modes=spec.cb_modes, effects=tuple(e.text() for e in effects)))
+    print(rig_ext.text())
+    on_rig = [_correlate_in_graph(
+        measured, _rig_record(spec, effs, job / "drive", out / f"{job.name}_all"),
+        out / f"report_{job.name}", job.name, domain_id)
+        for effs, job in (((), out / "rig"), (tuple(effects), out / "rig_extended"))]
+    return rig_table(*on_rig)
+
+
+def _rig_record(spec: Any, effects: Sequence[Effect], drive_bag: Path, out: Path) -> Path:
+    """Every channel of the coach (``spec`` extended by ``effects``) on the rig playing the
+    drive in ``drive_bag``, written as a bag on :data:`SIMULATED_TOPIC`."""
+    from coach_rig_ros.bags import read_bag
+    from coach_rig_ros.rig.layout import load_layout
+    from coach_rig_ros.simulation import play_on_rig
+    from coach_rig_ros.synth.truth import extended_simulator
+
+    layout = load_layout("10ch")
+    drive = read_bag(drive_bag)
+    record, _ = play_on_rig(extended_simulator(spec, effects), layout, "displacement",
+                            drive.select(list(layout.names)).data, drive.sample_rate)
+    return write_bag(out, {SIMULATED_TOPIC: record}, overwrite=True)
+
+
+RIG_NON_TARGETS = (("strains", "strain"), ("damper strokes", "stroke"))
+"""Non-target sets compared on the rig (label, quantity): the body's strains and the damper
+strokes. The spindle forces are the rig's boundary (the reaction to the imposed spindle
+motion, not the tyre's force on the road: the longitudinal and lateral ones differ by orders
+of magnitude) and are left out of that comparison."""
+
+
+def rig_table(nominal: Any, extended: Any) -> str:
+    """Targets and the non-target sets of :data:`RIG_NON_TARGETS` on the rig -- the nominal and
+    the extended coach each driven to the measured targets -- from the analyzer's correlations
+    of every channel: what the extension gains where the time histories can be compared (the
+    thesis's protocol)."""
+    from coach_rig_ros.channels import load_catalog
+    from coach_rig_ros.diagnosis.discrepancy import discrepancy_picture
+    from coach_rig_ros.diagnosis.metrics import metrics, relative_gain
+
+    cat = load_catalog()
+    rows = [f"  {'on the rig':15s} {'metric':18s} {'nominal':>9s} {'extended':>9s} "
+            f"{'gain':>7s}"]
+    for i, (label, quantity) in enumerate((("targets", ""), *RIG_NON_TARGETS)):
+        kept = [n for n in nominal.names if n in cat and cat[n].quantity == quantity]
+        before = metrics(nominal, discrepancy_picture(nominal), kept)
+        after = metrics(extended, discrepancy_picture(extended), kept)
+        key = "targets" if i == 0 else "non_targets"
+        b, a, gain = getattr(before, key), getattr(after, key), relative_gain(before, after)[key]
+        for name, metric in (("mean TDDI", "mean_tddi"), ("max TDDI", "max_tddi"),
+                             ("median |ln Drel|", "median_abs_log_drel")):
+            g = gain.get(metric)
+            rows.append(f"  {label:15s} {name:18s} {getattr(b, metric):9.3f} "
+                        f"{getattr(a, metric):9.3f} "
+                        + (f"{100 * g:6.0f}%" if g is not None and math.isfinite(g) else ""))
+    return "\n".join(rows)
 
 
 def expected_hypothesis(effect: Effect) -> str:

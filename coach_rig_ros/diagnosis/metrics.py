@@ -68,11 +68,15 @@ def _set_metrics(result: CorrelationResult, rho: np.ndarray, names: Sequence[str
                       float(np.median(np.abs(np.log(dpos)))) if dpos.size else math.nan)
 
 
-def metrics(result: CorrelationResult, picture: DiscrepancyPicture) -> Metrics:
+def metrics(result: CorrelationResult, picture: DiscrepancyPicture,
+            non_targets: Sequence[str] | None = None) -> Metrics:
     """:class:`Metrics` of ``result``; targets/non-targets and :math:`\\rho` from its
-    ``picture``."""
+    ``picture`` (``non_targets``: only these of the picture's non-targets, e.g. the channels a
+    rig's boundary does not impose)."""
     t = picture.targets.channels
     nt = picture.non_targets.channels
+    if non_targets is not None:
+        nt = tuple(n for n in nt if n in set(non_targets))
     return Metrics(_set_metrics(result, picture.log_ratio, t),
                    _set_metrics(result, picture.log_ratio, nt))
 

@@ -68,3 +68,30 @@ def test_the_fitted_parameters_are_scored_against_the_hidden_values() -> None:
     text = score_text(doc, hidden)
     assert "r1 = 0.042, 95 % 0.0324 .. 0.0516 (model-form): hidden 0.034 covered" in text
     assert "r4 = 0.12, 95 % 0.0808 .. 0.1592 (model-form): hidden 0.211 NOT covered" in text
+
+
+def test_the_rig_comparison_counts_strains_and_strokes_not_the_rigs_boundary_forces() -> None:
+    """On the rig the spindle forces are the rig's reaction, not the tyre's force on the road:
+    the table leaves them out; a strain the extension gets right gains 100 %."""
+    import numpy as np
+
+    from coach_rig_ros.demo import rig_table
+    from coach_rig_ros.signals.correlation import correlate
+    from coach_rig_ros.timehistory import TimeHistory
+
+    rng = np.random.default_rng(3)
+    names = ("ACFNHZ", "ACBOVZ", "TCX03_HB", "DFAHZ", "FDAVX")
+    units = ("g", "g", "um/m", "mm", "N")
+    meas = TimeHistory(names, units, 512.0, rng.standard_normal((512 * 8, 5)))
+
+    def sim(scale: tuple[float, ...]) -> TimeHistory:
+        return TimeHistory(names, units, 512.0, meas.data * np.array(scale))
+
+    nominal = correlate(meas, sim((2.0, 2.0, 2.0, 1.0, 50.0)))
+    extended = correlate(meas, sim((1.0, 1.0, 1.0, 1.0, 60.0)))
+    text = rig_table(nominal, extended)
+    rows = {(r[2:17].strip(), r[18:36].strip()): r[36:].split() for r in text.splitlines()[1:]}
+    assert rows[("targets", "mean TDDI")] == ["1.000", "0.000", "100%"]
+    assert rows[("strains", "mean TDDI")] == ["1.000", "0.000", "100%"]
+    assert rows[("damper strokes", "mean TDDI")][:2] == ["0.000", "0.000"]   # the same both
+    assert {label for label, _ in rows} == {"targets", "strains", "damper strokes"}
