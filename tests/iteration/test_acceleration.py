@@ -1,4 +1,4 @@
-"""Anderson (multisecant) acceleration of the RPC update (rpc.py, step 4a)."""
+"""Anderson (multisecant) acceleration of the RPC update (iteration/rpc/loop.py, step 4a)."""
 
 from __future__ import annotations
 

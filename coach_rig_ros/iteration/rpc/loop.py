@@ -1,4 +1,4 @@
-r"""RPC-style drive-signal iteration on a generic plant (thesis 2.9.1, Figure 10).
+r"""The RPC iteration loop: :func:`identify`, :class:`RPCIteration` (thesis 2.9.1, Figure 10).
 
 A *plant* is anything that plays a drive (samples x m, drive units: m or N) and returns the
 responses (samples x n, response units) — the rig + coach simulation, or a test system.
@@ -59,57 +59,39 @@ Welch segment (many independent drive vectors per line), averages the nonlinear 
 noise, and so converges to the *best linear approximation at the operating level and spectrum
 of the target* — exactly the localised linearisation that speeds up a nonlinear plant. It also
 reduces to the plain estimate for a linear plant.
-
-The run is resumable: all progress lives in an immutable :class:`IterationState` (drives,
-responses, accumulated spectra, gain, history); :meth:`RPCIteration.step` advances by exactly one
-plant run, so a node can checkpoint (:mod:`~coach_rig_ros.iteration.checkpoint`) between calls
-and a resumed run reproduces the uninterrupted one exactly.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import math
 import time
 import warnings
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Literal, Protocol
+from typing import Protocol
 
 import numpy as np
 
-from coach_rig_ros.channels import config_dir
-from coach_rig_ros.config import ConfigError, build, load_yaml
-from coach_rig_ros.errors import CoachRigError
-from coach_rig_ros.iteration.frf import FRFResult, WelchConfig, cross_spectra, estimate_frf, h1
-from coach_rig_ros.iteration.inverse import (
-    InverseConfig,
-    InverseFilter,
-    band_limit,
-    inverse_frf,
+from coach_rig_ros.iteration.frf import FRFResult, cross_spectra, estimate_frf, h1
+from coach_rig_ros.iteration.inverse import InverseFilter, band_limit, inverse_frf
+from coach_rig_ros.iteration.noise import fade_window, noise_drive
+from coach_rig_ros.iteration.rpc.config import IterationConfig, IterationError
+from coach_rig_ros.iteration.rpc.state import (
+    IterationHistory,
+    IterationRecord,
+    IterationResult,
+    IterationState,
+    Status,
+    target_digest,
 )
-from coach_rig_ros.iteration.noise import NoiseConfig, fade_window, noise_drive
-from coach_rig_ros.jsonio import from_json_float, json_float
 from coach_rig_ros.signals.damage import relative_pseudo_damage
 from coach_rig_ros.signals.rainflow import pseudo_damage
 from coach_rig_ros.signals.tddi import tddi
 
-Status = Literal["identify", "running", "converged", "max_iterations", "stalled"]
 ProgressCallback = Callable[[str, int, Mapping[str, float]], None]
 """``callback(phase, iteration, metrics)``; phases ``identification``, ``iteration``, ``done``."""
 DrelFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """``drel(target, response) -> (n,)`` relative pseudo-damage per channel (samples x n in)."""
-
-
-class IterationError(CoachRigError):
-    """Invalid iteration input, plant output or state."""
-
-
-class IterationConfigError(IterationError, ValueError):
-    """Invalid :class:`IterationConfig` (a ``ValueError`` so config loading names the key)."""
 
 
 class Plant(Protocol):
@@ -118,329 +100,6 @@ class Plant(Protocol):
     def __call__(self, drive: np.ndarray) -> np.ndarray:
         """Drive samples x m (drive units) -> responses samples x n (same number of samples)."""
         ...
-
-
-@dataclass(frozen=True)
-class IterationConfig:
-    """Iteration settings (built from YAML with :meth:`from_dict`; unknown keys rejected).
-
-    Attributes:
-        n_drives: number of drive channels ``m`` (actuators).
-        sample_rate: [Hz] of drives, responses and targets.
-        max_iterations: last iteration index (iteration 0 is ``u0 = J w``).
-        target_tddi: stop when the mean TDDI of an accepted iteration is at or below this.
-        gain: global iteration gain :math:`\\alpha` in (0, 10]; on a linear plant with an exact
-            FRF values above 1 overshoot and values of 2 or more diverge (the guard then
-            reverts and reduces the gain). Typical: 0.5-1.
-        drive_gains: per-drive gains ``g`` (one per drive) or ``None`` for all 1.
-        response_weights: ``W`` diagonal (one per response, >= 0) or ``None`` for all 1.
-        response_scaling: ``"unit"`` -- ``W`` acts on the responses in their own units;
-            ``"target_rms"`` -- each weight is divided by the squared RMS of its (in-band)
-            target, :math:`W_r = w_r / \\sigma_{w,r}^2`, so the inverse minimises the *relative*
-            error of every channel, as TDDI measures it. Needed when targets of different
-            units are iterated together (accelerations [m/s^2] beside spindle forces [N]:
-            unscaled, the forces' 1e4-times larger numbers decide the least-squares fit alone).
-        inverse: regularisation method, epsilon and band (:class:`InverseConfig`).
-        frf_update: re-estimate H1 from the accumulated iteration records (module docstring).
-        frf_forgetting: weight (0, 1] of earlier spectra at each FRF update.
-        acceleration: ``"none"`` -- the classic RPC update; ``"anderson"`` -- multisecant
-            (Anderson) acceleration from the measured runs (module docstring, step 4a).
-        anderson_depth: most earlier runs the Anderson step combines (>= 1).
-        divergence_factor: revert when the mean TDDI exceeds this factor times the best (> 1).
-        gain_reduction: gain multiplier on a revert (0, 1).
-        min_gain: stop as ``stalled`` when the gain falls below this.
-        evaluate_in_band: compute TDDI / errors on signals band-limited to ``inverse.band``.
-        target_fade: half-cosine taper [s] applied to both ends of the target (0 = none). A
-            measured record starts and ends in motion; untapered, the initial drive
-            :math:`u_0 = J w` jumps at t = 0 and the start transient (clipped by the actuator
-            limits) dominates the pseudo-damage of the response. RPC practice: 1-2 s.
-        welch: spectral estimation settings.
-        noise: identification noise drive.
-    """
-
-    n_drives: int
-    sample_rate: float
-    max_iterations: int = 10
-    target_tddi: float = 0.05
-    gain: float = 0.8
-    drive_gains: tuple[float, ...] | None = None
-    response_weights: tuple[float, ...] | None = None
-    response_scaling: Literal["unit", "target_rms"] = "unit"
-    inverse: InverseConfig = field(default_factory=InverseConfig)
-    frf_update: bool = False
-    frf_forgetting: float = 1.0
-    acceleration: Literal["none", "anderson"] = "none"
-    anderson_depth: int = 5
-    divergence_factor: float = 1.2
-    gain_reduction: float = 0.5
-    min_gain: float = 0.02
-    evaluate_in_band: bool = True
-    target_fade: float = 0.0
-    welch: WelchConfig = field(default_factory=WelchConfig)
-    noise: NoiseConfig = field(default_factory=NoiseConfig)
-
-    def validate(self) -> None:
-        """Cross-field checks (raise ``ValueError`` naming the key)."""
-        if self.n_drives < 1:
-            raise ValueError(f"n_drives must be >= 1, got {self.n_drives}")
-        if not (self.sample_rate > 0):
-            raise ValueError(f"sample_rate must be > 0, got {self.sample_rate}")
-        if not (self.target_fade >= 0):
-            raise ValueError(f"target_fade must be >= 0, got {self.target_fade}")
-        if self.max_iterations < 0:
-            raise ValueError(f"max_iterations must be >= 0, got {self.max_iterations}")
-        if not (self.target_tddi >= 0):
-            raise ValueError(f"target_tddi must be >= 0, got {self.target_tddi}")
-        if not (0 < self.gain <= 10):
-            raise ValueError(f"gain must be in (0, 10], got {self.gain}")
-        if self.drive_gains is not None and (
-                len(self.drive_gains) != self.n_drives or any(not (g > 0) for g in
-                                                              self.drive_gains)):
-            raise ValueError(f"drive_gains must be {self.n_drives} values > 0, "
-                             f"got {self.drive_gains}")
-        if self.response_weights is not None and (
-                any(not (w >= 0) for w in self.response_weights)
-                or not any(w > 0 for w in self.response_weights)):
-            raise ValueError(f"response_weights must be >= 0 and not all 0, "
-                             f"got {self.response_weights}")
-        if self.response_scaling not in ("unit", "target_rms"):
-            raise ValueError(f"response_scaling must be 'unit' or 'target_rms', "
-                             f"got {self.response_scaling!r}")
-        if self.acceleration not in ("none", "anderson"):
-            raise ValueError(f"acceleration must be 'none' or 'anderson', "
-                             f"got {self.acceleration!r}")
-        if self.anderson_depth < 1:
-            raise ValueError(f"anderson_depth must be >= 1, got {self.anderson_depth}")
-        if not (0 < self.frf_forgetting <= 1):
-            raise ValueError(f"frf_forgetting must be in (0, 1], got {self.frf_forgetting}")
-        if not (self.divergence_factor > 1):
-            raise ValueError(f"divergence_factor must be > 1, got {self.divergence_factor}")
-        if not (0 < self.gain_reduction < 1):
-            raise ValueError(f"gain_reduction must be in (0, 1), got {self.gain_reduction}")
-        if not (0 < self.min_gain <= self.gain):
-            raise ValueError(f"min_gain must be in (0, gain], got {self.min_gain}")
-        if self.inverse.band[1] > self.sample_rate / 2:
-            raise ValueError(f"inverse.band {self.inverse.band} exceeds Nyquist "
-                             f"{self.sample_rate / 2} Hz")
-        lo, hi = self.noise.band
-        if self.inverse.band[0] < lo or self.inverse.band[1] > hi:
-            raise ValueError(f"inverse.band {self.inverse.band} Hz must lie inside noise.band "
-                             f"{self.noise.band} Hz (H is only identified there)")
-        if self.noise.duration * self.sample_rate < self.welch.nperseg:
-            raise ValueError(f"noise.duration {self.noise.duration} s is shorter than one "
-                             f"welch segment ({self.welch.nperseg} samples)")
-        if len(self.noise.rms) not in (1, self.n_drives):
-            raise ValueError(f"noise.rms has {len(self.noise.rms)} values for "
-                             f"{self.n_drives} drives")
-
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise IterationConfigError(f"iteration config: {exc}") from None
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any], source: str = "<iteration config>",
-                  ) -> IterationConfig:
-        """Build and validate from a plain mapping (parsed YAML / JSON); errors name the key."""
-        return build(cls, dict(data), source=source)
-
-    @classmethod
-    def from_yaml(cls, path: str | Path | None = None, **overrides: Any) -> IterationConfig:
-        """Load the ``iteration`` section of ``path`` (default: bundled ``iteration.yaml``).
-
-        ``overrides`` replace top-level keys before validation (e.g. ``n_drives=11``).
-        """
-        p = Path(path) if path is not None else config_dir() / "iteration.yaml"
-        raw = load_yaml(p)
-        if not isinstance(raw, dict) or "iteration" not in raw:
-            raise ConfigError(f"{p}: missing top-level key 'iteration'")
-        section = dict(raw["iteration"] or {})
-        section.update(overrides)
-        return build(cls, section, source=str(p), key="iteration")
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able mapping; ``from_dict(to_dict())`` reproduces the config."""
-        return _plain(dataclasses.asdict(self))
-
-
-def _plain(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
-    return obj
-
-
-@dataclass(frozen=True)
-class IterationRecord:
-    """Metrics of one iteration (one plant run).
-
-    Attributes:
-        iteration: index ``i`` of the drive :math:`u_i` (0 = ``J w``).
-        tddi: TDDI per response channel (nan for a flat target channel).
-        mean_tddi: mean over the weighted responses; ``inf`` for a non-finite response.
-        max_tddi: maximum over the weighted responses.
-        rms_error: RMS of ``w - y`` per response channel [response units].
-        drel: relative pseudo-damage per response, or ``None`` when no ``drel`` function.
-        gain: global gain used to form this drive (``None`` for iteration 0).
-        accepted: False when the divergence guard reverted this iteration.
-        frf_updated: whether H was re-estimated with this iteration's record.
-        plant_seconds: wall time of the plant run [s].
-    """
-
-    iteration: int
-    tddi: tuple[float, ...]
-    mean_tddi: float
-    max_tddi: float
-    rms_error: tuple[float, ...]
-    drel: tuple[float, ...] | None
-    gain: float | None
-    accepted: bool
-    frf_updated: bool
-    plant_seconds: float
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-able mapping; non-finite floats become ``null``."""
-        d = dataclasses.asdict(self)
-        for k in ("tddi", "rms_error", "drel"):
-            if d[k] is not None:
-                d[k] = [json_float(v) for v in d[k]]
-        d["mean_tddi"] = json_float(self.mean_tddi)
-        d["max_tddi"] = json_float(self.max_tddi)
-        return d
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> IterationRecord:
-        """Inverse of :meth:`to_dict` (``null`` -> nan)."""
-        try:
-            return cls(
-                iteration=int(d["iteration"]),
-                tddi=tuple(from_json_float(v) for v in d["tddi"]),
-                mean_tddi=from_json_float(d["mean_tddi"]),
-                max_tddi=from_json_float(d["max_tddi"]),
-                rms_error=tuple(from_json_float(v) for v in d["rms_error"]),
-                drel=None if d["drel"] is None else tuple(from_json_float(v)
-                                                          for v in d["drel"]),
-                gain=None if d["gain"] is None else float(d["gain"]),
-                accepted=bool(d["accepted"]),
-                frf_updated=bool(d["frf_updated"]),
-                plant_seconds=float(d["plant_seconds"]))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise IterationError(f"iteration record: invalid or missing field ({exc})") from None
-
-
-@dataclass(frozen=True)
-class IterationHistory:
-    """All iteration records, in order; JSON round-trip via :meth:`to_json` / :meth:`from_json`.
-
-    Attributes:
-        records: one :class:`IterationRecord` per plant run after the identification.
-        channels: response channel names (or ``r0..`` when none were given).
-        mean_coherence: mean multiple coherence of the identification in the band.
-    """
-
-    records: tuple[IterationRecord, ...] = ()
-    channels: tuple[str, ...] = ()
-    mean_coherence: float | None = None
-
-    def append(self, record: IterationRecord) -> IterationHistory:
-        """A new history with ``record`` added."""
-        return dataclasses.replace(self, records=(*self.records, record))
-
-    @property
-    def mean_tddi(self) -> np.ndarray:
-        """Mean TDDI per iteration (including reverted ones)."""
-        return np.array([r.mean_tddi for r in self.records])
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-able mapping (``iteration.json`` content)."""
-        return {"channels": list(self.channels),
-                "mean_coherence": (None if self.mean_coherence is None
-                                   else json_float(self.mean_coherence)),
-                "records": [r.to_dict() for r in self.records]}
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> IterationHistory:
-        """Inverse of :meth:`to_dict`."""
-        try:
-            mc = d.get("mean_coherence")
-            return cls(records=tuple(IterationRecord.from_dict(r) for r in d["records"]),
-                       channels=tuple(str(c) for c in d["channels"]),
-                       mean_coherence=None if mc is None else float(mc))
-        except (KeyError, TypeError, AttributeError) as exc:
-            raise IterationError(f"iteration history: invalid or missing field ({exc})") from None
-
-    def to_json(self, indent: int | None = 1) -> str:
-        """Strict JSON text (no NaN literals)."""
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
-
-    @classmethod
-    def from_json(cls, text: str) -> IterationHistory:
-        """Parse :meth:`to_json` output."""
-        try:
-            return cls.from_dict(json.loads(text))
-        except json.JSONDecodeError as exc:
-            raise IterationError(f"iteration history: invalid JSON ({exc})") from None
-
-
-@dataclass(frozen=True)
-class IterationState:
-    """Everything needed to continue a run (checkpointed after every iteration).
-
-    Attributes:
-        next_iteration: index of the next drive to play.
-        gain: current global gain :math:`\\alpha`.
-        status: ``identify`` (no FRF yet), ``running`` or a final status.
-        frf: current FRF with its accumulated spectra (``None`` before identification).
-        drive, response: last accepted drive and response (base of the next update).
-        mean_tddi: mean TDDI of the base.
-        best_drive, best_response, best_mean_tddi: lowest mean TDDI so far.
-        history: iteration records.
-        target_digest: SHA-256 of the target, so a resume with other targets is refused.
-        past_drives, past_residuals: the last ``anderson_depth + 1`` finite runs' drives
-            ``(k, samples, m)`` and weighted evaluated residuals
-            :math:`W^{1/2}(w - y)` ``(k, samples, n)`` (``acceleration: anderson`` only).
-    """
-
-    next_iteration: int
-    gain: float
-    status: Status
-    frf: FRFResult | None
-    drive: np.ndarray | None
-    response: np.ndarray | None
-    mean_tddi: float
-    best_drive: np.ndarray | None
-    best_response: np.ndarray | None
-    best_mean_tddi: float
-    history: IterationHistory
-    target_digest: str
-    past_drives: np.ndarray | None = None
-    past_residuals: np.ndarray | None = None
-
-    @property
-    def done(self) -> bool:
-        """True once converged, at max iterations or stalled."""
-        return self.status in ("converged", "max_iterations", "stalled")
-
-
-@dataclass(frozen=True)
-class IterationResult:
-    """Outcome of a run: the best drive, its response, the history and why it stopped."""
-
-    drive: np.ndarray
-    response: np.ndarray
-    history: IterationHistory
-    status: Status
-    frf: FRFResult
-
-
-def target_digest(target: np.ndarray) -> str:
-    """SHA-256 over shape and float64 bytes of the target responses."""
-    t = np.ascontiguousarray(target, dtype=np.float64)
-    h = hashlib.sha256(repr(t.shape).encode())
-    h.update(t.tobytes())
-    return h.hexdigest()
 
 
 def relative_damage(target: np.ndarray, response: np.ndarray) -> np.ndarray:
