@@ -4,7 +4,8 @@
 # (vehicle y), grid centred on y = 0 (wheel paths at y = +-1.025 for the 2.05 m track).
 # Section keys: length, name, iso_class (A-H or null = no random profile), gd_n0 (explicit
 # Gd(n0) [m^3], overrides the class), obstacles (type: pave | pothole | bump | washboard;
-# 'at' is measured from the section start). See road.py for every key and its default.
+# 'at' is measured from the section start). See road/config.py and road/obstacles.py for every
+# key and its default.
 schema_version: 1
 default: proving_ground
 
