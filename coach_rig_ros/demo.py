@@ -211,13 +211,13 @@ def rig_comparison(measured: Path, out: Path, spec: Any, effects: Sequence[Effec
         cb_modes=spec.cb_modes, effects=tuple(e.text() for e in effects)))
     print(rig_ext.text())
     on_rig = [_correlate_in_graph(
-        measured, _rig_record(spec, effs, job / "drive", out / f"{job.name}_all"),
+        measured, rig_record(spec, effs, job / "drive", out / f"{job.name}_all"),
         out / f"report_{job.name}", job.name, domain_id)
         for effs, job in (((), out / "rig"), (tuple(effects), out / "rig_extended"))]
     return rig_table(*on_rig)
 
 
-def _rig_record(spec: Any, effects: Sequence[Effect], drive_bag: Path, out: Path) -> Path:
+def rig_record(spec: Any, effects: Sequence[Effect], drive_bag: Path, out: Path) -> Path:
     """Every channel of the coach (``spec`` extended by ``effects``) on the rig playing the
     drive in ``drive_bag``, written as a bag on :data:`SIMULATED_TOPIC`."""
     from coach_rig_ros.bags import read_bag

@@ -20,9 +20,12 @@ import json
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from coach_rig_ros.errors import CoachRigError
+
+if TYPE_CHECKING:
+    from coach_rig_ros.rig.control import ControlMode
 
 MapFn = Callable[..., Any]
 RemoteFn = Callable[[dict[str, Any]], dict[str, Any]]
@@ -59,7 +62,7 @@ class IterationRequest:
     damping: str = "adams_default"
     cache_dir: str | None = None
     rig: str = "10ch"
-    control: str = "displacement"
+    control: ControlMode = "displacement"
     max_iterations: int | None = None
     target_tddi: float | None = None
     config: str | None = None
@@ -209,7 +212,7 @@ def _iterate_offline(req: IterationRequest, layout: Any, target: Any, cfg: Any, 
         plant = rig_plant(layout, req.control, fs, target.names)
     else:
         spec = ModelSpec(element_length=req.element_length,
-                         **({} if req.cb_modes is None else {"cb_modes": req.cb_modes}),
+                         cb_modes=ModelSpec().cb_modes if req.cb_modes is None else req.cb_modes,
                          damping=parse_damping(req.damping), cache_dir=req.cache_dir,
                          rig_inputs=rig_inputs_for(req.rig))
         plant = vehicle_plant(layout, req.control, fs, extended_simulator(spec, effects),
@@ -339,7 +342,7 @@ def run_diagnosis(req: DiagnosisRequest) -> DiagnosisOutcome:
     if req.workers < 1:
         raise CoachRigError(f"diagnose: --workers must be >= 1, got {req.workers}")
     spec = ModelSpec(element_length=req.element_length,
-                     **({} if req.cb_modes is None else {"cb_modes": req.cb_modes}),
+                     cb_modes=ModelSpec().cb_modes if req.cb_modes is None else req.cb_modes,
                      cache_dir=req.cache_dir)
     cfg = load_diagnosis_config(req.config) if req.config else None
     out = Path(req.out)
