@@ -43,7 +43,12 @@ IN_FAMILY = (
          "damping", {"scale": 2.5}, 201),
     Case("damping-6pc", "damping:r1=0.06,r2=0.06,r3=0.06,r4=0.06,above=0.1", "in",
          "damping", {"scale": 6.0}, 202),
-    Case("modes-100", "modes:n_modes=100", "in", "modes", {"n_modes": 100.0}, 203),
+    # the realistic truth body already keeps 1.5 x the model's modes on a finer mesh
+    # (config/synth.yaml world.body: 90 for the model's 60), so a truth "keeping 100 modes"
+    # differs from no effect by ten modes above the 90th: no case of the family. The two
+    # magnitudes are therefore 130 and 170 kept modes, both above the world's 90 and inside
+    # the extension's prior range (60 to 3 x 60, families/modes.py).
+    Case("modes-130", "modes:n_modes=130", "in", "modes", {"n_modes": 130.0}, 203),
     Case("modes-170", "modes:n_modes=170", "in", "modes", {"n_modes": 170.0}, 204),
     Case("mounts-soft", "mounts:scale=0.5", "in", "mounts", {"scale": 0.5}, 205),
     Case("mounts-stiff", "mounts:scale=2.0", "in", "mounts", {"scale": 2.0}, 206),
