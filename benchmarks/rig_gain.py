@@ -38,7 +38,7 @@ def main() -> int:
     from coach_rig_ros.analysis import load_correlation_config
     from coach_rig_ros.bags import read_bag
     from coach_rig_ros.demo import rig_record, rig_table
-    from coach_rig_ros.families import effect_from_dict
+    from coach_rig_ros.families import effect_from_dict, family
     from coach_rig_ros.jobs import IterationRequest, run_iteration
     from coach_rig_ros.signals.correlation import correlate
     from coach_rig_ros.simulation import ModelSpec
@@ -58,6 +58,11 @@ def main() -> int:
         bag = root / case.id
         measured = read_bag(bag)
         effects = tuple(effect_from_dict(e) for e in doc["effects"])
+        road_only = [e.family for e in effects if family(e.family).road_only]
+        if road_only:   # the rig holds the spindles: no tyres in its loop
+            print(f"{case.id}: {doc['cause']} -- no rig counterpart ({', '.join(road_only)} "
+                  "acts on the tyres, which the rig replaces)", flush=True)
+            continue
         work = root / "rig_gain" / case.id
         results = []
         for label, effs in (("nominal", ()), ("extended", effects)):
