@@ -18,15 +18,18 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 @pytest.fixture
 def eigen_solutions(monkeypatch: pytest.MonkeyPatch) -> list[int]:
     """The mode counts of every fixed-interface eigen-solution
-    (``craig_bampton.fixed_interface_modes``) made while the test runs, in order."""
-    from coach_rig_ros.structure import craig_bampton as cb
+    (``craig_bampton.reduction.fixed_interface_modes``) made while the test runs, in order.
+
+    Patched in :mod:`coach_rig_ros.structure.craig_bampton.reduction`, where ``reduce`` looks
+    the name up at call time (the package's re-export is not called)."""
+    from coach_rig_ros.structure.craig_bampton import reduction as cb_reduction
 
     calls: list[int] = []
-    solve = cb.fixed_interface_modes
+    solve = cb_reduction.fixed_interface_modes
 
     def counted(K_ii: Any, M_ii: Any, n_modes: int, cutoff_hz: Any, sigma_hz: float) -> Any:
         calls.append(n_modes)
         return solve(K_ii, M_ii, n_modes, cutoff_hz, sigma_hz)
 
-    monkeypatch.setattr(cb, "fixed_interface_modes", counted)
+    monkeypatch.setattr(cb_reduction, "fixed_interface_modes", counted)
     return calls

@@ -13,7 +13,8 @@
   attachment points, gauges, mass tuning, joint-stiffness scaling).
 * :mod:`.modeshapes` — free-free modes and automatic mode-type labels.
 * :mod:`.craig_bampton` — Craig-Bampton + Adams orthonormalisation → :class:`.flexbody.FlexBody`,
-  with an on-disk cache.
+  with an on-disk cache; a package (reduction and orthonormalisation, mode ladder, cache,
+  flex-body build).
 * :mod:`.damping` — modal damping laws (Adams default, STEP, nested IF, overrides).
 * :mod:`.info` — ``coach-rig model info`` table.
 """

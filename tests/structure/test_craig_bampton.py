@@ -219,3 +219,23 @@ def test_default_cache_dir_honours_environment(monkeypatch: pytest.MonkeyPatch,
     assert default_cache_dir() == tmp_path / "c"
     monkeypatch.delenv("COACH_RIG_CACHE")
     assert default_cache_dir() == Path.home() / ".cache" / "coach_rig_ros"
+
+
+def test_code_fingerprint_hashes_every_module_of_the_package(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The cache key's code fingerprint covers each module of the craig_bampton package (a
+    module added without being listed would let stale reductions match) and refuses a missing
+    source file instead of skipping it."""
+    from coach_rig_ros.structure.craig_bampton import cache
+
+    package = Path(cache.__file__).resolve().parent
+    modules = {f"craig_bampton/{f.name}" for f in package.glob("*.py") if f.name != "__init__.py"}
+    assert modules <= set(cache._FINGERPRINT_FILES)
+    for name in cache._FINGERPRINT_FILES:
+        assert (package.parent / name).is_file(), name
+    fingerprint = cache._code_fingerprint.__wrapped__
+    assert fingerprint() == cache._code_fingerprint()
+    monkeypatch.setattr(cache, "_FINGERPRINT_FILES",
+                        (*cache._FINGERPRINT_FILES, "craig_bampton/missing.py"))
+    with pytest.raises(CraigBamptonError, match=r"missing\.py"):
+        fingerprint()

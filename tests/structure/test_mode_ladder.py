@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coach_rig_ros.structure import craig_bampton as cb
 from coach_rig_ros.structure.bodyinwhite import BodyModel, build_body, load_body_config
 from coach_rig_ros.structure.craig_bampton import (
     CBOptions,
@@ -26,6 +25,11 @@ from coach_rig_ros.structure.craig_bampton import (
     separated_cut,
     truncate,
 )
+
+# patched where the names are looked up at call time: fixed_interface_modes in .reduction,
+# LADDER_GAP in .ladder (the package only re-exports them)
+from coach_rig_ros.structure.craig_bampton import ladder as cb_ladder
+from coach_rig_ros.structure.craig_bampton import reduction as cb_reduction
 from coach_rig_ros.structure.flexbody import FlexBody
 
 N_BIG = 60
@@ -138,7 +142,7 @@ def test_separated_cut() -> None:
 def _no_eigen_solution(monkeypatch: pytest.MonkeyPatch) -> None:
     def boom(*_a: object, **_k: object) -> None:
         raise AssertionError("a new fixed-interface eigen-solution was computed")
-    monkeypatch.setattr(cb, "fixed_interface_modes", boom)
+    monkeypatch.setattr(cb_reduction, "fixed_interface_modes", boom)
 
 
 def test_flex_body_cut_from_cached_reduction_equals_direct(
@@ -228,10 +232,10 @@ def test_ladder_is_not_used_across_inputs_nor_when_corrupt_or_cut_in_a_cluster(
     assert other_option.solved
     assert len(list(tmp_path.glob("cbladder-*.npz"))) == 3
     # a cut inside a cluster (here: every cut, by a huge gap) is solved directly
-    monkeypatch.setattr(cb, "LADDER_GAP", 10.0)
+    monkeypatch.setattr(cb_ladder, "LADDER_GAP", 10.0)
     clustered = build_flex_body(body, CBOptions(n_modes=30), SENSORS, cache_dir=tmp_path)
     assert clustered.solved and clustered.truncated_from is None
-    monkeypatch.setattr(cb, "LADDER_GAP", 1e-6)
+    monkeypatch.setattr(cb_ladder, "LADDER_GAP", 1e-6)
     raw = bytearray(ladder.read_bytes())
     raw[len(raw) // 2] ^= 0xFF
     ladder.write_bytes(bytes(raw))
