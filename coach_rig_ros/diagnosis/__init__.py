@@ -12,7 +12,8 @@ Model-independent statistics and design-of-experiments core (docs/architecture.m
 * :mod:`.discrepancy` -- the discrepancy picture of a correlation result (groups x bands,
   over/under, targets vs non-targets, worst channels) and the residual vector for fitting.
 * :mod:`.sensitivity` -- hypotheses (parameterised model extensions), Levenberg-Marquardt and
-  CCF + response-surface fits with a pluggable ``map_fn`` for parallel evaluation.
+  CCF + response-surface fits with a pluggable ``map_fn`` for parallel evaluation; a package
+  (route settings, hypotheses, Levenberg-Marquardt, the fitting routes).
 * :mod:`.explain` -- fit every hypothesis (and pairs) and select the cause.
 * :mod:`.config` -- ``config/diagnosis.yaml`` as one validated dataclass.
 * :mod:`.pipeline` -- :func:`~.pipeline.diagnose`: a measured proving-ground bag -> discrepancy

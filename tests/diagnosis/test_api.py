@@ -1,5 +1,8 @@
 """Meta-test: every public module-level function and class of the diagnosis package, and every
-public method of its classes, has a docstring; every module defines its error class."""
+public method of its classes, has a docstring; every module defines its error class.
+
+A module of the list may be a package (``sensitivity``): then the names it re-exports from its
+own submodules are checked, and its error class may live in one of them."""
 
 from __future__ import annotations
 
@@ -16,13 +19,19 @@ TRIVIAL = {"to_dict", "from_dict", "validate", "k", "m", "n", "names", "rss", "c
            "log_likelihood", "parameter_names", "count", "n_runs", "families"}
 
 
+def _defined_in(obj: object, mod: object) -> bool:
+    """``obj`` is defined in the module ``mod`` or, for a package, in one of its submodules."""
+    where, name = getattr(obj, "__module__", None), getattr(mod, "__name__", "")
+    return isinstance(where, str) and (where == name or where.startswith(name + "."))
+
+
 @pytest.mark.parametrize("name", MODULES)
 def test_public_api_documented(name: str) -> None:
     mod = importlib.import_module(f"coach_rig_ros.diagnosis.{name}")
     assert mod.__doc__ and len(mod.__doc__) > 200
     missing = []
     for attr, obj in vars(mod).items():
-        if attr.startswith("_") or getattr(obj, "__module__", None) != mod.__name__:
+        if attr.startswith("_") or not _defined_in(obj, mod):
             continue
         if not (inspect.isfunction(obj) or inspect.isclass(obj)):
             continue
@@ -41,5 +50,5 @@ def test_public_api_documented(name: str) -> None:
 def test_module_error_class(name: str) -> None:
     mod = importlib.import_module(f"coach_rig_ros.diagnosis.{name}")
     errs = [o for o in vars(mod).values() if inspect.isclass(o) and issubclass(o, CoachRigError)
-            and o.__module__ == mod.__name__]
+            and _defined_in(o, mod)]
     assert len(errs) == 1
