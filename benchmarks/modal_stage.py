@@ -4,9 +4,10 @@ one thread per core.
 The modal stage (``coach_rig_ros/diagnosis/modal_evidence.py``, :func:`identify_modes`)
 identifies the measured bag's modes and predicts them from the budget's nuisance draws: each
 member's record is simulated (or taken from the simulation cache) and put through the same
-OMA. Baseline (same run): ``MODAL_THREADS = 1``; then one thread per core (the default). Both
-start from empty caches (records and identified modes), so each simulates and identifies the
-same members. Printed: the wall time of each, their ratio, and whether the two evidences are
+OMA. Baseline (same run): ``MODAL_THREADS = 1``; then one thread per core (the default). A
+warm-up on two members first pays the compilation, the body reduction and the contact grids;
+then both start from empty record and mode caches, so each simulates and identifies the same
+members. Printed: the wall time of each, their ratio, and whether the two evidences are
 the same to the last bit (they must be: a member's modes depend on its record alone).
 
 Run: ``python benchmarks/modal_stage.py [--seconds 30] [--members 16] [--seed 300]``
@@ -57,9 +58,12 @@ def main() -> int:
         members = tuple(runs.in_setup(NuisanceSetup(runs.setup, cfg.budget.world,
                                                     ENSEMBLE_SEED0 + k))
                         for k in range(a.members))
+        # warm-up: numba compilation, the body reduction and the roads' contact grids are
+        # paid here, not by whichever timed run comes first
+        me.identify_modes(measured, spec, runs.setup, cfg, members[:2])
         out = {}
-        for label, threads in (("one thread", 1), (f"{os.cpu_count()} threads",
-                                                   os.cpu_count() or 1)):
+        cores = len(os.sched_getaffinity(0))
+        for label, threads in (("one thread", 1), (f"{cores} threads", cores)):
             SIMULATION_CACHE.clear()
             me._MEMBER_MODES.clear()
             me.MODAL_THREADS = threads

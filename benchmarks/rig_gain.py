@@ -69,7 +69,7 @@ def main() -> int:
             run_iteration(IterationRequest(
                 measured=str(bag), out=str(work / label), max_iterations=a.iterations,
                 element_length=ELEMENT_LENGTH, cb_modes=CB_MODES,
-                effects=tuple(e.text() for e in effs), progress=False))
+                effects=effs, progress=False))
             record = read_bag(rig_record(spec, effs, work / label / "drive",
                                          work / f"{label}_all"))
             common = [n for n in measured.names if n in record.names]

@@ -208,7 +208,7 @@ def rig_comparison(measured: Path, out: Path, spec: Any, effects: Sequence[Effec
     rig_ext = run_iteration(IterationRequest(
         measured=str(measured), out=str(out / "rig_extended"), graph=True,
         max_iterations=rig_iterations, element_length=spec.element_length,
-        cb_modes=spec.cb_modes, effects=tuple(e.text() for e in effects)))
+        cb_modes=spec.cb_modes, effects=tuple(effects)))
     print(rig_ext.text())
     on_rig = [_correlate_in_graph(
         measured, rig_record(spec, effs, job / "drive", out / f"{job.name}_all"),

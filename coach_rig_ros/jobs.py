@@ -48,8 +48,9 @@ class IterationRequest:
         config: iteration YAML (None: bundled); overrides: merged into it.
         graph: through the ROS graph's nodes (else offline, in this process).
         limit: also compute the reachable limit (offline only).
-        effects: model extensions of the coach (effect text forms, e.g. the cause a diagnosis
-            named: the extended coach is driven to the targets); empty: the nominal model.
+        effects: model extensions of the coach (:class:`~coach_rig_ros.families.Effect` or
+            their text forms, e.g. the cause a diagnosis named: the extended coach is driven
+            to the targets); empty: the nominal model.
         progress: show a progress bar.
     """
 
@@ -70,7 +71,7 @@ class IterationRequest:
     topic: str = ""
     graph: bool = False
     limit: bool = False
-    effects: tuple[str, ...] = ()
+    effects: tuple[Any, ...] = ()
     progress: bool = True
 
 
@@ -136,16 +137,18 @@ def run_iteration(req: IterationRequest) -> IterationOutcome:
     """Iterate the rig drive for ``req`` (offline or through the graph), export the drive
     (``drive.drv``) and correlate the final response (the analyzer's report)."""
     from coach_rig_ros.bags import read_bag, write_bag
+    from coach_rig_ros.families import as_effect
     from coach_rig_ros.formats.importer import export
     from coach_rig_ros.iteration.job import load_iteration_config
     from coach_rig_ros.iteration.plants import select_targets
     from coach_rig_ros.rig.layout import load_layout
-    from coach_rig_ros.synth.truth import effects_text, parse_effects_text
+    from coach_rig_ros.synth.truth import check_simulator_effects, effects_text
 
     layout = load_layout(req.rig)
-    effects = parse_effects_text(";".join(req.effects))
+    effects = tuple(as_effect(e) for e in req.effects)
     if effects and req.plant != "vehicle":
         raise CoachRigError("iterate --effect extends the coach: plant 'vehicle' only")
+    check_simulator_effects(effects)   # before any graph starts: the nodes would fail later
     measured = read_bag(req.measured, topic=req.topic or None)
     target = select_targets(measured, req.targets, req.plant, layout, str(req.measured))
     overrides: dict[str, Any] = dict(req.overrides)
@@ -339,7 +342,7 @@ def run_diagnosis(req: DiagnosisRequest) -> DiagnosisOutcome:
     if req.drive and req.mode != "rig":
         raise CoachRigError("diagnose: --drive is the rig drive of a rig measurement "
                             "(--mode rig)")
-    if req.workers < 1:
+    if req.workers < 1:   # before any output is made
         raise CoachRigError(f"diagnose: --workers must be >= 1, got {req.workers}")
     spec = ModelSpec(element_length=req.element_length,
                      cb_modes=ModelSpec().cb_modes if req.cb_modes is None else req.cb_modes,

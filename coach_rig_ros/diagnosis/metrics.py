@@ -76,7 +76,8 @@ def metrics(result: CorrelationResult, picture: DiscrepancyPicture,
     t = picture.targets.channels
     nt = picture.non_targets.channels
     if non_targets is not None:
-        nt = tuple(n for n in nt if n in set(non_targets))
+        keep = set(non_targets)
+        nt = tuple(n for n in nt if n in keep)
     return Metrics(_set_metrics(result, picture.log_ratio, t),
                    _set_metrics(result, picture.log_ratio, nt))
 

@@ -279,8 +279,10 @@ _MEMBER_LOCK = threading.Lock()
 MEMBER_CACHE = 64
 """Identified modes of ensemble members kept per process (a member's record depends on the
 model, the test and its nuisance draw, never on the measured bag)."""
-MODAL_THREADS = os.cpu_count() or 1
-"""Threads identifying the ensemble members' modes (one per core)."""
+MODAL_THREADS = int(os.environ.get("COACH_RIG_MODAL_THREADS", "0")) or len(
+    os.sched_getaffinity(0))
+"""Threads identifying the ensemble members' modes: ``$COACH_RIG_MODAL_THREADS``, else one per
+core this process may run on."""
 
 
 def member_modes(key: tuple[Any, ...], history: Callable[[], TimeHistory],
@@ -408,9 +410,12 @@ def identify_modes(measured: TimeHistory, spec: ModelSpec, setup: Setup,
         # around the threads so that no thread's own limit is undone by another's exit. The
         # members on threads, one per core: the proving-ground loop and LAPACK release the
         # GIL, and each member's modes depend on its record alone (the same in any order)
-        with blas_threads(), ThreadPoolExecutor(max(1, min(len(draws), MODAL_THREADS))
-                                                ) as threads:
-            members = list(threads.map(identified, draws))
+        with blas_threads():
+            threads = ThreadPoolExecutor(max(1, min(len(draws), MODAL_THREADS)))
+            try:
+                members = list(threads.map(identified, draws))
+            finally:   # a failed member: the queued ones are not run for nothing
+                threads.shutdown(wait=True, cancel_futures=True)
             evidence = modal_evidence(measured, channels, conditions, spec, cfg, members,
                                       fine)
     except OMAError as exc:

@@ -14,6 +14,7 @@ the run (:func:`apply_to_outputs`), which costs no simulation.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -146,9 +147,14 @@ def apply_effects(model_spec: ModelSpec, effects: Iterable[Effect | str] = (),
     if mode != "road" and road_only:
         raise TruthError(f"effect {', '.join(road_only)} acts on the tyres: proving-ground "
                          "(road) mode only")
-    body = truth_body(model_spec, effs)
+    # one body for any rig layout (as build_simulator); the layout's inputs on the vehicle
+    body = truth_body(dataclasses.replace(model_spec, rig_inputs=None), effs)
     parts = _parts(model_spec, effs, body=False, tyres=None)
-    sim = coach_simulator(body, parts.vehicle, damping=parts.damping, mode=mode)
+    vehicle = parts.vehicle
+    if model_spec.rig_inputs is not None:
+        vehicle = dataclasses.replace(vehicle, rig=dataclasses.replace(
+            vehicle.rig, inputs=model_spec.rig_inputs))
+    sim = coach_simulator(body, vehicle, damping=parts.damping, mode=mode)
     for fam in families():
         own = [e for e in effs if e.family == fam.name]
         if own:
@@ -161,10 +167,26 @@ def extended_simulator(model_spec: ModelSpec, effects: Iterable[Effect | str] = 
     """The simulator of the nominal ``model_spec``, extended by ``effects`` (e.g. the cause a
     diagnosis named): :func:`~coach_rig_ros.simulation.build_simulator` itself without
     effects (the nominal model, bit for bit), else :func:`apply_effects`."""
-    effs = tuple(effects)
+    effs = tuple(as_effect(e) for e in effects)
     if not effs:
         return build_simulator(model_spec, mode=mode)
+    check_simulator_effects(effs, mode)
     return apply_effects(model_spec, effs, mode)
+
+
+def check_simulator_effects(effects: Iterable[Effect | str], mode: str = "rig") -> None:
+    """Refuse effects a simulator in ``mode`` cannot carry (:class:`TruthError` naming them):
+    families acting on a whole record after the run (a clipped channel is the instrument, not
+    the coach), and in rig mode the tyre families (the rig replaces the tyres)."""
+    effs = tuple(as_effect(e) for e in effects)
+    late = sorted({e.family for e in effs if family(e.family).after_run})
+    if late:
+        raise TruthError(f"effect {', '.join(late)} acts on a whole record after the run, not "
+                         "on the coach: no simulator has it")
+    road_only = sorted({e.family for e in effs if family(e.family).road_only})
+    if mode != "road" and road_only:
+        raise TruthError(f"effect {', '.join(road_only)} acts on the tyres: proving-ground "
+                         "(road) mode only")
 
 
 def parse_effects_text(text: str) -> tuple[Effect, ...]:
@@ -183,6 +205,7 @@ __all__ = [
     "TruthModel",
     "apply_effects",
     "apply_to_outputs",
+    "check_simulator_effects",
     "effects_text",
     "extended_simulator",
     "output_only",

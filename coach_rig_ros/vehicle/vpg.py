@@ -77,6 +77,7 @@ lateral offset), speed, distance, wheel loads (lift-off) and the real-time facto
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -347,6 +348,7 @@ def _hook_kernel(t: float, h: float, v0: float, s_start: float, pos: np.ndarray,
 
 _GRIDS: dict[tuple[object, ...], Any] = {}
 _GRIDS_MAX = 8
+_GRIDS_LOCK = threading.Lock()
 
 
 def contact_grid(track: Track, tyre: TyreParams) -> Any:
@@ -357,12 +359,15 @@ def contact_grid(track: Track, tyre: TyreParams) -> Any:
     in stiffness, slip or relaxation only (an extension of the tyre families) shares the
     grid."""
     key = (id(track.grid.z), tyre.envelope, tyre.width, tyre.count, tyre.twin_spacing)
-    hit = _GRIDS.pop(key, None)
+    with _GRIDS_LOCK:   # simulations run on threads (the diagnosis's modal stage)
+        hit = _GRIDS.pop(key, None)
     if hit is None or hit[0] is not track.grid.z:
-        hit = (track.grid.z, envelop(track.grid, tyre))
+        hit = (track.grid.z, envelop(track.grid, tyre))   # outside the lock: seconds
+    with _GRIDS_LOCK:
+        _GRIDS.pop(key, None)
         while len(_GRIDS) >= _GRIDS_MAX:
             _GRIDS.pop(next(iter(_GRIDS)))
-    _GRIDS[key] = hit
+        _GRIDS[key] = hit
     return hit[1]
 
 
