@@ -31,6 +31,15 @@ MapFn = Callable[..., Any]
 RemoteFn = Callable[[dict[str, Any]], dict[str, Any]]
 
 
+def model_spec(element_length: float | None, cb_modes: int | None, **fields: Any) -> Any:
+    """The coach's :class:`~coach_rig_ros.simulation.ModelSpec` of a request: ``cb_modes``
+    None is the spec's own default count; ``fields`` the other spec fields."""
+    from coach_rig_ros.simulation import ModelSpec
+
+    return ModelSpec(element_length=element_length,
+                     cb_modes=ModelSpec().cb_modes if cb_modes is None else cb_modes, **fields)
+
+
 # ------------------------------------------------------------------------------ iteration
 @dataclass(frozen=True)
 class IterationRequest:
@@ -207,17 +216,15 @@ def _iterate_offline(req: IterationRequest, layout: Any, target: Any, cfg: Any, 
     from coach_rig_ros.bags import read_bag
     from coach_rig_ros.iteration.job import run_job
     from coach_rig_ros.iteration.plants import rig_plant, vehicle_plant
-    from coach_rig_ros.simulation import ModelSpec, parse_damping, rig_inputs_for
+    from coach_rig_ros.simulation import parse_damping, rig_inputs_for
     from coach_rig_ros.synth.truth import extended_simulator
 
     fs = target.sample_rate
     if req.plant == "rig":
         plant = rig_plant(layout, req.control, fs, target.names)
     else:
-        spec = ModelSpec(element_length=req.element_length,
-                         cb_modes=ModelSpec().cb_modes if req.cb_modes is None else req.cb_modes,
-                         damping=parse_damping(req.damping), cache_dir=req.cache_dir,
-                         rig_inputs=rig_inputs_for(req.rig))
+        spec = model_spec(req.element_length, req.cb_modes, damping=parse_damping(req.damping),
+                          cache_dir=req.cache_dir, rig_inputs=rig_inputs_for(req.rig))
         plant = vehicle_plant(layout, req.control, fs, extended_simulator(spec, effects),
                               target.names)
     bar = tqdm(total=cfg.max_iterations + 1, desc="identification", unit="it",
@@ -337,16 +344,13 @@ def run_diagnosis(req: DiagnosisRequest) -> DiagnosisOutcome:
     from coach_rig_ros.diagnosis.config import load_diagnosis_config
     from coach_rig_ros.diagnosis.pipeline import diagnose
     from coach_rig_ros.formats.atomic import atomic_write
-    from coach_rig_ros.simulation import ModelSpec
 
     if req.drive and req.mode != "rig":
         raise CoachRigError("diagnose: --drive is the rig drive of a rig measurement "
                             "(--mode rig)")
     if req.workers < 1:   # before any output is made
         raise CoachRigError(f"diagnose: --workers must be >= 1, got {req.workers}")
-    spec = ModelSpec(element_length=req.element_length,
-                     cb_modes=ModelSpec().cb_modes if req.cb_modes is None else req.cb_modes,
-                     cache_dir=req.cache_dir)
+    spec = model_spec(req.element_length, req.cb_modes, cache_dir=req.cache_dir)
     cfg = load_diagnosis_config(req.config) if req.config else None
     out = Path(req.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -388,4 +392,4 @@ def _diagnosis_page(d: Any, spec: Any, cfg: Any, out: Path) -> Path:
 
 
 __all__ = ["DiagnosisOutcome", "DiagnosisRequest", "IterationBar", "IterationOutcome",
-           "IterationRequest", "diagnosis_pool", "run_diagnosis", "run_iteration"]
+           "IterationRequest", "diagnosis_pool", "model_spec", "run_diagnosis", "run_iteration"]
