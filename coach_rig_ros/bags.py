@@ -43,9 +43,11 @@ class BagError(CoachRigError):
     """A bag cannot be read or written; the message names the file/topic and the problem."""
 
 
-#: What the MCAP/CDR layers raise on damaged files (besides rosbags' own ReaderError).
+#: What the MCAP/CDR layers raise on damaged files (besides rosbags' own ReaderError);
+#: TypeError: rosbags' MCAP reader takes ``ord()`` of a byte that a file cut right after its
+#: magic does not have.
 _CORRUPTION = (OSError, ValueError, KeyError, IndexError, EOFError, OverflowError,
-               MemoryError, struct.error, UnicodeDecodeError)
+               MemoryError, struct.error, UnicodeDecodeError, TypeError)
 
 
 # --------------------------------------------------------------------------- messages <-> blocks

@@ -109,3 +109,15 @@ def test_random_catalogs(tmp_path: Path, doc: object) -> None:
         from coach_rig_ros import channels
 
         channels._load_cached.cache_clear()
+
+
+def test_an_mcap_cut_right_after_its_magic_is_a_bag_error(good_bag: Path) -> None:
+    """Found by the fuzzer above: rosbags raised TypeError (``ord`` of an empty read)."""
+    bag = _copy(good_bag)
+    try:
+        raw = (bag / "good.mcap").read_bytes()
+        (bag / "good.mcap").write_bytes(raw[:8])
+        with pytest.raises(BagError, match="corrupt"):
+            read_bag(bag)
+    finally:
+        shutil.rmtree(bag.parent)
