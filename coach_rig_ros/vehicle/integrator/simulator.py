@@ -1,537 +1,34 @@
-r"""Fixed-step HHT-α integration of the assembled coach, block by block (numba inner loop).
-
-Equations (:mod:`~coach_rig_ros.vehicle.assembly`)::
-
-    M z̈ + D_C ż + D_K z + Bᵀ F(s, ṡ, t) = f_g + f_ext,     s = B z,
-
-with diagonal ``M, D_C, D_K`` and ``m`` element rows. Scheme: Hilber–Hughes–Taylor α
-(:math:`\alpha \in [-1/3, 0]`, :math:`\beta = (1-\alpha)^2/4`, :math:`\gamma = 1/2 - \alpha`)
-applied to the *whole* nonlinear system, each step solved exactly (to a force tolerance), not
-linearised:
-
-.. math::
-   M a_{n+1} + (1+\alpha)\,g_{n+1} - \alpha\,g_n = f,\quad
-   g = D_C v + D_K z + B^T F,\quad
-   z_{n+1} = \tilde z + \beta h^2 a_{n+1},\ v_{n+1} = \tilde v + \gamma h a_{n+1}.
-
-Because ``M + (1+α)(γh D_C + βh² D_K) =: S_D`` is diagonal, the step reduces to the
-*element space*: with :math:`\hat F = (1+\alpha)F_{n+1} - \alpha F_n`,
-:math:`a = S_D^{-1}(r_0 - B^T \hat F)` and :math:`s_{n+1} = \bar s - \beta' W F_{n+1}`,
-:math:`\dot s_{n+1} = \bar{\dot s} - \gamma' W F_{n+1}` with the precomputed compliance
-:math:`W = B S_D^{-1} B^T` (m x m), :math:`\beta' = (1+\alpha)\beta h^2`,
-:math:`\gamma' = (1+\alpha)\gamma h`. The linear rows (links, bushings, anti-roll bars,
-mounts and the stiff actuator rods, :math:`F_L = k(s-d) + c(\dot s - \dot d) + F_0`) are
-eliminated exactly with a precomputed factorisation :math:`A = (I + K_L W_{LL})^{-1}`; what is
-left is a small system in the nonlinear rows (air springs, dampers, bump stops),
-:math:`F_N = f(\hat s_N - \beta' \tilde W F_N, \hat{\dot s}_N - \gamma' \tilde W F_N)` with
-the Schur complement :math:`\tilde W = W_{NN} - W_{NL} A K_L W_{LN}`, solved by Newton's
-method with the exact Jacobian :math:`I + \mathrm{diag}(\beta' k_t + \gamma' c_t)\tilde W`
-(12 x 12 for the coach, eliminated in place each iteration; quadratic convergence, 2–3
-iterations per step, predictor = linear extrapolation of the force history; steps that miss
-the tolerance are counted in :attr:`Simulator.newton_failures` and, beyond the tolerated share,
-stop the run: divergence guard, :class:`Simulator`). Per step this costs two dense
-products with ``B`` (O(m n)) and a few O(m²) products — the n x n system is never formed.
-
-Stability: for the linear part HHT-α is unconditionally stable (A-stable, second-order
-accurate; α < 0 damps modes with ωh ≫ 1 — rod/link modes at hundreds of Hz — spectral radius
-(1+α)/(1−α) at infinity, and barely touches the 0–45 Hz band), so the 1e8 N/m rods are no
-step-size limit. The nonlinear rows are implicit too (no explicit force lag), so stiff bump
-stops and steep damper slopes do not limit the step either; only accuracy does. Default: 3
-sub-steps per 512 Hz sample (h = 0.65 ms), α = −0.02, which stays within 1 % rms of a Radau
-reference (tests). The energy test (α = 0, trapezoidal rule: energy-conserving for linear
-undamped systems) verifies the scheme.
-
-Quasi-static high modes: body modes above ``quasi_static_above_hz`` (default 200 Hz, 4.4x the
-45 Hz evaluation band: dynamic amplification by 0–45 Hz forces < 5.3 %, and ωh ≥ 0.8 where
-the trapezoidal rule is inaccurate anyway) are the massless, undamped limit of the same scheme,
-:math:`S_{D,ii} = (1+\alpha)\beta h^2\omega_i^2`. Their contributions then live entirely in
-the element space — compliance :math:`W_s = R/\beta'` with the residual flexibility
-:math:`R = B_s \Omega_s^{-2} B_s^T`, gravity image :math:`s_g = B_s\Omega_s^{-2} g_s` and
-:math:`e_s = (s_g + \alpha s_s - (1+\alpha)\tilde s_s)/\beta'` — so they cost O(m²), not
-O(m n). Their displacement is reported as :math:`q_s = \Omega_s^{-2}(g_s - B_s^T F)`
-(strains, strokes keep their local flexibility); their velocity and acceleration (inertia) are
-neglected.
-
-Sub-steps: ``substeps`` steps per output sample; the prescribed spindle motion is interpolated
-linearly between samples (constant ḋ over a sample interval). At each sample instant the rod
-damping forces and accelerations are moved to their right limits for the new ḋ, so that the
-kink of the input does not degrade the trapezoidal rule to first order. Input row ``k`` is the
-motion at ``t_k``; the state before the first row is the static equilibrium at ``d = 0``. The
-result does not depend on how the samples are split into blocks (state carried
-bit-identically).
-
-Force-controlled inputs (pairwise rig control, :meth:`Simulator.set_force_control`): for the
-listed inputs the input column is a *force command* [N] instead of a displacement. Their rods
-are replaced by the actuator force: the rod row keeps only its static force :math:`F_{0}`
-(so the static equilibrium is unchanged), and the achieved dynamic actuator force
-:math:`F_a(t)` of the :class:`ForceActuators` object (force servo of those actuators, e.g.
-:class:`coach_rig_ros.rig.chain.ForceActuators`) acts on the wheel centre along the actuator
-axis, :math:`f_{ext} = T_w^T e\,F_a`, held over each output sample. Why not a displacement
-servo behind the stiff rod with an outer PI force loop: with the rig's 50 Hz servo and
-:math:`10^8` N/m rods the sampled loop cannot follow the moving spindle (measured on the
-coarse coach: 130-170 kN rms force error and tens of mm spindle drift for every gain set,
-pure compliance feed-forward included); a servo-hydraulic actuator in force control closes
-its force loop at the valve at kHz rates, which the force servo model represents. The rod
-row's recorded force is :math:`F_0 - F_a`, so spindle-force sensors see the actuator force,
-``RawBlock.inputs`` records the spindle displacement along the axis (the force actuator's
-stroke), which the actuator object checks against its limits (reported, not clipped: the
-stroke of a force actuator is the specimen's motion). The servo state is carried between
-blocks: block-size invariance holds.
-"""
+"""The :class:`Simulator`: state, precomputation and block stepping of the HHT-α scheme of
+:mod:`coach_rig_ros.vehicle.integrator` (rig mode, force control, proving-ground mode)."""
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple, Protocol
+from typing import TYPE_CHECKING, Protocol
 
-import numba
 import numpy as np
 
-from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.vehicle.assembly import Assembly, StaticSolution, static_equilibrium
-from coach_rig_ros.vehicle.force_elements import eval_law
+from coach_rig_ros.vehicle.integrator.config import (
+    IntegratorConfig,
+    IntegratorError,
+    RawBlock,
+    SimulationDivergence,
+)
+from coach_rig_ros.vehicle.integrator.hht import hht_block, rowwise_affine
+from coach_rig_ros.vehicle.integrator.road import (
+    RoadKernel,
+    RoadRecord,
+    WheelForceFn,
+    WheelStates,
+    wheel_state,
+)
 
 if TYPE_CHECKING:
     from coach_rig_ros.vehicle.sensors import SensorSet
 
-
-class IntegratorError(CoachRigError):
-    """Invalid integrator settings or input block (message names the parameter)."""
-
-
-class SimulationDivergence(IntegratorError):  # noqa: N818 (the name the nodes report)
-    """The integration blew up (divergence guard, :class:`Simulator` docstring): NaN/Inf in the
-    state, row forces or sensor outputs, Newton non-convergence beyond the tolerated share, or
-    runaway energy. The message names the block, the sample and the dof / row / channel."""
-
-
-@dataclass(frozen=True)
-class IntegratorConfig:
-    """Output sample rate [Hz], sub-steps per sample, HHT α ∈ [-1/3, 0], Newton relative force
-    tolerance and iteration limit, and the frequency [Hz] above which body modes are handled
-    quasi-statically (None: all modes dynamic).
-
-    Divergence guard (:class:`Simulator`): ``newton_miss_fraction`` and ``newton_miss_grace``
-    (sub-steps that missed the Newton tolerance since the last reset may number at most
-    ``grace + fraction x sub-steps``), ``energy_factor`` and ``energy_floor`` [J] (the
-    mechanical energy may reach at most ``factor x (floor + E_0 + W_in)``, with ``E_0`` the
-    energy bound of the start state and ``W_in`` the work the input can have supplied) and
-    ``max_energy`` [J] (absolute bound)."""
-
-    sample_rate: float = 512.0
-    substeps: int = 3
-    alpha: float = -0.02
-    newton_tol: float = 1e-6
-    newton_max_iter: int = 30
-    quasi_static_above_hz: float | None = 200.0
-    newton_miss_fraction: float = 0.01
-    newton_miss_grace: int = 30
-    energy_factor: float = 100.0
-    energy_floor: float = 1.0e4
-    max_energy: float = 1.0e7
-
-    def __post_init__(self) -> None:
-        if not self.sample_rate > 0:
-            raise IntegratorError(f"sample_rate must be > 0, got {self.sample_rate}")
-        if self.substeps < 1:
-            raise IntegratorError(f"substeps must be >= 1, got {self.substeps}")
-        if not -1.0 / 3.0 <= self.alpha <= 0.0:
-            raise IntegratorError(f"alpha must lie in [-1/3, 0], got {self.alpha}")
-        if self.quasi_static_above_hz is not None and not self.quasi_static_above_hz > 0:
-            raise IntegratorError("quasi_static_above_hz must be > 0 or None")
-        if not self.newton_tol > 0 or self.newton_max_iter < 1:
-            raise IntegratorError("newton_tol must be > 0 and newton_max_iter >= 1")
-        if not 0.0 <= self.newton_miss_fraction <= 1.0 or self.newton_miss_grace < 0:
-            raise IntegratorError("newton_miss_fraction must lie in [0, 1] and "
-                                  "newton_miss_grace be >= 0")
-        for name in ("energy_factor", "energy_floor", "max_energy"):
-            if not getattr(self, name) > 0:
-                raise IntegratorError(f"{name} must be > 0, got {getattr(self, name)}")
-
-
-@dataclass(frozen=True)
-class RawBlock:
-    """Recorded states of one block, one row per output sample: z, ż, z̈ (samples x n), row
-    coordinates s = B z (raw, prescribed input not subtracted), row forces F (samples x m),
-    the input d (samples x n_inputs) and, in road mode, the wheel-centre forces of the tyre
-    hook (samples x n_wheels x 3) [N] (``None`` in rig mode: the rod forces are the spindle
-    forces). Quasi-static body modes: z from q_s = Ω_s⁻²(g_s − B_sᵀF), ż and z̈ zero."""
-
-    z: np.ndarray
-    zd: np.ndarray
-    zdd: np.ndarray
-    s: np.ndarray
-    forces: np.ndarray
-    inputs: np.ndarray
-    wheel_forces: np.ndarray | None = None
-
-
-@numba.njit(cache=True)
-def _solve_small(J: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
-    """x = J⁻¹ b by Gaussian elimination with partial pivoting (J, b overwritten; tiny n)."""
-    n = b.shape[0]
-    for k in range(n):
-        piv = k
-        big = abs(J[k, k])
-        for i in range(k + 1, n):
-            if abs(J[i, k]) > big:
-                big = abs(J[i, k])
-                piv = i
-        if piv != k:
-            for j in range(n):
-                J[k, j], J[piv, j] = J[piv, j], J[k, j]
-            b[k], b[piv] = b[piv], b[k]
-        inv = 1.0 / J[k, k]
-        for i in range(k + 1, n):
-            f = J[i, k] * inv
-            if f != 0.0:
-                for j in range(k + 1, n):
-                    J[i, j] -= f * J[k, j]
-                b[i] -= f * b[k]
-    for k in range(n - 1, -1, -1):
-        acc = b[k]
-        for j in range(k + 1, n):
-            acc -= J[k, j] * x[j]
-        x[k] = acc / J[k, k]
-
-
-@numba.njit(cache=True, fastmath=True)
-def _matvec(A: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
-    for i in range(A.shape[0]):
-        acc = 0.0
-        for j in range(A.shape[1]):
-            acc += A[i, j] * x[j]
-        out[i] = acc
-
-
-@numba.njit(cache=True)
-def _run(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: float,
-         fg: np.ndarray, dc: np.ndarray, dk: np.ndarray, sinv: np.ndarray,
-         Bd: np.ndarray, BdT: np.ndarray, W: np.ndarray, li: np.ndarray, ni: np.ndarray,
-         kL: np.ndarray, cL: np.ndarray, f0L: np.ndarray, inpL: np.ndarray, A: np.ndarray,
-         P: np.ndarray, Q: np.ndarray,
-         Wt: np.ndarray, kindN: np.ndarray, parN: np.ndarray,
-         tx: np.ndarray, ty: np.ndarray, tm: np.ndarray, tol: float, max_iter: int,
-         x: np.ndarray, v: np.ndarray, a: np.ndarray, s: np.ndarray, sd: np.ndarray,
-         sdd: np.ndarray, F: np.ndarray, Fold: np.ndarray, WF: np.ndarray,
-         dprev: np.ndarray, ddprev: np.ndarray, WM: np.ndarray, MinvBT: np.ndarray,
-         Ws: np.ndarray, sg: np.ndarray, ss: np.ndarray, ssd: np.ndarray, ssdd: np.ndarray,
-         WFs: np.ndarray, rows_m: np.ndarray, rows_p: np.ndarray, Bm: np.ndarray,
-         BmT: np.ndarray, Bp: np.ndarray, BpT: np.ndarray,
-         rec_x: np.ndarray, rec_v: np.ndarray, rec_a: np.ndarray, rec_s: np.ndarray,
-         rec_f: np.ndarray, rec_nf: np.ndarray, rec_nrow: np.ndarray) -> tuple[int, int]:
-    n = x.shape[0]
-    m = s.shape[0]
-    mL = li.shape[0]
-    mN = ni.shape[0]
-    nin = dprev.shape[0]
-    h = 1.0 / (fs * nsub)
-    beta = 0.25 * (1.0 - alpha) ** 2
-    gamma = 0.5 - alpha
-    bp = (1.0 + alpha) * beta * h * h
-    gp = (1.0 + alpha) * gamma * h
-    fails = 0
-    iters = 0
-    has_qs = Ws.shape[0] == m
-    es = np.zeros(m)
-    sst = np.zeros(m)
-    ssdt = np.zeros(m)
-    WFns = np.zeros(m)
-    kap = np.empty(mN)
-    Jm = np.empty((mN, mN))
-    r0 = np.empty(n)
-    y = np.empty(n)
-    e = np.empty(m)
-    sbar = np.empty(m)
-    sdbar = np.empty(m)
-    st = np.empty(m)
-    sdt = np.empty(m)
-    bL = np.empty(mL)
-    yL = np.empty(mL)
-    Pb = np.empty(mN)
-    sh = np.empty(mN)
-    sdh = np.empty(mN)
-    FN = np.empty(mN)
-    WtF = np.empty(mN)
-    G = np.empty(mN)
-    dF = np.empty(mN)
-    QF = np.empty(mL)
-    WFn = np.empty(m)
-    Fh = np.empty(m)
-    bt = np.empty(n)
-    d = np.empty(nin)
-    dd = np.empty(nin)
-    one_ext = fext.shape[0] == 1
-    c0 = n - Bp.shape[1]
-    em = np.empty(rows_m.shape[0])
-    ep = np.empty(rows_p.shape[0])
-    fm = np.empty(rows_m.shape[0])
-    fpp = np.empty(rows_p.shape[0])
-    btp = np.empty(n - c0)
-    for k in range(inputs.shape[0]):
-        fe = fext[0] if one_ext else fext[k]
-        for c in range(nin):
-            dd[c] = (inputs[k, c] - dprev[c]) * fs
-        # the input velocity jumps at the sample instant (piecewise-linear motion): move the
-        # left-end rod damping forces and accelerations to their right limits, so that the
-        # trapezoidal average over the first sub-step sees the new ḋ on both ends
-        for q in range(mL):
-            c = inpL[q]
-            if c >= 0 and cL[q] != 0.0:
-                dF_r = -cL[q] * (dd[c] - ddprev[c])
-                if dF_r != 0.0:
-                    r = li[q]
-                    F[r] += dF_r
-                    for i in range(m):
-                        WF[i] += W[i, r] * dF_r
-                        sdd[i] -= WM[i, r] * dF_r
-                    if has_qs:
-                        for i in range(m):
-                            WFs[i] += Ws[i, r] * dF_r
-                    for i in range(n):
-                        a[i] -= MinvBT[i, r] * dF_r
-        for c in range(nin):
-            ddprev[c] = dd[c]
-        for j in range(1, nsub + 1):
-            w = j / nsub
-            for c in range(nin):
-                d[c] = dprev[c] + w * (inputs[k, c] - dprev[c])
-            # predictors and the diagonal part
-            for i in range(n):
-                xt = x[i] + h * v[i] + (0.5 - beta) * h * h * a[i]
-                vt = v[i] + (1.0 - gamma) * h * a[i]
-                r0[i] = (fg[i] + fe[i] + alpha * (dc[i] * v[i] + dk[i] * x[i])
-                         - (1.0 + alpha) * (dc[i] * vt + dk[i] * xt))
-                y[i] = r0[i] * sinv[i]
-                x[i] = xt
-                v[i] = vt
-            # e = B y: body-coupled rows over all dofs, part-only rows over the part dofs
-            _matvec(Bm, y, em)
-            _matvec(Bp, y[c0:], ep)
-            for q in range(rows_m.shape[0]):
-                e[rows_m[q]] = em[q]
-            for q in range(rows_p.shape[0]):
-                e[rows_p[q]] = ep[q]
-            if has_qs:
-                # quasi-static modes (massless, undamped limit of the same scheme), in the
-                # element space: e_s = (s_g + α s_s - (1+α) s̃_s) / ((1+α) β h²)
-                for r in range(m):
-                    sst[r] = ss[r] + h * ssd[r] + (0.5 - beta) * h * h * ssdd[r]
-                    ssdt[r] = ssd[r] + (1.0 - gamma) * h * ssdd[r]
-                    es[r] = (sg[r] + alpha * ss[r] - (1.0 + alpha) * sst[r]) / bp
-            for r in range(m):
-                st[r] = s[r] + h * sd[r] + (0.5 - beta) * h * h * sdd[r]
-                sdt[r] = sd[r] + (1.0 - gamma) * h * sdd[r]
-                g = e[r] + es[r] + alpha * (WF[r] + WFs[r])
-                sbar[r] = st[r] + sst[r] + beta * h * h * g
-                sdbar[r] = sdt[r] + ssdt[r] + gamma * h * g
-            # linear rows: exact elimination
-            for q in range(mL):
-                r = li[q]
-                if inpL[q] >= 0:
-                    bL[q] = (kL[q] * (sbar[r] - d[inpL[q]]) + cL[q] * (sdbar[r] - dd[inpL[q]])
-                             + f0L[q])
-                else:
-                    bL[q] = kL[q] * sbar[r] + cL[q] * sdbar[r] + f0L[q]
-            _matvec(A, bL, yL)
-            _matvec(P, bL, Pb)
-            for q in range(mN):
-                r = ni[q]
-                sh[q] = sbar[r] - bp * Pb[q]
-                sdh[q] = sdbar[r] - gp * Pb[q]
-                # predictor: linear extrapolation of the force history
-                FN[q] = 2.0 * F[r] - Fold[r]
-            # nonlinear rows: Newton with the exact Jacobian J = I + diag(κ) W̃ (small, dense,
-            # factorised in place each iteration), κ = β' k_t + γ' c_t
-            conv = mN == 0
-            worst = -1
-            for _it in range(max_iter):
-                iters += 1
-                _matvec(Wt, FN, WtF)
-                scale = 1.0
-                for q in range(mN):
-                    fq, ktq, ctq = eval_law(kindN[q], parN, q, tx, ty, tm,
-                                            sh[q] - bp * WtF[q], sdh[q] - gp * WtF[q])
-                    G[q] = FN[q] - fq
-                    kap[q] = bp * ktq + gp * ctq
-                    if abs(fq) > scale:
-                        scale = abs(fq)
-                for q in range(mN):
-                    for p in range(mN):
-                        Jm[q, p] = kap[q] * Wt[q, p]
-                    Jm[q, q] += 1.0
-                _solve_small(Jm, G, dF)
-                big = 0.0
-                worst = -1
-                for q in range(mN):
-                    FN[q] -= dF[q]
-                    if abs(dF[q]) > big or worst < 0:
-                        big = abs(dF[q])
-                        worst = q
-                if big <= tol * scale:
-                    conv = True
-                    break
-            if not conv:
-                fails += 1
-                # divergence guard: missed sub-steps per sample and the worst nonlinear row
-                # (NaN corrections compare false: the row stays the first one)
-                rec_nf[k] += 1
-                if rec_nrow[k] < 0 and worst >= 0:
-                    rec_nrow[k] = ni[worst]
-            for r in range(m):
-                Fold[r] = F[r]
-            _matvec(Q, FN, QF)
-            for q in range(mL):
-                F[li[q]] = yL[q] - QF[q]
-            for q in range(mN):
-                F[ni[q]] = FN[q]
-            _matvec(W, F, WFn)
-            if has_qs:
-                _matvec(Ws, F, WFns)
-                for r in range(m):
-                    ssdd_r = es[r] - ((1.0 + alpha) * WFns[r] - alpha * WFs[r])
-                    ss[r] = sst[r] + beta * h * h * ssdd_r
-                    ssd[r] = ssdt[r] + gamma * h * ssdd_r
-                    ssdd[r] = ssdd_r
-                    WFs[r] = WFns[r]
-            for r in range(m):
-                Fh[r] = (1.0 + alpha) * F[r] - alpha * Fold[r]
-                sdd_r = e[r] - ((1.0 + alpha) * WFn[r] - alpha * WF[r])
-                s[r] = st[r] + beta * h * h * sdd_r
-                sd[r] = sdt[r] + gamma * h * sdd_r
-                sdd[r] = sdd_r
-            for q in range(rows_m.shape[0]):
-                fm[q] = Fh[rows_m[q]]
-            for q in range(rows_p.shape[0]):
-                fpp[q] = Fh[rows_p[q]]
-            _matvec(BmT, fm, bt)
-            _matvec(BpT, fpp, btp)
-            for i in range(n - c0):
-                bt[c0 + i] += btp[i]
-            for i in range(n):
-                a[i] = y[i] - sinv[i] * bt[i]
-                x[i] += beta * h * h * a[i]
-                v[i] += gamma * h * a[i]
-            for r in range(m):
-                WF[r] = WFn[r]
-        for c in range(nin):
-            dprev[c] = inputs[k, c]
-        for i in range(n):
-            rec_x[k, i] = x[i]
-            rec_v[k, i] = v[i]
-            rec_a[k, i] = a[i]
-        for r in range(m):
-            rec_s[k, r] = s[r] + ss[r]
-            rec_f[k, r] = F[r]
-    return fails, iters
-
-
-
 QS_FORCE_ERROR = ("external forces on quasi-static body modes are not supported (apply them at "
                   "rigid parts, e.g. the wheel centres)")
-
-
-class RoadRecord(NamedTuple):
-    """Record arrays of a compiled road loop, one row per output sample: dynamic z, ż, z̈,
-    row strokes and forces, Newton misses and worst row (the kernel's ``rec_*``), the external
-    forces on the dynamic dofs and the wheel-centre forces (samples x wheels x 3) [N]."""
-
-    x: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    s: np.ndarray
-    forces: np.ndarray
-    misses: np.ndarray
-    worst_row: np.ndarray
-    fext: np.ndarray
-    wheel_forces: np.ndarray
-
-
-class RoadKernel(NamedTuple):
-    """:meth:`Simulator.road_kernel`: wheel operators on the dynamic dofs (wheels x 3 x
-    n_dyn), the steer dof of each wheel in the dynamic dofs (-1: none), the (zero) rod input of
-    one sample, the arguments of :func:`_run` between ``fext`` and its record arrays, the
-    record, the simulator's sample count at the start, its sample rate [Hz] and the dynamic
-    state z, ż (the arrays the kernel updates in place)."""
-
-    wheel_ops: np.ndarray
-    steer_dof: np.ndarray
-    zero_inputs: np.ndarray
-    args: tuple[object, ...]
-    record: RoadRecord
-    first_sample: int
-    sample_rate: float
-    x: np.ndarray
-    v: np.ndarray
-
-
-@numba.njit(cache=True)
-def wheel_state(x: np.ndarray, v: np.ndarray, wheel_ops: np.ndarray, steer_dof: np.ndarray,
-                pos: np.ndarray, vel: np.ndarray, steer: np.ndarray) -> None:
-    """Wheel-centre states of :class:`WheelStates` from the dynamic state: pos = W x,
-    vel = W ż per wheel [m, m/s], steer = the steer dof's displacement [rad] (0: none)."""
-    nd = wheel_ops.shape[2]
-    for w in range(wheel_ops.shape[0]):
-        for c in range(3):
-            p = 0.0
-            q = 0.0
-            for i in range(nd):
-                p += wheel_ops[w, c, i] * x[i]
-                q += wheel_ops[w, c, i] * v[i]
-            pos[w, c] = p
-            vel[w, c] = q
-        j = steer_dof[w]
-        steer[w] = x[j] if j >= 0 else 0.0
-
-
-@numba.njit(cache=True)
-def road_sample(k: int, wheel_forces: np.ndarray, wheel_ops: np.ndarray,
-                zero_inputs: np.ndarray, args: tuple, rec: RoadRecord) -> tuple[int, int]:
-    """Advance one output sample (row ``k`` of ``rec``) in road mode with the wheel-centre
-    forces (wheels x 3) [N] held over it: f_ext = Σ_w W_wᵀ f_w, then :func:`_run`. Returns
-    (Newton failures, iterations)."""
-    fext = rec.fext[k:k + 1]
-    nd = wheel_ops.shape[2]
-    for i in range(nd):
-        acc = 0.0
-        for w in range(wheel_ops.shape[0]):
-            for c in range(3):
-                acc += wheel_ops[w, c, i] * wheel_forces[w, c]
-        fext[0, i] = acc
-    for w in range(wheel_ops.shape[0]):
-        for c in range(3):
-            rec.wheel_forces[k, w, c] = wheel_forces[w, c]
-    return _run(zero_inputs, fext, *args, rec.x[k:k + 1], rec.v[k:k + 1], rec.a[k:k + 1],
-                rec.s[k:k + 1], rec.forces[k:k + 1], rec.misses[k:k + 1],
-                rec.worst_row[k:k + 1])
-
-@numba.njit(cache=True, fastmath=True)
-def rowwise_affine(X: np.ndarray, C: np.ndarray, offset: np.ndarray, scale: np.ndarray,
-                   out: np.ndarray) -> None:
-    """out[k, c] = (offset[c] + Σ_j X[k, j] C[c, j]) * scale[c], row by row in a fixed order,
-    so that a sample's result does not depend on how many samples are processed together
-    (BLAS may block differently by batch size; the vectorised reduction order here depends on
-    the row length only)."""
-    for k in range(X.shape[0]):
-        for c in range(C.shape[0]):
-            acc = 0.0
-            for j in range(C.shape[1]):
-                acc += X[k, j] * C[c, j]
-            out[k, c] = (offset[c] + acc) * scale[c]
-
-
-@dataclass(frozen=True)
-class WheelStates:
-    """Wheel-centre states handed to a road/tyre force function: displacement from the design
-    position (static deflection included) [m] and velocity [m/s], (n_wheels, 3) in vehicle
-    axes, and steer angle (rotation of the wheel carrier about z) [rad], (n_wheels,)."""
-
-    names: tuple[str, ...]
-    position: np.ndarray
-    velocity: np.ndarray
-    steer: np.ndarray
 
 
 class ForceActuators(Protocol):
@@ -551,10 +48,6 @@ class ForceActuators(Protocol):
         actuators) [m], e.g. for the limit report."""
         ...
 
-
-WheelForceFn = Callable[[float, WheelStates], np.ndarray]
-"""Road/tyre hook: ``f(t, states) -> (n_wheels, 3)`` forces on the wheel centres [N], vehicle
-axes (e.g. tyre contact forces transferred to the wheel centre)."""
 
 
 class Simulator:
@@ -965,7 +458,7 @@ class Simulator:
                         self._full(rec_a, rec_f, False), rec_s, rec_f, inputs)
 
     def _kernel_args(self) -> tuple[object, ...]:
-        """The arguments of :func:`_run` between ``fext`` and the record arrays: the
+        """The arguments of :func:`hht_block` between ``fext`` and the record arrays: the
         configuration, the precomputed operators and the state arrays (updated in place)."""
         cfg, k = self.config, self._k
         return (cfg.substeps, cfg.sample_rate,
@@ -980,7 +473,7 @@ class Simulator:
     def _kernel(self, inputs: np.ndarray, fext_d: np.ndarray, rec_x: np.ndarray,
                 rec_v: np.ndarray, rec_a: np.ndarray, rec_s: np.ndarray,
                 rec_f: np.ndarray, rec_nf: np.ndarray, rec_nrow: np.ndarray) -> tuple[int, int]:
-        return _run(np.ascontiguousarray(inputs, dtype=np.float64), fext_d,
+        return hht_block(np.ascontiguousarray(inputs, dtype=np.float64), fext_d,
                     *self._kernel_args(), rec_x, rec_v, rec_a, rec_s, rec_f, rec_nf, rec_nrow)
 
     def _check_deferred(self, defer: list[tuple[np.ndarray, ...]]) -> None:
@@ -1102,4 +595,3 @@ class Simulator:
 
         return RawBlock(cat("z"), cat("zd"), cat("zdd"), cat("s"), cat("forces"), cat("inputs"),
                         np.array(fws).reshape(-1, len(self.assembly.wheels), 3))
-
