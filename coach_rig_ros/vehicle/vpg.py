@@ -101,6 +101,7 @@ from coach_rig_ros.vehicle.driver import (
     load_driver,
 )
 from coach_rig_ros.vehicle.integrator import RoadRecord, road_sample, wheel_state
+from coach_rig_ros.vehicle.integrator.hht import HHTSettings, HHTState, Operators
 from coach_rig_ros.vehicle.road import (
     DEFAULT_TRACKS_FILE,
     Track,
@@ -381,8 +382,8 @@ SensorHook = Callable[[Any, np.ndarray], np.ndarray]
 def _road_loop(n: int, first_sample: int, fs: float, h: float, v0: float, s_start: float,
                tyres: tuple, forces: np.ndarray, sensor_forces: np.ndarray, load: np.ndarray,
                hook_rec: np.ndarray, x: np.ndarray, v: np.ndarray, wheel_ops: np.ndarray,
-               steer_dof: np.ndarray, zero_inputs: np.ndarray, kernel_args: tuple,
-               record: RoadRecord,
+               steer_dof: np.ndarray, zero_inputs: np.ndarray,
+               kernel_args: tuple[HHTSettings, Operators, HHTState], record: RoadRecord,
                rec: np.ndarray, loads: np.ndarray, sf: np.ndarray) -> tuple[int, int, int]:
     """``n`` output samples of the proving ground, compiled: per sample the wheel-centre
     states at its start, driver + tyres (:func:`_hook_kernel`, forces held over the sample),

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba
 import numpy as np
 
@@ -47,22 +49,112 @@ def matvec(A: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
         out[i] = acc
 
 
+class HHTSettings(NamedTuple):
+    """Scheme settings of :func:`hht_block`: sub-steps per output sample, output sample rate
+    [Hz], HHT α, Newton relative force tolerance and iteration limit."""
+
+    nsub: int
+    fs: float
+    alpha: float
+    tol: float
+    max_iter: int
+
+
+class Operators(NamedTuple):
+    """The precomputed, read-only operators of :func:`hht_block`
+    (:meth:`Simulator._precompute <coach_rig_ros.vehicle.integrator.simulator.Simulator>`,
+    notation of the package docstring), all on the dynamic dofs: gravity force ``fg``, the
+    diagonals of damping ``dc``, stiffness ``dk`` and :math:`S_D^{-1}` ``sinv``; the
+    compliance :math:`W` and :math:`B M^{-1} B^T` (``WM``),
+    :math:`M^{-1} B^T` (``MinvBT``); the linear rows ``li`` (their k, c, F0 ``kL``, ``cL``,
+    ``f0L``, their input column ``inpL`` or -1), :math:`A`, :math:`P = W_{NL}A`,
+    :math:`Q = A K_L W_{LN}` and the Schur complement :math:`\tilde W` (``Wt``); the
+    nonlinear rows ``ni`` (law kinds ``kindN``, parameters ``parN``, tables ``tx``, ``ty``,
+    ``tm``); the quasi-static modes' compliance ``Ws`` and gravity image ``sg`` (empty when
+    there are none); rows touching the flexible body ``rows_m`` (``Bm``, ``BmT``) and rows on
+    rigid parts only ``rows_p`` (``Bp``, ``BpT``: their part columns)."""
+
+    fg: np.ndarray
+    dc: np.ndarray
+    dk: np.ndarray
+    sinv: np.ndarray
+    W: np.ndarray
+    li: np.ndarray
+    ni: np.ndarray
+    kL: np.ndarray
+    cL: np.ndarray
+    f0L: np.ndarray
+    inpL: np.ndarray
+    A: np.ndarray
+    P: np.ndarray
+    Q: np.ndarray
+    Wt: np.ndarray
+    kindN: np.ndarray
+    parN: np.ndarray
+    tx: np.ndarray
+    ty: np.ndarray
+    tm: np.ndarray
+    WM: np.ndarray
+    MinvBT: np.ndarray
+    Ws: np.ndarray
+    sg: np.ndarray
+    rows_m: np.ndarray
+    rows_p: np.ndarray
+    Bm: np.ndarray
+    BmT: np.ndarray
+    Bp: np.ndarray
+    BpT: np.ndarray
+
+
+class HHTState(NamedTuple):
+    """The integration state :func:`hht_block` advances in place: z, ż, z̈ of the dynamic
+    dofs (``x``, ``v``, ``a``), the row coordinates s, ṡ, s̈ and forces F (this and the last
+    step: ``F``, ``Fold``), :math:`W F` (``WF``), the input and its rate at the last sample
+    (``dprev``, ``ddprev``) and the quasi-static modes' row coordinates and :math:`W_s F`
+    (``ss``, ``ssd``, ``ssdd``, ``WFs``)."""
+
+    x: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    s: np.ndarray
+    sd: np.ndarray
+    sdd: np.ndarray
+    F: np.ndarray
+    Fold: np.ndarray
+    WF: np.ndarray
+    dprev: np.ndarray
+    ddprev: np.ndarray
+    ss: np.ndarray
+    ssd: np.ndarray
+    ssdd: np.ndarray
+    WFs: np.ndarray
+
+
+class BlockRecord(NamedTuple):
+    """What :func:`hht_block` records per output sample: z, ż, z̈ (samples x dynamic dofs),
+    row coordinates and forces (samples x rows), Newton misses and the worst row (-1: none)."""
+
+    x: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    s: np.ndarray
+    f: np.ndarray
+    nf: np.ndarray
+    nrow: np.ndarray
+
+
 @numba.njit(cache=True)
-def hht_block(inputs: np.ndarray, fext: np.ndarray, nsub: int, fs: float, alpha: float,
-         fg: np.ndarray, dc: np.ndarray, dk: np.ndarray, sinv: np.ndarray,
-         Bd: np.ndarray, BdT: np.ndarray, W: np.ndarray, li: np.ndarray, ni: np.ndarray,
-         kL: np.ndarray, cL: np.ndarray, f0L: np.ndarray, inpL: np.ndarray, A: np.ndarray,
-         P: np.ndarray, Q: np.ndarray,
-         Wt: np.ndarray, kindN: np.ndarray, parN: np.ndarray,
-         tx: np.ndarray, ty: np.ndarray, tm: np.ndarray, tol: float, max_iter: int,
-         x: np.ndarray, v: np.ndarray, a: np.ndarray, s: np.ndarray, sd: np.ndarray,
-         sdd: np.ndarray, F: np.ndarray, Fold: np.ndarray, WF: np.ndarray,
-         dprev: np.ndarray, ddprev: np.ndarray, WM: np.ndarray, MinvBT: np.ndarray,
-         Ws: np.ndarray, sg: np.ndarray, ss: np.ndarray, ssd: np.ndarray, ssdd: np.ndarray,
-         WFs: np.ndarray, rows_m: np.ndarray, rows_p: np.ndarray, Bm: np.ndarray,
-         BmT: np.ndarray, Bp: np.ndarray, BpT: np.ndarray,
-         rec_x: np.ndarray, rec_v: np.ndarray, rec_a: np.ndarray, rec_s: np.ndarray,
-         rec_f: np.ndarray, rec_nf: np.ndarray, rec_nrow: np.ndarray) -> tuple[int, int]:
+def hht_block(inputs: np.ndarray, fext: np.ndarray, settings: HHTSettings, ops: Operators,
+              state: HHTState, rec: BlockRecord) -> tuple[int, int]:
+    """Advance one block of output samples (rows of ``inputs``, the prescribed input at each
+    sample; ``fext`` one row per sample or a single row held) by the HHT-α scheme of the
+    package docstring, ``settings.nsub`` sub-steps per sample, updating ``state`` in place and
+    filling ``rec``. Returns (sub-steps that missed the Newton tolerance, Newton iterations)."""
+    nsub, fs, alpha, tol, max_iter = settings
+    (fg, dc, dk, sinv, W, li, ni, kL, cL, f0L, inpL, A, P, Q, Wt, kindN, parN, tx, ty, tm,
+     WM, MinvBT, Ws, sg, rows_m, rows_p, Bm, BmT, Bp, BpT) = ops
+    (x, v, a, s, sd, sdd, F, Fold, WF, dprev, ddprev, ss, ssd, ssdd, WFs) = state
+    (rec_x, rec_v, rec_a, rec_s, rec_f, rec_nf, rec_nrow) = rec
     n = x.shape[0]
     m = s.shape[0]
     mL = li.shape[0]

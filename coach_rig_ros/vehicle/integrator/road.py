@@ -11,7 +11,13 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from coach_rig_ros.vehicle.integrator.hht import hht_block
+from coach_rig_ros.vehicle.integrator.hht import (
+    BlockRecord,
+    HHTSettings,
+    HHTState,
+    Operators,
+    hht_block,
+)
 
 
 class RoadRecord(NamedTuple):
@@ -40,7 +46,7 @@ class RoadKernel(NamedTuple):
     wheel_ops: np.ndarray
     steer_dof: np.ndarray
     zero_inputs: np.ndarray
-    args: tuple[object, ...]
+    args: tuple[HHTSettings, Operators, HHTState]
     record: RoadRecord
     first_sample: int
     sample_rate: float
@@ -69,7 +75,8 @@ def wheel_state(x: np.ndarray, v: np.ndarray, wheel_ops: np.ndarray, steer_dof: 
 
 @numba.njit(cache=True)
 def road_sample(k: int, wheel_forces: np.ndarray, wheel_ops: np.ndarray,
-                zero_inputs: np.ndarray, args: tuple, rec: RoadRecord) -> tuple[int, int]:
+                zero_inputs: np.ndarray, args: tuple[HHTSettings, Operators, HHTState],
+                rec: RoadRecord) -> tuple[int, int]:
     """Advance one output sample (row ``k`` of ``rec``) in road mode with the wheel-centre
     forces (wheels x 3) [N] held over it: f_ext = Σ_w W_wᵀ f_w, then :func:`hht_block`. Returns
     (Newton failures, iterations)."""
@@ -84,9 +91,11 @@ def road_sample(k: int, wheel_forces: np.ndarray, wheel_ops: np.ndarray,
     for w in range(wheel_ops.shape[0]):
         for c in range(3):
             rec.wheel_forces[k, w, c] = wheel_forces[w, c]
-    return hht_block(zero_inputs, fext, *args, rec.x[k:k + 1], rec.v[k:k + 1], rec.a[k:k + 1],
-                rec.s[k:k + 1], rec.forces[k:k + 1], rec.misses[k:k + 1],
-                rec.worst_row[k:k + 1])
+    settings, ops, state = args
+    return hht_block(zero_inputs, fext, settings, ops, state,
+                     BlockRecord(rec.x[k:k + 1], rec.v[k:k + 1], rec.a[k:k + 1], rec.s[k:k + 1],
+                                 rec.forces[k:k + 1], rec.misses[k:k + 1],
+                                 rec.worst_row[k:k + 1]))
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,14 @@ from coach_rig_ros.vehicle.integrator.config import (
     RawBlock,
     SimulationDivergence,
 )
-from coach_rig_ros.vehicle.integrator.hht import hht_block, rowwise_affine
+from coach_rig_ros.vehicle.integrator.hht import (
+    BlockRecord,
+    HHTSettings,
+    HHTState,
+    Operators,
+    hht_block,
+    rowwise_affine,
+)
 from coach_rig_ros.vehicle.integrator.road import (
     RoadKernel,
     RoadRecord,
@@ -143,24 +150,21 @@ class Simulator:
         Wt = Wtot[np.ix_(ni, ni)] - Wtot[np.ix_(ni, li)] @ Q
         c = np.ascontiguousarray
         mass = a.mass[dyn]
-        self._k = {
-            "fg": c(a.gravity_force[dyn]), "dc": c(a.damping[dyn]), "dk": c(a.stiffness[dyn]),
-            "sinv": c(self._sinv), "Bd": c(Bd), "BdT": c(Bd.T), "W": c(W),
-            "WM": c((Bd / mass) @ Bd.T), "MinvBT": c(Bd.T / mass[:, None]),
-            "li": c(li.astype(np.int64)),
-            "ni": c(ni.astype(np.int64)), "kL": c(kL), "cL": c(cL), "f0L": c(f0L),
-            "inpL": c(a.input_index[li].astype(np.int64)), "A": c(A), "P": c(P), "Q": c(Q),
-            "Wt": c(Wt), "kindN": c(kind[ni].astype(np.int64)),
-            "parN": c(par[ni]), "tx": c(a.laws.tab_x), "ty": c(a.laws.tab_y),
-            "tm": c(a.laws.tab_m), "Ws": c(Ws), "sg": c(sg)}
         # rows touching only rigid parts (actuator rods, track rod) use the part columns only
         c0 = int(np.sum(dyn < a.n_q))
         part_only = ~np.any(Bd[:, :c0] != 0.0, axis=1)
         rows_m, rows_p = np.flatnonzero(~part_only), np.flatnonzero(part_only)
-        self._k.update({
-            "rows_m": c(rows_m.astype(np.int64)), "rows_p": c(rows_p.astype(np.int64)),
-            "Bm": c(Bd[rows_m]), "BmT": c(Bd[rows_m].T), "Bp": c(Bd[np.ix_(rows_p, np.arange(
-                c0, dyn.size))]), "BpT": c(Bd[np.ix_(rows_p, np.arange(c0, dyn.size))].T)})
+        Bp = Bd[np.ix_(rows_p, np.arange(c0, dyn.size))]
+        self._ops = Operators(
+            fg=c(a.gravity_force[dyn]), dc=c(a.damping[dyn]), dk=c(a.stiffness[dyn]),
+            sinv=c(self._sinv), W=c(W), li=c(li.astype(np.int64)),
+            ni=c(ni.astype(np.int64)), kL=c(kL), cL=c(cL), f0L=c(f0L),
+            inpL=c(a.input_index[li].astype(np.int64)), A=c(A), P=c(P), Q=c(Q), Wt=c(Wt),
+            kindN=c(kind[ni].astype(np.int64)), parN=c(par[ni]), tx=c(a.laws.tab_x),
+            ty=c(a.laws.tab_y), tm=c(a.laws.tab_m), WM=c((Bd / mass) @ Bd.T),
+            MinvBT=c(Bd.T / mass[:, None]), Ws=c(Ws), sg=c(sg),
+            rows_m=c(rows_m.astype(np.int64)), rows_p=c(rows_p.astype(np.int64)),
+            Bm=c(Bd[rows_m]), BmT=c(Bd[rows_m].T), Bp=c(Bp), BpT=c(Bp.T))
         self._W = W
         self._Bd = Bd
         self._Bs = Bs
@@ -271,7 +275,7 @@ class Simulator:
         self._F = f
         self._Fold = f.copy()
         self._WF = self._W @ f
-        self._WFs = self._k["Ws"] @ f if qsi.size else np.zeros(a.n_rows)
+        self._WFs = self._ops.Ws @ f if qsi.size else np.zeros(a.n_rows)
         self._dprev = dd
         self._ddprev = np.zeros(nin)
         self._guard_start(z, zd, dd, f)
@@ -457,24 +461,22 @@ class Simulator:
         return RawBlock(self._full(rec_x, rec_f, True), self._full(rec_v, rec_f, False),
                         self._full(rec_a, rec_f, False), rec_s, rec_f, inputs)
 
-    def _kernel_args(self) -> tuple[object, ...]:
-        """The arguments of :func:`hht_block` between ``fext`` and the record arrays: the
-        configuration, the precomputed operators and the state arrays (updated in place)."""
-        cfg, k = self.config, self._k
-        return (cfg.substeps, cfg.sample_rate,
-                cfg.alpha, k["fg"], k["dc"], k["dk"], k["sinv"], k["Bd"], k["BdT"], k["W"],
-                k["li"], k["ni"], k["kL"], k["cL"], k["f0L"], k["inpL"], k["A"], k["P"], k["Q"],
-                k["Wt"], k["kindN"], k["parN"], k["tx"], k["ty"], k["tm"], cfg.newton_tol,
-                cfg.newton_max_iter, self._x, self._v, self._a, self._s,
-                self._sd, self._sdd, self._F, self._Fold, self._WF, self._dprev, self._ddprev,
-                k["WM"], k["MinvBT"], k["Ws"], k["sg"], self._ss, self._ssd, self._ssdd,
-                self._WFs, k["rows_m"], k["rows_p"], k["Bm"], k["BmT"], k["Bp"], k["BpT"])
+    def _kernel_args(self) -> tuple[HHTSettings, Operators, HHTState]:
+        """The arguments of :func:`hht_block` between ``fext`` and the record: the scheme's
+        settings, the precomputed operators and the state arrays (updated in place)."""
+        cfg = self.config
+        return (HHTSettings(cfg.substeps, cfg.sample_rate, cfg.alpha, cfg.newton_tol,
+                            cfg.newton_max_iter), self._ops,
+                HHTState(self._x, self._v, self._a, self._s, self._sd, self._sdd, self._F,
+                         self._Fold, self._WF, self._dprev, self._ddprev, self._ss, self._ssd,
+                         self._ssdd, self._WFs))
 
     def _kernel(self, inputs: np.ndarray, fext_d: np.ndarray, rec_x: np.ndarray,
                 rec_v: np.ndarray, rec_a: np.ndarray, rec_s: np.ndarray,
                 rec_f: np.ndarray, rec_nf: np.ndarray, rec_nrow: np.ndarray) -> tuple[int, int]:
         return hht_block(np.ascontiguousarray(inputs, dtype=np.float64), fext_d,
-                    *self._kernel_args(), rec_x, rec_v, rec_a, rec_s, rec_f, rec_nf, rec_nrow)
+                         *self._kernel_args(),
+                         BlockRecord(rec_x, rec_v, rec_a, rec_s, rec_f, rec_nf, rec_nrow))
 
     def _check_deferred(self, defer: list[tuple[np.ndarray, ...]]) -> None:
         """Divergence guard over the blocks collected by :meth:`_advance` (``defer``)."""
