@@ -29,7 +29,7 @@ method with the exact Jacobian :math:`I + \mathrm{diag}(\beta' k_t + \gamma' c_t
 (12 x 12 for the coach, eliminated in place each iteration; quadratic convergence, 2–3
 iterations per step, predictor = linear extrapolation of the force history; steps that miss
 the tolerance are counted in :attr:`Simulator.newton_failures` and, beyond the tolerated share,
-stop the run: divergence guard, :class:`Simulator`). Per step this costs two dense
+stop the run: divergence guard, :mod:`.guard`). Per step this costs two dense
 products with ``B`` (O(m n)) and a few O(m²) products — the n x n system is never formed.
 
 Stability: for the linear part HHT-α is unconditionally stable (A-stable, second-order
@@ -79,7 +79,9 @@ stroke of a force actuator is the specimen's motion). The servo state is carried
 blocks: block-size invariance holds.
 
 The package: :mod:`.config` (settings, errors, :class:`RawBlock`), :mod:`.hht` (the compiled
-step loop), :mod:`.road` (the proving-ground coupling), :mod:`.simulator` (:class:`Simulator`).
+step loop and its typed operator / state tuples), :mod:`.guard` (the divergence guard),
+:mod:`.road` (the proving-ground coupling), :mod:`.simulator` (:class:`Simulator`: precompute,
+state, stepping).
 """
 
 from __future__ import annotations

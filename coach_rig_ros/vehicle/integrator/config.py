@@ -26,7 +26,7 @@ class IntegratorConfig:
     tolerance and iteration limit, and the frequency [Hz] above which body modes are handled
     quasi-statically (None: all modes dynamic).
 
-    Divergence guard (:class:`Simulator`): ``newton_miss_fraction`` and ``newton_miss_grace``
+    Divergence guard (:mod:`.guard`): ``newton_miss_fraction`` and ``newton_miss_grace``
     (sub-steps that missed the Newton tolerance since the last reset may number at most
     ``grace + fraction x sub-steps``), ``energy_factor`` and ``energy_floor`` [J] (the
     mechanical energy may reach at most ``factor x (floor + E_0 + W_in)``, with ``E_0`` the

@@ -15,6 +15,7 @@ from coach_rig_ros.vehicle.integrator.config import (
     RawBlock,
     SimulationDivergence,
 )
+from coach_rig_ros.vehicle.integrator.guard import DivergenceGuard
 from coach_rig_ros.vehicle.integrator.hht import (
     BlockRecord,
     HHTSettings,
@@ -71,23 +72,10 @@ class Simulator:
     sample, and :meth:`finish_road` books the block (guard, counters, quasi-static modes) --
     the proving ground does this, with numbers bit-identical to ``step_road``.
 
-    Divergence guard (checked after every block, before anything is returned; a failure
-    raises :class:`SimulationDivergence` naming block, sample and dof / row / channel, and the
-    simulator refuses to step again until :meth:`reset` / :meth:`set_state`):
-
-    * NaN/Inf in z, ż, z̈ (dynamic dofs), row strokes and forces, or (``step_block``) the
-      sensor outputs;
-    * Newton: sub-steps that missed ``newton_tol`` within ``newton_max_iter`` iterations are
-      tolerated up to ``newton_miss_grace + newton_miss_fraction x sub-steps`` since the last
-      reset (isolated misses near a bump-stop contact are harmless, a persistent miss is not);
-    * runaway energy: E = ½ Σ_i m_i ż_i² + ½ Σ_i k_i (z_i − z_st,i)² over the dynamic dofs
-      (kinetic energy of body and parts plus body modal strain energy above the static state)
-      must stay below ``max_energy`` and below ``energy_factor x (energy_floor + E_0 +
-      W_in)``. For a passive specimen E is at most the energy of the start state plus the work
-      of the input, so the bound uses upper estimates: E_0 = E(z_0, ż_0) + Σ_r |F_r − F_st,r|
-      |s_r − s_st,r| (element energy of a displaced start, ≥ ½ k Δs² for linear rows) and
-      W_in = Σ_k Σ_r |F_r,k| |d_c(r),k − d_c(r),k−1| + Σ_k |f_ext,k · ż_k| / f_s (rod rows
-      times input increments; external forces — tyres, force actuators — times velocity).
+    Divergence guard (:mod:`.guard`): checked after every block, before anything is
+    returned; a failure raises :class:`SimulationDivergence` naming block, sample and dof /
+    row / channel (``step_block``: also non-finite sensor outputs), and the simulator refuses
+    to step again until :meth:`reset` / :meth:`set_state`.
     """
 
     def __init__(self, assembly: Assembly, config: IntegratorConfig | None = None,
@@ -278,113 +266,7 @@ class Simulator:
         self._WFs = self._ops.Ws @ f if qsi.size else np.zeros(a.n_rows)
         self._dprev = dd
         self._ddprev = np.zeros(nin)
-        self._guard_start(z, zd, dd, f)
-
-    # ------------------------------------------------------- divergence guard
-    def _guard_start(self, z: np.ndarray, zd: np.ndarray, d: np.ndarray, f: np.ndarray) -> None:
-        """Energy budget of a start state (class docstring): E_0, W_in = 0."""
-        a, dyn = self.assembly, self._dyn
-        zst = self.static.z
-        f_st, _, _ = a.row_forces(zst, np.zeros(a.n_dof), np.zeros_like(d), np.zeros_like(d))
-        ds = a.row_strokes(z, d) - a.row_strokes(zst, np.zeros_like(d))
-        elem = float(np.sum(np.abs(f - f_st) * np.abs(ds)))
-        self._e_m = a.mass[dyn]
-        self._e_k = a.stiffness[dyn]
-        self._e_zst = zst[dyn]
-        e0 = self._energy(z[dyn][None, :], zd[dyn][None, :])[0]
-        self._e_budget = elem + float(e0) if np.isfinite(e0) and np.isfinite(elem) else 0.0
-        self._w_in = 0.0
-        self._guard_prev_in = np.array(d, dtype=float)
-        self._rod_rows = np.flatnonzero(a.input_index >= 0)
-        self._rod_cols = a.input_index[self._rod_rows]
-        self._substeps_done = 0
-        self._misses = 0
-        self._diverged = ""
-
-    def _energy(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """E per sample [J] of the dynamic dofs (samples x n_dyn states)."""
-        return 0.5 * (v ** 2 @ self._e_m + (x - self._e_zst) ** 2 @ self._e_k)
-
-    def _dof_label(self, j: int) -> str:
-        """Name of dynamic dof ``j`` (body mode or rigid-part dof)."""
-        a = self.assembly
-        i = int(self._dyn[j])
-        if i < a.n_q:
-            return f"body mode {i} ({float(a.body.frequencies_hz[i]):.1f} Hz)"
-        for p in a.parts:
-            sl = a.part_dofs(p.name)
-            if sl.start <= i < sl.stop:
-                return f"part {p.name} dof {i - sl.start}"
-        return f"dof {i}"
-
-    def _diverge(self, k: int, what: str, start: int) -> SimulationDivergence:
-        """The error for row ``k`` of the current block (first sample ``start``); refuse
-        further steps."""
-        i = start + k
-        self._diverged = (f"simulation diverged in block {self.n_blocks} at sample {i} "
-                          f"(row {k} of the block, t = {(i + 1) / self.config.sample_rate:.4f} "
-                          f"s): {what}")
-        return SimulationDivergence(self._diverged)
-
-    def _check_block(self, rec_x: np.ndarray, rec_v: np.ndarray, rec_a: np.ndarray,
-                     rec_s: np.ndarray, rec_f: np.ndarray, inputs: np.ndarray,
-                     fext_d: np.ndarray, nf: np.ndarray, nrow: np.ndarray, start: int) -> None:
-        """Raise :class:`SimulationDivergence` if this block (first sample ``start``) blew up
-        (class docstring)."""
-        cfg, a = self.config, self.assembly
-        names = a.row_names
-        first: tuple[int, str] | None = None
-        for arr, kind in ((rec_x, "z"), (rec_v, "velocity"), (rec_a, "acceleration"),
-                          (rec_s, "stroke"), (rec_f, "force")):
-            bad = ~np.isfinite(arr)
-            if bad.any():
-                k = int(np.flatnonzero(bad.any(axis=1))[0])
-                if first is None or k < first[0]:
-                    c = int(np.flatnonzero(bad[k])[0])
-                    label = self._dof_label(c) if kind in ("z", "velocity", "acceleration") \
-                        else f"row {names[c]}"
-                    first = (k, f"non-finite {kind} ({arr[k, c]}) of {label}")
-        if first is not None:
-            raise self._diverge(*first, start=start)
-        if nf.any():
-            allowed = cfg.newton_miss_grace + cfg.newton_miss_fraction * (
-                self._substeps_done + (np.arange(nf.size) + 1) * cfg.substeps)
-            over = np.flatnonzero(self._misses + np.cumsum(nf) > allowed)
-            if over.size:
-                k = int(over[0])
-                r = int(nrow[k])  # nf[k] > 0 where the count crosses the allowance
-                raise self._diverge(
-                    k, start=start,
-                    what=f"Newton did not converge to newton_tol {cfg.newton_tol:g} in "
-                         f"{cfg.newton_max_iter} iterations in "
-                         f"{self._misses + int(nf[:k + 1].sum())} sub-steps (tolerated: "
-                         f"{cfg.newton_miss_grace} + {cfg.newton_miss_fraction:g} x "
-                         f"sub-steps), worst row {names[r]}")
-        # energy: work of the input up to each sample, then the bounds
-        prev = np.vstack([self._guard_prev_in[None, :], inputs[:-1]])
-        step = np.abs(inputs - prev)[:, self._rod_cols]
-        w = (np.abs(rec_f[:, self._rod_rows]) * step).sum(axis=1)
-        w = w + np.abs((fext_d * rec_v).sum(axis=1)) / cfg.sample_rate
-        w_in = self._w_in + np.cumsum(w)
-        e = self._energy(rec_x, rec_v)
-        bound = np.minimum(cfg.max_energy, cfg.energy_factor * (
-            cfg.energy_floor + self._e_budget + w_in))
-        over = np.flatnonzero(e > bound)
-        if over.size:
-            k = int(over[0])
-            parts = 0.5 * (self._e_m * rec_v[k] ** 2 + self._e_k * (rec_x[k] - self._e_zst) ** 2)
-            j = int(np.argmax(parts))
-            which = ("max_energy" if e[k] > cfg.max_energy else
-                     f"energy_factor {cfg.energy_factor:g} x (floor {cfg.energy_floor:g} J + "
-                     f"start {self._e_budget:.3g} J + input work {w_in[k]:.3g} J)")
-            raise self._diverge(k, start=start,
-                                what=f"runaway energy {e[k]:.4g} J > {bound[k]:.4g} J "
-                                     f"({which}); largest share {parts[j]:.4g} J in "
-                                     f"{self._dof_label(j)}")
-        self._w_in = float(w_in[-1])
-        self._guard_prev_in = inputs[-1].copy()
-        self._substeps_done += nf.size * cfg.substeps
-        self._misses += int(nf.sum())
+        self._guard = DivergenceGuard(self.config, a, self._dyn, self.static.z, z, zd, dd, f)
 
     @property
     def time(self) -> float:
@@ -417,8 +299,8 @@ class Simulator:
                  defer: list[tuple[np.ndarray, ...]] | None = None) -> RawBlock:
         """Integrate one block; the divergence guard checks it now, or (``defer``: a list)
         later over several calls (:meth:`_check_deferred`)."""
-        if self._diverged:
-            raise SimulationDivergence(f"{self._diverged} (reset the simulator first)")
+        if self._guard.diverged:
+            raise SimulationDivergence(f"{self._guard.diverged} (reset the simulator first)")
         a = self.assembly
         ns = inputs.shape[0]
         nd = self._dyn.size
@@ -449,8 +331,8 @@ class Simulator:
             rec_f[:, rows] = self._force_f0 - fa
             inputs[:, cols] = rec_s[:, rows] - self._force_s0
         if defer is None:
-            self._check_block(rec_x, rec_v, rec_a, rec_s, rec_f, inputs, fext_d, nf, nrow,
-                              self.n_samples)
+            self._guard.check(rec_x, rec_v, rec_a, rec_s, rec_f, inputs, fext_d, nf, nrow,
+                              self.n_samples, self.n_blocks)
         else:
             defer.append((rec_x, rec_v, rec_a, rec_s, rec_f, inputs, fext_d, nf, nrow))
         if loop is not None:
@@ -483,7 +365,8 @@ class Simulator:
         if defer:
             x, v, a, s, f, u, fe, nf, nrow = (np.concatenate([b[i] for b in defer])
                                               for i in range(len(defer[0])))
-            self._check_block(x, v, a, s, f, u, fe, nf, nrow, start=self.n_samples - x.shape[0])
+            self._guard.check(x, v, a, s, f, u, fe, nf, nrow, self.n_samples - x.shape[0],
+                              self.n_blocks)
 
     def step_raw(self, spindle_motion: np.ndarray) -> RawBlock:
         """Advance by ``len(spindle_motion)`` samples (rig mode); recorded states."""
@@ -513,9 +396,9 @@ class Simulator:
         bad = ~np.isfinite(y)
         if bad.any():
             k, c = (int(i) for i in np.argwhere(bad)[0])
-            raise self._diverge(k, f"non-finite sensor output ({y[k, c]}) on channel "
-                                   f"{self.sensors.names[c]}",
-                                start=self.n_samples - y.shape[0])
+            raise self._guard.diverge(k, f"non-finite sensor output ({y[k, c]}) on channel "
+                                      f"{self.sensors.names[c]}",
+                                      self.n_samples - y.shape[0], self.n_blocks)
         self.n_blocks += 1
         return y
 
@@ -534,8 +417,8 @@ class Simulator:
         nin = len(self.assembly.input_names)
         if self.mode != "road" and nin:
             raise IntegratorError("step_road needs mode='road' (rods removed)")
-        if self._diverged:
-            raise SimulationDivergence(f"{self._diverged} (reset the simulator first)")
+        if self._guard.diverged:
+            raise SimulationDivergence(f"{self._guard.diverged} (reset the simulator first)")
         if self._qs.size and np.any(self._wheel_ops[:, :, self._qs] != 0.0):
             raise IntegratorError(QS_FORCE_ERROR)
         if self._force_loop is not None:
@@ -552,7 +435,7 @@ class Simulator:
 
     def finish_road(self, kernel: RoadKernel, done: int, fails: int, iters: int) -> RawBlock:
         """Book ``done`` samples advanced by a compiled road loop (:meth:`road_kernel`): the
-        divergence guard over them (class docstring), the counters, the recorded states with
+        divergence guard over them (:mod:`.guard`), the counters, the recorded states with
         the quasi-static modes filled in."""
         r = kernel.record
         parts = tuple(a[:done] for a in r[:7])
@@ -561,8 +444,8 @@ class Simulator:
         self.newton_failures += int(fails)
         self.newton_iterations += int(iters)
         self.n_samples += done
-        self._check_block(x, v, acc, s, f, inputs, r.fext[:done], nf, nrow,
-                          self.n_samples - done)
+        self._guard.check(x, v, acc, s, f, inputs, r.fext[:done], nf, nrow,
+                          self.n_samples - done, self.n_blocks)
         self.n_blocks += 1
         return RawBlock(self._full(x, f, True), self._full(v, f, False),
                         self._full(acc, f, False), s, f, inputs, r.wheel_forces[:done])
