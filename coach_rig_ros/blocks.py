@@ -178,6 +178,28 @@ class BlockChecker:
         return data
 
 
+class RunStream:
+    """The runs on one topic of a node that transforms block by block (rig, simulator): a
+    block with ``seq == 0`` starts a new run -- a fresh :class:`BlockChecker` -- and every
+    other block must continue the current run; no run yet is an error naming ``where``, seq
+    and run."""
+
+    def __init__(self, where: str) -> None:
+        self.where = where
+        self.checker: BlockChecker | None = None
+
+    def accept(self, block: Block) -> tuple[np.ndarray, bool]:
+        """Check ``block`` (:meth:`BlockChecker.check`); returns its data and whether it
+        starts a new run (the caller resets its own per-run state then)."""
+        new_run = block.seq == 0
+        if new_run:
+            self.checker = BlockChecker(self.where)
+        if self.checker is None:
+            raise BlockError(f"{self.where} seq {block.seq} run {block.run_id!r}: expected "
+                             "seq 0 of a new run")
+        return self.checker.check(block), new_run
+
+
 class BlockAssembler(BlockChecker):
     """Accumulate a stream of blocks into one time history, with the checks of
     :class:`BlockChecker`."""

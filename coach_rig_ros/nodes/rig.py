@@ -20,7 +20,7 @@ from coach_rig_msgs.msg import ChannelBlock
 from coach_rig_msgs.srv import Command
 from rclpy.parameter import Parameter
 
-from coach_rig_ros.blocks import Block, BlockChecker, BlockError
+from coach_rig_ros.blocks import Block, BlockError, RunStream
 from coach_rig_ros.errors import ExitCode
 from coach_rig_ros.nodes.common import (
     BLOCK_QOS,
@@ -61,7 +61,7 @@ class RigNode(ShellNode):
         self.units = tuple(self.layout.drive_units(self.mode))
         self.chain: ActuatorChain | None = None
         self.report: LimitReport | None = None
-        self.checker: BlockChecker | None = None   # the current run's (a new one at seq 0)
+        self.stream = RunStream(f"topic {self.cfg['drive_topic']}")
         self.pub = GatedPublisher(self, ChannelBlock, self.cfg["spindle_topic"], BLOCK_QOS,
                                   int(self.cfg["min_subscribers"]))
         self.create_subscription(ChannelBlock, self.cfg["drive_topic"], self._on_drive,
@@ -72,15 +72,11 @@ class RigNode(ShellNode):
         where = f"topic {self.cfg['drive_topic']}"
         try:
             block = ros_to_block(msg, where)
-            if block.seq == 0:  # a new run: actuators at rest
+            data, new_run = self.stream.accept(block)  # seq, samples, run, channels, NaN
+            if new_run or self.chain is None:  # a new run: actuators at rest
                 self.chain = ActuatorChain(self.layout, self.mode, block.sample_rate,
                                            strict=bool(self.cfg["strict"]))
                 self.report = None
-                self.checker = BlockChecker(where)
-            if self.chain is None or self.checker is None:
-                raise BlockError(f"{where} seq {block.seq} run {block.run_id!r}: expected "
-                                 f"seq 0 of a new run")
-            data = self.checker.check(block)   # seq, first_sample, run, channels, rate, NaN
             if block.names != self.layout.names:
                 raise BlockError(f"{where} seq {block.seq}: drive channels {block.names} do "
                                  f"not match layout {self.layout.name} {self.layout.names}")

@@ -29,7 +29,7 @@ from coach_rig_msgs.srv import Command
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
-from coach_rig_ros.blocks import Block, BlockChecker, BlockError
+from coach_rig_ros.blocks import Block, RunStream
 from coach_rig_ros.channels import load_catalog
 from coach_rig_ros.errors import ExitCode
 from coach_rig_ros.nodes.common import (
@@ -97,7 +97,7 @@ class SimulatorNode(ShellNode):
         self.spec = spec_from(self.cfg)
         self.effects = parse_effects_text(self.cfg["effects"])
         self._build()
-        self.checker: BlockChecker | None = None   # the current run's (a new one at seq 0)
+        self.stream = RunStream(f"topic {self.cfg['spindle_topic']}")
         self.pub = GatedPublisher(self, ChannelBlock, self.cfg["sensors_topic"], BLOCK_QOS,
                                   int(self.cfg["min_subscribers"]))
         self.clock_pub = (self.create_publisher(Clock, "/clock", CONTROL_QOS)
@@ -122,14 +122,10 @@ class SimulatorNode(ShellNode):
         where = f"topic {self.cfg['spindle_topic']}"
         try:
             block = ros_to_block(msg, where)
-            if block.seq == 0:
+            data, new_run = self.stream.accept(block)  # seq, samples, run, channels, NaN
+            if new_run:
                 configure_force_control(self.sim, tuple(block.names), tuple(block.units))
                 self.sim.reset()
-                self.checker = BlockChecker(where)
-            if self.checker is None:
-                raise BlockError(f"{where} seq {block.seq} run {block.run_id!r}: expected "
-                                 f"seq 0 of a new run")
-            data = self.checker.check(block)   # seq, first_sample, run, channels, rate, NaN
             th = TimeHistory(block.names, block.units, block.sample_rate, data, source=where)
             y = self.sim.step_block(rig_to_spindle(th, tuple(self.sim.assembly.input_names),
                                                    self.sim.force_inputs))
@@ -151,7 +147,7 @@ class SimulatorNode(ShellNode):
 
     def _on_command(self, req: Command.Request, resp: Command.Response) -> Command.Response:
         try:
-            run = self.checker
+            run = self.stream.checker
             if req.command == "reset" and run is not None and not run.finished:
                 resp.success, resp.message = False, (
                     f"reset refused: run {run.run_id!r} is in progress (next block seq "
@@ -161,7 +157,7 @@ class SimulatorNode(ShellNode):
                 changes = json.loads(req.argument_json) if req.argument_json else {}
                 self.spec = dataclasses.replace(self.spec, **changes)
                 self._build()
-                self.checker = None
+                self.stream.checker = None
                 resp.message = f"rebuilt: {self.spec}"
             elif req.command == "info":
                 resp.result_json = json.dumps({"spec": dataclasses.asdict(self.spec),
