@@ -73,10 +73,11 @@ class RigNode(ShellNode):
         try:
             block = ros_to_block(msg, where)
             data, new_run = self.stream.accept(block)  # seq, samples, run, channels, NaN
-            if new_run or self.chain is None:  # a new run: actuators at rest
+            if new_run:  # actuators at rest
                 self.chain = ActuatorChain(self.layout, self.mode, block.sample_rate,
                                            strict=bool(self.cfg["strict"]))
                 self.report = None
+            assert self.chain is not None   # RunStream refuses a block before any seq 0
             if block.names != self.layout.names:
                 raise BlockError(f"{where} seq {block.seq}: drive channels {block.names} do "
                                  f"not match layout {self.layout.name} {self.layout.names}")

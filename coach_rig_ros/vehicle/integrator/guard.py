@@ -52,7 +52,7 @@ class DivergenceGuard:
         e0 = self.energy(z[dyn][None, :], zd[dyn][None, :])[0]
         self._e_budget = elem + float(e0) if np.isfinite(e0) and np.isfinite(elem) else 0.0
         self._w_in = 0.0
-        self._guard_prev_in = np.array(d, dtype=float)
+        self._prev_input = np.array(d, dtype=float)
         self._rod_rows = np.flatnonzero(a.input_index >= 0)
         self._rod_cols = a.input_index[self._rod_rows]
         self._substeps_done = 0
@@ -122,7 +122,7 @@ class DivergenceGuard:
                          f"{cfg.newton_miss_grace} + {cfg.newton_miss_fraction:g} x "
                          f"sub-steps), worst row {names[r]}")
         # energy: work of the input up to each sample, then the bounds
-        prev = np.vstack([self._guard_prev_in[None, :], inputs[:-1]])
+        prev = np.vstack([self._prev_input[None, :], inputs[:-1]])
         step = np.abs(inputs - prev)[:, self._rod_cols]
         w = (np.abs(rec_f[:, self._rod_rows]) * step).sum(axis=1)
         w = w + np.abs((fext_d * rec_v).sum(axis=1)) / cfg.sample_rate
@@ -143,6 +143,6 @@ class DivergenceGuard:
                                      f"({which}); largest share {parts[j]:.4g} J in "
                                      f"{self.dof_label(j)}")
         self._w_in = float(w_in[-1])
-        self._guard_prev_in = inputs[-1].copy()
+        self._prev_input = inputs[-1].copy()
         self._substeps_done += nf.size * cfg.substeps
         self._misses += int(nf.sum())

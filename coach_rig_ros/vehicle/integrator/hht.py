@@ -62,7 +62,7 @@ class HHTSettings(NamedTuple):
 
 class Operators(NamedTuple):
     """The precomputed, read-only operators of :func:`hht_block`
-    (:meth:`Simulator._precompute <coach_rig_ros.vehicle.integrator.simulator.Simulator>`,
+    (``Simulator._precompute`` in :mod:`.simulator`,
     notation of the package docstring), all on the dynamic dofs: gravity force ``fg``, the
     diagonals of damping ``dc``, stiffness ``dk`` and :math:`S_D^{-1}` ``sinv``; the
     compliance :math:`W` and :math:`B M^{-1} B^T` (``WM``),
