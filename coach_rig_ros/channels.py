@@ -17,7 +17,7 @@ from functools import cache
 from pathlib import Path
 from typing import Literal
 
-from coach_rig_ros.config import ConfigError, build, load_yaml
+from coach_rig_ros.config import ConfigError, Validated, build, load_yaml
 from coach_rig_ros.errors import CoachRigError
 
 Quantity = Literal["acceleration", "stroke", "force", "strain"]
@@ -42,7 +42,7 @@ def config_dir() -> Path:
 
 
 @dataclass(frozen=True)
-class Channel:
+class Channel(Validated):
     """One catalog entry.
 
     Attributes:

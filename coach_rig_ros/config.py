@@ -2,14 +2,21 @@
 
 The dataclass *is* the schema: its fields, their type hints and defaults say which keys exist,
 what type they have and which are optional. :func:`build` converts a plain mapping (parsed YAML)
-into the dataclass, recursively, and rejects unknown keys, missing keys, wrong types and values
-outside ``Literal`` choices with a :class:`ConfigError` that names the file, the dotted key path
-and the allowed values. Nothing deep inside the core reads YAML dictionaries.
+into the dataclass, recursively, and rejects unknown keys, missing keys, wrong types, non-finite
+numbers and values outside ``Literal`` choices with an error (:class:`ConfigError` unless the
+caller names its own) that names the file, the dotted key path and the allowed values.
+:func:`to_dict` is its inverse. Nothing deep inside the core reads YAML dictionaries.
 
-Supported field types: ``bool``, ``int``, ``float`` (ints accepted), ``str``, ``Literal[...]``,
-``X | None``, ``tuple[X, ...]``, ``tuple[X, Y]``, ``dict[str, X]``, nested dataclasses.
-A dataclass may define ``validate(self) -> None`` raising ``ValueError`` for cross-field checks;
-its message is wrapped with the file and key path.
+Supported field types: ``bool``, ``int``, ``float`` (ints accepted, finite), ``str``,
+``Literal[...]``, ``X | None``, ``X | Y`` (the first arm that accepts the value), ``tuple[X, ...]``,
+``tuple[X, Y]``, ``dict[str, X]``, nested dataclasses, and *tagged unions*: a union of
+dataclasses that each declare ``type: Literal["<tag>"]`` is resolved by the mapping's ``type``
+key (``{type: bump, height: 0.05, ...}`` builds the ``Bump`` arm), and an unknown tag is an error
+naming the allowed ones.
+
+Cross-field checks live in one place, :meth:`Validated.validate`, which a config dataclass
+inherits from :class:`Validated`; it runs once, when the object is made (by :func:`build` or
+directly), and :func:`build` adds the file and key path to its message.
 """
 
 from __future__ import annotations
@@ -17,10 +24,11 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
+import math
 import types
 import typing
 from pathlib import Path
-from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
+from typing import Any, ClassVar, Literal, TypeVar, get_args, get_origin, get_type_hints
 
 import yaml
 
@@ -79,111 +87,184 @@ def load_section(path: str | Path, section: str) -> dict[str, Any]:
     return body
 
 
-def load(cls: type[T], path: str | Path, section: str | None = None) -> T:
+class Validated:
+    """Mixin of a config dataclass with cross-field checks, run once, at construction.
+
+    A subclass overrides :meth:`validate` (raise ``ValueError`` naming the field);
+    ``__post_init__`` runs it and re-raises the message as the class's ``invalid`` error
+    (default :class:`ConfigError`), prefixed by ``invalid_prefix``. A subclass that needs its own
+    ``__post_init__`` (normalising a field) calls ``super().__post_init__()`` at its end.
+    """
+
+    invalid: ClassVar[type[Exception]] = ConfigError
+    invalid_prefix: ClassVar[str] = ""
+
+    def validate(self) -> None:
+        """Cross-field checks (none by default); raise ``ValueError`` naming the field."""
+
+    def __post_init__(self) -> None:
+        try:
+            self.validate()
+        except ValueError as exc:
+            if isinstance(exc, self.invalid):
+                raise
+            raise self.invalid(f"{self.invalid_prefix}{exc}") from None
+
+
+def load(cls: type[T], path: str | Path, section: str | None = None,
+         error: type[Exception] = ConfigError) -> T:
     """Load ``path`` (optionally its top-level ``section``) into dataclass ``cls``."""
     data = load_yaml(path) if section is None else load_section(path, section)
-    return build(cls, data, source=str(path), key=section or "")
+    return build(cls, data, source=str(path), key=section or "", error=error)
 
 
-def build(cls: type[T], data: Any, source: str = "<config>", key: str = "") -> T:
-    """Build dataclass ``cls`` from mapping ``data``; see the module docstring."""
-    return typing.cast(T, _convert(cls, data, source, key))
+def build(cls: type[T], data: Any, source: str = "<config>", key: str = "",
+          error: type[Exception] = ConfigError) -> T:
+    """Build dataclass ``cls`` from mapping ``data``; see the module docstring. Every problem
+    raises ``error`` (a ``CoachRigError`` subclass taking one message) naming ``source`` and the
+    dotted key path below ``key``."""
+    return typing.cast(T, _Builder(source, error).convert(cls, data, key))
+
+
+def to_dict(obj: Any) -> Any:
+    """The plain (YAML/JSON) form of a config dataclass: nested dataclasses become mappings of
+    their init fields, tuples lists; ``build(type(obj), to_dict(obj)) == obj``."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_dict(getattr(obj, f.name))
+                for f in dataclasses.fields(obj) if f.init}
+    if isinstance(obj, tuple | list):
+        return [to_dict(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: to_dict(v) for k, v in obj.items()}
+    return obj
 
 
 def _where(source: str, key: str) -> str:
     return f"{source}: {key}" if key else f"{source}:"
 
 
-def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
-    origin = get_origin(tp)
-    if dataclasses.is_dataclass(tp) and isinstance(tp, type):
-        return _build_dataclass(tp, value, source, key)
-    if tp is Any:
-        return value
-    if origin is Literal:
-        allowed = get_args(tp)
-        if value not in allowed:
-            raise ConfigError(f"{_where(source, key)} value {value!r} not allowed; "
-                              f"allowed: {', '.join(map(repr, allowed))}")
-        return value
-    if origin in (typing.Union, types.UnionType):
+def _tagged_arms(arms: tuple[Any, ...]) -> dict[Any, type] | None:
+    """``{tag: arm}`` when every arm is a dataclass declaring ``type: Literal[tag]``, else None."""
+    tags: dict[Any, type] = {}
+    for arm in arms:
+        if not (dataclasses.is_dataclass(arm) and isinstance(arm, type)):
+            return None
+        hint = get_type_hints(arm).get("type")
+        if get_origin(hint) is not Literal or len(get_args(hint)) != 1:
+            return None
+        tags[get_args(hint)[0]] = arm
+    return tags
+
+
+@dataclasses.dataclass(frozen=True)
+class _Builder:
+    """One :func:`build` call: where the data came from and which error to raise."""
+
+    source: str
+    error: type[Exception]
+
+    def fail(self, key: str, message: str) -> Exception:
+        return self.error(f"{_where(self.source, key)} {message}")
+
+    def convert(self, tp: Any, value: Any, key: str) -> Any:
+        origin = get_origin(tp)
+        if dataclasses.is_dataclass(tp) and isinstance(tp, type):
+            return self.dataclass(tp, value, key)
+        if tp is Any:
+            return value
+        if origin is Literal:
+            allowed = get_args(tp)
+            if value not in allowed:
+                raise self.fail(key, f"value {value!r} not allowed; "
+                                     f"allowed: {', '.join(map(repr, allowed))}")
+            return value
+        if origin in (typing.Union, types.UnionType):
+            return self.union(tp, value, key)
+        if origin is tuple:
+            return self.sequence(get_args(tp), value, key)
+        if origin is dict:
+            kt, vt = get_args(tp)
+            if not isinstance(value, dict):
+                raise self.fail(key, f"expected a mapping, got {type(value).__name__}")
+            return {self.convert(kt, k, f"{key}.{k}"): self.convert(vt, v, f"{key}.{k}")
+                    for k, v in value.items()}
+        return self.scalar(tp, value, key)
+
+    def union(self, tp: Any, value: Any, key: str) -> Any:
         args = get_args(tp)
         if value is None and type(None) in args:
             return None
+        arms = tuple(a for a in args if a is not type(None))
+        tagged = _tagged_arms(arms)
+        if tagged is not None:
+            tag = value.get("type") if isinstance(value, dict) else None
+            if tag not in tagged:
+                raise self.error(f"{self.source}: {key}.type must be one of "
+                                 f"{', '.join(map(str, tagged))}; got {tag!r}")
+            return self.convert(tagged[tag], value, key)
         errors = []
-        for arg in args:
-            if arg is type(None):
-                continue
+        for arm in arms:
             try:
-                return _convert(arg, value, source, key)
-            except ConfigError as exc:
+                return self.convert(arm, value, key)
+            except self.error as exc:
                 errors.append(str(exc))
-        raise ConfigError(errors[0] if len(errors) == 1 else
-                          f"{_where(source, key)} {value!r} matches none of {tp}")
-    if origin is tuple:
-        args = get_args(tp)
+        raise self.error(errors[0]) if len(errors) == 1 else \
+            self.fail(key, f"{value!r} matches none of {tp}")
+
+    def sequence(self, args: tuple[Any, ...], value: Any, key: str) -> tuple[Any, ...]:
         if not isinstance(value, list | tuple):
-            raise ConfigError(f"{_where(source, key)} expected a list, got {type(value).__name__}")
+            raise self.fail(key, f"expected a list, got {type(value).__name__}")
         if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_convert(args[0], v, source, f"{key}[{i}]") for i, v in enumerate(value))
+            return tuple(self.convert(args[0], v, f"{key}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
-            raise ConfigError(f"{_where(source, key)} expected {len(args)} values, "
-                              f"got {len(value)}")
-        return tuple(_convert(a, v, source, f"{key}[{i}]")
+            raise self.fail(key, f"expected {len(args)} values, got {len(value)}")
+        return tuple(self.convert(a, v, f"{key}[{i}]")
                      for i, (a, v) in enumerate(zip(args, value, strict=True)))
-    if origin is dict:
-        kt, vt = get_args(tp)
+
+    def scalar(self, tp: Any, value: Any, key: str) -> Any:
+        if tp is bool:
+            if not isinstance(value, bool):
+                raise self.fail(key, f"expected true/false, got {value!r}")
+            return value
+        if tp is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise self.fail(key, f"expected an integer, got {value!r}")
+            return value
+        if tp is float:
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise self.fail(key, f"expected a number, got {value!r}")
+            if not math.isfinite(value):
+                raise self.fail(key, f"must be finite, got {value!r}")
+            return float(value)
+        if tp is str:
+            if not isinstance(value, str):
+                raise self.fail(key, f"expected a string, got {value!r}")
+            return value
+        raise self.fail(key, f"unsupported field type {tp!r}")
+
+    def dataclass(self, cls: type, value: Any, key: str) -> Any:
+        if value is None:
+            value = {}
         if not isinstance(value, dict):
-            raise ConfigError(f"{_where(source, key)} expected a mapping, "
-                              f"got {type(value).__name__}")
-        return {_convert(kt, k, source, f"{key}.{k}"): _convert(vt, v, source, f"{key}.{k}")
-                for k, v in value.items()}
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{_where(source, key)} expected true/false, got {value!r}")
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{_where(source, key)} expected an integer, got {value!r}")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{_where(source, key)} expected a number, got {value!r}")
-        return float(value)
-    if tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{_where(source, key)} expected a string, got {value!r}")
-        return value
-    raise ConfigError(f"{_where(source, key)} unsupported field type {tp!r}")
-
-
-def _build_dataclass(cls: type, value: Any, source: str, key: str) -> Any:
-    if value is None:
-        value = {}
-    if not isinstance(value, dict):
-        raise ConfigError(f"{_where(source, key)} expected a mapping, got {type(value).__name__}")
-    hints = get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    unknown = [k for k in value if k not in fields]
-    if unknown:
-        prefix = f"{key}." if key else ""
-        raise ConfigError(f"{source}: unknown key {prefix}{unknown[0]}; "
-                          f"allowed keys: {', '.join(sorted(fields))}")
-    kwargs = {}
-    for name, f in fields.items():
-        sub = f"{key}.{name}" if key else name
-        if name in value:
-            kwargs[name] = _convert(hints[name], value[name], source, sub)
-        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            raise ConfigError(f"{source}: missing required key {sub}")
-    try:
-        obj = cls(**kwargs)
-        validate = getattr(obj, "validate", None)
-        if callable(validate):
-            validate()
-    except (ValueError, TypeError) as exc:
-        raise ConfigError(f"{_where(source, key)} {exc}") from None
-    return obj
+            raise self.fail(key, f"expected a mapping, got {type(value).__name__}")
+        hints = get_type_hints(cls)
+        fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+        unknown = [k for k in value if k not in fields]
+        if unknown:
+            prefix = f"{key}." if key else ""
+            raise self.error(f"{self.source}: unknown key {prefix}{unknown[0]}; "
+                             f"allowed keys: {', '.join(sorted(fields))}")
+        kwargs = {}
+        for name, f in fields.items():
+            sub = f"{key}.{name}" if key else name
+            if name in value:
+                kwargs[name] = self.convert(hints[name], value[name], sub)
+            elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise self.error(f"{self.source}: missing required key {sub}")
+        try:
+            return cls(**kwargs)  # a Validated class checks itself here, once
+        except (ValueError, TypeError, CoachRigError) as exc:
+            raise self.fail(key, str(exc)) from None
 
 
 def schema_of(cls: type, prefix: str = "") -> list[tuple[str, str, str]]:

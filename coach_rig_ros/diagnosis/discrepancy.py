@@ -66,11 +66,12 @@ import re
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
 from coach_rig_ros.channels import Channel, ChannelCatalog, load_catalog
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.jsonio import json_value
 from coach_rig_ros.signals.bands import band_label
@@ -91,7 +92,7 @@ class DiscrepancyError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class DiscrepancyConfig:
+class DiscrepancyConfig(Validated):
     """Settings (``discrepancy`` section of ``config/diagnosis.yaml``).
 
     Attributes:
@@ -144,12 +145,11 @@ class DiscrepancyConfig:
             raise ValueError(f"discrepancy.weighting must be band_dof, quantity or equal, "
                              f"got {self.weighting!r}")
 
+    invalid: ClassVar[type[Exception]] = DiscrepancyError
+
     def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise DiscrepancyError(str(exc)) from exc
         object.__setattr__(self, "targets", tuple(self.targets))
+        super().__post_init__()
 
 
 @dataclass(frozen=True)

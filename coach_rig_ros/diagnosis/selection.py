@@ -61,11 +61,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import scipy.stats
 
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 
 NONE = "none"
@@ -77,7 +78,7 @@ class SelectionError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class SelectionConfig:
+class SelectionConfig(Validated):
     """Settings of :func:`select` (``selection`` section of ``config/diagnosis.yaml``).
 
     Attributes:
@@ -99,11 +100,7 @@ class SelectionConfig:
         if not (math.isfinite(self.delta_min) and self.delta_min >= 0.0):
             raise ValueError(f"selection.delta_min must be >= 0, got {self.delta_min}")
 
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise SelectionError(str(exc)) from exc
+    invalid: ClassVar[type[Exception]] = SelectionError
 
 
 @dataclass(frozen=True)

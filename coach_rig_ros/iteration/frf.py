@@ -46,12 +46,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 import scipy.fft
 import scipy.signal
 
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 
 
@@ -60,7 +61,7 @@ class FRFError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class WelchConfig:
+class WelchConfig(Validated):
     """Welch averaging parameters.
 
     Attributes:
@@ -84,13 +85,9 @@ class WelchConfig:
             raise ValueError(f"welch overlap must be in [0, 1), got {self.overlap}")
         if self.detrend not in ("constant", "none"):
             raise ValueError(f"welch detrend must be 'constant' or 'none', got {self.detrend!r}")
+        scipy.signal.get_window(self.window, self.nperseg)  # an unknown window: ValueError
 
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-            scipy.signal.get_window(self.window, self.nperseg)
-        except ValueError as exc:
-            raise FRFError(str(exc)) from None
+    invalid: ClassVar[type[Exception]] = FRFError
 
     @property
     def noverlap(self) -> int:

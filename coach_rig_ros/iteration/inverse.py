@@ -51,12 +51,13 @@ Two ways of applying a frequency-domain matrix :math:`M(f_k)` given on the Welch
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 import scipy.fft
 import scipy.signal
 
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 
 
@@ -65,7 +66,7 @@ class InverseError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class InverseConfig:
+class InverseConfig(Validated):
     """Regularised inverse.
 
     Attributes:
@@ -88,11 +89,7 @@ class InverseConfig:
         if not (0 <= self.band[0] < self.band[1]):
             raise ValueError(f"inverse band must satisfy 0 <= f_lo < f_hi, got {self.band}")
 
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise InverseError(str(exc)) from None
+    invalid: ClassVar[type[Exception]] = InverseError
 
 
 def inverse_frf(H: np.ndarray, freq: np.ndarray, config: InverseConfig | None = None,

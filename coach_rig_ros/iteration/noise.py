@@ -34,10 +34,11 @@ Units: the drive unit of the channel (m for displacement actuators, N for force 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 
 
@@ -46,7 +47,7 @@ class NoiseError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class NoiseConfig:
+class NoiseConfig(Validated):
     """Identification noise drive.
 
     Attributes:
@@ -85,11 +86,7 @@ class NoiseConfig:
         if self.spectrum not in ("white", "pink"):
             raise ValueError(f"noise spectrum must be 'white' or 'pink', got {self.spectrum!r}")
 
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise NoiseError(str(exc)) from None
+    invalid: ClassVar[type[Exception]] = NoiseError
 
 
 def fade_window(n_samples: int, n_fade: int) -> np.ndarray:

@@ -52,10 +52,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 
 ControlMode = Literal["displacement", "pairwise"]
@@ -67,7 +68,7 @@ class ControlError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class ForcePairConfig:
+class ForcePairConfig(Validated):
     """An opposing actuator pair under force/displacement control.
 
     Attributes:
@@ -107,11 +108,7 @@ class ForcePairConfig:
             raise ValueError(f"force pair {self.motion}/{self.force}: integrator_limit must "
                              "be > 0")
 
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise ControlError(str(exc)) from None
+    invalid: ClassVar[type[Exception]] = ControlError
 
 
 class PairForceController:

@@ -36,11 +36,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numba
 import numpy as np
 
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 
 Kind = Literal["stroke", "velocity", "acceleration"]
@@ -52,7 +53,7 @@ class RigLimitError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class ActuatorLimits:
+class ActuatorLimits(Validated):
     """Limits of one actuator.
 
     Attributes:
@@ -75,11 +76,7 @@ class ActuatorLimits:
         if not (self.max_acceleration > 0):
             raise ValueError(f"max_acceleration must be > 0, got {self.max_acceleration}")
 
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise RigLimitError(str(exc)) from None
+    invalid: ClassVar[type[Exception]] = RigLimitError
 
 
 @dataclass(frozen=True)

@@ -29,11 +29,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 import scipy.signal
 
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 
 Discretisation = Literal["zoh", "bilinear"]
@@ -44,7 +45,7 @@ class ServoError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class ServoConfig:
+class ServoConfig(Validated):
     """Servo model of one actuator.
 
     Attributes:
@@ -66,11 +67,7 @@ class ServoConfig:
         if not (1 <= self.order <= 6):
             raise ValueError(f"servo order must be 1..6, got {self.order}")
 
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise ServoError(str(exc)) from None
+    invalid: ClassVar[type[Exception]] = ServoError
 
     def continuous_tf(self, omega: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Numerator and denominator of :math:`G(s)` (module docstring)."""

@@ -21,7 +21,9 @@ strain recovery are ``c_y = b / 2`` and ``c_z = h / 2``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 
 
@@ -30,7 +32,7 @@ class SectionError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class Material:
+class Material(Validated):
     """Linear-elastic isotropic material (defaults: structural steel).
 
     Attributes:
@@ -56,7 +58,7 @@ class Material:
 
 
 @dataclass(frozen=True)
-class RectTube:
+class RectTube(Validated):
     """Thin-walled rectangular hollow section: outer width ``b``, height ``h``, wall ``t`` [m].
 
     ``b`` lies along the beam-local y axis and ``h`` along the local z axis.
@@ -73,11 +75,7 @@ class RectTube:
             raise ValueError(f"tube wall t={self.t} m too thick for b={self.b} m, h={self.h} m "
                              "(need 2 t < min(b, h))")
 
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise SectionError(str(exc)) from None
+    invalid: ClassVar[type[Exception]] = SectionError
 
     @property
     def area(self) -> float:

@@ -42,13 +42,14 @@ from typing import Any, Literal
 
 import numpy as np
 
+from coach_rig_ros.config import Validated
 from coach_rig_ros.families import Effect, make_effect
 from coach_rig_ros.families.scatter import truncated_normal
 from coach_rig_ros.timehistory import TimeHistory
 
 
 @dataclass(frozen=True)
-class ScatterTolerances:
+class ScatterTolerances(Validated):
     """Manufacturing tolerances (relative, 2-sigma): multibody stiffness, damping, mass, tyres;
     body region stiffness and trim masses."""
 
@@ -66,7 +67,7 @@ class ScatterTolerances:
 
 
 @dataclass(frozen=True)
-class TruthBodyConfig:
+class TruthBodyConfig(Validated):
     """The truth body against the model's: element length and kept-mode factors."""
 
     element_length_factor: float = 0.7
@@ -80,7 +81,7 @@ class TruthBodyConfig:
 
 
 @dataclass(frozen=True)
-class RoadTolerances:
+class RoadTolerances(Validated):
     """Another road: new random realisation, obstacle position [m] and height (relative)
     1-sigma, driver speed (relative) 1-sigma."""
 
@@ -96,7 +97,7 @@ class RoadTolerances:
 
 
 @dataclass(frozen=True)
-class SensorTolerances:
+class SensorTolerances(Validated):
     """Installation of the accelerometers: placement [m] and orientation [deg], 2-sigma."""
 
     placement_m: float = 0.02
@@ -108,7 +109,7 @@ class SensorTolerances:
 
 
 @dataclass(frozen=True)
-class DAQConfig:
+class DAQConfig(Validated):
     """Channel-group timing skew [s] (uniform +-) and the anti-alias low-pass (0: none)."""
 
     group_skew_s: float = 0.0005
@@ -130,10 +131,6 @@ class WorldConfig:
     road: RoadTolerances = field(default_factory=RoadTolerances)
     sensors: SensorTolerances = field(default_factory=SensorTolerances)
     daq: DAQConfig = field(default_factory=DAQConfig)
-
-    def validate(self) -> None:
-        for part in (self.scatter, self.body, self.road, self.sensors, self.daq):
-            part.validate()
 
 
 EXACT = WorldConfig(fidelity="exact")
@@ -282,10 +279,8 @@ def realise_track(cfg: Any, draw: WorldDraw) -> Any:
                     changes[f] = getattr(ob, f) * scale
             obs.append(dataclasses.replace(ob, **changes))
         sections.append(dataclasses.replace(sec, obstacles=tuple(obs)))
-    out = dataclasses.replace(cfg, sections=tuple(sections),
-                              seed=cfg.seed if draw.road_seed is None else draw.road_seed)
-    out.validate()
-    return out
+    return dataclasses.replace(cfg, sections=tuple(sections),  # checked when made
+                               seed=cfg.seed if draw.road_seed is None else draw.road_seed)
 
 
 def fractional_delay(x: np.ndarray, delay_samples: float) -> np.ndarray:

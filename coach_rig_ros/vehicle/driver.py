@@ -51,6 +51,7 @@ import numpy as np
 
 from coach_rig_ros import config as cfgmod
 from coach_rig_ros.channels import config_dir
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 
 DEFAULT_DRIVER_FILE = config_dir() / "tracks.yaml"
@@ -61,7 +62,7 @@ class DriverError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class SpeedGains:
+class SpeedGains(Validated):
     """Speed PI (module docstring). kp [N m per m/s], ki [N m per m], setpoint_weight b [-],
     torque limits [N m] (> 0)."""
 
@@ -81,7 +82,7 @@ class SpeedGains:
 
 
 @dataclass(frozen=True)
-class SteeringGains:
+class SteeringGains(Validated):
     """Steering PID (module docstring). preview L_p [m]; kp [rad/m], ki [rad/(m s)],
     kd [rad s/m]; derivative_tau [s]; steer_max [rad]; steer_rate_max [rad/s]; wheelbase L [m]
     for the curvature feed-forward (0 disables it)."""

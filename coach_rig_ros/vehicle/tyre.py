@@ -96,6 +96,7 @@ import numpy as np
 
 from coach_rig_ros import config as cfgmod
 from coach_rig_ros.channels import config_dir
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.vehicle.road import RoadGrid, bilinear
 
@@ -118,7 +119,7 @@ C_W, C_DWDS, C_TANB = range(3)
 
 
 @dataclass(frozen=True)
-class Enveloping:
+class Enveloping(Validated):
     """Enveloping filter parameters (module docstring, section 1).
 
     Attributes:
@@ -144,7 +145,7 @@ class Enveloping:
 
 
 @dataclass(frozen=True)
-class TyreParams:
+class TyreParams(Validated):
     """One tyre position (single or twin) — see ``config/tyre.yaml`` for values and reasoning.
 
     Attributes (per single tyre; ``count`` tyres side by side act in parallel):

@@ -89,6 +89,7 @@ import numba
 import numpy as np
 
 from coach_rig_ros import config as cfgmod
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.timehistory import TimeHistory
 from coach_rig_ros.vehicle.driver import (
@@ -132,7 +133,7 @@ class VPGError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class VPGConfig:
+class VPGConfig(Validated):
     """Proving-ground settings (``vpg:`` block of ``config/tracks.yaml``).
 
     Attributes:

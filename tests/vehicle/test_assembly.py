@@ -15,7 +15,7 @@ from coach_rig_ros.vehicle.assembly import (
     static_equilibrium,
     system_modes,
 )
-from coach_rig_ros.vehicle.configtools import VehicleConfigError
+from coach_rig_ros.vehicle.assembly.config import VehicleConfigError
 from coach_rig_ros.vehicle.powertrain import mount_modes
 from coach_rig_ros.vehicle.synthetic_body import coach_points, synthetic_flexbody
 
@@ -36,7 +36,7 @@ def static():
 def test_config_rejects_unknown_and_bad_keys(tmp_path) -> None:
     with pytest.raises(VehicleConfigError, match=r"front\.airspring\.colour"):
         load_vehicle_config(overrides={"front": {"airspring": {"colour": 1}}})
-    with pytest.raises(VehicleConfigError, match=r"rear\.axle_mass: expected a number"):
+    with pytest.raises(VehicleConfigError, match=r"rear\.axle_mass expected a number"):
         load_vehicle_config(overrides={"rear": {"axle_mass": "heavy"}})
     with pytest.raises(VehicleConfigError, match=r"powertrain\.mounts"):
         load_vehicle_config(overrides={"powertrain": {"mounts": []}})

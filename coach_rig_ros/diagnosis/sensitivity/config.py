@@ -9,8 +9,9 @@ Each settings dataclass validates itself on construction (a bad value raises
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal
 
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 
 Method = Literal["ccf", "lsq", "ladder"]
@@ -24,7 +25,7 @@ class SensitivityError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class LSQConfig:
+class LSQConfig(Validated):
     """Settings of the least-squares route (``lsq`` section of ``config/diagnosis.yaml``).
 
     Attributes:
@@ -57,15 +58,11 @@ class LSQConfig:
             if not getattr(self, key) > 0.0:
                 raise ValueError(f"lsq.{key} must be > 0, got {getattr(self, key)}")
 
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise SensitivityError(str(exc)) from exc
+    invalid: ClassVar[type[Exception]] = SensitivityError
 
 
 @dataclass(frozen=True)
-class CCFConfig:
+class CCFConfig(Validated):
     """Settings of the CCF route (``ccf`` section of ``config/diagnosis.yaml``).
 
     Attributes:
@@ -92,15 +89,11 @@ class CCFConfig:
         if not 0.0 < self.shrink < 1.0:
             raise ValueError(f"ccf.shrink must be in (0, 1), got {self.shrink}")
 
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise SensitivityError(str(exc)) from exc
+    invalid: ClassVar[type[Exception]] = SensitivityError
 
 
 @dataclass(frozen=True)
-class LadderConfig:
+class LadderConfig(Validated):
     """Settings of the ladder route for one integer parameter (``ladder`` section of
     ``config/diagnosis.yaml``; :func:`~.fitting.fit`, the ladder route: :mod:`.fitting`).
 
@@ -121,8 +114,4 @@ class LadderConfig:
         if self.points < 1:
             raise ValueError(f"ladder.points must be >= 1, got {self.points}")
 
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise SensitivityError(str(exc)) from exc
+    invalid: ClassVar[type[Exception]] = SensitivityError

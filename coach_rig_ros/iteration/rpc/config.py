@@ -8,10 +8,10 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 from coach_rig_ros.channels import config_dir
-from coach_rig_ros.config import ConfigError, build, load_yaml
+from coach_rig_ros.config import ConfigError, Validated, build, load_yaml
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.iteration.frf import WelchConfig
 from coach_rig_ros.iteration.inverse import InverseConfig
@@ -27,7 +27,7 @@ class IterationConfigError(IterationError, ValueError):
 
 
 @dataclass(frozen=True)
-class IterationConfig:
+class IterationConfig(Validated):
     """Iteration settings (built from YAML with :meth:`from_dict`; unknown keys rejected).
 
     Attributes:
@@ -139,11 +139,8 @@ class IterationConfig:
             raise ValueError(f"noise.rms has {len(self.noise.rms)} values for "
                              f"{self.n_drives} drives")
 
-    def __post_init__(self) -> None:
-        try:
-            self.validate()
-        except ValueError as exc:
-            raise IterationConfigError(f"iteration config: {exc}") from None
+    invalid: ClassVar[type[Exception]] = IterationConfigError
+    invalid_prefix: ClassVar[str] = "iteration config: "
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], source: str = "<iteration config>",

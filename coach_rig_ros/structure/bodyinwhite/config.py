@@ -12,10 +12,11 @@ import hashlib
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from coach_rig_ros import config as cfgmod
 from coach_rig_ros.channels import config_dir
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.structure.sections import Material, RectTube
 
@@ -43,7 +44,7 @@ class BodyModelError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class TubeSpec:
+class TubeSpec(Validated):
     """Rectangular tube ``b`` (local y) x ``h`` (local z) x wall ``t`` [m]."""
 
     b: float
@@ -58,7 +59,7 @@ class TubeSpec:
 
 
 @dataclass(frozen=True)
-class GeometryConfig:
+class GeometryConfig(Validated):
     """Body dimensions [m] (defaults per the project's agreed coach geometry)."""
 
     x_front: float = -2.75
@@ -114,7 +115,7 @@ class GeometryConfig:
 
 
 @dataclass(frozen=True)
-class NonStructuralItem:
+class NonStructuralItem(Validated):
     """Non-structural mass [kg] spread over the elements of ``regions`` by element length.
 
     ``kinds`` (section names) further restricts the members, ``x_range`` [m] the element
@@ -146,7 +147,7 @@ class NonStructuralItem:
 
 
 @dataclass(frozen=True)
-class LumpedItem:
+class LumpedItem(Validated):
     """Rigid lumped mass [kg] at ``xyz`` [m], principal inertia ``inertia`` [kg m²] about its own
     centre (axes parallel to vehicle axes), shared by the ``spread_nodes`` nearest frame joints
     (key points, never mid-member mesh nodes) of ``regions`` (all regions if empty).
@@ -182,7 +183,7 @@ class TuningConfig:
 
 
 @dataclass(frozen=True)
-class GaugeConfig:
+class GaugeConfig(Validated):
     """Strain gauge: nominal position [m], member kind it is glued on and (optional) outward
     face normal in vehicle axes (default: ``(0, sign(y), 0)``, the outer side-wall face)."""
 
@@ -201,7 +202,7 @@ class GaugeConfig:
 
 
 @dataclass(frozen=True)
-class BodyConfig:
+class BodyConfig(Validated):
     """Whole body-in-white configuration (``config/body.yaml``)."""
 
     sections: dict[str, TubeSpec]
@@ -216,6 +217,9 @@ class BodyConfig:
     shear_deformation: bool = True
     bracket_nodes: int = 3
     stiffness_scale: dict[str, float] = field(default_factory=dict)
+
+    invalid: ClassVar[type[Exception]] = BodyModelError
+    invalid_prefix: ClassVar[str] = "body config: "
 
     def validate(self) -> None:
         missing = [s for s in SECTION_NAMES if s not in self.sections]
@@ -238,12 +242,7 @@ class BodyConfig:
 
     def with_changes(self, **changes: Any) -> BodyConfig:
         """Copy with top-level fields replaced (e.g. ``element_length=0.2``)."""
-        new = dataclasses.replace(self, **changes)
-        try:
-            new.validate()
-        except ValueError as exc:
-            raise BodyModelError(f"body config: {exc}") from None
-        return new
+        return dataclasses.replace(self, **changes)  # checked when made (BodyModelError)
 
     def digest(self) -> str:
         """SHA-256 of the canonical config (part of the Craig-Bampton cache key)."""

@@ -157,11 +157,7 @@ def build_flex_body(model: BodyModel, options: CBOptions | None = None,
             caller about to build several counts of one model (the diagnosis's mode ladder, the
             mode study) passes the largest, so one eigen-solution serves them all.
     """
-    opts = options or CBOptions()
-    try:
-        opts.validate()
-    except ValueError as exc:
-        raise CraigBamptonError(f"CB options: {exc}") from None
+    opts = options or CBOptions()  # checked when made (CraigBamptonError)
     sensors = dict(sensor_points or {})
     dup = set(sensors) & set(model.point_names)
     if dup:
@@ -181,8 +177,9 @@ def build_flex_body(model: BodyModel, options: CBOptions | None = None,
               model.point_nodes, names, nodes_a, S, gdofs, [g.name for g in model.gauges]]
     base = _digest(inputs)
     key = _digest([base, repr(opts)])
-    ladder_key = _digest(["ladder", base, repr(dataclasses.replace(opts, n_modes=0,
-                                                                   cutoff_hz=None))])
+    ladder_opts = {k: v for k, v in dataclasses.asdict(opts).items()  # all but the count
+                   if k not in ("n_modes", "cutoff_hz")}
+    ladder_key = _digest(["ladder", base, repr(sorted(ladder_opts.items()))])
     cdir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     path = cdir / f"flexbody-{key[:32]}.npz"
     ladder_path = cdir / f"cbladder-{ladder_key[:32]}.npz"

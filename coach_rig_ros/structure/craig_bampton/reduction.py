@@ -30,12 +30,14 @@ replaces it patches this module (``craig_bampton.reduction``), not the package.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from coach_rig_ros.config import Validated
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.structure.beam import rigid_body_modes
 from coach_rig_ros.structure.threads import blas_threads
@@ -46,7 +48,7 @@ class CraigBamptonError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class CBOptions:
+class CBOptions(Validated):
     """Craig-Bampton settings.
 
     Attributes:
@@ -66,6 +68,9 @@ class CBOptions:
     expected_rigid: int | None = 6
     dependency_tol: float = 1e-12
     mass_tol: float = 1e-8
+
+    invalid: ClassVar[type[Exception]] = CraigBamptonError
+    invalid_prefix: ClassVar[str] = "CB options: "
 
     def validate(self) -> None:
         if self.cutoff_hz is None and self.n_modes < 1:

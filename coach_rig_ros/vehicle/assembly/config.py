@@ -17,7 +17,6 @@ import numpy as np
 
 from coach_rig_ros import config as cfgmod
 from coach_rig_ros.channels import config_dir
-from coach_rig_ros.vehicle.configtools import VehicleConfigError, from_dict
 from coach_rig_ros.vehicle.powertrain import PowertrainConfig, build_powertrain
 from coach_rig_ros.vehicle.suspension import (
     FrontSuspensionConfig,
@@ -29,6 +28,10 @@ from coach_rig_ros.vehicle.topology import Subsystem
 
 DEFAULT_CONFIG = config_dir() / "vehicle.yaml"
 AXES = ("x", "y", "z")
+
+
+class VehicleConfigError(cfgmod.ConfigError):
+    """Invalid vehicle configuration (the message names the file and the dotted key)."""
 
 
 @dataclass(frozen=True)
@@ -85,10 +88,7 @@ def load_vehicle_config(path: str | Path | None = None,
 
     if overrides:
         data = merge(data, overrides)
-    try:
-        return from_dict(VehicleConfig, data)
-    except VehicleConfigError as exc:
-        raise VehicleConfigError(f"{p}: {exc}") from exc
+    return cfgmod.build(VehicleConfig, data, source=str(p), error=VehicleConfigError)
 
 
 @dataclass(frozen=True)

@@ -10,9 +10,9 @@ from typing import Any
 
 from coach_rig_ros import config as cfgmod
 from coach_rig_ros.channels import config_dir
+from coach_rig_ros.config import Validated
 from coach_rig_ros.vehicle.road.grid import RoadError
 from coach_rig_ros.vehicle.road.obstacles import (
-    _OBSTACLE_TYPES,
     Obstacle,
     Pave,
     Washboard,
@@ -25,7 +25,7 @@ DEFAULT_TRACKS_FILE = config_dir() / "tracks.yaml"
 
 
 @dataclass(frozen=True)
-class Section:
+class Section(Validated):
     """One section of a track.
 
     Attributes:
@@ -73,7 +73,7 @@ class Section:
         return tuple(out)
 
 @dataclass(frozen=True)
-class TrackConfig:
+class TrackConfig(Validated):
     """A track: sections in sequence on a sampled grid (see the package docstring).
 
     Attributes:
@@ -130,70 +130,10 @@ class TrackConfig:
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "<config>", key: str = "") -> TrackConfig:
-        """Build from a plain mapping (parsed YAML); errors name ``source`` and the key path.
-
-        Obstacles are dispatched on their ``type`` key (``pave``, ``pothole``, ``bump``,
-        ``washboard``); everything else follows :func:`coach_rig_ros.config.build`.
-        """
-        where = key or "track"
-        if not isinstance(data, dict):
-            raise cfgmod.ConfigError(f"{source}: {where} expected a mapping")
-        data = dict(data)
-        raw_sections = data.pop("sections", None)
-        if not isinstance(raw_sections, list) or not raw_sections:
-            raise cfgmod.ConfigError(f"{source}: {where}.sections must be a non-empty list")
-        sections = []
-        for i, sec in enumerate(raw_sections):
-            skey = f"{where}.sections[{i}]"
-            if not isinstance(sec, dict):
-                raise cfgmod.ConfigError(f"{source}: {skey} expected a mapping")
-            sec = dict(sec)
-            obstacles: list[Any] = []
-            for j, ob in enumerate(sec.pop("obstacles", None) or []):
-                okey = f"{skey}.obstacles[{j}]"
-                typ = ob.get("type") if isinstance(ob, dict) else None
-                if typ not in _OBSTACLE_TYPES:
-                    raise cfgmod.ConfigError(
-                        f"{source}: {okey}.type must be one of "
-                        f"{', '.join(_OBSTACLE_TYPES)}; got {typ!r}")
-                obstacles.append(cfgmod.build(_OBSTACLE_TYPES[typ], ob, source, okey))
-            base = cfgmod.build(Section, sec, source, skey)
-            try:
-                sections.append(Section(base.length, base.name, base.iso_class, base.gd_n0,
-                                        tuple(obstacles)))
-                sections[-1].validate()
-            except ValueError as exc:
-                raise cfgmod.ConfigError(f"{source}: {skey} {exc}") from None
-        data["sections"] = []
-        shell = _build_shell(data, source, where)
-        try:
-            out = TrackConfig(**{**shell.__dict__, "sections": tuple(sections)})
-            out.validate()
-        except ValueError as exc:
-            raise cfgmod.ConfigError(f"{source}: {where} {exc}") from None
-        return out
-
-
-@dataclass(frozen=True)
-class _TrackShell:
-    """TrackConfig without sections, so that :func:`config.build` checks the scalar keys."""
-
-    name: str
-    sections: tuple[int, ...] = ()
-    ds: float = 0.01
-    dy: float = 0.1
-    width: float = 3.2
-    seed: int = 0
-    band: tuple[float, float] = (0.011, 10.0)
-    waviness: float = 2.0
-    blend: float = 2.0
-    coherence: Coherence = field(default_factory=Coherence)
-    speed_kmh: float = 40.0
-    loop: bool = False
-
-
-def _build_shell(data: dict[str, Any], source: str, where: str) -> _TrackShell:
-    return cfgmod.build(_TrackShell, data, source, where)
+        """Build from a plain mapping (parsed YAML) with :func:`coach_rig_ros.config.build`;
+        obstacles are a tagged union on their ``type`` key (``pave``, ``pothole``, ``bump``,
+        ``washboard``); errors name ``source`` and the key path."""
+        return cfgmod.build(cls, data, source, key or "track")
 
 
 @dataclass(frozen=True)

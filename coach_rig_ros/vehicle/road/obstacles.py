@@ -14,11 +14,12 @@ from typing import Literal
 
 import numpy as np
 
+from coach_rig_ros.config import Validated
 from coach_rig_ros.vehicle.road.grid import RoadError
 
 
 @dataclass(frozen=True)
-class Pave:
+class Pave(Validated):
     """Pavé / Belgian blocks on a staggered block grid, added over ``[at, at + length]``.
 
     Block ``(r, c)`` (row r along s, column c across y, every other row shifted by half a block
@@ -50,7 +51,7 @@ class Pave:
 
 
 @dataclass(frozen=True)
-class Pothole:
+class Pothole(Validated):
     """A pothole of depth ``depth`` centred at (``at`` + length/2, ``y``).
 
     ``cosine``: :math:`-D\\,\\tfrac14(1+\\cos(2\\pi\\xi/\\ell))(1+\\cos(2\\pi\\eta/b))` for
@@ -72,7 +73,7 @@ class Pothole:
 
 
 @dataclass(frozen=True)
-class Bump:
+class Bump(Validated):
     """A bump / cleat of ``height`` over ``[at, at + length]`` and lateral ``[y_min, y_max]``.
 
     ``cosine``: :math:`h(\\xi) = \\tfrac{H}{2}(1 - \\cos(2\\pi\\xi/\\ell))`; ``trapezoid``: linear
@@ -98,7 +99,7 @@ class Bump:
 
 
 @dataclass(frozen=True)
-class Washboard:
+class Washboard(Validated):
     """Sinusoidal corrugation :math:`A \\sin(2\\pi \\xi / \\lambda)` over a whole number of waves.
 
     The number of waves is ``max(1, round(length / wavelength))``, so the surface is continuous.
@@ -127,8 +128,7 @@ class Washboard:
 
 
 Obstacle = Pave | Pothole | Bump | Washboard
-_OBSTACLE_TYPES: dict[str, type] = {"pave": Pave, "pothole": Pothole, "bump": Bump,
-                                    "washboard": Washboard}
+"""An obstacle of a section: a tagged union on its ``type`` key (:mod:`coach_rig_ros.config`)."""
 
 
 def _positive(obj: object, *names: str) -> None:
