@@ -17,7 +17,7 @@ from functools import cache
 from pathlib import Path
 from typing import Literal
 
-from coach_rig_ros.config import ConfigError, Validated, build, load_yaml
+from coach_rig_ros.config import ConfigError, ConfigModel, build, load_yaml
 from coach_rig_ros.errors import CoachRigError
 
 Quantity = Literal["acceleration", "stroke", "force", "strain"]
@@ -42,7 +42,7 @@ def config_dir() -> Path:
 
 
 @dataclass(frozen=True)
-class Channel(Validated):
+class Channel(ConfigModel):
     """One catalog entry.
 
     Attributes:

@@ -1,4 +1,4 @@
-"""Validated configuration: YAML -> frozen dataclasses, once, at load time.
+"""ConfigModel configuration: YAML -> frozen dataclasses, once, at load time.
 
 The dataclass *is* the schema: its fields, their type hints and defaults say which keys exist,
 what type they have and which are optional. :func:`build` converts a plain mapping (parsed YAML)
@@ -14,8 +14,8 @@ dataclasses that each declare ``type: Literal["<tag>"]`` is resolved by the mapp
 key (``{type: bump, height: 0.05, ...}`` builds the ``Bump`` arm), and an unknown tag is an error
 naming the allowed ones.
 
-Cross-field checks live in one place, :meth:`Validated.validate`, which a config dataclass
-inherits from :class:`Validated`; it runs once, when the object is made (by :func:`build` or
+Cross-field checks live in one place, :meth:`ConfigModel.validate`, which a config dataclass
+inherits from :class:`ConfigModel`; it runs once, when the object is made (by :func:`build` or
 directly), and :func:`build` adds the file and key path to its message.
 """
 
@@ -28,7 +28,7 @@ import math
 import types
 import typing
 from pathlib import Path
-from typing import Any, ClassVar, Literal, TypeVar, get_args, get_origin, get_type_hints
+from typing import Any, ClassVar, Literal, Self, TypeVar, get_args, get_origin, get_type_hints
 
 import yaml
 
@@ -87,17 +87,22 @@ def load_section(path: str | Path, section: str) -> dict[str, Any]:
     return body
 
 
-class Validated:
-    """Mixin of a config dataclass with cross-field checks, run once, at construction.
+class ConfigModel:
+    """Mixin of a config dataclass: its checks, its reader and its writer, in one place.
 
-    A subclass overrides :meth:`validate` (raise ``ValueError`` naming the field);
-    ``__post_init__`` runs it and re-raises the message as the class's ``invalid`` error
-    (default :class:`ConfigError`), prefixed by ``invalid_prefix``. A subclass that needs its own
-    ``__post_init__`` (normalising a field) calls ``super().__post_init__()`` at its end.
+    * :meth:`validate` (override it; raise ``ValueError`` naming the field) runs once, when the
+      object is made -- by :func:`build` or directly -- from ``__post_init__``, which re-raises
+      the message as the class's ``invalid`` error, prefixed by ``invalid_prefix``. A subclass
+      that needs its own ``__post_init__`` (normalising a field) calls
+      ``super().__post_init__()`` at its end.
+    * :meth:`from_dict` is :func:`build` under the key path ``config_key``, raising
+      ``read_error`` (default :class:`ConfigError`); :meth:`to_dict` is :func:`to_dict`.
     """
 
     invalid: ClassVar[type[Exception]] = ConfigError
     invalid_prefix: ClassVar[str] = ""
+    read_error: ClassVar[type[Exception]] = ConfigError
+    config_key: ClassVar[str] = ""
 
     def validate(self) -> None:
         """Cross-field checks (none by default); raise ``ValueError`` naming the field."""
@@ -109,6 +114,17 @@ class Validated:
             if isinstance(exc, self.invalid):
                 raise
             raise self.invalid(f"{self.invalid_prefix}{exc}") from None
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "<config>", key: str | None = None) -> Self:
+        """Build from a plain mapping (parsed YAML / JSON) with :func:`build`; errors name
+        ``source`` and the key path below ``key`` (default ``config_key``)."""
+        return build(cls, data, source, cls.config_key if key is None else key,
+                     error=cls.read_error)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The plain mapping :meth:`from_dict` reads back to an equal object."""
+        return typing.cast(dict[str, Any], to_dict(self))
 
 
 def load(cls: type[T], path: str | Path, section: str | None = None,
@@ -262,7 +278,7 @@ class _Builder:
             elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
                 raise self.error(f"{self.source}: missing required key {sub}")
         try:
-            return cls(**kwargs)  # a Validated class checks itself here, once
+            return cls(**kwargs)  # a ConfigModel class checks itself here, once
         except (ValueError, TypeError, CoachRigError) as exc:
             raise self.fail(key, str(exc)) from None
 

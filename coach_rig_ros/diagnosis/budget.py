@@ -97,7 +97,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import solve_triangular
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.synth.world import WorldConfig
 
@@ -107,7 +107,7 @@ class BudgetError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class BudgetConfig(Validated):
+class BudgetConfig(ConfigModel):
     r"""``budget`` of ``config/diagnosis.yaml``: ensemble ``members`` (0: noise-only weights,
     the closed world); ``centre``: predict with the ensemble mean (:math:`\kappa = 1 + 1/K`)
     rather than the nominal run alone (:math:`\kappa = 2`); the nuisance tolerances

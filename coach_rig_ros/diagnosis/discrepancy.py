@@ -71,7 +71,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from coach_rig_ros.channels import Channel, ChannelCatalog, load_catalog
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.jsonio import json_value
 from coach_rig_ros.signals.bands import band_label
@@ -92,7 +92,7 @@ class DiscrepancyError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class DiscrepancyConfig(Validated):
+class DiscrepancyConfig(ConfigModel):
     """Settings (``discrepancy`` section of ``config/diagnosis.yaml``).
 
     Attributes:

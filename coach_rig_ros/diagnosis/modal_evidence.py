@@ -83,7 +83,7 @@ import numpy as np
 from scipy import stats
 
 from coach_rig_ros.conditions import TestConditions
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.diagnosis.runs import ExtendedRuns
 from coach_rig_ros.diagnosis.setup import NuisanceSetup, Setup, setup_conditions
 from coach_rig_ros.modal.measured import (
@@ -114,7 +114,7 @@ T_INFLATION = T_DOF / (T_DOF - 2.0)
 
 
 @dataclass(frozen=True)
-class ModalConfig(Validated):
+class ModalConfig(ConfigModel):
     """Modal evidence in the diagnosis (module docstring).
 
     Attributes:

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.diagnosis.doe import ccf, to_coded, to_physical
 from coach_rig_ros.diagnosis.response_surface import (
     WeightedSumOfSquares,
@@ -53,7 +53,7 @@ from coach_rig_ros.diagnosis.sensitivity import (
 
 
 @dataclass(frozen=True)
-class ScreenConfig(Validated):
+class ScreenConfig(ConfigModel):
     """Settings of the screening stage (``screen`` section of ``config/diagnosis.yaml``).
 
     Attributes:

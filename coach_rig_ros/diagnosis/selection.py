@@ -66,7 +66,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 import scipy.stats
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 
 NONE = "none"
@@ -78,7 +78,7 @@ class SelectionError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class SelectionConfig(Validated):
+class SelectionConfig(ConfigModel):
     """Settings of :func:`select` (``selection`` section of ``config/diagnosis.yaml``).
 
     Attributes:

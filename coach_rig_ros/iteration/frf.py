@@ -52,7 +52,7 @@ import numpy as np
 import scipy.fft
 import scipy.signal
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 
 
@@ -61,7 +61,7 @@ class FRFError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class WelchConfig(Validated):
+class WelchConfig(ConfigModel):
     """Welch averaging parameters.
 
     Attributes:

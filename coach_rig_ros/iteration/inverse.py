@@ -57,7 +57,7 @@ import numpy as np
 import scipy.fft
 import scipy.signal
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 
 
@@ -66,7 +66,7 @@ class InverseError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class InverseConfig(Validated):
+class InverseConfig(ConfigModel):
     """Regularised inverse.
 
     Attributes:

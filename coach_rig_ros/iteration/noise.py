@@ -38,7 +38,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 
 
@@ -47,7 +47,7 @@ class NoiseError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class NoiseConfig(Validated):
+class NoiseConfig(ConfigModel):
     """Identification noise drive.
 
     Attributes:

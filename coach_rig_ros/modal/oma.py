@@ -55,7 +55,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import scipy.signal as ss
@@ -63,6 +63,7 @@ import scipy.stats
 from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.spatial.distance import squareform
 
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.modal.shapes import mac_matrix, mpc
 from coach_rig_ros.modal.ssi import (
@@ -72,7 +73,6 @@ from coach_rig_ros.modal.ssi import (
     stabilisation,
     subspace_factor,
 )
-from coach_rig_ros.signals._config import reject_unknown
 
 MAX_TOEPLITZ_ROWS = 2400
 
@@ -82,7 +82,7 @@ class OMAError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class OMAConfig:
+class OMAConfig(ConfigModel):
     """Settings of :func:`identify` (module docstring for what each step does).
 
     Attributes:
@@ -105,6 +105,9 @@ class OMAConfig:
         kurtosis_max: a modal response with kurtosis below this is a harmonic.
         include_hz / exclude_hz: user override of the selection [Hz].
     """
+
+    read_error: ClassVar[type[Exception]] = OMAError
+    config_key: ClassVar[str] = "oma"
 
     fmin_hz: float = 1.0
     fmax_hz: float = 45.0
@@ -148,24 +151,6 @@ class OMAConfig:
     @property
     def orders(self) -> range:
         return range(self.min_order, self.max_order + 1, self.order_step)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> OMAConfig:
-        reject_unknown(cls, d, "oma", OMAError)
-        kw = dict(d)
-        if "tolerances" in kw:
-            reject_unknown(StabilityTolerances, kw["tolerances"], "oma.tolerances", OMAError)
-            kw["tolerances"] = StabilityTolerances(**kw["tolerances"])
-        for k in ("damping_range", "harmonics_hz", "include_hz", "exclude_hz"):
-            if k in kw:
-                kw[k] = tuple(float(v) for v in kw[k])
-        return cls(**kw)
-
-    def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        for k in ("damping_range", "harmonics_hz", "include_hz", "exclude_hz"):
-            d[k] = list(d[k])
-        return d
 
 
 @dataclass(frozen=True, eq=False)

@@ -56,7 +56,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 
 ControlMode = Literal["displacement", "pairwise"]
@@ -68,7 +68,7 @@ class ControlError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class ForcePairConfig(Validated):
+class ForcePairConfig(ConfigModel):
     """An opposing actuator pair under force/displacement control.
 
     Attributes:

@@ -41,7 +41,7 @@ from typing import ClassVar, Literal
 import numba
 import numpy as np
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 
 Kind = Literal["stroke", "velocity", "acceleration"]
@@ -53,7 +53,7 @@ class RigLimitError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class ActuatorLimits(Validated):
+class ActuatorLimits(ConfigModel):
     """Limits of one actuator.
 
     Attributes:

@@ -34,7 +34,7 @@ from typing import ClassVar, Literal
 import numpy as np
 import scipy.signal
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 
 Discretisation = Literal["zoh", "bilinear"]
@@ -45,7 +45,7 @@ class ServoError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class ServoConfig(Validated):
+class ServoConfig(ConfigModel):
     """Servo model of one actuator.
 
     Attributes:

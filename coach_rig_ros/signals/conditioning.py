@@ -21,14 +21,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import ClassVar
 
 import numpy as np
 import scipy.fft as sfft
 import scipy.signal as ss
 
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
-from coach_rig_ros.signals._config import as_dict, reject_unknown
 from coach_rig_ros.timehistory import TimeHistory
 
 
@@ -37,7 +37,7 @@ class ConditioningError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class ConditioningConfig:
+class ConditioningConfig(ConfigModel):
     """Conditioning before correlation.
 
     Attributes:
@@ -48,6 +48,9 @@ class ConditioningConfig:
         estimate_shift: estimate the per-channel time shift sim vs meas (reported only).
         max_shift_s: largest shift searched by the estimate [s].
     """
+
+    read_error: ClassVar[type[Exception]] = ConditioningError
+    config_key: ClassVar[str] = "conditioning"
 
     remove_mean: bool = True
     lowpass_hz: float | None = 45.0
@@ -67,14 +70,6 @@ class ConditioningConfig:
         if not (math.isfinite(self.max_shift_s) and self.max_shift_s > 0):
             raise ConditioningError(
                 f"conditioning.max_shift_s must be > 0, got {self.max_shift_s}")
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> ConditioningConfig:
-        reject_unknown(cls, d, "conditioning", ConditioningError)
-        return cls(**d)
-
-    def to_dict(self) -> dict[str, Any]:
-        return as_dict(self)
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==

@@ -21,13 +21,13 @@ import json
 import math
 from dataclasses import dataclass, field
 from importlib import resources
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.jsonio import from_json_value, json_value, schema_errors
-from coach_rig_ros.signals._config import reject_unknown
 from coach_rig_ros.signals.bands import (
     DEFAULT_BANDS,
     Band,
@@ -66,7 +66,7 @@ class CorrelationError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class CorrelationConfig:
+class CorrelationConfig(ConfigModel):
     """Everything :func:`correlate` needs, built once from a plain dict (YAML).
 
     Attributes:
@@ -80,6 +80,9 @@ class CorrelationConfig:
         drel_band: target band of D_rel (thesis: 0.53-1.8).
         tddi_target: TDDI target (thesis: 0.3).
     """
+
+    read_error: ClassVar[type[Exception]] = CorrelationError
+    config_key: ClassVar[str] = "correlation"
 
     conditioning: ConditioningConfig = field(default_factory=ConditioningConfig)
     psd: PSDConfig = field(default_factory=PSDConfig)
@@ -115,36 +118,6 @@ class CorrelationConfig:
         """S-N curve for ``channel`` (its knee override, else the common knee)."""
         knee = self.knee_ranges.get(channel, self.knee_range) if channel else self.knee_range
         return SNCurve(self.beta, knee)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> CorrelationConfig:
-        """Build from a plain mapping; unknown keys anywhere raise naming the key."""
-        reject_unknown(cls, d, "correlation", CorrelationError)
-        kw = dict(d)
-        if "conditioning" in kw:
-            kw["conditioning"] = ConditioningConfig.from_dict(kw["conditioning"])
-        if "psd" in kw:
-            kw["psd"] = PSDConfig.from_dict(kw["psd"])
-        if "bands" in kw:
-            kw["bands"] = tuple(tuple(b) for b in kw["bands"])
-        if "drel_band" in kw:
-            kw["drel_band"] = tuple(kw["drel_band"])
-        if "knee_ranges" in kw:
-            kw["knee_ranges"] = {str(k): float(v) for k, v in dict(kw["knee_ranges"]).items()}
-        return cls(**kw)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "conditioning": self.conditioning.to_dict(),
-            "psd": self.psd.to_dict(),
-            "bands": [list(b) for b in self.bands],
-            "beta": self.beta,
-            "knee_range": self.knee_range,
-            "knee_ranges": dict(self.knee_ranges),
-            "residue": self.residue,
-            "drel_band": list(self.drel_band),
-            "tddi_target": self.tddi_target,
-        }
 
 
 @dataclass(frozen=True)

@@ -29,11 +29,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import ClassVar
 
 import numba
 import numpy as np
 
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 
 DREL_BAND_DEFAULT: tuple[float, float] = (0.53, 1.8)
@@ -45,7 +46,7 @@ class DamageError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class SNCurve:
+class SNCurve(ConfigModel):
     """Synthetic S-N curve for pseudo-damage (thesis eq. 58, Figure 11).
 
     Attributes:
@@ -53,6 +54,9 @@ class SNCurve:
         knee_range: endurance (knee) range :math:`S_e` in the channel's unit, or ``None`` for no
             knee (the thesis's choice). Below it the Haibach slope ``2 beta - 1`` applies.
     """
+
+    read_error: ClassVar[type[Exception]] = DamageError
+    config_key: ClassVar[str] = "sn_curve"
 
     beta: float = 6.0
     knee_range: float | None = None
@@ -76,16 +80,6 @@ class SNCurve:
     def knee_value(self) -> float:
         """``knee_range`` as the kernel's float convention (0.0 = no knee)."""
         return 0.0 if self.knee_range is None else self.knee_range
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> SNCurve:
-        unknown = sorted(set(d) - {"beta", "knee_range"})
-        if unknown:
-            raise DamageError(f"SNCurve: unknown key(s) {unknown}")
-        return cls(**d)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"beta": self.beta, "knee_range": self.knee_range}
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 import scipy.signal as ss
 
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
-from coach_rig_ros.signals._config import as_dict, reject_unknown
 
 
 class PSDError(CoachRigError):
@@ -29,7 +29,7 @@ class PSDError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class PSDConfig:
+class PSDConfig(ConfigModel):
     """Welch parameters.
 
     Attributes:
@@ -38,6 +38,9 @@ class PSDConfig:
         window: window name for ``scipy.signal.get_window``. Default ``"hann"``.
         detrend: per-segment detrending, ``"constant"``, ``"linear"`` or ``"none"``.
     """
+
+    read_error: ClassVar[type[Exception]] = PSDError
+    config_key: ClassVar[str] = "psd"
 
     segment_s: float = 8.0
     overlap: float = 0.5
@@ -56,14 +59,6 @@ class PSDConfig:
             ss.get_window(self.window, 16)
         except (ValueError, TypeError) as exc:
             raise PSDError(f"psd.window {self.window!r} is not a scipy window: {exc}") from None
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> PSDConfig:
-        reject_unknown(cls, d, "psd", PSDError)
-        return cls(**d)
-
-    def to_dict(self) -> dict[str, Any]:
-        return as_dict(self)
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==

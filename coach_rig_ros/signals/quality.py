@@ -51,14 +51,14 @@ from typing import Any, Literal
 
 import numpy as np
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.timehistory import TimeHistory
 
 FaultKind = Literal["non-finite", "flat", "stuck", "clipped"]
 
 
 @dataclass(frozen=True)
-class QualityConfig(Validated):
+class QualityConfig(ConfigModel):
     """Data-quality screening of the measured channels (module docstring).
 
     Attributes:

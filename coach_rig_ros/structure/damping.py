@@ -29,7 +29,7 @@ from typing import Any, Literal
 import numpy as np
 
 from coach_rig_ros import config as cfgmod
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 
 
@@ -38,7 +38,7 @@ class DampingError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class DampingLaw(Validated):
+class DampingLaw(ConfigModel):
     """Modal damping law (see module docstring). Ratios are fractions of critical (0.01 = 1 %)."""
 
     kind: Literal["adams_default", "constant", "step", "banded"] = "adams_default"

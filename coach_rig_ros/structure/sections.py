@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 
 
@@ -32,7 +32,7 @@ class SectionError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class Material(Validated):
+class Material(ConfigModel):
     """Linear-elastic isotropic material (defaults: structural steel).
 
     Attributes:
@@ -58,7 +58,7 @@ class Material(Validated):
 
 
 @dataclass(frozen=True)
-class RectTube(Validated):
+class RectTube(ConfigModel):
     """Thin-walled rectangular hollow section: outer width ``b``, height ``h``, wall ``t`` [m].
 
     ``b`` lies along the beam-local y axis and ``h`` along the local z axis.

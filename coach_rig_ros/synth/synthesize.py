@@ -33,7 +33,7 @@ from coach_rig_ros import config as cfgmod
 from coach_rig_ros.bags import MEASURED_TOPIC, write_bag
 from coach_rig_ros.channels import config_dir, load_catalog
 from coach_rig_ros.conditions import TestConditions
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.families import Effect, as_effect, effect_from_dict
 from coach_rig_ros.simulation import ModelSpec
@@ -61,7 +61,7 @@ class SynthDefaults:
 
 
 @dataclass(frozen=True)
-class NoiseConfig(Validated):
+class NoiseConfig(ConfigModel):
     """White sensor noise rms per quantity (channel units) and per-channel overrides."""
 
     floors: dict[str, float] = field(default_factory=lambda: {

@@ -42,14 +42,14 @@ from typing import Any, Literal
 
 import numpy as np
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.families import Effect, make_effect
 from coach_rig_ros.families.scatter import truncated_normal
 from coach_rig_ros.timehistory import TimeHistory
 
 
 @dataclass(frozen=True)
-class ScatterTolerances(Validated):
+class ScatterTolerances(ConfigModel):
     """Manufacturing tolerances (relative, 2-sigma): multibody stiffness, damping, mass, tyres;
     body region stiffness and trim masses."""
 
@@ -67,7 +67,7 @@ class ScatterTolerances(Validated):
 
 
 @dataclass(frozen=True)
-class TruthBodyConfig(Validated):
+class TruthBodyConfig(ConfigModel):
     """The truth body against the model's: element length and kept-mode factors."""
 
     element_length_factor: float = 0.7
@@ -81,7 +81,7 @@ class TruthBodyConfig(Validated):
 
 
 @dataclass(frozen=True)
-class RoadTolerances(Validated):
+class RoadTolerances(ConfigModel):
     """Another road: new random realisation, obstacle position [m] and height (relative)
     1-sigma, driver speed (relative) 1-sigma."""
 
@@ -97,7 +97,7 @@ class RoadTolerances(Validated):
 
 
 @dataclass(frozen=True)
-class SensorTolerances(Validated):
+class SensorTolerances(ConfigModel):
     """Installation of the accelerometers: placement [m] and orientation [deg], 2-sigma."""
 
     placement_m: float = 0.02
@@ -109,7 +109,7 @@ class SensorTolerances(Validated):
 
 
 @dataclass(frozen=True)
-class DAQConfig(Validated):
+class DAQConfig(ConfigModel):
     """Channel-group timing skew [s] (uniform +-) and the anti-alias low-pass (0: none)."""
 
     group_skew_s: float = 0.0005

@@ -44,14 +44,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import ClassVar
 
 import numba
 import numpy as np
 
 from coach_rig_ros import config as cfgmod
 from coach_rig_ros.channels import config_dir
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 
 DEFAULT_DRIVER_FILE = config_dir() / "tracks.yaml"
@@ -62,7 +62,7 @@ class DriverError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class SpeedGains(Validated):
+class SpeedGains(ConfigModel):
     """Speed PI (module docstring). kp [N m per m/s], ki [N m per m], setpoint_weight b [-],
     torque limits [N m] (> 0)."""
 
@@ -82,7 +82,7 @@ class SpeedGains(Validated):
 
 
 @dataclass(frozen=True)
-class SteeringGains(Validated):
+class SteeringGains(ConfigModel):
     """Steering PID (module docstring). preview L_p [m]; kp [rad/m], ki [rad/(m s)],
     kd [rad s/m]; derivative_tau [s]; steer_max [rad]; steer_rate_max [rad/s]; wheelbase L [m]
     for the curvature feed-forward (0 disables it)."""
@@ -106,16 +106,13 @@ class SteeringGains(Validated):
 
 
 @dataclass(frozen=True)
-class DriverParams:
+class DriverParams(ConfigModel):
     """Driver configuration (``driver:`` block of ``tracks.yaml``)."""
+
+    config_key: ClassVar[str] = "driver"
 
     speed: SpeedGains = field(default_factory=SpeedGains)
     steering: SteeringGains = field(default_factory=SteeringGains)
-
-    @classmethod
-    def from_dict(cls, data: Any, source: str = "<config>", key: str = "driver") -> DriverParams:
-        """Build and validate from a plain mapping; ``ConfigError`` names source and key."""
-        return cfgmod.build(cls, data, source, key)
 
     def as_array(self) -> np.ndarray:
         """(N_DRIVER_PARAMS,) parameter vector for :func:`driver_step` (columns ``DP_*``)."""

@@ -96,7 +96,7 @@ import numpy as np
 
 from coach_rig_ros import config as cfgmod
 from coach_rig_ros.channels import config_dir
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.vehicle.road import RoadGrid, bilinear
 
@@ -119,7 +119,7 @@ C_W, C_DWDS, C_TANB = range(3)
 
 
 @dataclass(frozen=True)
-class Enveloping(Validated):
+class Enveloping(ConfigModel):
     """Enveloping filter parameters (module docstring, section 1).
 
     Attributes:
@@ -145,7 +145,7 @@ class Enveloping(Validated):
 
 
 @dataclass(frozen=True)
-class TyreParams(Validated):
+class TyreParams(ConfigModel):
     """One tyre position (single or twin) — see ``config/tyre.yaml`` for values and reasoning.
 
     Attributes (per single tyre; ``count`` tyres side by side act in parallel):
@@ -198,11 +198,6 @@ class TyreParams(Validated):
             raise ValueError(f"twin_spacing {self.twin_spacing} must be >= width {self.width}")
         if not 1.0 < self.shape < 2.0:
             raise ValueError(f"shape must be in (1, 2), got {self.shape}")
-
-    @classmethod
-    def from_dict(cls, data: Any, source: str = "<config>", key: str = "") -> TyreParams:
-        """Build and validate from a plain mapping; ``ConfigError`` names source and key."""
-        return cfgmod.build(cls, data, source, key)
 
     def static_deflection(self, load: float) -> float:
         """Static radial deflection ρ = Fz / (count k) [m] under ``load`` [N] on the position."""

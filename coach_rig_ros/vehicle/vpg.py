@@ -89,7 +89,7 @@ import numba
 import numpy as np
 
 from coach_rig_ros import config as cfgmod
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.timehistory import TimeHistory
 from coach_rig_ros.vehicle.driver import (
@@ -133,7 +133,7 @@ class VPGError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class VPGConfig(Validated):
+class VPGConfig(ConfigModel):
     """Proving-ground settings (``vpg:`` block of ``config/tracks.yaml``).
 
     Attributes:

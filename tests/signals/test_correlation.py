@@ -119,9 +119,10 @@ def test_drel_equals_fused_damage_of_conditioned_signal() -> None:
 
 
 def test_config_from_dict_rejects_unknown_keys_and_bad_values() -> None:
-    with pytest.raises(CorrelationError, match=r"unknown key\(s\) \['slope'\]"):
+    with pytest.raises(CorrelationError,
+                       match=r"unknown key correlation\.slope; allowed keys: bands, beta"):
         CorrelationConfig.from_dict({"slope": 6})
-    with pytest.raises(ConditioningError, match=r"conditioning: unknown key\(s\) \['cut'\]"):
+    with pytest.raises(CorrelationError, match=r"unknown key correlation\.conditioning\.cut"):
         CorrelationConfig.from_dict({"conditioning": {"cut": 45}})
     with pytest.raises(CorrelationError, match="residue"):
         CorrelationConfig.from_dict({"residue": "full"})

@@ -82,7 +82,7 @@ def test_band_and_psd_config_errors() -> None:
         PSDConfig(overlap=1.0)
     with pytest.raises(PSDError, match="not a scipy window"):
         PSDConfig(window="nope")
-    with pytest.raises(PSDError, match=r"unknown key\(s\) \['nperseg'\]"):
+    with pytest.raises(PSDError, match=r"unknown key psd\.nperseg; allowed keys: detrend"):
         PSDConfig.from_dict({"nperseg": 1024})
     # short record: one segment of its own length
     p = welch_psd(np.random.default_rng(0).standard_normal(300), FS, PSDConfig(segment_s=8))
@@ -116,7 +116,7 @@ def test_conditioning_errors() -> None:
         condition(x, FS, ConditioningConfig())
     with pytest.raises(ConditioningError, match="filter_order"):
         ConditioningConfig(filter_order=0)
-    with pytest.raises(ConditioningError, match=r"unknown key\(s\) \['cutoff'\]"):
+    with pytest.raises(ConditioningError, match=r"unknown key conditioning\.cutoff"):
         ConditioningConfig.from_dict({"cutoff": 40})
 
 

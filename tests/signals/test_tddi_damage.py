@@ -78,7 +78,7 @@ def test_damage_errors_and_band() -> None:
         SNCurve(beta=0.0)
     with pytest.raises(DamageError, match="knee_range"):
         SNCurve(knee_range=-1.0)
-    with pytest.raises(DamageError, match=r"unknown key\(s\) \['slope'\]"):
+    with pytest.raises(DamageError, match=r"unknown key sn_curve\.slope"):
         SNCurve.from_dict({"slope": 5})
     with pytest.raises(DamageError, match="ranges"):
         miner_sum(np.array([-1.0]), np.array([1.0]))

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 
 Method = Literal["ccf", "lsq", "ladder"]
@@ -25,7 +25,7 @@ class SensitivityError(CoachRigError, ValueError):
 
 
 @dataclass(frozen=True)
-class LSQConfig(Validated):
+class LSQConfig(ConfigModel):
     """Settings of the least-squares route (``lsq`` section of ``config/diagnosis.yaml``).
 
     Attributes:
@@ -62,7 +62,7 @@ class LSQConfig(Validated):
 
 
 @dataclass(frozen=True)
-class CCFConfig(Validated):
+class CCFConfig(ConfigModel):
     """Settings of the CCF route (``ccf`` section of ``config/diagnosis.yaml``).
 
     Attributes:
@@ -93,7 +93,7 @@ class CCFConfig(Validated):
 
 
 @dataclass(frozen=True)
-class LadderConfig(Validated):
+class LadderConfig(ConfigModel):
     """Settings of the ladder route for one integer parameter (``ladder`` section of
     ``config/diagnosis.yaml``; :func:`~.fitting.fit`, the ladder route: :mod:`.fitting`).
 

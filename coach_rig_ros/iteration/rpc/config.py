@@ -4,14 +4,12 @@ the iteration errors (:class:`IterationError`, :class:`IterationConfigError`).
 
 from __future__ import annotations
 
-import dataclasses
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 from coach_rig_ros.channels import config_dir
-from coach_rig_ros.config import ConfigError, Validated, build, load_yaml
+from coach_rig_ros.config import ConfigError, ConfigModel, build, load_yaml
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.iteration.frf import WelchConfig
 from coach_rig_ros.iteration.inverse import InverseConfig
@@ -27,7 +25,7 @@ class IterationConfigError(IterationError, ValueError):
 
 
 @dataclass(frozen=True)
-class IterationConfig(Validated):
+class IterationConfig(ConfigModel):
     """Iteration settings (built from YAML with :meth:`from_dict`; unknown keys rejected).
 
     Attributes:
@@ -143,12 +141,6 @@ class IterationConfig(Validated):
     invalid_prefix: ClassVar[str] = "iteration config: "
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], source: str = "<iteration config>",
-                  ) -> IterationConfig:
-        """Build and validate from a plain mapping (parsed YAML / JSON); errors name the key."""
-        return build(cls, dict(data), source=source)
-
-    @classmethod
     def from_yaml(cls, path: str | Path | None = None, **overrides: Any) -> IterationConfig:
         """Load the ``iteration`` section of ``path`` (default: bundled ``iteration.yaml``).
 
@@ -162,15 +154,4 @@ class IterationConfig(Validated):
         section.update(overrides)
         return build(cls, section, source=str(p), key="iteration")
 
-    def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able mapping; ``from_dict(to_dict())`` reproduces the config."""
-        return _plain(dataclasses.asdict(self))
-
-
-def _plain(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
-    return obj
 

@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 
 from coach_rig_ros import config as cfgmod
 from coach_rig_ros.channels import config_dir
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.structure.sections import Material, RectTube
 
@@ -44,7 +44,7 @@ class BodyModelError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class TubeSpec(Validated):
+class TubeSpec(ConfigModel):
     """Rectangular tube ``b`` (local y) x ``h`` (local z) x wall ``t`` [m]."""
 
     b: float
@@ -59,7 +59,7 @@ class TubeSpec(Validated):
 
 
 @dataclass(frozen=True)
-class GeometryConfig(Validated):
+class GeometryConfig(ConfigModel):
     """Body dimensions [m] (defaults per the project's agreed coach geometry)."""
 
     x_front: float = -2.75
@@ -115,7 +115,7 @@ class GeometryConfig(Validated):
 
 
 @dataclass(frozen=True)
-class NonStructuralItem(Validated):
+class NonStructuralItem(ConfigModel):
     """Non-structural mass [kg] spread over the elements of ``regions`` by element length.
 
     ``kinds`` (section names) further restricts the members, ``x_range`` [m] the element
@@ -147,7 +147,7 @@ class NonStructuralItem(Validated):
 
 
 @dataclass(frozen=True)
-class LumpedItem(Validated):
+class LumpedItem(ConfigModel):
     """Rigid lumped mass [kg] at ``xyz`` [m], principal inertia ``inertia`` [kg m²] about its own
     centre (axes parallel to vehicle axes), shared by the ``spread_nodes`` nearest frame joints
     (key points, never mid-member mesh nodes) of ``regions`` (all regions if empty).
@@ -183,7 +183,7 @@ class TuningConfig:
 
 
 @dataclass(frozen=True)
-class GaugeConfig(Validated):
+class GaugeConfig(ConfigModel):
     """Strain gauge: nominal position [m], member kind it is glued on and (optional) outward
     face normal in vehicle axes (default: ``(0, sign(y), 0)``, the outer side-wall face)."""
 
@@ -202,7 +202,7 @@ class GaugeConfig(Validated):
 
 
 @dataclass(frozen=True)
-class BodyConfig(Validated):
+class BodyConfig(ConfigModel):
     """Whole body-in-white configuration (``config/body.yaml``)."""
 
     sections: dict[str, TubeSpec]

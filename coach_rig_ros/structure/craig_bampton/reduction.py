@@ -37,7 +37,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.structure.beam import rigid_body_modes
 from coach_rig_ros.structure.threads import blas_threads
@@ -48,7 +48,7 @@ class CraigBamptonError(CoachRigError):
 
 
 @dataclass(frozen=True)
-class CBOptions(Validated):
+class CBOptions(ConfigModel):
     """Craig-Bampton settings.
 
     Attributes:

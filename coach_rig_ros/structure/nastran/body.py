@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.structure.nastran.interface import (
     StrainGauge,
     gauge_operators,
@@ -19,7 +19,7 @@ from coach_rig_ros.structure.nastran.model import NastranModel, import_bdf
 
 
 @dataclass(frozen=True)
-class GaugeConfig(Validated):
+class GaugeConfig(ConfigModel):
     """A shell strain gauge in a body YAML: element id, surface, direction (one of
     ``angle_deg`` from the element x axis or a basic-frame ``direction`` vector)."""
 

@@ -6,11 +6,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from coach_rig_ros import config as cfgmod
 from coach_rig_ros.channels import config_dir
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.vehicle.road.grid import RoadError
 from coach_rig_ros.vehicle.road.obstacles import (
     Obstacle,
@@ -25,7 +25,7 @@ DEFAULT_TRACKS_FILE = config_dir() / "tracks.yaml"
 
 
 @dataclass(frozen=True)
-class Section(Validated):
+class Section(ConfigModel):
     """One section of a track.
 
     Attributes:
@@ -73,7 +73,7 @@ class Section(Validated):
         return tuple(out)
 
 @dataclass(frozen=True)
-class TrackConfig(Validated):
+class TrackConfig(ConfigModel):
     """A track: sections in sequence on a sampled grid (see the package docstring).
 
     Attributes:
@@ -90,6 +90,8 @@ class TrackConfig(Validated):
             random profile is generated periodic so that the lap joint is seamless (obstacles
             must not cross s = 0 / s = length).
     """
+
+    config_key: ClassVar[str] = "track"
 
     name: str
     sections: tuple[Section, ...]
@@ -127,13 +129,6 @@ class TrackConfig(Validated):
     def periodic_surfaces(self) -> tuple[tuple[float, float], ...]:
         """(wavelength, length) [m] of every section's periodic surfaces (ascending)."""
         return tuple(sorted({w for sec in self.sections for w in sec.periodic_surfaces}))
-
-    @classmethod
-    def from_dict(cls, data: Any, source: str = "<config>", key: str = "") -> TrackConfig:
-        """Build from a plain mapping (parsed YAML) with :func:`coach_rig_ros.config.build`;
-        obstacles are a tagged union on their ``type`` key (``pave``, ``pothole``, ``bump``,
-        ``washboard``); errors name ``source`` and the key path."""
-        return cfgmod.build(cls, data, source, key or "track")
 
 
 @dataclass(frozen=True)

@@ -14,12 +14,12 @@ from typing import Literal
 
 import numpy as np
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.vehicle.road.grid import RoadError
 
 
 @dataclass(frozen=True)
-class Pave(Validated):
+class Pave(ConfigModel):
     """Pavé / Belgian blocks on a staggered block grid, added over ``[at, at + length]``.
 
     Block ``(r, c)`` (row r along s, column c across y, every other row shifted by half a block
@@ -51,7 +51,7 @@ class Pave(Validated):
 
 
 @dataclass(frozen=True)
-class Pothole(Validated):
+class Pothole(ConfigModel):
     """A pothole of depth ``depth`` centred at (``at`` + length/2, ``y``).
 
     ``cosine``: :math:`-D\\,\\tfrac14(1+\\cos(2\\pi\\xi/\\ell))(1+\\cos(2\\pi\\eta/b))` for
@@ -73,7 +73,7 @@ class Pothole(Validated):
 
 
 @dataclass(frozen=True)
-class Bump(Validated):
+class Bump(ConfigModel):
     """A bump / cleat of ``height`` over ``[at, at + length]`` and lateral ``[y_min, y_max]``.
 
     ``cosine``: :math:`h(\\xi) = \\tfrac{H}{2}(1 - \\cos(2\\pi\\xi/\\ell))`; ``trapezoid``: linear
@@ -99,7 +99,7 @@ class Bump(Validated):
 
 
 @dataclass(frozen=True)
-class Washboard(Validated):
+class Washboard(ConfigModel):
     """Sinusoidal corrugation :math:`A \\sin(2\\pi \\xi / \\lambda)` over a whole number of waves.
 
     The number of waves is ``max(1, round(length / wavelength))``, so the surface is continuous.

@@ -51,7 +51,7 @@ from typing import Literal
 import numpy as np
 from scipy import special
 
-from coach_rig_ros.config import Validated
+from coach_rig_ros.config import ConfigModel
 from coach_rig_ros.vehicle.road.grid import RoadError
 
 N0: float = 0.1
@@ -76,7 +76,7 @@ def iso8608_psd(n: np.ndarray | float, gd_n0: float, waviness: float = 2.0) -> n
 
 
 @dataclass(frozen=True)
-class Coherence(Validated):
+class Coherence(ConfigModel):
     """Left/right coherency model :math:`\\gamma(n, b)` (see module docstring).
 
     Attributes:
