@@ -159,6 +159,14 @@ def _where(source: str, key: str) -> str:
     return f"{source}: {key}" if key else f"{source}:"
 
 
+def _kind(tp: Any) -> str:
+    """What a YAML value of type (or field type) ``tp`` is written as."""
+    origin = get_origin(tp) or tp
+    if (dataclasses.is_dataclass(tp) and isinstance(tp, type)) or origin is dict:
+        return "mapping"
+    return "list" if origin in (tuple, list) else "scalar"
+
+
 def _tagged_arms(arms: tuple[Any, ...]) -> dict[Any, type] | None:
     """``{tag: arm}`` when every arm is a dataclass declaring ``type: Literal[tag]``, else None."""
     tags: dict[Any, type] = {}
@@ -223,9 +231,13 @@ class _Builder:
             try:
                 return self.convert(arm, value, key)
             except self.error as exc:
-                errors.append(str(exc))
-        raise self.error(errors[0]) if len(errors) == 1 else \
-            self.fail(key, f"{value!r} matches none of {tp}")
+                errors.append((arm, str(exc)))
+        # the arm of the value's own kind (a mapping for a dataclass) says what is wrong
+        own = [msg for arm, msg in errors if _kind(arm) == _kind(type(value))]
+        if len(own) == 1 or len(errors) == 1:
+            raise self.error(own[0] if own else errors[0][1])
+        raise self.fail(key, f"{value!r} matches none of "
+                             f"{' | '.join(getattr(a, '__name__', str(a)) for a in arms)}")
 
     def sequence(self, args: tuple[Any, ...], value: Any, key: str) -> tuple[Any, ...]:
         if not isinstance(value, list | tuple):

@@ -35,21 +35,19 @@ catalog's (x rearwards, y rightwards, z upwards; damper rebound positive).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import yaml
 
+from coach_rig_ros import config as cfgmod
 from coach_rig_ros.errors import CoachRigError
 from coach_rig_ros.formats.units import UnitError, canonical_unit, conversion_factor
 from coach_rig_ros.timehistory import TimeHistory
 
-_TOP_KEYS = ("schema_version", "passthrough", "channels")
-_CHANNEL_KEYS = ("to", "scale", "sign", "unit", "positive")
 #: positive direction -> (catalog axis or quantity, sense relative to the catalog convention)
 POSITIVE_DIRECTIONS = {"rearwards": ("x", 1), "forwards": ("x", -1), "rightwards": ("y", 1),
                        "leftwards": ("y", -1), "upwards": ("z", 1), "downwards": ("z", -1),
@@ -58,6 +56,49 @@ POSITIVE_DIRECTIONS = {"rearwards": ("x", 1), "forwards": ("x", -1), "rightwards
 
 class MappingError(CoachRigError):
     """Invalid mapping file, or a mapping that does not fit the data or the catalog."""
+
+
+Positive = Literal["rearwards", "forwards", "rightwards", "leftwards", "upwards", "downwards",
+                   "rebound", "compression"]
+
+
+@dataclass(frozen=True)
+class MappingEntry(cfgmod.ConfigModel):
+    """One entry under ``channels:`` as written (the short form ``NAME: TARGET`` is ``to``
+    alone); see the module docstring for the keys."""
+
+    invalid: ClassVar[type[Exception]] = MappingError
+
+    to: str
+    scale: float = 1.0
+    sign: Literal[1, -1] = 1
+    unit: str | None = None
+    positive: Positive | None = None
+
+    def validate(self) -> None:
+        if not self.to:
+            raise ValueError("to must be a catalog channel name")
+        if self.scale == 0:
+            raise ValueError("scale must be a finite non-zero number, got 0")
+        if self.unit is not None:
+            try:
+                canonical_unit(self.unit)  # the key path names the channel
+            except UnitError as exc:
+                raise ValueError(f"unit: {exc}") from None
+        if self.positive is not None and self.sign != 1:
+            raise ValueError("give either 'positive' or 'sign', not both (the sign follows "
+                             "from 'positive')")
+
+
+@dataclass(frozen=True)
+class MappingFile(cfgmod.ConfigModel):
+    """A mapping file as written."""
+
+    read_error: ClassVar[type[Exception]] = MappingError
+
+    schema_version: Literal[1] = 1
+    passthrough: bool = True
+    channels: dict[str, str | MappingEntry] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -84,70 +125,18 @@ class ChannelMapping:
     def from_dict(cls, raw: Any, source: str = "") -> ChannelMapping:
         """Build and validate from the plain dict of a YAML file (errors name the key)."""
         where = source or "mapping"
-        if raw is None:
-            raw = {}
-        if not isinstance(raw, Mapping):
-            raise MappingError(f"{where}: top level must be a mapping")
-        unknown = [k for k in raw if k not in _TOP_KEYS]
-        if unknown:
-            raise MappingError(f"{where}: unknown key {unknown[0]!r} (allowed: "
-                               f"{', '.join(_TOP_KEYS)})")
-        if raw.get("schema_version", 1) != 1:
-            raise MappingError(f"{where}: key 'schema_version': only 1 is supported")
-        passthrough = raw.get("passthrough", True)
-        if not isinstance(passthrough, bool):
-            raise MappingError(f"{where}: key 'passthrough' must be true or false")
-        chans = raw.get("channels", {}) or {}
-        if not isinstance(chans, Mapping):
-            raise MappingError(f"{where}: key 'channels' must map source names to entries")
+        spec = MappingFile.from_dict(raw, where)
         out = []
-        for src_name, entry in chans.items():
-            key = f"channels.{src_name}"
-            if isinstance(entry, str):
-                entry = {"to": entry}
-            if not isinstance(entry, Mapping):
-                raise MappingError(f"{where}: key {key!r}: must be a catalog name or a "
-                                   f"mapping with 'to'")
-            bad = [k for k in entry if k not in _CHANNEL_KEYS]
-            if bad:
-                raise MappingError(f"{where}: key '{key}.{bad[0]}' is unknown (allowed: "
-                                   f"{', '.join(_CHANNEL_KEYS)})")
-            target = entry.get("to")
-            if not isinstance(target, str) or not target:
-                raise MappingError(f"{where}: key '{key}.to' must be a catalog channel name")
-            scale = entry.get("scale", 1.0)
-            if isinstance(scale, bool) or not isinstance(scale, int | float) \
-                    or not math.isfinite(scale) or scale == 0:
-                raise MappingError(f"{where}: key '{key}.scale' must be a finite non-zero "
-                                   f"number, got {scale!r}")
-            sign = entry.get("sign", 1)
-            if isinstance(sign, bool) or sign not in (1, -1):
-                raise MappingError(f"{where}: key '{key}.sign' must be +1 or -1, got {sign!r}")
-            unit = entry.get("unit")
-            if unit is not None:
-                if not isinstance(unit, str):
-                    raise MappingError(f"{where}: key '{key}.unit' must be a string")
-                try:
-                    canonical_unit(unit, str(src_name))
-                except UnitError as exc:
-                    raise MappingError(f"{where}: key '{key}.unit': {exc}") from None
-            positive = entry.get("positive")
-            if positive is not None:
-                if positive not in POSITIVE_DIRECTIONS:
-                    raise MappingError(f"{where}: key '{key}.positive' must be one of "
-                                       f"{', '.join(POSITIVE_DIRECTIONS)}, got {positive!r}")
-                if sign != 1:
-                    raise MappingError(f"{where}: key '{key}': give either 'positive' or "
-                                       "'sign', not both (the sign follows from 'positive')")
-            out.append(ChannelMap(str(src_name), target, float(scale), int(sign), unit,
-                                  positive))
+        for name, entry in spec.channels.items():
+            e = MappingEntry(entry) if isinstance(entry, str) else entry
+            out.append(ChannelMap(name, e.to, e.scale, e.sign, e.unit, e.positive))
         targets = [c.target for c in out]
         dup = sorted({t for t in targets if targets.count(t) > 1})
         if dup:
             srcs = [c.source for c in out if c.target == dup[0]]
             raise MappingError(f"{where}: catalog channel {dup[0]!r} is the target of several "
                                f"source channels {srcs}")
-        return cls(tuple(out), passthrough, source)
+        return cls(tuple(out), spec.passthrough, source)
 
     def get(self, source: str) -> ChannelMap | None:
         return next((c for c in self.channels if c.source == source), None)

@@ -51,18 +51,18 @@ def test_load_and_apply(tmp_path: Path, lab: TimeHistory) -> None:
 
 
 def test_unknown_keys_rejected() -> None:
-    with pytest.raises(MappingError, match=r"m\.yaml: unknown key 'chanels'"):
+    with pytest.raises(MappingError, match=r"m\.yaml: unknown key chanels; allowed keys: channels"):
         ChannelMapping.from_dict({"chanels": {}}, "m.yaml")
-    with pytest.raises(MappingError, match=r"key 'channels\.A\.sgn' is unknown"):
+    with pytest.raises(MappingError, match=r"unknown key channels\.A\.sgn; allowed keys: positive"):
         ChannelMapping.from_dict({"channels": {"A": {"to": "ACFNHX", "sgn": -1}}}, "m.yaml")
 
 
 @pytest.mark.parametrize(("entry", "match"), [
-    ({"to": "X", "sign": 2}, r"'channels\.A\.sign' must be \+1 or -1"),
-    ({"to": "X", "scale": 0}, r"'channels\.A\.scale' must be a finite non-zero"),
-    ({"to": "X", "unit": "furlong"}, r"'channels\.A\.unit': channel 'A': unknown unit"),
-    ({"sign": -1}, r"'channels\.A\.to' must be a catalog channel name"),
-    (["X"], r"key 'channels\.A': must be a catalog name"),
+    ({"to": "X", "sign": 2}, r"channels\.A\.sign value 2 not allowed; allowed: 1, -1"),
+    ({"to": "X", "scale": 0}, r"channels\.A scale must be a finite non-zero"),
+    ({"to": "X", "unit": "furlong"}, r"channels\.A unit: unknown unit 'furlong'"),
+    ({"sign": -1}, r"missing required key channels\.A\.to"),
+    (["X"], r"channels\.A \['X'\] matches none of str \| MappingEntry"),
 ])
 def test_bad_entries(entry: object, match: str) -> None:
     with pytest.raises(MappingError, match=match):
@@ -106,3 +106,10 @@ def test_passthrough_off(lab: TimeHistory) -> None:
     result = apply_mapping(lab, mapping, CATALOG)
     assert result.history.names == ()
     assert "DFAHZ" in result.unmapped
+
+
+def test_positive_directions_are_the_file_choices() -> None:
+    from typing import get_args
+
+    from coach_rig_ros.formats.mapping import POSITIVE_DIRECTIONS, Positive
+    assert set(get_args(Positive)) == set(POSITIVE_DIRECTIONS)
