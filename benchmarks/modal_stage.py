@@ -40,7 +40,7 @@ def main() -> int:
     from coach_rig_ros.bags import read_bag
     from coach_rig_ros.diagnosis import modal_evidence as me
     from coach_rig_ros.diagnosis.config import load_diagnosis_config
-    from coach_rig_ros.diagnosis.pipeline import ENSEMBLE_SEED0
+    from coach_rig_ros.diagnosis.run import ENSEMBLE_SEED0
     from coach_rig_ros.diagnosis.runs import SIMULATION_CACHE, ExtendedRuns
     from coach_rig_ros.diagnosis.setup import NuisanceSetup, resolve_setup
     from coach_rig_ros.simulation import ModelSpec

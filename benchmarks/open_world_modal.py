@@ -59,7 +59,7 @@ def rejudge(case: Case, doc: dict[str, Any], work: Path, seconds: float) -> dict
         identify_modes,
         modal_verdict,
     )
-    from coach_rig_ros.diagnosis.pipeline import ENSEMBLE_SEED0
+    from coach_rig_ros.diagnosis.run import ENSEMBLE_SEED0
     from coach_rig_ros.diagnosis.runs import ExtendedRuns
     from coach_rig_ros.diagnosis.setup import NuisanceSetup, resolve_setup, setup_conditions
     from coach_rig_ros.simulation import ModelSpec

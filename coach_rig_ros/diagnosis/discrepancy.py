@@ -47,16 +47,7 @@ dropped -- so "vertical accelerations, 8-12 Hz, 2x" is reported once, not once p
 32) and the others (strains, damper strokes, spindle forces): per band mean :math:`\rho` and mean
 :math:`|\rho|`, mean TDDI and median :math:`|\ln D_{rel}|`.
 
-**Residual vector** (:func:`band_residuals`): :math:`\rho_{cb}` over the unmasked cells,
-channel-major (channels in result order, bands in order), times :math:`\sqrt{w_{cb}}`, so that a
-hypothesis fit minimising :math:`\sum w \rho^2` matches the band energies. Weights
-``band_dof`` (default): :math:`w_{cb} = B_b T / 2` with band width :math:`B_b` [Hz] and duration
-:math:`T` [s] -- the inverse variance of the difference of two log band-energy estimates of
-Gaussian signals (:math:`\operatorname{var}\ln \hat E \approx 1/(B T)` each), which makes the
-residuals of a correct model roughly unit-variance and comparable across bands (the premise of
-:mod:`.selection`); ``quantity``: every quantity (accelerations, strokes, forces, strains) weighs
-the same in total, channels equally within it; ``equal``: all 1. Optional per-channel factors
-multiply either.
+The **residual vector** a fit minimises is built on the same cells: :mod:`.residuals`.
 """
 
 from __future__ import annotations
@@ -64,7 +55,7 @@ from __future__ import annotations
 import math
 import re
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
@@ -368,8 +359,8 @@ def noise_energy(result: CorrelationResult, cfg: DiscrepancyConfig, catalog: Cha
     return var[:, None] * width[None, :]
 
 
-def _log_ratio(result: CorrelationResult, cfg: DiscrepancyConfig, catalog: ChannelCatalog
-               ) -> np.ndarray:
+def cell_log_ratios(result: CorrelationResult, cfg: DiscrepancyConfig,
+                    catalog: ChannelCatalog) -> np.ndarray:
     """:math:`\\rho` ``(n_channels, n_bands)`` with masked cells ``nan``."""
     em = np.array([c.energy_meas for c in result.channels], dtype=np.float64)
     es = np.array([c.energy_sim for c in result.channels], dtype=np.float64)
@@ -438,7 +429,7 @@ def discrepancy_picture(result: CorrelationResult, catalog: ChannelCatalog | Non
     cat = catalog or load_catalog()
     names = result.names
     groups = channel_groups(names, cat)
-    rho = _log_ratio(result, cfg, cat)
+    rho = cell_log_ratios(result, cfg, cat)
     labels = tuple(band_label(b) for b in result.bands)
     kinds = _band_kinds(result, cfg.rigid_body_hz)
     pos = {n: i for i, n in enumerate(names)}
@@ -493,144 +484,3 @@ def _findings(cells: list[Cell], members: Mapping[str, set[str]]) -> tuple[Cell,
                        and broader(o, c) for o in hits)]
     kept.sort(key=lambda c: (-abs(c.mean), -c.n, c.group))
     return tuple(kept)
-
-
-@dataclass(frozen=True, eq=False)  # holds arrays: no elementwise ==
-class ResidualVector:
-    """Weighted log band-energy ratios for fitting (module docstring).
-
-    Attributes:
-        values: ``(n,)`` :math:`\\sqrt{w}\\,\\rho` -- what a fit minimises the squares of.
-        log_ratio: ``(n,)`` :math:`\\rho`; weights: ``(n,)`` :math:`w`.
-        labels: ``(channel, band label)`` of each entry.
-    """
-
-    values: np.ndarray
-    log_ratio: np.ndarray
-    weights: np.ndarray
-    labels: tuple[tuple[str, str], ...]
-
-    @property
-    def n(self) -> int:
-        return int(self.values.size)
-
-    @property
-    def rss(self) -> float:
-        return float(self.values @ self.values)
-
-
-def band_residuals(result: CorrelationResult, catalog: ChannelCatalog | None = None,
-                   config: DiscrepancyConfig | None = None,
-                   channels: Sequence[str] | None = None,
-                   channel_weights: Mapping[str, float] | None = None,
-                   reference: CorrelationResult | None = None) -> ResidualVector:
-    """The residual vector of ``result`` (module docstring).
-
-    Args:
-        channels: subset of channels (default all of ``result``, in its order).
-        channel_weights: extra factor per channel (default 1).
-        reference: take the cell mask from this result (e.g. the nominal run's), so that
-            every evaluation of a hypothesis yields residuals on the same cells; its measured
-            energies must be those of ``result``.
-    """
-    cfg = config or DiscrepancyConfig()
-    cat = catalog or load_catalog()
-    names = tuple(channels) if channels is not None else result.names
-    missing = [n for n in names if n not in result.names]
-    if missing:
-        raise DiscrepancyError(f"band residuals: channels {missing} not in the correlation "
-                               "result")
-    cw = dict(channel_weights or {})
-    bad = sorted(set(cw) - set(names))
-    if bad:
-        raise DiscrepancyError(f"band residuals: weights for channels {bad} not selected")
-    rho_all = _log_ratio(result, cfg, cat)
-    mask_src = _log_ratio(reference, cfg, cat) if reference is not None else rho_all
-    if reference is not None and reference.names != result.names:
-        raise DiscrepancyError("band residuals: reference result has different channels")
-    idx = [result.names.index(n) for n in names]
-    qcount: dict[str, int] = {}
-    for n in names:
-        q = cat[n].quantity if n in cat else "other"
-        qcount[q] = qcount.get(q, 0) + 1
-    duration = result.n_samples / result.sample_rate
-    labels = tuple(band_label(b) for b in result.bands)
-    vals, rhos, ws, labs = [], [], [], []
-    for i, n in zip(idx, names, strict=True):
-        if cfg.weighting == "quantity":
-            base = 1.0 / qcount[cat[n].quantity if n in cat else "other"]
-        else:
-            base = 1.0
-        for b, band in enumerate(result.bands):
-            if not np.isfinite(mask_src[i, b]):
-                continue
-            if cfg.weighting == "band_dof":
-                w = 0.5 * (band[1] - band[0]) * duration
-            else:
-                w = base
-            w *= float(cw.get(n, 1.0))
-            r = float(rho_all[i, b])
-            if not math.isfinite(r):
-                raise DiscrepancyError(f"band residuals: {n} {labels[b]} has no finite energy "
-                                       "ratio but the reference mask keeps it")
-            rhos.append(r)
-            ws.append(w)
-            vals.append(math.sqrt(w) * r)
-            labs.append((n, labels[b]))
-    if not vals:
-        raise DiscrepancyError("band residuals: no usable channel/band cell")
-    return ResidualVector(np.array(vals), np.array(rhos), np.array(ws), tuple(labs))
-
-
-
-@dataclass(frozen=True, eq=False)
-class BandResidualEvaluator:
-    """An :data:`~coach_rig_ros.diagnosis.sensitivity.Evaluator` built on a correlation:
-    ``params -> band_residuals(simulate(params), mask of reference).values``.
-
-    Attributes:
-        simulate: physical parameters ``{name: value}`` -> correlation of the extended model's
-            response against the measured data (the simulator + rig + :func:`correlate`); only
-            :meth:`__call__` uses it (an evaluator made for :meth:`residual_vector` alone may
-            hold any simulate).
-        reference: the nominal model's correlation; fixes the residual cells and the measured
-            energies every evaluation must share.
-        catalog, config, channels, channel_weights: as in :func:`band_residuals`.
-        budget: a :class:`~coach_rig_ros.diagnosis.budget.ModelFormBudget` on the reference
-            cells: the residuals are whitened by its covariance instead of the noise-only
-            weights (None: noise-only).
-    """
-
-    simulate: Callable[[Any], CorrelationResult]
-    reference: CorrelationResult
-    catalog: ChannelCatalog | None = None
-    config: DiscrepancyConfig | None = None
-    channels: tuple[str, ...] | None = None
-    channel_weights: Mapping[str, float] | None = None
-    budget: Any = None
-
-    def residual_vector(self, result: CorrelationResult) -> ResidualVector:
-        """Residuals of ``result`` on the reference cells (checks the measured side)."""
-        em_ref = np.array([c.energy_meas for c in self.reference.channels])
-        em = np.array([c.energy_meas for c in result.channels])
-        if em.shape != em_ref.shape or not np.allclose(em, em_ref, rtol=1e-9, equal_nan=True):
-            raise DiscrepancyError(
-                f"band residual evaluator: {result.simulated_source or 'simulation'} was "
-                f"correlated against other measured data than the reference "
-                f"({self.reference.measured_source or 'measured'})")
-        rv = band_residuals(result, self.catalog, self.config, self.channels,
-                            self.channel_weights, reference=self.reference)
-        if self.budget is None:
-            return rv
-        if rv.labels != self.budget.labels:
-            raise DiscrepancyError("band residual evaluator: the model-form budget was built "
-                                   "on other cells than the residuals")
-        return ResidualVector(self.budget.whiten(rv.log_ratio), rv.log_ratio, rv.weights,
-                              rv.labels)
-
-    def nominal(self) -> ResidualVector:
-        """The nominal model's residual vector (the ``"none"`` candidate)."""
-        return self.residual_vector(self.reference)
-
-    def __call__(self, params: Mapping[str, float]) -> np.ndarray:
-        return self.residual_vector(self.simulate(params)).values

@@ -1,7 +1,7 @@
 """Which model extension explains the discrepancy: fit every hypothesis, then select.
 
 :func:`explain` is the composition the analyzer runs once the residual vector of the nominal
-model is known (:func:`~.discrepancy.band_residuals` of the nominal correlation):
+model is known (:func:`~.residuals.band_residuals` of the nominal correlation):
 
 1. the nominal model is the candidate ``"none"`` with :math:`k = 0` and the RSS of that vector;
 2. with more hypotheses than ``screen.keep`` (:class:`~.screening.ScreenConfig`), all are

@@ -16,7 +16,7 @@ from coach_rig_ros.diagnosis.selection import NONE, Candidate
 
 if TYPE_CHECKING:
     from coach_rig_ros.diagnosis.explain import Explanation
-    from coach_rig_ros.diagnosis.pipeline import DiagnosisRun as Run
+    from coach_rig_ros.diagnosis.run import DiagnosisRun as Run
 
 
 def within_budget(run: Run, nominal: Candidate) -> bool:

@@ -11,15 +11,14 @@ import pytest
 
 from coach_rig_ros.channels import load_catalog
 from coach_rig_ros.diagnosis.discrepancy import (
-    BandResidualEvaluator,
     DiscrepancyConfig,
     DiscrepancyError,
-    band_residuals,
     channel_groups,
     discrepancy_picture,
 )
 from coach_rig_ros.diagnosis.doe import Factor
 from coach_rig_ros.diagnosis.explain import explain
+from coach_rig_ros.diagnosis.residuals import BandResidualEvaluator, band_residuals
 from coach_rig_ros.diagnosis.sensitivity import EvaluatedHypothesis
 from coach_rig_ros.signals.correlation import CorrelationResult, correlate
 from coach_rig_ros.timehistory import TimeHistory

@@ -113,7 +113,7 @@ def test_identify_modes_on_a_realistic_bag(tmp_path, monkeypatch) -> None:  # ty
     from coach_rig_ros.bags import read_bag
     from coach_rig_ros.diagnosis import modal_evidence as me
     from coach_rig_ros.diagnosis.config import load_diagnosis_config
-    from coach_rig_ros.diagnosis.pipeline import ENSEMBLE_SEED0
+    from coach_rig_ros.diagnosis.run import ENSEMBLE_SEED0
     from coach_rig_ros.diagnosis.runs import ExtendedRuns
     from coach_rig_ros.diagnosis.setup import NuisanceSetup, resolve_setup, setup_conditions
     from coach_rig_ros.simulation import ModelSpec
