@@ -38,6 +38,7 @@ from coach_rig_msgs.srv import Command
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.duration import Duration
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 
 from coach_rig_ros.bags import read_bag
 from coach_rig_ros.blocks import BlockAssembler, BlockError, split
@@ -159,7 +160,8 @@ class IterationNode(ShellNode):
                       RunInbox(self, [self.cfg["target_topic"]], self.cfg, lambda: None))
         self.goals: list[Any] = []  # accepted RunIteration goals waiting to run
         self.goal_handle: Any = None  # the goal running now
-        self._outcomes: dict[bytes, tuple[str, Any]] = {}  # goal id -> (outcome, Result)
+        # goal id -> the future of its (outcome, Result), set by the main loop when run
+        self._outcomes: dict[bytes, Future[tuple[str, Any]]] = {}
         if self.cfg["action"]:
             self.action_server = ActionServer(
                 self, RunIteration, "~/run", execute_callback=self._execute_goal,
@@ -323,12 +325,17 @@ class IterationNode(ShellNode):
         return GoalResponse.REJECT if problems else GoalResponse.ACCEPT
 
     async def _execute_goal(self, goal_handle: Any) -> RunIteration.Result:
-        """Runs in the executor while the main loop works the goal: waits for its outcome."""
-        while goal_handle.goal_id.uuid.tobytes() not in self._outcomes:
-            await _NextSpin()
-        outcome, result = self._outcomes.pop(goal_handle.goal_id.uuid.tobytes())
+        """Runs in the executor while the main loop works the goal: awaits its outcome."""
+        done = await self._outcome(goal_handle)
+        assert done is not None  # the main loop sets an (outcome, Result) pair
+        outcome, result = done
+        del self._outcomes[goal_handle.goal_id.uuid.tobytes()]
         getattr(goal_handle, outcome)()  # succeed | canceled | abort
         return result
+
+    def _outcome(self, goal_handle: Any) -> Future[tuple[str, Any]]:
+        """The future of ``goal_handle``'s (outcome, Result), set by the main loop."""
+        return self._outcomes.setdefault(goal_handle.goal_id.uuid.tobytes(), Future())
 
     def _serve_goals(self) -> None:
         while not self.done.is_set():
@@ -346,7 +353,7 @@ class IterationNode(ShellNode):
                 result.message = f"{type(exc).__name__}: {exc}"
                 self.get_logger().error(f"RunIteration failed: {result.message}")
                 self._status("failed", 0, {}, result.message)
-            self._outcomes[gh.goal_id.uuid.tobytes()] = (outcome, result)
+            self._outcome(gh).set_result((outcome, result))
             while gh.goal_id.uuid.tobytes() in self._outcomes and not self.done.is_set():
                 self.spin_once(0.05)  # the execute callback collects it
             self.goal_handle = None
@@ -375,13 +382,6 @@ class IterationNode(ShellNode):
                      f"{res.status} after {len(res.history.records)} runs (resumed after "
                      f"{job.resumed_from})"))
         return ("canceled" if job.stopped else "succeed"), result
-
-
-class _NextSpin:
-    """Awaitable that gives control back to the executor once (resumed at its next spin)."""
-
-    def __await__(self) -> Any:
-        yield
 
 
 NODE_CLASS = IterationNode
