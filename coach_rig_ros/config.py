@@ -1,4 +1,4 @@
-"""ConfigModel configuration: YAML -> frozen dataclasses, once, at load time.
+"""Validated configuration: YAML -> frozen dataclasses, once, at load time.
 
 The dataclass *is* the schema: its fields, their type hints and defaults say which keys exist,
 what type they have and which are optional. :func:`build` converts a plain mapping (parsed YAML)
@@ -96,7 +96,9 @@ class ConfigModel:
       that needs its own ``__post_init__`` (normalising a field) calls
       ``super().__post_init__()`` at its end.
     * :meth:`from_dict` is :func:`build` under the key path ``config_key``, raising
-      ``read_error`` (default :class:`ConfigError`); :meth:`to_dict` is :func:`to_dict`.
+      ``read_error`` (default :class:`ConfigError`) -- also when the class is read as a
+      section of another config (a bad key under ``conditioning`` of a correlation config is a
+      ``ConditioningError``); :meth:`to_dict` is :func:`to_dict`.
     """
 
     invalid: ClassVar[type[Exception]] = ConfigError
@@ -271,6 +273,9 @@ class _Builder:
         raise self.fail(key, f"unsupported field type {tp!r}")
 
     def dataclass(self, cls: type, value: Any, key: str) -> Any:
+        own = getattr(cls, "read_error", ConfigError)
+        if own is not ConfigError and own is not self.error:  # a section with its own error
+            return _Builder(self.source, own).dataclass(cls, value, key)
         if value is None:
             value = {}
         if not isinstance(value, dict):

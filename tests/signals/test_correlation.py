@@ -122,7 +122,7 @@ def test_config_from_dict_rejects_unknown_keys_and_bad_values() -> None:
     with pytest.raises(CorrelationError,
                        match=r"unknown key correlation\.slope; allowed keys: bands, beta"):
         CorrelationConfig.from_dict({"slope": 6})
-    with pytest.raises(CorrelationError, match=r"unknown key correlation\.conditioning\.cut"):
+    with pytest.raises(ConditioningError, match=r"unknown key correlation\.conditioning\.cut"):
         CorrelationConfig.from_dict({"conditioning": {"cut": 45}})
     with pytest.raises(CorrelationError, match="residue"):
         CorrelationConfig.from_dict({"residue": "full"})
