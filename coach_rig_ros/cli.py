@@ -16,7 +16,7 @@ import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from coach_rig_ros.cliargs import effect_args, model_args
+from coach_rig_ros.cliargs import effect_args, model_args, positive_int
 from coach_rig_ros.errors import CoachRigError
 
 Handler = Callable[[argparse.Namespace], int]
@@ -178,10 +178,21 @@ def _cmd_study_modes(a: argparse.Namespace) -> int:
 
 
 def _cmd_model_info(a: argparse.Namespace) -> int:
+    from coach_rig_ros.errors import CoachRigError
+    from coach_rig_ros.simulation import ModelSpec
     from coach_rig_ros.structure.info import model_info_text
+    from coach_rig_ros.studies.vehicle_info import vehicle_info_text
 
     print(model_info_text(a.body, a.element_length, a.cb_modes or None, a.cache_dir,
-                          n_modes=a.modes))
+                          n_modes=a.modes), flush=True)
+    if a.no_vehicle:
+        return 0
+    spec = ModelSpec(body_config=a.body, element_length=a.element_length,
+                     cb_modes=a.cb_modes or ModelSpec().cb_modes, cache_dir=a.cache_dir)
+    try:
+        print(vehicle_info_text(spec, a.speed_kmh))
+    except CoachRigError as exc:  # the body's part above stands; say why the coach's does not
+        print(f"vehicle: not assembled with this body: {exc} (--no-vehicle skips this part)")
     return 0
 
 
@@ -478,13 +489,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     model = sub.add_parser("model", help="the coach model").add_subparsers(dest="model_verb",
                                                                           required=True)
-    s = model.add_parser("info", help="mass, CoG, dof count, mode table (torsion/bending) of "
-                                      "the body")
+    s = model.add_parser("info", help="the body's mass, CoG, dof count and mode table; the "
+                                      "coach's mass, axle loads and modes on the rig and on "
+                                      "its tyres")
     s.add_argument("--body", default=None, help="body YAML (default: bundled config/body.yaml)")
     model_args(s, cb_modes=False, cache=True)
     s.add_argument("--cb-modes", type=int, default=0,
                    help="also reduce with this many fixed-interface modes (Craig-Bampton)")
-    s.add_argument("--modes", type=int, default=26, help="rows of the mode table")
+    s.add_argument("--modes", type=positive_int, default=26, help="rows of the mode table")
+    s.add_argument("--speed-kmh", type=float, default=None,
+                   help="driving speed of the coach-on-its-tyres modes (default: the default "
+                        "track's)")
+    s.add_argument("--no-vehicle", action="store_true",
+                   help="the body only: no coach on the rig and on its tyres")
     s.set_defaults(func=_cmd_model_info)
     s = model.add_parser("import", help="read your own body from Nastran bulk data (BDF): "
                                         "sizes, mass, CoG, constraints, skipped cards, modes")

@@ -6,6 +6,17 @@ from __future__ import annotations
 import argparse
 
 
+def positive_int(text: str) -> int:
+    """An argument that must be an integer >= 1 (argparse prints the usage error)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
 def model_args(s: argparse.ArgumentParser, *, cb_modes: bool = True, damping: bool = False,
                cache: bool = False) -> None:
     """The coach model's options (:class:`~coach_rig_ros.simulation.ModelSpec` fields), declared
