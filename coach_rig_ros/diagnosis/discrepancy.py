@@ -102,6 +102,8 @@ class DiscrepancyConfig(ConfigModel):
             band energy are left out (0: no noise mask).
     """
 
+    invalid: ClassVar[type[Exception]] = DiscrepancyError
+
     ratio_threshold: float = 1.5
     consistency: float = 0.75
     energy_floor: float = 1e-6
@@ -135,8 +137,6 @@ class DiscrepancyConfig(ConfigModel):
         if self.weighting not in ("band_dof", "quantity", "equal"):
             raise ValueError(f"discrepancy.weighting must be band_dof, quantity or equal, "
                              f"got {self.weighting!r}")
-
-    invalid: ClassVar[type[Exception]] = DiscrepancyError
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "targets", tuple(self.targets))

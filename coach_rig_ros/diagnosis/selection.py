@@ -87,6 +87,8 @@ class SelectionConfig(ConfigModel):
         delta_min: minimum criterion improvement over the null model to name a cause.
     """
 
+    invalid: ClassVar[type[Exception]] = SelectionError
+
     criterion: Criterion = "aicc"
     alpha: float = 0.05
     delta_min: float = 6.0
@@ -99,8 +101,6 @@ class SelectionConfig(ConfigModel):
             raise ValueError(f"selection.alpha must be in (0, 1), got {self.alpha}")
         if not (math.isfinite(self.delta_min) and self.delta_min >= 0.0):
             raise ValueError(f"selection.delta_min must be >= 0, got {self.delta_min}")
-
-    invalid: ClassVar[type[Exception]] = SelectionError
 
 
 @dataclass(frozen=True)

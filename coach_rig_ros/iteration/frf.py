@@ -72,6 +72,8 @@ class WelchConfig(ConfigModel):
             ``"none"``.
     """
 
+    invalid: ClassVar[type[Exception]] = FRFError
+
     nperseg: int = 1024
     overlap: float = 0.5
     window: str = "hann"
@@ -86,8 +88,6 @@ class WelchConfig(ConfigModel):
         if self.detrend not in ("constant", "none"):
             raise ValueError(f"welch detrend must be 'constant' or 'none', got {self.detrend!r}")
         scipy.signal.get_window(self.window, self.nperseg)  # an unknown window: ValueError
-
-    invalid: ClassVar[type[Exception]] = FRFError
 
     @property
     def noverlap(self) -> int:

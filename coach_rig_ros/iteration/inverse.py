@@ -76,6 +76,8 @@ class InverseConfig(ConfigModel):
         band: ``(f_lo, f_hi)`` [Hz] where the inverse is non-zero.
     """
 
+    invalid: ClassVar[type[Exception]] = InverseError
+
     method: Literal["tikhonov", "tsvd"] = "tikhonov"
     epsilon: float = 1e-3
     band: tuple[float, float] = (0.5, 45.0)
@@ -88,8 +90,6 @@ class InverseConfig(ConfigModel):
             raise ValueError(f"inverse epsilon must be >= 0, got {self.epsilon}")
         if not (0 <= self.band[0] < self.band[1]):
             raise ValueError(f"inverse band must satisfy 0 <= f_lo < f_hi, got {self.band}")
-
-    invalid: ClassVar[type[Exception]] = InverseError
 
 
 def inverse_frf(H: np.ndarray, freq: np.ndarray, config: InverseConfig | None = None,

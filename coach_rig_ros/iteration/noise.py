@@ -62,6 +62,8 @@ class NoiseConfig(ConfigModel):
         fade: length of the half-cosine fade-in and fade-out [s] (0 = none).
     """
 
+    invalid: ClassVar[type[Exception]] = NoiseError
+
     duration: float = 60.0
     band: tuple[float, float] = (0.5, 50.0)
     spectrum: Literal["white", "pink"] = "pink"
@@ -85,8 +87,6 @@ class NoiseConfig(ConfigModel):
             raise ValueError(f"noise fade must satisfy 0 <= 2*fade < duration, got {self.fade}")
         if self.spectrum not in ("white", "pink"):
             raise ValueError(f"noise spectrum must be 'white' or 'pink', got {self.spectrum!r}")
-
-    invalid: ClassVar[type[Exception]] = NoiseError
 
 
 def fade_window(n_samples: int, n_fade: int) -> np.ndarray:

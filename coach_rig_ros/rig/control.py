@@ -83,6 +83,8 @@ class ForcePairConfig(ConfigModel):
             force actuator's servo model (:func:`servo_delay`).
     """
 
+    invalid: ClassVar[type[Exception]] = ControlError
+
     motion: str
     force: str
     kp: float = 0.5
@@ -107,8 +109,6 @@ class ForcePairConfig(ConfigModel):
         if not (self.integrator_limit > 0):
             raise ValueError(f"force pair {self.motion}/{self.force}: integrator_limit must "
                              "be > 0")
-
-    invalid: ClassVar[type[Exception]] = ControlError
 
 
 class PairForceController:

@@ -62,6 +62,8 @@ class ActuatorLimits(ConfigModel):
         max_acceleration: [m/s²] (> 0).
     """
 
+    invalid: ClassVar[type[Exception]] = RigLimitError
+
     stroke: tuple[float, float] = (-0.1, 0.1)
     max_velocity: float = 1.0
     max_acceleration: float = 100.0
@@ -75,8 +77,6 @@ class ActuatorLimits(ConfigModel):
             raise ValueError(f"max_velocity must be > 0, got {self.max_velocity}")
         if not (self.max_acceleration > 0):
             raise ValueError(f"max_acceleration must be > 0, got {self.max_acceleration}")
-
-    invalid: ClassVar[type[Exception]] = RigLimitError
 
 
 @dataclass(frozen=True)

@@ -54,6 +54,8 @@ class ServoConfig(ConfigModel):
         order: model order 1..6.
     """
 
+    invalid: ClassVar[type[Exception]] = ServoError
+
     bandwidth_hz: float = 60.0
     damping: float = 0.7
     order: int = 2
@@ -66,8 +68,6 @@ class ServoConfig(ConfigModel):
             raise ValueError(f"servo damping must be > 0, got {self.damping}")
         if not (1 <= self.order <= 6):
             raise ValueError(f"servo order must be 1..6, got {self.order}")
-
-    invalid: ClassVar[type[Exception]] = ServoError
 
     def continuous_tf(self, omega: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Numerator and denominator of :math:`G(s)` (module docstring)."""

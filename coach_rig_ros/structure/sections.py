@@ -64,6 +64,8 @@ class RectTube(ConfigModel):
     ``b`` lies along the beam-local y axis and ``h`` along the local z axis.
     """
 
+    invalid: ClassVar[type[Exception]] = SectionError
+
     b: float
     h: float
     t: float
@@ -74,8 +76,6 @@ class RectTube(ConfigModel):
         if not 2.0 * self.t < min(self.b, self.h):
             raise ValueError(f"tube wall t={self.t} m too thick for b={self.b} m, h={self.h} m "
                              "(need 2 t < min(b, h))")
-
-    invalid: ClassVar[type[Exception]] = SectionError
 
     @property
     def area(self) -> float:

@@ -40,6 +40,8 @@ class LSQConfig(ConfigModel):
             minima of multimodal families (a frequency, a location).
     """
 
+    invalid: ClassVar[type[Exception]] = SensitivityError
+
     step: float = 1e-3
     max_iter: int = 50
     ftol: float = 1e-6
@@ -58,8 +60,6 @@ class LSQConfig(ConfigModel):
             if not getattr(self, key) > 0.0:
                 raise ValueError(f"lsq.{key} must be > 0, got {getattr(self, key)}")
 
-    invalid: ClassVar[type[Exception]] = SensitivityError
-
 
 @dataclass(frozen=True)
 class CCFConfig(ConfigModel):
@@ -73,6 +73,8 @@ class CCFConfig(ConfigModel):
             thesis's single design.
         shrink: half-width factor per refinement, in (0, 1).
     """
+
+    invalid: ClassVar[type[Exception]] = SensitivityError
 
     n_center: int = 1
     fraction: Literal["full", "resv"] = "full"
@@ -89,8 +91,6 @@ class CCFConfig(ConfigModel):
         if not 0.0 < self.shrink < 1.0:
             raise ValueError(f"ccf.shrink must be in (0, 1), got {self.shrink}")
 
-    invalid: ClassVar[type[Exception]] = SensitivityError
-
 
 @dataclass(frozen=True)
 class LadderConfig(ConfigModel):
@@ -105,6 +105,8 @@ class LadderConfig(ConfigModel):
             best value so far (one ``map_fn`` batch per stage).
     """
 
+    invalid: ClassVar[type[Exception]] = SensitivityError
+
     levels: int = 5
     points: int = 4
 
@@ -113,5 +115,3 @@ class LadderConfig(ConfigModel):
             raise ValueError(f"ladder.levels must be >= 3, got {self.levels}")
         if self.points < 1:
             raise ValueError(f"ladder.points must be >= 1, got {self.points}")
-
-    invalid: ClassVar[type[Exception]] = SensitivityError

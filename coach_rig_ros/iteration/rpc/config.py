@@ -62,6 +62,9 @@ class IterationConfig(ConfigModel):
         noise: identification noise drive.
     """
 
+    invalid: ClassVar[type[Exception]] = IterationConfigError
+    invalid_prefix: ClassVar[str] = "iteration config: "
+
     n_drives: int
     sample_rate: float
     max_iterations: int = 10
@@ -136,9 +139,6 @@ class IterationConfig(ConfigModel):
         if len(self.noise.rms) not in (1, self.n_drives):
             raise ValueError(f"noise.rms has {len(self.noise.rms)} values for "
                              f"{self.n_drives} drives")
-
-    invalid: ClassVar[type[Exception]] = IterationConfigError
-    invalid_prefix: ClassVar[str] = "iteration config: "
 
     @classmethod
     def from_yaml(cls, path: str | Path | None = None, **overrides: Any) -> IterationConfig:
