@@ -36,6 +36,27 @@ covariance. It is the linearised form of refitting over the nuisance draws: each
 deviation, propagated through :math:`A`, is one refit's displacement, and their covariance
 is the budget's factor-model estimate rather than the raw scatter of :math:`K` refits.
 
+**The members' own scatter as a check.** The factor model is an estimate from :math:`K`
+draws with a few common factors and, with ``budget.grouped``, common levels per quantity and
+band; a direction it does not carry is understated in :math:`\Sigma_\theta` -- and the
+parameter's own direction is the one that matters. A payload of 1200 kg on the realistic world's
+30 s bag (its body's trim and equipment masses scattered by 5 %, the weighed total by 2.5 %)
+fitted 919 +- 28 kg: the factor model's interval missed by ten of its standard deviations.
+So the raw scatter of the members is propagated too: each member's deviation :math:`d_j`
+(:math:`\rho_j - \bar\rho` of the extended model over the draws) moves the estimate by
+:math:`\Delta_j = A L^{-1} d_j`, and their sample variance per parameter
+
+.. math:: v_i = \frac{1}{K-1} \sum_j \Delta_{ij}^2
+
+is compared with the factor model's :math:`f_i = (A L^{-1} \Sigma_\theta L^{-T} A^T)_{ii}`.
+Where the factor model holds, :math:`(K-1) v_i / f_i` is at most a :math:`\chi^2_{K-1}`
+variable (:math:`f_i` also holds the estimation noise the members' deviations lack); where it
+exceeds its ``1 - MEMBER_CHECK_ALPHA`` quantile the factor model understates that parameter's
+scatter, and the variance is the members' instead,
+:math:`s_\theta^2\,(v_i (1 + 1/K) + n_i)` (:math:`n_i` the estimation noise's share, the
+:math:`1/K` the uncertainty of the members' mean as the prediction). Where the factor model
+holds this changes an interval in about one parameter of twenty, by chance.
+
 **Limits.** First order in the parameters: where the response is strongly curved over the
 interval the interval is as wide as the local slope says. The ladder route (an integer mode
 count) has no Jacobian and keeps its profile-curvature variance.
@@ -45,6 +66,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.linalg import solve_triangular
+from scipy.stats import chi2
 
 from coach_rig_ros.diagnosis.budget import ModelFormBudget
 from coach_rig_ros.errors import CoachRigError
@@ -72,6 +94,35 @@ def sandwich_covariance(jacobian: np.ndarray, nominal: ModelFormBudget,
     return max(1.0, float(own_rss) / (n - k)) * (P @ P.T)
 
 
+MEMBER_CHECK_ALPHA = 0.05
+"""Level of the check of the factor model's parameter variance against the members' raw
+scatter (module docstring)."""
+MIN_MEMBERS = 5
+"""Fewer members than this: no raw-scatter check (their variance is too uncertain)."""
+
+
+def interval_variance(jacobian: np.ndarray, nominal: ModelFormBudget, own: ModelFormBudget,
+                      own_rss: float) -> tuple[np.ndarray, np.ndarray]:
+    r"""``(k,)`` coded variances of the fitted parameters and ``(k,)`` where the members' raw
+    scatter set them (module docstring): the sandwich covariance's diagonal, or, where the
+    factor model understates the members' scatter along a parameter, the members' variance."""
+    cov = sandwich_covariance(jacobian, nominal, own, own_rss)
+    var = np.diag(cov).copy()
+    K, k = own.members, len(var)
+    n = len(nominal.labels)
+    if K < MIN_MEMBERS or not np.all(np.isfinite(var)):
+        return var, np.zeros(k, dtype=bool)
+    A = np.linalg.pinv(np.asarray(jacobian, dtype=np.float64))
+    s2 = max(1.0, float(own_rss) / (n - k))
+    members = A @ solve_triangular(nominal.chol, own.deviations.T, lower=True)   # (k, K)
+    v = np.sum(members ** 2, axis=1) / (K - 1)
+    noise = A @ solve_triangular(nominal.chol, np.diag(np.sqrt(own.noise_var)), lower=True)
+    n_i = np.sum(noise ** 2, axis=1)
+    understated = (K - 1) * v > chi2.ppf(1.0 - MEMBER_CHECK_ALPHA, K - 1) * (var / s2)
+    var[understated] = (s2 * (v * (1.0 + 1.0 / K) + n_i))[understated]
+    return var, understated
+
+
 def physical_std(cov_coded: np.ndarray, dxdc: np.ndarray) -> np.ndarray:
     """Physical standard deviations from a coded covariance (the coding's chain rule, first
     order; nan where the covariance is not finite)."""
@@ -81,4 +132,5 @@ def physical_std(cov_coded: np.ndarray, dxdc: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(np.diag(cov), 0.0)) * np.abs(np.asarray(dxdc, np.float64))
 
 
-__all__ = ["IntervalError", "physical_std", "sandwich_covariance"]
+__all__ = ["MEMBER_CHECK_ALPHA", "IntervalError", "interval_variance", "physical_std",
+           "sandwich_covariance"]

@@ -78,7 +78,7 @@ from coach_rig_ros.diagnosis.hypotheses import (
     pair_partners,
     refinement,
 )
-from coach_rig_ros.diagnosis.intervals import physical_std, sandwich_covariance
+from coach_rig_ros.diagnosis.intervals import interval_variance, physical_std
 from coach_rig_ros.diagnosis.metrics import metrics, relative_gain
 from coach_rig_ros.diagnosis.modal_evidence import (
     evaluate_hypotheses,
@@ -289,8 +289,10 @@ def parameter_intervals(run: DiagnosisRun, fit: Any) -> tuple[np.ndarray, str]:
     ``"model-form"`` -- the sandwich covariance under the extended model's own budget with
     its own discretisation bias (:mod:`.intervals`, :func:`fitted_budget`,
     :func:`fitted_bias`; costs the budget's runs if :func:`own_budget` did not make it, and
-    one run on the finer mesh); ``"first-order"`` -- the fit's Gauss-Newton covariance (no
-    model-form budget, or the ladder route, which has no Jacobian)."""
+    one run on the finer mesh); ``"model-form (members)"`` -- the same, where for at least one
+    parameter the members' own scatter exceeded the factor model's
+    (:func:`~.intervals.interval_variance`); ``"first-order"`` -- the fit's Gauss-Newton
+    covariance (no model-form budget, or the ladder route, which has no Jacobian)."""
     b = run.budget
     if b is None or b.offset is None or fit.jacobian is None:
         return np.asarray(fit.uncertainty, dtype=np.float64), "first-order"
@@ -298,8 +300,9 @@ def parameter_intervals(run: DiagnosisRun, fit: Any) -> tuple[np.ndarray, str]:
     bias = fitted_bias(run, fit)
     if bias is not None:
         own = own.with_bias(bias)
-    cov = sandwich_covariance(fit.jacobian, b, own, run.own_rss[fit.name])
-    return physical_std(cov, fit.dxdc), "model-form"
+    var, by_members = interval_variance(fit.jacobian, b, own, run.own_rss[fit.name])
+    std = physical_std(np.diag(var), fit.dxdc)
+    return std, "model-form (members)" if by_members.any() else "model-form"
 
 
 def modal_check(run: DiagnosisRun, explanation: Explanation, outcome: Outcome) -> Outcome:

@@ -157,7 +157,9 @@ class FittedParameter:
     """A fitted parameter of the cause: physical value, its standard deviation ``std`` (what
     the 95 % interval +- 1.96 std is made of), on a bound, the fit's first-order (Gauss-Newton)
     std, and how ``std`` was made: ``"model-form"`` (under the extended model's own budget,
-    :mod:`.intervals`) or ``"first-order"`` (the Gauss-Newton one)."""
+    :mod:`.intervals`), ``"model-form (members)"`` (the same, a parameter's variance taken from
+    the members' own scatter where the budget understated it) or ``"first-order"`` (the
+    Gauss-Newton one)."""
 
     name: str
     value: float

@@ -11,6 +11,7 @@ import pytest
 from coach_rig_ros.diagnosis.budget import BudgetError, ModelFormBudget
 from coach_rig_ros.diagnosis.intervals import (
     IntervalError,
+    interval_variance,
     physical_std,
     sandwich_covariance,
 )
@@ -26,17 +27,27 @@ def _budget(sigma: np.ndarray) -> ModelFormBudget:
                            np.linalg.cholesky(sigma))
 
 
-def _problem(seed: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Jacobian in log-ratio units per coded unit ``(N, K)``, the nominal budget's covariance
-    (cell scatter + one road-like common factor) and the extended model's: the same plus the
-    parameter's own scatter (coded std 0.25 on the first parameter, 0.1 on the second)
-    mapped through the Jacobian."""
+def _parts(seed: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Jacobian in log-ratio units per coded unit ``(N, K)``, the cells' estimation-noise
+    variances ``(N,)`` and the nuisance covariance of the nominal model (one road-like common
+    factor) ``(N, N)``."""
     rng = np.random.default_rng(seed)
     J = rng.normal(0.0, 0.3, (N, K))
     road = rng.normal(0.0, 0.2, N)
-    sigma = np.diag(rng.uniform(0.01, 0.04, N)) + np.outer(road, road)
-    scatter = np.diag([0.25, 0.1]) ** 2
-    return J, sigma, sigma + J @ scatter @ J.T
+    return J, rng.uniform(0.01, 0.04, N), np.outer(road, road)
+
+
+SCATTER = np.diag([0.25, 0.1]) ** 2
+"""The parameters' own scatter in the extended model (coded std 0.25 and 0.1)."""
+
+
+def _problem(seed: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Jacobian, the nominal budget's covariance (cell noise + the road factor) and the
+    extended model's: the same plus the parameters' own scatter mapped through the
+    Jacobian."""
+    J, noise_var, road = _parts(seed)
+    sigma = np.diag(noise_var) + road
+    return J, sigma, sigma + J @ SCATTER @ J.T
 
 
 def _coverage(cov_of: str, draws: int = 2000) -> float:
@@ -135,3 +146,58 @@ def test_an_extended_model_s_own_mesh_bias_replaces_the_nominal_one() -> None:
     assert np.isclose(wide - base, 0.2 ** 2 - old, rtol=1e-8), (base, wide, old)
     with pytest.raises(BudgetError, match="bias estimate has shape"):
         b.with_bias(np.zeros(N - 1))
+
+
+def _member_coverage(own_knows_the_scatter: bool, draws: int = 1000, members: int = 16,
+                     ) -> tuple[float, float, float]:
+    """Coverage of the first parameter by the sandwich alone and by ``interval_variance``, and
+    how often the members' check fired, when the extended model's budget (its factor model)
+    does or does not carry the parameter's own scatter; the members' deviations always do
+    (drawn afresh for every bag: K draws of the nuisances)."""
+    J, noise_var, road = _parts()
+    sigma = np.diag(noise_var) + road
+    sigma_own = sigma + J @ SCATTER @ J.T
+    nuisance_own = road + J @ SCATTER @ J.T         # what the members' deviations carry
+    labels = tuple((f"ch{i}", "0-3 Hz") for i in range(N))
+    nominal = ModelFormBudget(labels, noise_var, np.zeros((2, N)), 1.0, 0,
+                              np.linalg.cholesky(sigma))
+    Jw = np.linalg.solve(nominal.chol, J)
+    chol_own = np.linalg.cholesky(sigma_own if own_knows_the_scatter else sigma)
+    w, V = np.linalg.eigh(nuisance_own)             # low rank: a square root by eigh
+    root = V * np.sqrt(np.clip(w, 0.0, None))
+    measured = np.linalg.cholesky(sigma_own)
+    truth = np.array([0.3, -0.2])
+    rng = np.random.default_rng(17)
+    hits_s = hits_m = fired = 0
+    for _ in range(draws):
+        dev = (root @ rng.normal(size=(N, members))).T
+        own = ModelFormBudget(labels, noise_var, dev - dev.mean(axis=0), 1.0, 0, chol_own)
+        rho = J @ truth + measured @ rng.normal(size=N)
+        c = np.linalg.lstsq(Jw, np.linalg.solve(nominal.chol, rho), rcond=None)[0]
+        r_own = np.linalg.solve(chol_own, rho - J @ c)
+        rss = float(r_own @ r_own)
+        cov = sandwich_covariance(Jw, nominal, own, rss)
+        var, by_members = interval_variance(Jw, nominal, own, rss)
+        hits_s += int(abs(c[0] - truth[0]) <= 1.96 * np.sqrt(cov[0, 0]))
+        hits_m += int(abs(c[0] - truth[0]) <= 1.96 * np.sqrt(var[0]))
+        fired += int(by_members[0])
+    return hits_s / draws, hits_m / draws, fired / draws
+
+
+def test_the_members_scatter_rescues_a_budget_that_understates_the_parameter() -> None:
+    """The factor model without the parameter's own scatter: the sandwich undercovers; the
+    members' raw scatter is checked against it, fires, and brings the coverage back near 95 %
+    (first order; 1000 draws, binomial standard error 0.007)."""
+    sandwich, with_members, fired = _member_coverage(own_knows_the_scatter=False)
+    assert sandwich < 0.6, sandwich                 # measured 0.32
+    assert fired > 0.9, fired                       # 1.0
+    assert 0.93 <= with_members <= 0.975, with_members  # 0.951
+
+
+def test_the_members_check_leaves_a_right_budget_alone() -> None:
+    """The factor model right: the check fires about as often as its level says and the
+    coverage stays at its level."""
+    sandwich, with_members, fired = _member_coverage(own_knows_the_scatter=True)
+    assert 0.93 <= sandwich <= 0.975, sandwich      # measured 0.960
+    assert fired <= 0.08, fired                     # 0.039 (level 0.05)
+    assert 0.93 <= with_members <= 0.975, with_members  # 0.963
