@@ -55,7 +55,10 @@ exceeds its ``1 - MEMBER_CHECK_ALPHA`` quantile the factor model understates tha
 scatter, and the variance is the members' instead,
 :math:`s_\theta^2\,(v_i (1 + 1/K) + n_i)` (:math:`n_i` the estimation noise's share, the
 :math:`1/K` the uncertainty of the members' mean as the prediction). Where the factor model
-holds this changes an interval in about one parameter of twenty, by chance.
+holds this changes an interval in about one parameter of twenty, by chance. On the payload
+bag above it fires and widens the interval to 919 +- 76 kg (95 %), still short of the truth: the
+members themselves scatter by only 39 kg along the payload's direction, so the rest of that
+miss is something the ensemble does not draw.
 
 **Limits.** First order in the parameters: where the response is strongly curved over the
 interval the interval is as wide as the local slope says. The ladder route (an integer mode
