@@ -36,6 +36,9 @@ diagnosis:
   screen:
     keep: 2            # hypotheses fitted after screening (0: fit every hypothesis)
     levels: 5          # design points of a one-parameter hypothesis (k >= 2: the 3-level CCF)
+    slope_step: 0.1    # coded step of the slope points (nominal +- step per parameter, nested
+                       # hypotheses): the local gradient of the calibrated evidence (0: the
+                       # quadratic surfaces' gradient, a secant over the design's spacing)
   selection:
     criterion: aicc    # aicc (default: predictive, small-sample corrected) | bic
     alpha: 0.05        # family-wise level of the nested F-test, Bonferroni over candidates

@@ -13,13 +13,17 @@ own directions only, with two statistics from its screening design :math:`D_h`
 the drop in whitened RSS from the nominal model (:math:`r_0`) to the best design point --
 what finds a large effect -- and the drop to the optimum of the hypothesis linearised at its
 nominal point, :math:`r(c) \approx r_0 + J_h (c - c_0)` (the score statistic; :math:`P_J`
-the projection on the columns of :math:`J_h`, the gradient at :math:`c_0` of the quadratic
-response surfaces through the design points) -- what finds an effect smaller than the
-design's spacing, which no design point reaches (a 5-level design of the mounts' stiffness
-has its nearest points at x 0.5 and x 2). A hypothesis that is not nested (its nominal
-point is not the nominal model) has the first statistic only. For a correct model with
-exactly Gaussian, unit-variance whitened residuals and an extension linear in its
-:math:`k_h` parameters, the score statistic is :math:`\chi^2_{k_h}`. The whitened
+the projection on the columns of :math:`J_h`, the gradient at :math:`c_0` by central
+differences over the screening's slope points :math:`c_0 \pm h e_i`,
+:func:`~.screening.local_slope`) -- what finds an effect smaller than the design's spacing,
+which no design point reaches (a 5-level design of the mounts' stiffness over x 0.2 ... 5 has
+its nearest points at x 0.45 and x 2.2). The gradient of the quadratic surfaces through the
+design points, used before the slope points, is a secant over that spacing: for a response
+that is not quadratic over it (the mounts) it can miss the local direction altogether (a
+mounts x 0.7 world: statistic 1.2 against a fitted drop of 65). A hypothesis that is not
+nested (its nominal point is not the nominal model) has the first statistic only. For a
+correct model with exactly Gaussian, unit-variance whitened residuals and an extension linear
+in its :math:`k_h` parameters, the score statistic is :math:`\chi^2_{k_h}`. The whitened
 residuals of a real world are neither: the road's band energies scatter with heavy tails,
 and the budget, estimated from :math:`K` draws, is itself uncertain. So the null
 distribution is measured on the ensemble instead.
@@ -109,23 +113,30 @@ class Evidence:
 @dataclass(frozen=True, eq=False)   # holds arrays
 class Design:
     """One hypothesis's screening as the evidence needs it: ``points`` ``(P, k)`` coded design
-    points, their whitened ``residuals`` ``(P, n)`` and the nominal coded point ``nominal``
-    ``(k,)`` (None: not nested -- the grid statistic only)."""
+    points, their whitened ``residuals`` ``(P, n)``, the nominal coded point ``nominal``
+    ``(k,)`` (None: not nested -- the grid statistic only) and the local gradient ``slope``
+    ``(n, k)`` at it (:func:`~.screening.local_slope`; None: from the quadratic surfaces)."""
 
     name: str
     points: np.ndarray
     residuals: np.ndarray
     nominal: np.ndarray | None
+    slope: np.ndarray | None = None
 
     @property
     def k(self) -> int:
         return int(self.points.shape[1])
 
     def gradient(self) -> np.ndarray | None:
-        """:math:`J_h` ``(n, k)``: the quadratic surfaces' gradient at the nominal point (None:
-        not nested, or too few points for the surfaces)."""
+        """:math:`J_h` ``(n, k)`` at the nominal point: the central-difference ``slope`` when
+        the screening ran slope points, else the quadratic surfaces' gradient (None: not
+        nested, or too few points for the surfaces)."""
         k = self.k
-        if self.nominal is None or len(self.points) < (k + 1) * (k + 2) // 2:
+        if self.nominal is None:
+            return None
+        if self.slope is not None:
+            return np.asarray(self.slope, dtype=np.float64)
+        if len(self.points) < (k + 1) * (k + 2) // 2:
             return None
         surf = fit_response_surface(self.points, self.residuals)
         return np.asarray(surf.gradient(np.asarray(self.nominal, dtype=np.float64)).T)

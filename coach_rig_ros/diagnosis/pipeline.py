@@ -134,7 +134,8 @@ def screen_singles(run: DiagnosisRun) -> Explanation:
     screened = screen(hyps, cfg.screen, run.map_fn)
     designs = [Design(h.name, s.points[:-1], np.vstack(s.residuals[:-1]),
                       None if h.nominal is None else
-                      to_coded(tuple(h.factors), np.asarray(h.nominal, dtype=np.float64)))
+                      to_coded(tuple(h.factors), np.asarray(h.nominal, dtype=np.float64)),
+                      s.slope)
                for h, s in zip(hyps, screened, strict=True)]   # the last point: confirming run
     run.evidence = {e.name: e for e in calibrated_evidence(run.budget, r0, designs,
                                                            cfg.selection.alpha)}

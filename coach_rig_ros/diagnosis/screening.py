@@ -54,21 +54,29 @@ from coach_rig_ros.diagnosis.sensitivity import (
 
 @dataclass(frozen=True)
 class ScreenConfig(ConfigModel):
-    """Settings of the screening stage (``screen`` section of ``config/diagnosis.yaml``).
+    r"""Settings of the screening stage (``screen`` section of ``config/diagnosis.yaml``).
 
     Attributes:
         keep: hypotheses fitted after screening (0 = no screening: every hypothesis fitted).
         levels: design points of a one-parameter hypothesis (coded -1 ... 1, equally spaced).
+        slope_step: coded step :math:`h` of the slope points of a nested hypothesis (its
+            nominal point :math:`\pm h` along each parameter, one-sided at a bound: the local
+            gradient of :func:`local_slope`); 0 = none (the calibrated evidence then takes
+            the quadratic surfaces' gradient).
     """
 
     keep: int = 2
     levels: int = 5
+    slope_step: float = 0.1
 
     def validate(self) -> None:
         if self.keep < 0:
             raise ValueError(f"screen.keep must be >= 0, got {self.keep}")
         if self.levels < 3:
             raise ValueError(f"screen.levels must be >= 3, got {self.levels}")
+        if not 0.0 <= self.slope_step <= 0.5:
+            raise ValueError(f"screen.slope_step must be in [0, 0.5] (coded units), got "
+                             f"{self.slope_step}")
 
 
 def screening_design(k: int, levels: int) -> np.ndarray:
@@ -83,13 +91,16 @@ def screening_design(k: int, levels: int) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)  # holds arrays
 class Screened:
-    """One hypothesis's screening: its points (coded; design points, then the confirming
-    run at the surface optimum), their RSS and residuals."""
+    """One hypothesis's screening: its points (coded; design points, slope points, then the
+    confirming run at the surface optimum), their RSS and residuals, and the local gradient
+    ``slope`` ``(n, k)`` of the residuals at the nominal point per coded unit
+    (:func:`local_slope`; None: not nested, an integer parameter or ``slope_step`` 0)."""
 
     name: str
     points: np.ndarray
     rss: np.ndarray
     residuals: tuple[np.ndarray, ...]
+    slope: np.ndarray | None = None
 
     @property
     def best(self) -> int:
@@ -101,13 +112,60 @@ class Screened:
                                float(self.rss[self.best])), criterion)
 
 
+def _nominal_coded(h: Hypothesis) -> np.ndarray | None:
+    return (None if h.nominal is None
+            else to_coded(tuple(h.factors), np.asarray(h.nominal, dtype=np.float64)))
+
+
 def _points(h: Hypothesis, levels: int) -> np.ndarray:
     pts = screening_design(len(h.factors), levels)
-    if h.nominal is not None:
-        nom = to_coded(tuple(h.factors), np.asarray(h.nominal, dtype=np.float64))
-        if not any(np.allclose(p, nom, rtol=0, atol=1e-12) for p in pts):
-            pts = np.vstack([nom[None, :], pts])
+    nom = _nominal_coded(h)
+    if nom is not None and not any(np.allclose(p, nom, rtol=0, atol=1e-12) for p in pts):
+        pts = np.vstack([nom[None, :], pts])
     return pts
+
+
+def slope_points(h: Hypothesis, step: float) -> np.ndarray:
+    r"""``(S, k)`` coded slope points of ``h``: its nominal point :math:`c_0` moved by
+    :math:`\pm h` along each parameter, the side that would leave the box ``[-1, 1]``
+    dropped (``(0, k)``: not nested, an integer parameter -- a count has no local slope -- or
+    ``step`` 0)."""
+    k = len(h.factors)
+    nom = _nominal_coded(h)
+    if nom is None or step <= 0.0 or any(f.integer for f in h.factors):
+        return np.zeros((0, k))
+    pts = [nom + s * step * np.eye(k)[i] for i in range(k) for s in (1.0, -1.0)
+           if abs(nom[i] + s * step) <= 1.0 + 1e-12]
+    return np.array(pts).reshape(-1, k)
+
+
+def local_slope(nominal: np.ndarray, nominal_residuals: np.ndarray, points: np.ndarray,
+                residuals: Sequence[np.ndarray]) -> np.ndarray | None:
+    r"""The residuals' gradient at the nominal point ``(n, k)`` per coded unit, by central
+    differences over the slope points (:func:`slope_points`),
+
+    .. math:: \partial r / \partial c_i \approx \frac{r(c_0 + h e_i) - r(c_0 - h e_i)}{2h},
+
+    one-sided against ``nominal_residuals`` :math:`r(c_0)` where one side is outside the box
+    (first-order accurate there). None when a parameter has no slope point (the box's width
+    is below the step on both sides)."""
+    k = nominal.size
+    cols = []
+    for i in range(k):
+        side = {}
+        for p, r in zip(points, residuals, strict=True):
+            d = p - nominal
+            if abs(d[i]) > 0 and np.allclose(np.delete(d, i), 0.0, atol=1e-12):
+                side[float(np.sign(d[i]))] = (float(d[i]), np.asarray(r, dtype=np.float64))
+        if 1.0 in side and -1.0 in side:
+            (hp, rp), (hm, rm) = side[1.0], side[-1.0]
+            cols.append((rp - rm) / (hp - hm))
+        elif side:
+            ((h, r),) = side.values()
+            cols.append((r - nominal_residuals) / h)
+        else:
+            return None
+    return np.stack(cols, axis=1)
 
 
 def screen(hypotheses: Sequence[Hypothesis], config: ScreenConfig,
@@ -125,19 +183,31 @@ def screen(hypotheses: Sequence[Hypothesis], config: ScreenConfig,
         return r
 
     designs = [_points(h, config.levels) for h in hypotheses]
-    jobs = [(i, p) for i, pts in enumerate(designs) for p in pts]
+    slopes = [slope_points(h, config.slope_step) for h in hypotheses]
+    jobs = [(i, p) for i, (pts, sl) in enumerate(zip(designs, slopes, strict=True))
+            for p in (*pts, *sl)]
     flat = iter(list(map_fn(run, jobs)))
-    runs = [[next(flat) for _ in pts] for pts in designs]
+    runs, slope_runs = [], []
+    for pts, sl in zip(designs, slopes, strict=True):    # the jobs' order
+        runs.append([next(flat) for _ in pts])
+        slope_runs.append([next(flat) for _ in sl])
     optima = []
-    for pts, rs in zip(designs, runs, strict=True):
+    for pts, rs in zip(designs, runs, strict=True):   # the surfaces: design points only
         surf = fit_response_surface(pts, np.vstack(rs))
         optima.append(optimize_surface(surf, WeightedSumOfSquares.of(surf.m)).coded)
     confirm = list(map_fn(run, list(enumerate(optima))))
     out = []
-    for h, pts, rs, c, r in zip(hypotheses, designs, runs, optima, confirm, strict=True):
-        allp = np.vstack([pts, c[None, :]])
-        allr = (*rs, r)
-        out.append(Screened(h.name, allp, np.array([float(x @ x) for x in allr]), allr))
+    for h, pts, rs, sl, srs, c, r in zip(hypotheses, designs, runs, slopes, slope_runs, optima,
+                                         confirm, strict=True):
+        nom = _nominal_coded(h)
+        slope = None
+        if len(sl) and nom is not None:
+            at_nominal = next(x for p, x in zip(pts, rs, strict=True)
+                              if np.allclose(p, nom, rtol=0, atol=1e-12))
+            slope = local_slope(nom, at_nominal, sl, srs)
+        allp = np.vstack([pts, sl, c[None, :]])
+        allr = (*rs, *srs, r)
+        out.append(Screened(h.name, allp, np.array([float(x @ x) for x in allr]), allr, slope))
     return tuple(out)
 
 
@@ -166,4 +236,5 @@ def screened_fit(s: Screened, h: Hypothesis) -> FitResult:
                      physical_derivative(fs, c), details)
 
 
-__all__ = ["ScreenConfig", "Screened", "kept", "screen", "screened_fit", "screening_design"]
+__all__ = ["ScreenConfig", "Screened", "kept", "local_slope", "screen", "screened_fit",
+           "screening_design", "slope_points"]

@@ -149,3 +149,40 @@ def test_the_mesh_bias_term_enters_the_members_null(
     assert along.shape == (2 * K,) and plain.shape == (K,)
     assert 0.2 < along.mean() - plain.mean() < 1.0, (along.mean(), plain.mean())
     assert abs(null(directions[3], b).mean() - null(directions[3], None).mean()) < 0.2
+
+
+def test_the_local_slope_finds_what_the_design_secant_misses(
+        geometry: tuple[np.ndarray, np.ndarray]) -> None:
+    """A response that is not quadratic over the design (as the mounts' over x 0.2 ... 5):
+    near the nominal point it moves 20 cells (direction ``a``, saturating), far out it moves
+    20 others (``b``, cubic). The quadratic surfaces' gradient at the nominal point is then
+    mostly ``b``; an effect at coded -0.2 (between the nominal point and the design's next,
+    -0.5) lies along ``a``. The central-difference slope at the nominal point finds it; the
+    secant rarely does."""
+    load, directions = geometry
+    a = directions[2] / 0.3                         # unit entries on 20 cells
+    b = np.zeros(N_CELLS)                           # ... and on 20 others
+    b[np.random.default_rng(7).choice(np.flatnonzero(a == 0.0), 20, replace=False)] = 1.0
+    step = 0.1
+
+    def response(t: float) -> np.ndarray:
+        return 0.3 * np.tanh(3.0 * t) / np.tanh(0.6) * 0.3 * a + 3.0 * t ** 3 * b
+
+    found = {"slope": 0, "secant": 0}
+    for seed in range(40):
+        rng = np.random.default_rng(2000 + seed)
+        meas = _world(rng, load) + response(-0.2)
+        members = np.array([_world(rng, load) - meas for _ in range(K)])
+        rho0 = _world(rng, load) - meas
+        budget = build_budget([(f"c{i}", "b") for i in range(N_CELLS)],
+                              np.full(N_CELLS, 0.01), members, nominal=rho0)
+        r0 = budget.whiten(rho0)
+        design = np.array([budget.whiten(rho0 + response(t)) for t in THETA])
+        slope = (budget.whiten(rho0 + response(step))
+                 - budget.whiten(rho0 + response(-step)))[:, None] / (2 * step)
+        for kind, s in (("slope", slope), ("secant", None)):
+            (ev,) = calibrated_evidence(budget, r0, [Design("h", THETA[:, None], design,
+                                                            np.zeros(1), s)], ALPHA)
+            found[kind] += ev.significant
+    assert found["slope"] >= 34, found
+    assert found["secant"] <= 5, found         # measured: 40 / 40 against 0 / 40
