@@ -57,7 +57,10 @@ What the diagnosis does with it (:func:`modal_verdict`, after the band-energy ve
   it, the road-invariant evidence does not), an ``ambiguous`` answer whose candidates the modes
   separate -- exactly one not contradicted and supported -- names that one, and a ``none``
   whose modes are inconsistent with the nominal model becomes ``unexplained``, with the modes
-  that sit furthest off as where.
+  that sit furthest off as where;
+* with no term -- no paired mode found in enough of the members' records to have a
+  model-form variance (:func:`members_needed`) -- the modes cannot tell: every hypothesis is
+  ``unjudged`` and the reason says so instead of calling the modes consistent.
 
 The OMA itself has limits, so does this evidence: it sees what moves the body modes that the
 sensors observe (body stiffness and joints, mounts, payload, body damping; the modal
@@ -215,9 +218,12 @@ class ModalEvidence:
 
     def judgement(self, name: str) -> str:
         """``supported``, ``contradicted`` or ``neutral`` for hypothesis ``name`` (module
-        docstring); ``unknown`` if it was not evaluated."""
+        docstring); ``unknown`` if it was not evaluated, ``unjudged`` if the statistic has no
+        term (no paired mode has a variance: the modes cannot tell)."""
         if name not in self.hypotheses:
             return "unknown"
+        if self.dof == 0:
+            return "unjudged"
         c = self.hypotheses[name]
         if c > self.chi2 + self.critical_change and not self.consistent_at(c):
             return "contradicted"
@@ -316,6 +322,12 @@ def _paired_values(modes: Sequence[BagModes], model: ModelModes) -> tuple[np.nda
     return f, z
 
 
+def members_needed(members: int) -> int:
+    """Ensemble members that must identify a paired mode for its model-form variance (half of
+    them, at least 4): a mode fewer members find has no variance and no term."""
+    return max(4, (members + 1) // 2)
+
+
 def modal_evidence(measured: TimeHistory, channels: Sequence[str],
                    conditions: TestConditions, spec: Any, config: ModalConfig,
                    members: Sequence[BagModes] = (), fine: tuple[Any, float] | None = None
@@ -333,7 +345,7 @@ def modal_evidence(measured: TimeHistory, channels: Sequence[str],
         return None
     keys = [p.model for p in pairing.pairs]
     f_lin, z_lin = model.frequency_hz[keys], model.damping[keys]
-    n_min = max(4, (len(members) + 1) // 2)
+    n_min = members_needed(len(members))
     if members:
         fm, zm = _paired_values(members, model)
         fm, zm = np.log(fm[:, keys]), np.log(zm[:, keys])
@@ -456,8 +468,15 @@ def modal_verdict(evidence: ModalEvidence, outcome: Outcome) -> Outcome:
 
     stat = (f"modal chi2 {evidence.chi2:.1f} on {evidence.dof} terms, p = "
             f"{evidence.p_value:.2g}")
+    cannot = (f"the identified modes cannot tell: {len(evidence.residuals)} of "
+              f"{len(evidence.bag.oma.modes)} test modes pair with the model's, none found in "
+              f"at least {members_needed(evidence.members)} of the {evidence.members} "
+              f"members' records (no model-form variance, no term)"
+              if evidence.dof == 0 else "")
 
     def said(name: str) -> str:
+        if cannot:
+            return f"{name} not judged by the modes ({cannot})"
         return (f"{name} {evidence.judgement(name)} by the identified modes (chi2 "
                 f"{evidence.chi2:.1f} -> {evidence.hypotheses[name]:.1f} on {evidence.dof} "
                 f"terms)")
@@ -492,11 +511,12 @@ def modal_verdict(evidence: ModalEvidence, outcome: Outcome) -> Outcome:
                        f"model-form uncertainty ({stat} < {evidence.alpha:g})", None, (), (),
                        evidence.worst())
     tail = "; ".join(said(n) for n in names)
-    return _with_reason(outcome, f"the identified modes agree with the model ({stat})"
-                        if outcome.kind == "none" else (tail or stat))
+    if outcome.kind == "none":
+        return _with_reason(outcome, cannot or f"the identified modes agree with the model "
+                                               f"({stat})")
+    return _with_reason(outcome, tail or cannot or stat)
 
 
 __all__ = ["T_DOF", "T_INFLATION", "ModalConfig", "ModalEvidence", "ModeResidual",
            "OMAError", "evaluate_hypotheses", "hypothesis_statistic", "identify_modes",
-           "member_modes", "modal_evidence",
-           "modal_verdict"]
+           "member_modes", "members_needed", "modal_evidence", "modal_verdict"]

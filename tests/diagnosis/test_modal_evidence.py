@@ -5,6 +5,7 @@ worked out here."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from types import SimpleNamespace
 
@@ -154,3 +155,21 @@ def test_identify_modes_on_a_realistic_bag(tmp_path, monkeypatch) -> None:  # ty
     d = ev.to_dict()
     assert d["members"] == 4 and len(d["pairs"]) == len(ev.residuals)
     assert dataclasses.is_dataclass(ev)
+
+
+def test_modes_without_a_term_cannot_tell() -> None:
+    """No paired mode with a variance: the modes do not call the model consistent, and judge no
+    hypothesis."""
+    ev = _evidence()
+    blind = dataclasses.replace(ev, bag=SimpleNamespace(oma=SimpleNamespace(modes=[0, 1, 2])),
+                                var_f=np.full_like(ev.var_f, np.nan),
+                                var_zeta=np.full_like(ev.var_zeta, np.nan), chi2=0.0, dof=0,
+                                p_value=1.0, hypotheses={"mounts": 0.0})
+    assert blind.judgement("mounts") == "unjudged"
+    none = modal_verdict(blind, Outcome("none", "within the budget", None, (), ()))
+    assert none.kind == "none" and "cannot tell: 2 of 3 test modes pair" in none.reason
+    assert "at least 8 of the 16 members" in none.reason
+    assert "agree" not in none.reason
+    cause = modal_verdict(blind, Outcome("cause", "mounts explains 60 %", 0.6, ("mounts",),
+                                         (0.6,)))
+    assert cause.kind == "cause" and "mounts not judged by the modes" in cause.reason
