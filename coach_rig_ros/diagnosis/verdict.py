@@ -71,8 +71,10 @@ def verdict(run: Run, explanation: Explanation) -> Outcome:
       (with where the discrepancy sits and the closest candidates and their shares); of the
       ones with the fewest families (a pair only when no single family explains it within the
       budget: parsimony), the best and every other one within ``ambiguity_delta`` of its
-      criterion -> ``ambiguous``; else the best is the ``cause``, with the share of the excess
-      misfit (RSS above its expected n) it explains.
+      criterion -> ``ambiguous``; the best and every fit as simple that leaves the misfit
+      within the budget with a *lower* criterion but without significant evidence (a better
+      fit the evidence cannot confirm) -> ``ambiguous``; else the best is the ``cause``, with
+      the share of the excess misfit (RSS above its expected n) it explains.
     """
     sel = explanation.selection
     nominal = explanation.nominal
@@ -149,6 +151,27 @@ def verdict(run: Run, explanation: Explanation) -> Outcome:
                        f"and within {b.ambiguity_delta:g} {sel.criterion.upper()} of each "
                        f"other", None, tuple(f.name for f in names),
                        tuple(share(f) for f in names), _where(run))
+    # a better-fitting rival: as simple, within the budget, a lower criterion than the best
+    # significant one, but its evidence is within what the nuisances do along its directions
+    # (a heavy-tailed member can put a hypothesis's null scale far out). The band energies
+    # prefer it, the evidence cannot confirm it: the data do not tell the two apart.
+    rivals = [f for f in ranked if f.name.count("+") <= fewest and f not in good
+              and left(f) <= b.consistency
+              and scores[f.name].criterion < scores[best.name].criterion]
+    if rivals:
+        names = tuple(sorted((best, *rivals), key=lambda f: scores[f.name].criterion))
+        said = ", ".join(
+            f"{f.name} ({sel.criterion.upper()} "
+            f"{scores[best.name].criterion - scores[f.name].criterion:.1f} better"
+            + ("" if (e := run.evidence_of(f.name)) is None else
+               f"; evidence {e.statistic:.1f} against {e.threshold:.1f}") + ")"
+            for f in rivals)
+        return Outcome("ambiguous",
+                       f"{best.name} has significant evidence and explains the discrepancy "
+                       f"within the budget, but {said} fits better without significant "
+                       f"evidence of its own: the data do not tell them apart", None,
+                       tuple(f.name for f in names), tuple(share(f) for f in names),
+                       _where(run))
     gain = scores[best.name].delta_vs_null
     ev = run.evidence_of(best.name)
     how = (f"explains {100 * share(best):.0f} % of the excess misfit" if excess > 0 else

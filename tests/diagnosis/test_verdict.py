@@ -137,3 +137,38 @@ def test_a_fit_is_judged_against_its_own_budget_where_that_was_estimated() -> No
     run.own_rss = {"joint:rear_overhang": 2.0 * N}
     o = verdict(run, e)  # type: ignore[arg-type]
     assert o.kind == "unexplained" and "2.01 under its own budget" in o.reason
+
+
+def test_a_better_fit_without_evidence_leaves_the_significant_one_ambiguous() -> None:
+    """A damper fit with the lowest criterion whose calibrated evidence is not significant (a
+    heavy-tailed member puts its null far out) and a joint that is significant but fits
+    worse: the data cannot tell them apart -- ambiguous, better fit first (a world the
+    repository does not hold, rebound x 0.65: damper 832, rear overhang joint 840.5). A
+    worse fit without evidence changes nothing, nor does a pair."""
+    fits = {"damper": (1.28 * N, 2, -27.0, True),
+            "joint:rear_overhang": (1.33 * N, 1, -18.4, True),
+            "joint:right_door_portals": (1.36 * N, 1, -14.8, True)}
+    e = _explanation(1.45 * N, fits)
+    run = _run(evidence={"damper": False, "joint:rear_overhang": True,
+                         "joint:right_door_portals": False})
+    o = verdict(run, e)  # type: ignore[arg-type]
+    assert o.kind == "ambiguous" and o.candidates == ("damper", "joint:rear_overhang")
+    assert "damper (AICC 8.6 better; evidence 5.0 against 16.0)" in o.reason
+    assert "do not tell them apart" in o.reason
+    # the significant one fits best: named
+    run = _run(evidence={"damper": True, "joint:rear_overhang": False,
+                         "joint:right_door_portals": False})
+    o = verdict(run, e)  # type: ignore[arg-type]
+    assert o.kind == "cause" and o.candidates == ("damper",)
+    # a better fit that leaves the misfit beyond the budget is no rival
+    fits["damper"] = (1.60 * N, 2, -27.0, True)
+    run = _run(evidence={"damper": False, "joint:rear_overhang": True})
+    o = verdict(run, _explanation(1.45 * N, fits))  # type: ignore[arg-type]
+    assert o.kind == "cause" and o.candidates == ("joint:rear_overhang",)
+    # nor is a better pair (parsimony)
+    pair = {"damper+joint:rear_overhang": (1.1 * N, 3, -40.0, True),
+            "joint:rear_overhang": (1.33 * N, 1, -18.4, True)}
+    run = _run(evidence={"joint:rear_overhang": True})
+    run.evidence_of = lambda name: None if "+" in name else run.evidence.get(name)
+    o = verdict(run, _explanation(1.45 * N, pair))  # type: ignore[arg-type]
+    assert o.kind == "cause" and o.candidates == ("joint:rear_overhang",)
