@@ -9,7 +9,10 @@ already known) -- then one confirming run at the minimum of the sum of squared r
 predicted by quadratic response surfaces through those points (:mod:`.response_surface`:
 the thesis's route, one stage). Each hypothesis's *screened* score is the model-selection
 criterion (:func:`~.selection.score`, AICc by default) at its best point among these, a real
-evaluation: it bounds the fitted criterion from above.
+evaluation: it bounds the fitted criterion from above. A nested hypothesis also gets two
+*slope points* per parameter (its nominal point :math:`\pm` ``slope_step``, run in the same
+batch, kept out of the surfaces): their central difference is the local gradient the
+calibrated evidence's score statistic needs (:func:`local_slope`, :mod:`.calibration`).
 
 Only the ``keep`` best-scoring hypotheses are then fitted (:func:`~.sensitivity.fit`, LM
 starting at the best design point); the others enter the selection with their screened fit
