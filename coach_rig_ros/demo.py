@@ -91,7 +91,7 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
              cb_modes: int | None = None, workers: int = 2, rig_iterations: int = 3,
              fidelity: str = "realistic") -> int:
     from coach_rig_ros.analysis import load_correlation_config
-    from coach_rig_ros.diagnosis.discrepancy import discrepancy_picture
+    from coach_rig_ros.diagnosis.discrepancy import RECORD, discrepancy_picture
     from coach_rig_ros.diagnosis.runs import ExtendedRuns
     from coach_rig_ros.diagnosis.setup import resolve_setup
     from coach_rig_ros.simulation import ModelSpec
@@ -126,7 +126,7 @@ def run_demo(out: Path, duration: float = 30.0, domain_id: int | None = None,
     t0 = time.perf_counter()
     report_dir = out / "report"
     result = _correlate_in_graph(measured, simulated, report_dir, "nominal", domain_id)
-    picture = discrepancy_picture(result)  # type: ignore[arg-type]
+    picture = discrepancy_picture(result, config=RECORD)  # type: ignore[arg-type]
     _step(3, f"replayed both into the ROS graph (2 x replay -> analyzer, lock-step, real DDS)"
              f" and correlated in {time.perf_counter() - t0:.0f} s; what the nominal "
              "simulation gets wrong:")
@@ -245,7 +245,7 @@ def rig_table(nominal: Any, extended: Any) -> str:
     of every channel: what the extension gains where the time histories can be compared (the
     thesis's protocol)."""
     from coach_rig_ros.channels import load_catalog
-    from coach_rig_ros.diagnosis.discrepancy import discrepancy_picture
+    from coach_rig_ros.diagnosis.discrepancy import RECORD, discrepancy_picture
     from coach_rig_ros.diagnosis.metrics import metrics, relative_gain
 
     cat = load_catalog()
@@ -253,8 +253,8 @@ def rig_table(nominal: Any, extended: Any) -> str:
             f"{'gain':>7s}"]
     for i, (label, quantity) in enumerate((("targets", ""), *RIG_NON_TARGETS)):
         kept = [n for n in nominal.names if n in cat and cat[n].quantity == quantity]
-        before = metrics(nominal, discrepancy_picture(nominal), kept)
-        after = metrics(extended, discrepancy_picture(extended), kept)
+        before = metrics(nominal, discrepancy_picture(nominal, config=RECORD), kept)
+        after = metrics(extended, discrepancy_picture(extended, config=RECORD), kept)
         key = "targets" if i == 0 else "non_targets"
         b, a, gain = getattr(before, key), getattr(after, key), relative_gain(before, after)[key]
         for name, metric in (("mean TDDI", "mean_tddi"), ("max TDDI", "max_tddi"),

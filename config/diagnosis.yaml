@@ -56,6 +56,14 @@ diagnosis:
     # coach (e.g. the lateral spindle force of a wheel without lateral actuator on the rig)
     noise_floor: {acceleration: 0.001, stroke: 0.05, force: 20.0, strain: 0.5}
     noise_margin: 10.0
+    # Each cell's ratio is the median over 4 s segments (both records cut at the same times)
+    # instead of the whole record's: a few seconds of a wheel lifting off on a washboard, or of
+    # a suspension in its end stops on one obstacle, carry several times the 12-45 Hz energy of
+    # the rest of a 30 s record, happen or not with a few per cent of speed or tolerance, and
+    # were the heaviest tail of the model-form scatter (docs/budget.md). 4 s: 14 segments in
+    # 30 s, 0.25 Hz resolution (the 0-3 Hz band's body modes sit at 1-1.5 Hz).
+    band_ratio: window_median   # record | window_median
+    window_s: 4.0
   # Instrument faults of the measured channels, found before anything is fitted by comparing
   # each channel with the nominal model's run of the same test (coach_rig_ros/signals/quality.py):
   # a saturation the model also has (a bump stop, a tyre lifting off) is physics, not a fault.

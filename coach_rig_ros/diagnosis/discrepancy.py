@@ -14,6 +14,29 @@ signal is the response *plus* the instrument's noise, so the simulated side carr
 expected noise energy too -- otherwise every weak cell reads "under" by the noise's share and
 an extension that adds energy there fits the noise.
 
+**Window median** (``band_ratio: window_median``): the same ratio in each segment :math:`s`
+of ``window_s`` seconds (the band energies of each segment's own periodogram, Hann, 50 %
+overlap: the segments Welch would average, ``CorrelationResult``'s ``window_energy_*``), and
+the cell's :math:`\rho` their median,
+
+.. math:: \rho_{cb} = \operatorname{median}_s \ln\frac{E_{s,cbs} + E_{n,cb} + \varepsilon_c}
+          {E_{m,cbs} + \varepsilon_c}
+
+The segments of both records are taken at the same times, so each compares the same stretch
+of road. A record's band energy over the whole record follows its loudest few seconds: a
+wheel lifting off on a washboard near its hop frequency, or a suspension reaching its end
+stops on one obstacle, multiplies the 12-45 Hz energy of the whole 30 s record several times
+(measured in ``docs/budget.md``). Whether and where such an event happens depends on the
+speed, the obstacle's position and the suspension's tolerances to a few per cent -- what a
+model cannot follow -- so it is the heaviest tail of the model-form scatter, and it projects
+on the dampers' and the payload's directions. The median over the segments does not follow
+an event shorter than about half the record, and still follows what changes everywhere (a
+softer mount, a heavier payload). Its variance for Gaussian segment ratios is about
+:math:`\pi/2` that of the mean's, so the ``band_dof`` weights are divided by :math:`\pi/2`
+(:mod:`.residuals`). The window median is the default; ``record`` is the whole record's ratio
+(what a correlation without segment energies -- the analyzer's -- allows:
+:data:`RECORD`).
+
 Cells whose measured energy is below :math:`f_{floor}` of the channel's total (empty bands)
 or not finite are left out; :math:`\varepsilon_c` keeps :math:`\rho` finite when a simulated
 band is empty. So are cells at the **transducer noise floor**: with white noise of rms
@@ -70,6 +93,7 @@ from coach_rig_ros.signals.correlation import CorrelationResult
 
 Verdict = Literal["over", "under", "ok"]
 Weighting = Literal["band_dof", "quantity", "equal"]
+BandRatio = Literal["record", "window_median"]
 _ACC = re.compile(r"^AC([FDB])([NO])([HV])([XYZ])$")
 FACETS = ("accelerations", "acc_direction", "acc_level", "acc_section", "acc_direction_level",
           "acc_direction_level_section", "strokes", "forces", "forces_direction", "strains")
@@ -100,6 +124,9 @@ class DiscrepancyConfig(ConfigModel):
             ~0.5 um/m (module docstring); quantities not listed have none.
         noise_margin: cells whose measured band energy is below this multiple of the noise
             band energy are left out (0: no noise mask).
+        band_ratio: ``record`` (the whole record's band energies) | ``window_median`` (the
+            median over segments of ``window_s`` seconds; module docstring).
+        window_s: the segments' length [s] for ``window_median``.
     """
 
     invalid: ClassVar[type[Exception]] = DiscrepancyError
@@ -114,6 +141,8 @@ class DiscrepancyConfig(ConfigModel):
     noise_floor: dict[str, float] = field(default_factory=lambda: {
         "acceleration": 0.001, "stroke": 0.05, "force": 20.0, "strain": 0.5})
     noise_margin: float = 10.0
+    band_ratio: BandRatio = "window_median"
+    window_s: float = 4.0
 
     def validate(self) -> None:
         if not (math.isfinite(self.ratio_threshold) and self.ratio_threshold > 1.0):
@@ -134,6 +163,11 @@ class DiscrepancyConfig(ConfigModel):
             raise ValueError(f"discrepancy.noise_floor must be finite rms >= 0, got {bad}")
         if not (math.isfinite(self.noise_margin) and self.noise_margin >= 0):
             raise ValueError(f"discrepancy.noise_margin must be >= 0, got {self.noise_margin}")
+        if self.band_ratio not in ("record", "window_median"):
+            raise ValueError(f"discrepancy.band_ratio must be record or window_median, "
+                             f"got {self.band_ratio!r}")
+        if not (math.isfinite(self.window_s) and self.window_s > 0):
+            raise ValueError(f"discrepancy.window_s must be > 0, got {self.window_s}")
         if self.weighting not in ("band_dof", "quantity", "equal"):
             raise ValueError(f"discrepancy.weighting must be band_dof, quantity or equal, "
                              f"got {self.weighting!r}")
@@ -141,6 +175,11 @@ class DiscrepancyConfig(ConfigModel):
     def __post_init__(self) -> None:
         object.__setattr__(self, "targets", tuple(self.targets))
         super().__post_init__()
+
+
+RECORD = DiscrepancyConfig(band_ratio="record")
+"""The defaults with the whole record's ratio: the picture of a correlation that has no band
+energies per segment (the analyzer's)."""
 
 
 @dataclass(frozen=True)
@@ -361,7 +400,8 @@ def noise_energy(result: CorrelationResult, cfg: DiscrepancyConfig, catalog: Cha
 
 def cell_log_ratios(result: CorrelationResult, cfg: DiscrepancyConfig,
                     catalog: ChannelCatalog) -> np.ndarray:
-    """:math:`\\rho` ``(n_channels, n_bands)`` with masked cells ``nan``."""
+    """:math:`\\rho` ``(n_channels, n_bands)`` with masked cells ``nan`` (the whole record's
+    ratio, or the median over the segments with ``band_ratio: window_median``)."""
     em = np.array([c.energy_meas for c in result.channels], dtype=np.float64)
     es = np.array([c.energy_sim for c in result.channels], dtype=np.float64)
     en = noise_energy(result, cfg, catalog)
@@ -370,9 +410,34 @@ def cell_log_ratios(result: CorrelationResult, cfg: DiscrepancyConfig,
         eps = cfg.energy_floor * tot
         ok = np.isfinite(em) & np.isfinite(es) & (em > eps) & (es >= 0) & (tot > 0) & \
             ~(em < cfg.noise_margin * en)
+    if cfg.band_ratio == "window_median":
+        wm, ws = window_energies(result, cfg)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rho_s = np.log((ws + (en + eps)[..., None]) / (wm + eps[..., None]))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            rho = np.nanmedian(np.where(np.isfinite(rho_s), rho_s, np.nan), axis=2)
+        return np.where(ok & np.isfinite(rho), rho, np.nan)
     with np.errstate(divide="ignore", invalid="ignore"):
         rho = np.log((es + en + eps) / (em + eps))
     return np.where(ok, rho, np.nan)
+
+
+def window_energies(result: CorrelationResult, cfg: DiscrepancyConfig
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The measured and simulated band energies per segment, ``(n_channels, n_bands, S)``
+    each; :class:`DiscrepancyError` when ``result`` was correlated without them or with
+    another segment length than ``cfg.window_s``."""
+    have = result.config.window_s
+    if have is None or not math.isclose(have, cfg.window_s):
+        raise DiscrepancyError(
+            f"discrepancy: band_ratio window_median needs the correlation's band energies per "
+            f"segment of {cfg.window_s:g} s (correlation.window_s), the result of "
+            f"{result.simulated_source or 'the simulation'} has "
+            f"{'none' if have is None else f'{have:g} s'}")
+    wm = np.array([c.window_energy_meas for c in result.channels], dtype=np.float64)
+    ws = np.array([c.window_energy_sim for c in result.channels], dtype=np.float64)
+    return wm, ws
 
 
 def _band_kinds(result: CorrelationResult, rigid_hz: float

@@ -11,6 +11,8 @@ nesting) and its plausibility rule on a discrepancy picture
   too weak or too diffuse to push a whole group x band cell past the ratio threshold still
   leaves a misfit the fits can explain, and a bag of noise alone goes through the same
   significance guard);
+* :func:`screened_families` -- what a diagnosis tries: every family when the model-form
+  budget calibrates each hypothesis's evidence, else the plausible ones;
 * :func:`pair_partners` -- second-family candidates from what an adopted single leaves;
 * :func:`refinement` -- the richer extension of a cause that lacks fit.
 """
@@ -83,6 +85,19 @@ def plausible_families(picture: DiscrepancyPicture, mode: str = "vpg",
                  if (mode == "vpg" or not f.road_only) and rule(f))
 
 
+def screened_families(picture: DiscrepancyPicture, mode: str = "vpg", *, every: bool,
+                      catalog: ChannelCatalog | None = None) -> tuple[str, ...]:
+    """The families a diagnosis tries: with ``every`` (the model-form budget's calibrated
+    evidence, which tests each hypothesis against its own null with Bonferroni over all of
+    them) every family the mode allows -- the picture's signatures were made on the closed
+    world, and a stiffer tyre whose longitudinal forces a window median no longer shows past
+    the picture's threshold is still a stiffer tyre; the sensor family's triads stay the
+    picture's suspects (:func:`extensions`); else :func:`plausible_families`."""
+    if not every:
+        return plausible_families(picture, mode, catalog)
+    return tuple(f.name for f in diagnosable() if mode == "vpg" or not f.road_only)
+
+
 def pair_partners(residual: DiscrepancyPicture, first: AnyExtension, mode: str,
                   joint_regions: Sequence[str], cb_modes: int,
                   catalog: ChannelCatalog | None = None) -> tuple[Extension, ...]:
@@ -117,5 +132,5 @@ def refinement(cause: str) -> Extension | None:
 
 
 __all__ = ["DEFAULT_JOINT_REGIONS", "EXTENSION_FAMILIES", "accelerometer_triads", "evidence",
-           "extensions", "pair_partners", "plausible_families", "refinement",
+           "extensions", "pair_partners", "plausible_families", "refinement", "screened_families",
            "suspect_triads"]

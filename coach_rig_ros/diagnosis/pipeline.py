@@ -12,9 +12,9 @@ over one :class:`~.run.DiagnosisRun` (:mod:`.run`):
    ``config/correlation.yaml``; channels with an instrument fault -- clipped, stuck, flat,
    non-finite, :mod:`coach_rig_ros.signals.quality`, found against that run -- are reported
    and left out), its :func:`~.discrepancy.discrepancy_picture`, and the
-   **hypotheses** (:mod:`.hypotheses`): every family of :mod:`coach_rig_ros.families` that is
-   plausible for the picture (or the ``families`` asked for) as parameterised model
-   extensions. A hypothesis's residuals :math:`r(\theta)` are
+   **hypotheses** (:mod:`.hypotheses`): every family of :mod:`coach_rig_ros.families` (with
+   the model-form budget; without it the ones plausible for the picture; or the ``families``
+   asked for) as parameterised model extensions. A hypothesis's residuals :math:`r(\theta)` are
    :func:`~.residuals.band_residuals` (weighted log band-energy ratios on the nominal run's
    cells) of the extended model run in the same setup.
    Then :func:`measured_modes`: on a record long enough, the measured body modes against
@@ -364,7 +364,7 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
         measured_bag: a bag with the measured ChannelBlock topic (e.g. from ``synthesize``).
         spec: the nominal model (default :class:`ModelSpec()`).
         config: diagnosis settings (default ``config/diagnosis.yaml``).
-        families: families to try (default :func:`~.hypotheses.plausible_families`).
+        families: families to try (default :func:`~.hypotheses.screened_families`).
         map_fn: ``map``-like evaluator of independent runs inside each fit.
         mode: ``vpg`` (measured on the proving ground) or ``rig`` (measured on the rig playing
             a known drive: :class:`~.setup.RigSetup`).

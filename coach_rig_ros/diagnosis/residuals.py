@@ -8,9 +8,10 @@ hypothesis fit minimising :math:`\sum w \rho^2` matches the band energies. Weigh
 :math:`T` [s] -- the inverse variance of the difference of two log band-energy estimates of
 Gaussian signals (:math:`\operatorname{var}\ln \hat E \approx 1/(B T)` each), which makes the
 residuals of a correct model roughly unit-variance and comparable across bands (the premise of
-:mod:`.selection`); ``quantity``: every quantity (accelerations, strokes, forces, strains) weighs
-the same in total, channels equally within it; ``equal``: all 1. Optional per-channel factors
-multiply either.
+:mod:`.selection`), divided by :math:`\pi/2` for the window median of :mod:`.discrepancy`
+(the median's variance against the mean's); ``quantity``: every quantity (accelerations,
+strokes, forces, strains) weighs the same in total, channels equally within it; ``equal``: all
+1. Optional per-channel factors multiply either.
 
 :class:`BandResidualEvaluator` turns a simulate function into the residual function of a fit,
 on the reference run's cells (so every evaluation sees the same cells), whitened by the
@@ -95,6 +96,7 @@ def band_residuals(result: CorrelationResult, catalog: ChannelCatalog | None = N
         q = cat[n].quantity if n in cat else "other"
         qcount[q] = qcount.get(q, 0) + 1
     duration = result.n_samples / result.sample_rate
+    dof_factor = 2.0 / math.pi if cfg.band_ratio == "window_median" else 1.0
     labels = tuple(band_label(b) for b in result.bands)
     vals, rhos, ws, labs = [], [], [], []
     for i, n in zip(idx, names, strict=True):
@@ -106,7 +108,7 @@ def band_residuals(result: CorrelationResult, catalog: ChannelCatalog | None = N
             if not np.isfinite(mask_src[i, b]):
                 continue
             if cfg.weighting == "band_dof":
-                w = 0.5 * (band[1] - band[0]) * duration
+                w = 0.5 * (band[1] - band[0]) * duration * dof_factor
             else:
                 w = base
             w *= float(cw.get(n, 1.0))

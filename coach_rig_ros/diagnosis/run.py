@@ -26,7 +26,7 @@ from coach_rig_ros.diagnosis.discrepancy import DiscrepancyPicture, discrepancy_
 from coach_rig_ros.diagnosis.explain import Explanation
 from coach_rig_ros.diagnosis.hypotheses import (
     extensions,
-    plausible_families,
+    screened_families,
     suspect_triads,
 )
 from coach_rig_ros.diagnosis.modal_evidence import (
@@ -157,6 +157,15 @@ class DiagnosisRun:
                               start=start, ladder=cfg.ladder)
 
 
+def diagnosis_correlation(correlation: CorrelationConfig, config: DiagnosisConfig
+                          ) -> CorrelationConfig:
+    """``correlation`` with what the diagnosis's residual cells need: the band energies per
+    segment of ``discrepancy.window_s`` for the window median (:mod:`.discrepancy`)."""
+    if config.discrepancy.band_ratio != "window_median":
+        return correlation
+    return dataclasses.replace(correlation, window_s=config.discrepancy.window_s)
+
+
 def start(measured_bag: str | Path, spec: ModelSpec, config: DiagnosisConfig,
           families: Sequence[str] | None, map_fn: MapFn, *, mode: str, drive: str | Path | None,
           track: str | None, speed_kmh: float | None, duration_s: float | None,
@@ -175,7 +184,9 @@ def start(measured_bag: str | Path, spec: ModelSpec, config: DiagnosisConfig,
     measured = read_bag(measured_bag)
     setup = resolve_setup(measured_bag, measured, track, speed_kmh, duration_s, mode, drive,
                           test_log)
-    runs = ExtendedRuns(measured, spec, setup, correlation_config or load_correlation_config(),
+    runs = ExtendedRuns(measured, spec, setup,
+                        diagnosis_correlation(correlation_config or load_correlation_config(),
+                                              config),
                         cache=cache, remote=remote, measured_bag=measured_bag,
                         progress=progress)
     faults = channel_faults(measured, runs.simulate(()), config.data_quality)
@@ -183,7 +194,8 @@ def start(measured_bag: str | Path, spec: ModelSpec, config: DiagnosisConfig,
         runs = runs.without(faulty_channels(faults))
     nominal = runs.correlation(())
     picture = discrepancy_picture(nominal, cat, config.discrepancy)
-    fams = tuple(families) if families is not None else plausible_families(picture, mode)
+    fams = (tuple(families) if families is not None else
+            screened_families(picture, mode, every=config.budget.members > 0, catalog=cat))
     if mode == "rig" and "tyre_long" in fams:
         raise PipelineError("diagnosis: tyre_long acts on the tyres; a rig drives the spindles "
                             "(proving-ground mode only)")

@@ -155,7 +155,8 @@ def verdict(run: Run, explanation: Explanation) -> Outcome:
     # significant one, but its evidence is within what the nuisances do along its directions
     # (a heavy-tailed member can put a hypothesis's null scale far out). The band energies
     # prefer it, the evidence cannot confirm it: the data do not tell the two apart.
-    rivals = [f for f in ranked if f.name.count("+") <= fewest and f not in good
+    named = {g.name for g in good}
+    rivals = [f for f in ranked if f.name.count("+") <= fewest and f.name not in named
               and left(f) <= b.consistency
               and scores[f.name].criterion < scores[best.name].criterion]
     if rivals:

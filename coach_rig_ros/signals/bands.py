@@ -81,6 +81,17 @@ def band_energies(psd: PSD, bands: tuple[Band, ...] = DEFAULT_BANDS) -> np.ndarr
     return np.asarray(w @ (psd.values * psd.df))
 
 
+def segment_band_energies(frequencies: np.ndarray, values: np.ndarray, sample_rate: float,
+                          bands: tuple[Band, ...] = DEFAULT_BANDS) -> np.ndarray:
+    """Energy [unit^2] per segment, band and channel, shape (segments x bands x channels), of
+    the segment periodograms ``values`` (segments x bins x channels,
+    :func:`~coach_rig_ros.signals.psd.segment_psds`), by the same edge rule."""
+    bands = validate_bands(bands)
+    f = np.asarray(frequencies, dtype=np.float64)
+    w = band_weights(f, sample_rate, bands) * (f[1] - f[0])
+    return np.asarray(np.einsum("bk,skc->sbc", w, np.asarray(values, dtype=np.float64)))
+
+
 def band_ratios(e_sim: np.ndarray, e_meas: np.ndarray) -> np.ndarray:
     """``E_sim / E_meas`` elementwise (inf/nan where the measured band is empty)."""
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -7,6 +7,10 @@ r"""Correlation of a simulated against a measured multichannel history (thesis 2
   :mod:`.rainflow`; S-N curve :mod:`.damage`) and :math:`D_{rel} = D_s/D_m` (eq. 61) with the
   0.53-1.8 target band;
 * Welch PSD (:mod:`.psd`), band energies and simulated/measured band ratios (:mod:`.bands`);
+  optionally (``window_s``) the band energies of every segment of that length on its own
+  (:func:`~.psd.segment_psds`: the periodograms Welch would average), for estimators that must
+  not follow a few seconds of the record (the diagnosis's window median,
+  :mod:`coach_rig_ros.diagnosis.discrepancy`);
 * RMS of both conditioned signals, and the cross-correlation time-shift estimate (reported only);
 * flags naming what misses a target.
 
@@ -17,6 +21,7 @@ Non-finite numbers (a flat measured channel) are written as JSON ``null``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
@@ -33,6 +38,7 @@ from coach_rig_ros.signals.bands import (
     Band,
     band_energies,
     band_ratios,
+    segment_band_energies,
     validate_bands,
 )
 from coach_rig_ros.signals.conditioning import (
@@ -42,7 +48,7 @@ from coach_rig_ros.signals.conditioning import (
     estimate_shifts,
 )
 from coach_rig_ros.signals.damage import DREL_BAND_DEFAULT, SNCurve, in_band
-from coach_rig_ros.signals.psd import PSD, PSDConfig, welch_psd
+from coach_rig_ros.signals.psd import PSD, PSDConfig, segment_psds, welch_psd
 from coach_rig_ros.signals.rainflow import RESIDUE_POLICIES, pseudo_damage
 from coach_rig_ros.signals.tddi import TDDI_TARGET, tddi
 from coach_rig_ros.timehistory import TimeHistory
@@ -79,6 +85,8 @@ class CorrelationConfig(ConfigModel):
         residue: rainflow residue policy, ``"half"`` (ASTM 5.4.4) or ``"repeat"`` (5.4.5).
         drel_band: target band of D_rel (thesis: 0.53-1.8).
         tddi_target: TDDI target (thesis: 0.3).
+        window_s: segment length [s] of the per-segment band energies (``psd``'s window,
+            overlap and detrend); None: not computed.
     """
 
     read_error: ClassVar[type[Exception]] = CorrelationError
@@ -93,8 +101,13 @@ class CorrelationConfig(ConfigModel):
     residue: Literal["half", "repeat"] = "half"
     drel_band: tuple[float, float] = DREL_BAND_DEFAULT
     tddi_target: float = TDDI_TARGET
+    window_s: float | None = None
 
     def __post_init__(self) -> None:
+        if self.window_s is not None and not (math.isfinite(self.window_s)
+                                              and self.window_s > 0):
+            raise CorrelationError(f"correlation.window_s must be > 0 (or null), "
+                                   f"got {self.window_s}")
         object.__setattr__(self, "bands", validate_bands(self.bands, "correlation.bands"))
         if self.residue not in RESIDUE_POLICIES:
             raise CorrelationError(f"correlation.residue must be one of {RESIDUE_POLICIES}, "
@@ -127,6 +140,8 @@ class ChannelCorrelation:
     ``energy_*`` [unit^2] per band of :attr:`CorrelationResult.bands`; ``band_ratio`` = sim/meas;
     ``d_*`` pseudo-damage [unit^beta]; ``shift_s`` [s] > 0 when the simulation is late;
     ``shift_corr`` the normalised cross-correlation at that shift. ``nan`` = undefined.
+    ``window_energy_*`` [unit^2] per band, per segment of ``window_s`` (empty when the config
+    has none): the band energies of each segment's periodogram.
     """
 
     name: str
@@ -145,6 +160,8 @@ class ChannelCorrelation:
     tddi_ok: bool
     drel_in_band: bool
     flags: tuple[str, ...]
+    window_energy_meas: tuple[tuple[float, ...], ...] = ()
+    window_energy_sim: tuple[tuple[float, ...], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -282,6 +299,11 @@ def correlate(measured: TimeHistory, simulated: TimeHistory,
     p_m, p_s = pair_psd(pair, config)
     e_m, e_s = band_energies(p_m, config.bands), band_energies(p_s, config.bands)
     ratio = band_ratios(e_s, e_m)
+    w_m = w_s = None
+    if config.window_s is not None:
+        seg = dataclasses.replace(config.psd, segment_s=config.window_s)
+        w_m, w_s = (segment_band_energies(*segment_psds(x, fs, seg), fs, config.bands)
+                    for x in (a, f))
     rms_m = np.sqrt(np.mean(a * a, axis=0))
     rms_s = np.sqrt(np.mean(f * f, axis=0))
     nch = len(pair.names)
@@ -311,10 +333,17 @@ def correlate(measured: TimeHistory, simulated: TimeHistory,
             rms_sim=float(rms_s[j]), energy_meas=tuple(map(float, e_m[:, j])),
             energy_sim=tuple(map(float, e_s[:, j])), band_ratio=tuple(map(float, ratio[:, j])),
             shift_s=float(shift[j]), shift_corr=float(shift_corr[j]), tddi_ok=tddi_ok,
-            drel_in_band=bool(ok_d[j]), flags=tuple(flags)))
+            drel_in_band=bool(ok_d[j]), flags=tuple(flags),
+            window_energy_meas=() if w_m is None else _per_band(w_m[:, :, j]),
+            window_energy_sim=() if w_s is None else _per_band(w_s[:, :, j])))
     return CorrelationResult(tuple(chans), summarize(g, drel, pair.names, config),
                              config.bands, fs, int(a.shape[0]), config,
                              measured.source, simulated.source)
+
+
+def _per_band(energies: np.ndarray) -> tuple[tuple[float, ...], ...]:
+    """(segments x bands) -> per band the segments' energies."""
+    return tuple(tuple(map(float, row)) for row in np.asarray(energies).T)
 
 
 def summarize(g: np.ndarray, drel: np.ndarray, names: tuple[str, ...],
@@ -371,6 +400,9 @@ def validate_result_dict(d: Any) -> None:
             for key in ("energy_meas", "energy_sim", "band_ratio"):
                 if len(c[key]) != nb:
                     errors.append(f"$.channels[{i}].{key}: {len(c[key])} values for {nb} bands")
+            for key in ("window_energy_meas", "window_energy_sim"):
+                if len(c.get(key, ())) not in (0, nb):
+                    errors.append(f"$.channels[{i}].{key}: {len(c[key])} lists for {nb} bands")
         if d["summary"]["n_channels"] != len(d["channels"]):
             errors.append("$.summary.n_channels does not match the channel list")
     if errors:

@@ -81,21 +81,44 @@ class PSD:
         return float(self.frequencies[1] - self.frequencies[0])
 
 
-def welch_psd(data: np.ndarray, sample_rate: float, config: PSDConfig | None = None) -> PSD:
-    """Welch PSD of ``data`` (samples x channels, or 1-D as one channel)."""
-    config = config or PSDConfig()
-    x = np.asarray(data, dtype=np.float64)
+def _segmenting(x: np.ndarray, sample_rate: float, config: PSDConfig, where: str
+                ) -> tuple[np.ndarray, int, int, str | bool]:
+    """``x`` as (samples x channels) float64, and the segment length, overlap and detrend
+    scipy takes (:class:`PSDError` naming ``where`` on bad input)."""
+    x = np.asarray(x, dtype=np.float64)
     if x.ndim == 1:
         x = x[:, None]
     if x.ndim != 2 or x.shape[0] < 2:
-        raise PSDError(f"welch_psd: need (samples x channels) with >= 2 samples, got {x.shape}")
+        raise PSDError(f"{where}: need (samples x channels) with >= 2 samples, got {x.shape}")
     nperseg = min(round(config.segment_s * sample_rate), x.shape[0])
     if nperseg < 2:
-        raise PSDError(f"welch_psd: psd.segment_s = {config.segment_s} s is less than two "
+        raise PSDError(f"{where}: psd.segment_s = {config.segment_s} s is less than two "
                        f"samples at {sample_rate} Hz")
     noverlap = min(round(config.overlap * nperseg), nperseg - 1)
     detrend: str | bool = False if config.detrend == "none" else config.detrend
+    return x, nperseg, noverlap, detrend
+
+
+def welch_psd(data: np.ndarray, sample_rate: float, config: PSDConfig | None = None) -> PSD:
+    """Welch PSD of ``data`` (samples x channels, or 1-D as one channel)."""
+    config = config or PSDConfig()
+    x, nperseg, noverlap, detrend = _segmenting(data, sample_rate, config, "welch_psd")
     f, p = ss.welch(x, fs=sample_rate, window=config.window, nperseg=nperseg,
                     noverlap=noverlap, detrend=detrend, return_onesided=True,
                     scaling="density", axis=0)
     return PSD(np.asarray(f), np.asarray(p), float(sample_rate))
+
+
+def segment_psds(data: np.ndarray, sample_rate: float, config: PSDConfig | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The periodograms of Welch's segments, kept apart instead of averaged: frequencies
+    ``(F,)`` [Hz] and densities ``(S, F, channels)`` [unit^2/Hz], one per segment of
+    ``segment_s`` seconds at ``overlap`` (same window, detrend and scaling as
+    :func:`welch_psd`, whose result is their mean over the ``S`` segments)."""
+    config = config or PSDConfig()
+    x, nperseg, noverlap, detrend = _segmenting(data, sample_rate, config, "segment_psds")
+    f, _, p = ss.spectrogram(x, fs=sample_rate, window=config.window, nperseg=nperseg,
+                             noverlap=noverlap, detrend=detrend, return_onesided=True,
+                             scaling="density", mode="psd", axis=0)
+    # scipy puts the segments last: (F, channels, S) for samples on axis 0
+    return np.asarray(f), np.ascontiguousarray(np.moveaxis(np.asarray(p), -1, 0))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -11,6 +12,7 @@ import pytest
 
 from coach_rig_ros.channels import load_catalog
 from coach_rig_ros.diagnosis.discrepancy import (
+    RECORD,
     DiscrepancyConfig,
     DiscrepancyError,
     channel_groups,
@@ -20,7 +22,7 @@ from coach_rig_ros.diagnosis.doe import Factor
 from coach_rig_ros.diagnosis.explain import explain
 from coach_rig_ros.diagnosis.residuals import BandResidualEvaluator, band_residuals
 from coach_rig_ros.diagnosis.sensitivity import EvaluatedHypothesis
-from coach_rig_ros.signals.correlation import CorrelationResult, correlate
+from coach_rig_ros.signals.correlation import CorrelationConfig, CorrelationResult, correlate
 from coach_rig_ros.timehistory import TimeHistory
 
 FS = 512.0
@@ -71,7 +73,7 @@ def test_groups_from_catalog() -> None:
 
 
 def test_picture_names_vertical_accelerations_8_12_hz(result: CorrelationResult) -> None:
-    pic = discrepancy_picture(result)
+    pic = discrepancy_picture(result, config=RECORD)
     top = pic.dominant
     assert top is not None
     assert (top.group, top.band, top.verdict) == ("acc Z", "8-12 Hz", "over")
@@ -103,7 +105,7 @@ def test_picture_names_vertical_accelerations_8_12_hz(result: CorrelationResult)
 
 
 def test_threshold_config(result: CorrelationResult) -> None:
-    pic = discrepancy_picture(result, config=DiscrepancyConfig(ratio_threshold=2.5))
+    pic = discrepancy_picture(result, config=dataclasses.replace(RECORD, ratio_threshold=2.5))
     assert pic.findings == ()
     assert "no channel group is over or under" in pic.summary_text()
     with pytest.raises(DiscrepancyError, match="ratio_threshold must be > 1"):
@@ -111,7 +113,7 @@ def test_threshold_config(result: CorrelationResult) -> None:
 
 
 def test_band_residuals(result: CorrelationResult) -> None:
-    res = band_residuals(result)
+    res = band_residuals(result, config=RECORD)
     assert res.n == len(result.channels) * 5
     T = result.n_samples / result.sample_rate
     i = res.labels.index(("ACFOHZ", "8-12 Hz"))
@@ -120,15 +122,15 @@ def test_band_residuals(result: CorrelationResult) -> None:
     assert res.values[i] == pytest.approx(math.sqrt(res.weights[i]) * res.log_ratio[i])
     j = res.labels.index(("ACFOHX", "8-12 Hz"))
     assert abs(res.log_ratio[j]) < 0.05
-    q = band_residuals(result, config=DiscrepancyConfig(weighting="quantity"),
+    q = band_residuals(result, config=dataclasses.replace(RECORD, weighting="quantity"),
                        channels=["ACFOHZ", "ACFOVZ", "TCX09_BAK"],
                        channel_weights={"TCX09_BAK": 2.0})
     assert q.n == 15
     assert q.weights.tolist() == [0.5] * 10 + [2.0] * 5
     # the mask of a reference result fixes the cells
-    assert band_residuals(result, reference=result).labels == res.labels
+    assert band_residuals(result, config=RECORD, reference=result).labels == res.labels
     with pytest.raises(DiscrepancyError, match="weights for channels \\['X'\\]"):
-        band_residuals(result, channel_weights={"X": 1.0})
+        band_residuals(result, config=RECORD, channel_weights={"X": 1.0})
 
 
 def test_evaluator_fits_band_gain_end_to_end() -> None:
@@ -158,8 +160,8 @@ def test_evaluator_fits_band_gain_end_to_end() -> None:
         return correlate(meas, TimeHistory(names, units, FS, s, source="sim"))
 
     nominal = simulate(1.0, 1.0)
-    ev_z = BandResidualEvaluator(lambda p: simulate(p["g"], 1.0), nominal)
-    ev_x = BandResidualEvaluator(lambda p: simulate(1.0, p["g"]), nominal)
+    ev_z = BandResidualEvaluator(lambda p: simulate(p["g"], 1.0), nominal, config=RECORD)
+    ev_x = BandResidualEvaluator(lambda p: simulate(1.0, p["g"]), nominal, config=RECORD)
     gain = (Factor("g", 0.25, 4.0, "log"),)
     hyps = [EvaluatedHypothesis("z_band_gain", gain, ev_z, nominal=(1.0,)),
             EvaluatedHypothesis("x_band_gain", gain, ev_x, nominal=(1.0,))]
@@ -179,7 +181,7 @@ def test_identical_groups_reported_once(result: CorrelationResult) -> None:
     z = [n for n in result.names if cat[n].quantity == "acceleration" and cat[n].direction == "z"]
     sub = CorrelationResult(tuple(result.channel(n) for n in z), result.summary, result.bands,
                             result.sample_rate, result.n_samples, result.config)
-    pic = discrepancy_picture(sub)
+    pic = discrepancy_picture(sub, config=RECORD)
     assert [(f.group, f.band) for f in pic.findings] == [("accelerations", "8-12 Hz")]
     assert [g.facet for g in pic.groups][:2] == ["accelerations", "acc_direction"]
 
@@ -193,7 +195,7 @@ def test_transducer_noise_floor_masks_and_unbiases_weak_cells() -> None:
 
     cat = load_catalog()
     names = cat.recorded_names()
-    cfg = DiscrepancyConfig()
+    cfg = RECORD
     rng = np.random.default_rng(7)
     level = {"g": 0.05, "mm": 3.0, "N": 2e3, "um/m": 40.0}
     x = rng.standard_normal((N, len(names))) * np.array([level[cat[n].unit] for n in names])
@@ -218,3 +220,44 @@ def test_transducer_noise_floor_masks_and_unbiases_weak_cells() -> None:
     assert plain.mean() == pytest.approx(math.log(16 / 17), abs=0.02) and plain.mean() < -0.04
     with pytest.raises(DiscrepancyError, match="noise_floor"):
         DiscrepancyConfig(noise_floor={"force": -1.0})
+
+
+def test_window_median_follows_a_change_everywhere_not_a_burst() -> None:
+    """``band_ratio: window_median``: a 3 s burst of 20-45 Hz energy in the measurement (a
+    wheel lifting off, say) moves the whole record's 20-45 Hz ratio by far more than a
+    factor of two and the window median by little; a change over the whole record (the
+    simulated 8-12 Hz energy doubled) shows in both. Without segment energies in the
+    result, the window median says what is missing."""
+    cat = load_catalog()
+    names = cat.recorded_names()
+    scale = np.array([{"g": 0.05, "mm": 3.0, "N": 2e3, "um/m": 40.0}[cat[n].unit]
+                      for n in names])
+    rng = np.random.default_rng(4)
+    x = rng.standard_normal((N, len(names))) * scale
+    inside, rest = _band_split(x, 8.0, 12.0)
+    sim = rest + math.sqrt(2.0) * inside
+    burst, _ = _band_split(rng.standard_normal((N, len(names))) * scale, 20.0, 45.0)
+    t = np.arange(N) / FS
+    meas = x + np.where(((t >= 15.0) & (t < 18.0))[:, None], 6.0 * burst, 0.0)
+    units = cat.units_of(names)
+    m = TimeHistory(names, units, FS, meas, source="measured")
+    s = TimeHistory(names, units, FS, sim, source="simulated")
+    cfg = DiscrepancyConfig(band_ratio="window_median", window_s=4.0)
+    windowed = correlate(m, s, CorrelationConfig(window_s=4.0))
+    whole = band_residuals(windowed, cat, RECORD)
+    robust = band_residuals(windowed, cat, cfg)
+    assert whole.labels == robust.labels
+    def cells(rv: object, band: str) -> np.ndarray:
+        return np.array([r for r, (_, b) in zip(rv.log_ratio, rv.labels, strict=True)  # type: ignore[attr-defined]
+                         if b == band])
+    assert np.median(cells(whole, "20-45 Hz")) < -math.log(2.0)     # the burst dominates
+    assert abs(np.median(cells(robust, "20-45 Hz"))) < 0.15
+    for rv in (whole, robust):
+        assert np.median(cells(rv, "8-12 Hz")) == pytest.approx(math.log(2.0), abs=0.15)
+    # the median's variance is pi/2 that of the mean's: the band_dof weights follow
+    np.testing.assert_allclose(robust.weights, whole.weights * 2.0 / math.pi)
+    with pytest.raises(DiscrepancyError, match="window_median needs the correlation's band "
+                                               "energies per segment of 4 s"):
+        band_residuals(correlate(m, s), cat, cfg)
+    with pytest.raises(ValueError, match="band_ratio"):
+        DiscrepancyConfig(band_ratio="mean")  # type: ignore[arg-type]

@@ -17,6 +17,7 @@ from coach_rig_ros.diagnosis.hypotheses import (
     accelerometer_triads,
     extensions,
     plausible_families,
+    screened_families,
     suspect_triads,
 )
 from coach_rig_ros.diagnosis.runs import ExtendedRuns
@@ -101,6 +102,18 @@ def test_plausibility_rule_follows_the_findings() -> None:
     assert fams(_cell("forces X", "forces_direction", "3-8 Hz"),
                 worst=(_worst("ACFNHY", 0.5),)) == ("damping", "payload", "tyre_long",
                                                     "sensor")
+
+
+def test_with_the_budget_every_family_is_screened_whatever_the_picture() -> None:
+    """The calibrated evidence tests every hypothesis against its own null (Bonferroni over
+    all of them), so the picture no longer chooses: a finding in one group does not keep
+    the longitudinal tyre out (the realistic suite's soft tyres, x 0.4, show no forces-X
+    finding once the cells are window medians); the rig mode still drops road-only ones."""
+    pic = _picture(findings=(_cell("acc Z", "acc_direction", "8-12 Hz"),))
+    assert screened_families(pic, every=False) == ("damping", "mounts")  # type: ignore[arg-type]
+    assert screened_families(pic, every=True) == EXTENSION_FAMILIES  # type: ignore[arg-type]
+    assert screened_families(pic, "rig", every=True) == tuple(  # type: ignore[arg-type]
+        f for f in EXTENSION_FAMILIES if f != "tyre_long")
 
 
 def test_suspect_triads_are_single_channels_far_off() -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 
@@ -177,3 +178,30 @@ def test_validator_rejects_broken_dicts(mutate: object, message: str) -> None:
     mutate(bad)  # type: ignore[operator]
     with pytest.raises(CorrelationError, match=message):
         validate_result_dict(bad)
+
+
+def test_band_energies_per_segment_round_trip_and_average_to_the_record() -> None:
+    """``window_s``: every channel carries, per band, the band energies of each segment; they
+    survive JSON, their mean is the Welch band energy over segments of that length, and a
+    result without them (the default) writes empty lists."""
+    m, s = _measured(7), _measured(8)
+    cfg = CorrelationConfig(window_s=4.0)
+    r = correlate(m, s, cfg)
+    n_seg = int((N / FS - 4.0) / 2.0) + 1
+    for c in r.channels:
+        assert len(c.window_energy_meas) == len(c.window_energy_sim) == len(r.bands)
+        assert all(len(row) == n_seg for row in c.window_energy_sim)
+    same = correlate(m, s, CorrelationConfig(psd=dataclasses.replace(cfg.psd, segment_s=4.0)))
+    for a, b in zip(r.channels, same.channels, strict=True):
+        np.testing.assert_allclose(np.mean(a.window_energy_meas, axis=1), b.energy_meas,
+                                   rtol=1e-9)
+    d = r.to_dict()
+    validate_result_dict(d)
+    assert CorrelationResult.from_dict(d).to_dict() == d
+    assert correlate(m, s).channels[0].window_energy_meas == ()
+    bad = copy.deepcopy(d)
+    bad["channels"][2]["window_energy_sim"].pop()
+    with pytest.raises(CorrelationError, match=r"channels\[2\]\.window_energy_sim"):
+        validate_result_dict(bad)
+    with pytest.raises(CorrelationError, match="window_s"):
+        CorrelationConfig(window_s=0.0)

@@ -11,6 +11,7 @@ from coach_rig_ros.signals.bands import (
     BandError,
     band_energies,
     band_ratios,
+    segment_band_energies,
     validate_bands,
 )
 from coach_rig_ros.signals.conditioning import (
@@ -20,7 +21,7 @@ from coach_rig_ros.signals.conditioning import (
     condition,
     estimate_shifts,
 )
-from coach_rig_ros.signals.psd import PSDConfig, PSDError, welch_psd
+from coach_rig_ros.signals.psd import PSDConfig, PSDError, segment_psds, welch_psd
 from coach_rig_ros.timehistory import TimeHistory
 
 FS = 512.0
@@ -158,3 +159,29 @@ def test_shift_estimate_finds_delay_with_subsample_accuracy() -> None:
     half = np.fft.irfft(spec * np.exp(-2j * np.pi * fr * 0.5 / FS), n)
     e2 = estimate_shifts(a[:, 0], half, FS, 0.5)
     assert e2.shift_s[0] * FS == pytest.approx(0.5, abs=0.05)
+
+
+def test_segment_periodograms_average_to_welch_and_localise_a_burst() -> None:
+    """The segments Welch averages, kept apart: their mean is the Welch PSD (same window,
+    overlap, detrend); their band energies average to the Welch band energies; a 2 s burst of
+    20-45 Hz noise in 30 s shows in the segments that hold it only."""
+    n = int(30 * FS)
+    x = _band_noise(n, 1.0, 60.0, seed=11, nch=2)
+    burst = _band_noise(n, 20.0, 45.0, seed=12, nch=2) * 20.0
+    t = np.arange(n) / FS
+    x = x + np.where(((t >= 17.0) & (t < 19.0))[:, None], burst, 0.0)
+    cfg = PSDConfig(segment_s=4.0)
+    f, p = segment_psds(x, FS, cfg)
+    assert p.shape == (14, f.size, 2)        # 4 s segments, 2 s apart, in 30 s
+    np.testing.assert_allclose(p.mean(axis=0), welch_psd(x, FS, cfg).values, rtol=1e-10)
+    e = segment_band_energies(f, p, FS, DEFAULT_BANDS)
+    assert e.shape == (14, len(DEFAULT_BANDS), 2)
+    np.testing.assert_allclose(e.mean(axis=0), band_energies(welch_psd(x, FS, cfg)),
+                               rtol=1e-10)
+    top = e[:, -1, 0]                        # 20-45 Hz, first channel
+    starts = 2.0 * np.arange(14)
+    holds = (starts < 19.0) & (starts + 4.0 > 17.0)
+    assert top[holds].max() > 100.0 * top[~holds].max()   # the segment 16-20 s
+    assert top[holds].min() > 5.0 * top[~holds].max()     # its neighbours: the window's tails
+    with pytest.raises(PSDError, match="segment_psds"):
+        segment_psds(np.zeros((1, 2)), FS, cfg)
