@@ -9,6 +9,7 @@ Unknown keys, wrong types and values out of range raise
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -44,7 +45,13 @@ class DiagnosisConfig:
             discrepancy left after it still shows a finding or a suspect triad
             (:mod:`.pipeline` step 7); 0 = single families only.
         selection: model selection and its significance guard;
-        discrepancy: the discrepancy picture and the residual vector.
+        discrepancy: the discrepancy picture and the residual vector. Its window median
+            (``band_ratio: window_median``) goes with the model-form budget: with noise-only
+            weights (``budget.members: 0``, the closed world) the cells are the whole record's
+            ratios -- the ``band_dof`` weights are that estimate's variance, the closed world
+            has no event the model does not have, and on a 6 s record (two 4 s segments) the
+            medians flatten the mounts' RSS far from the optimum (x 0.65-1: 306-349 against
+            the record's 549-829) so that a fit stalls there.
         budget: the model-form error budget (:mod:`.budget`): nuisance ensemble and its
             covariance in the residual weights.
         data_quality: the screening of the measured channels for instrument faults
@@ -69,6 +76,11 @@ class DiagnosisConfig:
     budget: BudgetConfig = field(default_factory=BudgetConfig)
     data_quality: QualityConfig = field(default_factory=QualityConfig)
     modal: ModalConfig = field(default_factory=ModalConfig)
+
+    def __post_init__(self) -> None:
+        if self.budget.members == 0 and self.discrepancy.band_ratio != "record":
+            object.__setattr__(self, "discrepancy",
+                               dataclasses.replace(self.discrepancy, band_ratio="record"))
 
 
 def load_diagnosis_config(path: str | Path | None = None) -> DiagnosisConfig:

@@ -71,6 +71,10 @@ def test_explain_errors() -> None:
 def test_bundled_config_and_rejections(tmp_path: Path) -> None:
     cfg = load_diagnosis_config()
     assert cfg == DiagnosisConfig()          # the file documents the defaults
+    # the window median goes with the model-form budget; noise-only weights take the record's
+    assert cfg.discrepancy.band_ratio == "window_median"
+    assert diagnosis_config_from_dict({"budget": {"members": 0}}).discrepancy.band_ratio \
+        == "record"
     bad = tmp_path / "d.yaml"
     bad.write_text("diagnosis:\n  selection: {criterion: aic}\n")
     with pytest.raises(ConfigError, match=r"d\.yaml: diagnosis\.selection\.criterion"):
