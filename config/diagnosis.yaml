@@ -88,3 +88,13 @@ diagnosis:
     max_model_damping: 0.06  # without a budget's members: damping compared only for lightly
                              # damped model modes (a 16 % damped axle mode is not identified
                              # to any use by minutes of data)
+  # The named cause's parameters refined on the extended model's ensemble-mean prediction (the
+  # budget's nuisance draws run with the extension; coach_rig_ros/diagnosis/mean_fit.py): the
+  # fits use the nominal draw shifted by the nominal model's offset, which biased a worn
+  # damper's rebound to 0.63 for 0.5. With the model-form budget only.
+  mean_fit:
+    steps: 2               # Gauss-Newton steps (0: report the single-draw fit)
+    step: 0.1              # forward-difference step, coded: the draws' mean is smooth in the
+                           # parameters (the same draws every time), a single draw is rugged
+    trust: 0.5             # largest step, coded (infinity norm)
+    xtol: 0.02             # stop when a kept step is smaller

@@ -18,6 +18,7 @@ from coach_rig_ros.channels import config_dir
 from coach_rig_ros.config import build, load
 from coach_rig_ros.diagnosis.budget import BudgetConfig
 from coach_rig_ros.diagnosis.discrepancy import DiscrepancyConfig
+from coach_rig_ros.diagnosis.mean_fit import MeanFitConfig
 from coach_rig_ros.diagnosis.modal_evidence import ModalConfig
 from coach_rig_ros.diagnosis.screening import ScreenConfig
 from coach_rig_ros.diagnosis.selection import SelectionConfig
@@ -59,6 +60,8 @@ class DiagnosisConfig:
             the nominal run, and whether faulty channels are left out of the evidence.
         modal: the modal evidence (:mod:`.modal_evidence`): the measured body modes against
             the model's, road-invariant, judging the band-energy verdict.
+        mean_fit: the named cause's parameters refined on the extended model's
+            ensemble-mean prediction (:mod:`.mean_fit`; with the model-form budget only).
     """
 
     method: Literal["ccf", "lsq"] = "lsq"
@@ -76,6 +79,7 @@ class DiagnosisConfig:
     budget: BudgetConfig = field(default_factory=BudgetConfig)
     data_quality: QualityConfig = field(default_factory=QualityConfig)
     modal: ModalConfig = field(default_factory=ModalConfig)
+    mean_fit: MeanFitConfig = field(default_factory=MeanFitConfig)
 
     def __post_init__(self) -> None:
         if self.budget.members == 0 and self.discrepancy.band_ratio != "record":

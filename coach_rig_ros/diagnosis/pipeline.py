@@ -46,11 +46,15 @@ over one :class:`~.run.DiagnosisRun` (:mod:`.run`):
    budget allows is judged against its own model-form budget (the ensemble's nuisance
    draws re-run with the fitted extension), then :func:`~.verdict.verdict` names the outcome
    and :func:`modal_check` judges it by the modal evidence (a cause the modes contradict is
-   ``unexplained``; :func:`~.modal_evidence.modal_verdict`).
+   ``unexplained``; :func:`~.modal_evidence.modal_verdict`). A named cause's parameters are
+   then refined on the extended model's ensemble-mean prediction (:func:`refit_to_mean`,
+   :mod:`.mean_fit`): the fits use the nominal draw shifted by the nominal model's offset,
+   which is that mean only if the extension moves every draw alike.
 6. :func:`adopt` -- the cause's fit is re-run (memoised: the fit's last evaluation), correlated
    again, and :mod:`.metrics` before -> after reported for targets and non-targets
    (:class:`~.result.Diagnosis`); its parameters' intervals are taken under the extended
-   model's own budget and mesh bias (:func:`parameter_intervals`, :mod:`.intervals`).
+   model's own budget at the refined point and its mesh bias (:func:`parameter_intervals`,
+   :mod:`.intervals`).
 
 Runs are independent simulations: ``map_fn`` (builtin ``map`` by default; a thread or DDS pool
 plugs in) evaluates the Jacobian columns / design points of each fit, results in order, so
@@ -59,12 +63,14 @@ parallel and serial give the same numbers.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.linalg import solve_triangular
 
 from coach_rig_ros.channels import ChannelCatalog
 from coach_rig_ros.diagnosis.budget import ModelFormBudget, build_budget
@@ -79,6 +85,7 @@ from coach_rig_ros.diagnosis.hypotheses import (
     refinement,
 )
 from coach_rig_ros.diagnosis.intervals import interval_variance, physical_std
+from coach_rig_ros.diagnosis.mean_fit import mean_fit
 from coach_rig_ros.diagnosis.metrics import metrics, relative_gain
 from coach_rig_ros.diagnosis.modal_evidence import (
     evaluate_hypotheses,
@@ -102,7 +109,12 @@ from coach_rig_ros.diagnosis.selection import (
     select,
     select_combination,
 )
-from coach_rig_ros.diagnosis.sensitivity import MapFn, Method
+from coach_rig_ros.diagnosis.sensitivity import (
+    MapFn,
+    Method,
+    gauss_newton_cov,
+    physical_derivative,
+)
 from coach_rig_ros.diagnosis.setup import (
     MODES,
     PipelineError,
@@ -210,6 +222,41 @@ def try_pairs(run: DiagnosisRun, explanation: Explanation) -> Explanation:
     return explanation
 
 
+def draws_log_ratios(run: DiagnosisRun, effects: tuple[Effect, ...]) -> np.ndarray:
+    """``(K, n)`` log band-energy ratios of the budget's ``K`` nuisance draws run with
+    ``effects``, on the nominal run's cells (``K`` runs, through ``run.map_fn``)."""
+    b = run.budget
+    if b is None or b.offset is None:
+        raise PipelineError("diagnosis: the nuisance draws of an extension need the nominal "
+                            "model's centred budget")
+    ref = run.log_ratios()
+
+    def with_extension(member: ExtendedRuns) -> CorrelationResult:
+        return member.correlation(effects)
+
+    results = list(run.map_fn(with_extension, run.ensemble[:b.members]))
+    return np.array([ref.residual_vector(r).log_ratio for r in results])
+
+
+def _keep_own_budget(run: DiagnosisRun, name: str, effects: tuple[Effect, ...],
+                     draws: np.ndarray) -> ModelFormBudget:
+    """The budget of ``draws`` (:func:`draws_log_ratios` of ``effects``) made the same way as
+    the nominal model's, predicting with their mean; kept as hypothesis ``name``'s own budget
+    with the extension's single run whitened by it (``run.own_rss``)."""
+    b = run.budget
+    assert b is not None
+    ref = run.log_ratios()
+    fitted = ref.residual_vector(run.runs.correlation(effects))
+    budget = build_budget(fitted.labels, b.noise_var, draws, bias=b.bias,
+                          nominal=fitted.log_ratio,
+                          groups=cell_groups(fitted.labels, run.catalog,
+                                             run.config.budget.grouped))
+    w = budget.whiten(fitted.log_ratio)
+    run.own_budgets[name] = budget
+    run.own_rss = {**run.own_rss, name: float(w @ w)}
+    return budget
+
+
 def fitted_budget(run: DiagnosisRun, fit: Any) -> ModelFormBudget:
     r"""The model-form budget of ``fit``'s extension at its fitted parameters: the ensemble's
     nuisance draws re-run with it, their residuals made into a budget the same way as the
@@ -218,27 +265,8 @@ def fitted_budget(run: DiagnosisRun, fit: Any) -> ModelFormBudget:
     ``run.own_rss``; costs ``budget.members`` runs the first time."""
     if fit.name in run.own_budgets:
         return run.own_budgets[fit.name]
-    b = run.budget
-    if b is None or b.offset is None:
-        raise PipelineError("diagnosis: a fitted extension's own budget needs the nominal "
-                            "model's centred budget")
-    ref = run.log_ratios()
     _, effs = run.fitted_effects(fit)
-
-    def with_extension(member: ExtendedRuns) -> CorrelationResult:
-        return member.correlation(effs)
-
-    results = list(run.map_fn(with_extension, run.ensemble[:b.members]))
-    fitted = ref.residual_vector(run.runs.correlation(effs))
-    budget = build_budget(fitted.labels, b.noise_var,
-                          np.array([ref.residual_vector(r).log_ratio for r in results]),
-                          bias=b.bias, nominal=fitted.log_ratio,
-                          groups=cell_groups(fitted.labels, run.catalog,
-                                              run.config.budget.grouped))
-    w = budget.whiten(fitted.log_ratio)
-    run.own_budgets[fit.name] = budget
-    run.own_rss = {**run.own_rss, fit.name: float(w @ w)}
-    return budget
+    return _keep_own_budget(run, fit.name, effs, draws_log_ratios(run, effs))
 
 
 def own_budget(run: DiagnosisRun, explanation: Explanation, n_best: int = 2) -> None:
@@ -304,6 +332,52 @@ def parameter_intervals(run: DiagnosisRun, fit: Any) -> tuple[np.ndarray, str]:
     var, by_members = interval_variance(fit.jacobian, b, own, run.own_rss[fit.name])
     std = physical_std(np.diag(var), fit.dxdc)
     return std, "model-form (members)" if by_members.any() else "model-form"
+
+
+def refit_to_mean(run: DiagnosisRun, explanation: Explanation, outcome: Outcome
+                  ) -> Explanation:
+    r"""Stage 5c: the named cause's parameters refined on the extended model's ensemble-mean
+    prediction (:mod:`.mean_fit`; ``mean_fit`` of the config): the fits minimise the single
+    nominal draw shifted by the nominal model's offset, which is the mean prediction only if
+    the extension moves every draw alike. The refined fit replaces the cause's in the
+    explanation (its ``rss`` / ``residuals`` / ``jacobian`` those of the mean; the single-draw
+    fit in ``details["mean_fit"]``), and the draws at the refined point become its own budget
+    (:func:`parameter_intervals`). Nothing changes without a cause, a centred budget or a
+    Jacobian (the ladder route). Costs ``budget.members x (k + 1)`` runs per step."""
+    cfg = run.config.mean_fit
+    b = run.budget
+    if outcome.kind != "cause" or cfg.steps == 0 or b is None or b.offset is None:
+        return explanation
+    fit = explanation.fit_of(outcome.candidates[0])
+    if fit.jacobian is None:
+        return explanation
+    ext = run.by_name[fit.name]
+
+    def effects(theta: np.ndarray) -> tuple[Effect, ...]:
+        return ext.effects(dict(zip(fit.parameter_names, map(float, theta), strict=True)))
+
+    def evaluate(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        draws = draws_log_ratios(run, effects(theta))
+        return solve_triangular(b.chol, draws.mean(axis=0), lower=True), draws
+
+    res = mean_fit(lambda c: evaluate(to_physical(ext.factors, c)), fit.coded, cfg,
+                   start=evaluate(np.asarray(fit.theta, dtype=np.float64)))
+    theta = (np.asarray(fit.theta, dtype=np.float64) if res.steps == 0
+             else to_physical(ext.factors, res.coded))
+    _keep_own_budget(run, fit.name, effects(theta), res.kept)
+    dxdc = physical_derivative(ext.factors, res.coded)
+    cov = gauss_newton_cov(res.jacobian, res.rss)
+    details = {**fit.details, "mean_fit": {
+        "single_draw": {"theta": [float(v) for v in fit.theta], "rss": float(fit.rss)},
+        "start_rss": res.start_rss, "rss": res.rss, "steps": res.steps,
+        "message": res.message, "ensembles": res.evaluations}}
+    refined = dataclasses.replace(
+        fit, theta=theta, coded=res.coded, uncertainty=physical_std(cov, dxdc),
+        cov_coded=cov, at_bound=tuple(bool(abs(v) > 1.0 - 1e-7) for v in res.coded),
+        rss=res.rss, residuals=res.residuals, jacobian=res.jacobian, dxdc=dxdc,
+        evaluations=fit.evaluations + res.evaluations * b.members, details=details)
+    return dataclasses.replace(
+        explanation, fits=tuple(refined if f.name == fit.name else f for f in explanation.fits))
 
 
 def modal_check(run: DiagnosisRun, explanation: Explanation, outcome: Outcome) -> Outcome:
@@ -395,10 +469,11 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
         explanation = refine_lack_of_fit(run, explanation)
         explanation = try_pairs(run, explanation)
         own_budget(run, explanation)
-    return adopt(run, explanation, modal_check(run, explanation, verdict(run, explanation)))
+    outcome = modal_check(run, explanation, verdict(run, explanation))
+    return adopt(run, refit_to_mean(run, explanation, outcome), outcome)
 
 
 __all__ = ["DEFAULT_JOINT_REGIONS", "EXTENSION_FAMILIES", "MODES", "SIMULATION_CACHE",
            "Diagnosis", "DiagnosisRun", "ExtendedRuns", "PipelineError", "adopt",
-           "before_after_table", "diagnose", "refine_lack_of_fit", "screen_singles", "start",
-           "try_pairs", "validate_diagnosis_dict"]
+           "before_after_table", "diagnose", "draws_log_ratios", "refine_lack_of_fit",
+           "refit_to_mean", "screen_singles", "start", "try_pairs", "validate_diagnosis_dict"]
