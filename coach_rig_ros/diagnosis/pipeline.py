@@ -407,9 +407,13 @@ def adopt(run: DiagnosisRun, explanation: Explanation, outcome: Outcome | None =
         fit = explanation.fit_of(cause)
         _, effects, after_result, picture_after = run.adopted(explanation, cause)
         std, interval = parameter_intervals(run, fit)
-        params = tuple(FittedParameter(n, float(v), float(u), bool(b), float(u1), interval)
-                       for n, v, u, b, u1 in zip(fit.parameter_names, fit.theta, std,
-                                                 fit.at_bound, fit.uncertainty, strict=True))
+        single = fit.details.get("mean_fit", {}).get("single_draw", {}).get(
+            "theta", [float("nan")] * fit.k)
+        params = tuple(FittedParameter(n, float(v), float(u), bool(b), float(u1), interval,
+                                       float(v1))
+                       for n, v, u, b, u1, v1 in zip(fit.parameter_names, fit.theta, std,
+                                                     fit.at_bound, fit.uncertainty, single,
+                                                     strict=True))
     after = metrics(after_result, picture_after)
     return Diagnosis(run.measured_bag, run.setup, run.families,
                      tuple(e.name for e in run.tried), run.picture, picture_after,

@@ -159,7 +159,8 @@ class FittedParameter:
     std, and how ``std`` was made: ``"model-form"`` (under the extended model's own budget,
     :mod:`.intervals`), ``"model-form (members)"`` (the same, a parameter's variance taken from
     the members' own scatter where the budget understated it) or ``"first-order"`` (the
-    Gauss-Newton one)."""
+    Gauss-Newton one); ``single_draw``: the single-draw fit's value before the refinement on
+    the extended model's ensemble mean (:mod:`.mean_fit`; nan: not refined)."""
 
     name: str
     value: float
@@ -167,11 +168,12 @@ class FittedParameter:
     at_bound: bool
     std_first_order: float = math.nan
     interval: str = "first-order"
+    single_draw: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         return {"value": self.value, "std": json_float(self.std), "at_bound": self.at_bound,
                 "std_first_order": json_float(self.std_first_order),
-                "interval": self.interval}
+                "interval": self.interval, "single_draw": json_float(self.single_draw)}
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays (pictures, explanation)

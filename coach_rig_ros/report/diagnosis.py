@@ -250,7 +250,7 @@ def _html(d: Any, doc: dict[str, Any], images: list[tuple[str, str, bytes]]) -> 
     if doc["parameters"]:
         parts.append("<h2>Fitted parameters</h2><table><tr><th>parameter</th><th>value</th>"
                      "<th>std</th><th>interval from</th><th>first-order std</th>"
-                     "<th>on bound</th></tr>")
+                     "<th>single-draw fit</th><th>on bound</th></tr>")
 
         def num(v: float | None) -> str:
             return "-" if v is None else f"{v:.3g}"
@@ -259,6 +259,7 @@ def _html(d: Any, doc: dict[str, Any], images: list[tuple[str, str, bytes]]) -> 
             parts.append(f"<tr><td class='name'>{esc(n)}</td><td>{p['value']:.4g}</td>"
                          f"<td>{num(p['std'])}</td><td>{esc(p['interval'])}</td>"
                          f"<td>{num(p['std_first_order'])}</td>"
+                         f"<td>{num(p.get('single_draw'))}</td>"
                          f"<td>{'yes' if p['at_bound'] else 'no'}</td></tr>")
         parts.append("</table>")
     parts.append("<h2>Before &rarr; after</h2><pre>" + esc(d.table_text()) + "</pre>")
