@@ -98,3 +98,10 @@ diagnosis:
                            # parameters (the same draws every time), a single draw is rugged
     trust: 0.5             # largest step, coded (infinity norm)
     xtol: 0.02             # stop when a kept step is smaller
+  # The named cause's LM fit restarted from the best screening points outside its basin
+  # (coach_rig_ros/diagnosis/basins.py): a rotated triad's tilt and turn fit about equally well;
+  # every other minimum within the joint confidence region's margin widens the intervals.
+  basins:
+    starts: 2              # restarts (0: none); the CCF route and the integer ladder: none
+    separation: 0.25       # coded distance (infinity norm) of a restart / another minimum
+    level: 0.95            # of the joint confidence region: RSS within s^2 chi2_k(level)

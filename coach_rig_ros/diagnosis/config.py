@@ -16,6 +16,7 @@ from typing import Any, Literal
 
 from coach_rig_ros.channels import config_dir
 from coach_rig_ros.config import build, load
+from coach_rig_ros.diagnosis.basins import BasinConfig
 from coach_rig_ros.diagnosis.budget import BudgetConfig
 from coach_rig_ros.diagnosis.discrepancy import DiscrepancyConfig
 from coach_rig_ros.diagnosis.mean_fit import MeanFitConfig
@@ -62,6 +63,9 @@ class DiagnosisConfig:
             the model's, road-invariant, judging the band-energy verdict.
         mean_fit: the named cause's parameters refined on the extended model's
             ensemble-mean prediction (:mod:`.mean_fit`; with the model-form budget only).
+        basins: restarts of the named cause's fit from the screening points outside its
+            basin, and the margin within which another minimum widens its interval
+            (:mod:`.basins`).
     """
 
     method: Literal["ccf", "lsq"] = "lsq"
@@ -80,6 +84,7 @@ class DiagnosisConfig:
     data_quality: QualityConfig = field(default_factory=QualityConfig)
     modal: ModalConfig = field(default_factory=ModalConfig)
     mean_fit: MeanFitConfig = field(default_factory=MeanFitConfig)
+    basins: BasinConfig = field(default_factory=BasinConfig)
 
     def __post_init__(self) -> None:
         if self.budget.members == 0 and self.discrepancy.band_ratio != "record":

@@ -49,7 +49,9 @@ over one :class:`~.run.DiagnosisRun` (:mod:`.run`):
    ``unexplained``; :func:`~.modal_evidence.modal_verdict`). A named cause's parameters are
    then refined on the extended model's ensemble-mean prediction (:func:`refit_to_mean`,
    :mod:`.mean_fit`): the fits use the nominal draw shifted by the nominal model's offset,
-   which is that mean only if the extension moves every draw alike.
+   which is that mean only if the extension moves every draw alike. Before that its LM fit is
+   restarted outside its basin (:func:`search_basins`, :mod:`.basins`): another minimum as
+   good within the joint confidence region's margin widens the intervals.
 6. :func:`adopt` -- the cause's fit is re-run (memoised: the fit's last evaluation), correlated
    again, and :mod:`.metrics` before -> after reported for targets and non-targets
    (:class:`~.result.Diagnosis`); its parameters' intervals are taken under the extended
@@ -73,6 +75,12 @@ import numpy as np
 from scipy.linalg import solve_triangular
 
 from coach_rig_ros.channels import ChannelCatalog
+from coach_rig_ros.diagnosis.basins import (
+    distinct,
+    restart_points,
+    widened_std,
+    within_margin,
+)
 from coach_rig_ros.diagnosis.budget import ModelFormBudget, build_budget
 from coach_rig_ros.diagnosis.calibration import Design, calibrated_evidence
 from coach_rig_ros.diagnosis.config import DiagnosisConfig, load_diagnosis_config
@@ -144,6 +152,7 @@ def screen_singles(run: DiagnosisRun) -> Explanation:
     if run.budget is None or run.budget.loo_offsets is None or not hyps:
         return explain(r0, hyps, config=cfg, methods=run.methods, map_fn=run.map_fn)
     screened = screen(hyps, cfg.screen, run.map_fn)
+    run.screened = {h.name: sc for h, sc in zip(hyps, screened, strict=True)}
     designs = [Design(h.name, s.points[:-1], np.vstack(s.residuals[:-1]),
                       None if h.nominal is None else
                       to_coded(tuple(h.factors), np.asarray(h.nominal, dtype=np.float64)),
@@ -334,9 +343,41 @@ def parameter_intervals(run: DiagnosisRun, fit: Any) -> tuple[np.ndarray, str]:
     return std, "model-form (members)" if by_members.any() else "model-form"
 
 
+def search_basins(run: DiagnosisRun, explanation: Explanation, outcome: Outcome
+                  ) -> Explanation:
+    """Stage 5c: the named cause's LM fit restarted from the best screening points outside
+    its basin (:mod:`.basins`; ``basins`` of the config). The lowest minimum becomes the
+    cause's fit; the other distinct minima within the joint confidence region's margin are
+    kept in ``run.basins`` and widen the parameters' intervals (:func:`adopt`). Nothing
+    changes without a cause, its screening, or for the CCF and ladder routes."""
+    cfg = run.config.basins
+    if outcome.kind != "cause" or cfg.starts == 0:
+        return explanation
+    fit = explanation.fit_of(outcome.candidates[0])
+    screened = run.screened.get(fit.name)
+    if fit.method != "lsq" or fit.jacobian is None or screened is None:
+        return explanation
+    ext = run.by_name[fit.name]
+    points = restart_points(screened.points, screened.rss, fit.coded, cfg.starts,
+                            cfg.separation)
+    fits = [fit]
+    for p in points:
+        f = run.fit(ext, "lsq", [float(v) for v in to_physical(ext.factors, p)])
+        if all(distinct(f.coded, g.coded, cfg.separation) for g in fits):
+            fits.append(f)
+    best = min(fits, key=lambda f: f.rss)
+    keep = within_margin(best.rss, [f.rss for f in fits], best.n, best.k, cfg.level)
+    run.basins[fit.name] = tuple(f for f, ok in zip(fits, keep, strict=True)
+                                 if ok and f is not best)
+    if best is fit:
+        return explanation
+    return dataclasses.replace(
+        explanation, fits=tuple(best if f.name == fit.name else f for f in explanation.fits))
+
+
 def refit_to_mean(run: DiagnosisRun, explanation: Explanation, outcome: Outcome
                   ) -> Explanation:
-    r"""Stage 5c: the named cause's parameters refined on the extended model's ensemble-mean
+    r"""Stage 5d: the named cause's parameters refined on the extended model's ensemble-mean
     prediction (:mod:`.mean_fit`; ``mean_fit`` of the config): the fits minimise the single
     nominal draw shifted by the nominal model's offset, which is the mean prediction only if
     the extension moves every draw alike. The refined fit replaces the cause's in the
@@ -407,13 +448,18 @@ def adopt(run: DiagnosisRun, explanation: Explanation, outcome: Outcome | None =
         fit = explanation.fit_of(cause)
         _, effects, after_result, picture_after = run.adopted(explanation, cause)
         std, interval = parameter_intervals(run, fit)
-        single = fit.details.get("mean_fit", {}).get("single_draw", {}).get(
-            "theta", [float("nan")] * fit.k)
-        params = tuple(FittedParameter(n, float(v), float(u), bool(b), float(u1), interval,
-                                       float(v1))
-                       for n, v, u, b, u1, v1 in zip(fit.parameter_names, fit.theta, std,
-                                                     fit.at_bound, fit.uncertainty, single,
-                                                     strict=True))
+        refined = fit.details.get("mean_fit", {}).get("single_draw", {}).get("theta")
+        single = np.asarray(fit.theta if refined is None else refined, dtype=np.float64)
+        others = [np.asarray(b.theta, dtype=np.float64) for b in run.basins.get(fit.name, ())]
+        if others:
+            std, interval = widened_std(std, single, others), "basins"
+        params = tuple(
+            FittedParameter(n, float(v), float(u), bool(b), float(u1), interval,
+                            float(v1) if refined is not None else float("nan"),
+                            tuple(float(o[i]) for o in others))
+            for i, (n, v, u, b, u1, v1) in enumerate(zip(
+                fit.parameter_names, fit.theta, std, fit.at_bound, fit.uncertainty, single,
+                strict=True)))
     after = metrics(after_result, picture_after)
     return Diagnosis(run.measured_bag, run.setup, run.families,
                      tuple(e.name for e in run.tried), run.picture, picture_after,
@@ -474,10 +520,12 @@ def diagnose(measured_bag: str | Path, spec: ModelSpec | None = None,
         explanation = try_pairs(run, explanation)
         own_budget(run, explanation)
     outcome = modal_check(run, explanation, verdict(run, explanation))
-    return adopt(run, refit_to_mean(run, explanation, outcome), outcome)
+    explanation = refit_to_mean(run, search_basins(run, explanation, outcome), outcome)
+    return adopt(run, explanation, outcome)
 
 
 __all__ = ["DEFAULT_JOINT_REGIONS", "EXTENSION_FAMILIES", "MODES", "SIMULATION_CACHE",
            "Diagnosis", "DiagnosisRun", "ExtendedRuns", "PipelineError", "adopt",
            "before_after_table", "diagnose", "draws_log_ratios", "refine_lack_of_fit",
-           "refit_to_mean", "screen_singles", "start", "try_pairs", "validate_diagnosis_dict"]
+           "refit_to_mean", "screen_singles", "search_basins", "start", "try_pairs",
+           "validate_diagnosis_dict"]

@@ -160,7 +160,9 @@ class FittedParameter:
     :mod:`.intervals`), ``"model-form (members)"`` (the same, a parameter's variance taken from
     the members' own scatter where the budget understated it) or ``"first-order"`` (the
     Gauss-Newton one); ``single_draw``: the single-draw fit's value before the refinement on
-    the extended model's ensemble mean (:mod:`.mean_fit`; nan: not refined)."""
+    the extended model's ensemble mean (:mod:`.mean_fit`; nan: not refined); ``basins``: the
+    parameter's value at the fit's other minima within the confidence region's margin
+    (:mod:`.basins`), by which ``std`` is widened (``interval`` then ``"basins"``)."""
 
     name: str
     value: float
@@ -169,11 +171,13 @@ class FittedParameter:
     std_first_order: float = math.nan
     interval: str = "first-order"
     single_draw: float = math.nan
+    basins: tuple[float, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {"value": self.value, "std": json_float(self.std), "at_bound": self.at_bound,
                 "std_first_order": json_float(self.std_first_order),
-                "interval": self.interval, "single_draw": json_float(self.single_draw)}
+                "interval": self.interval, "single_draw": json_float(self.single_draw),
+                "basins": list(self.basins)}
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays (pictures, explanation)

@@ -73,6 +73,8 @@ class DiagnosisRun:
     evidence: dict[str, Evidence] = field(default_factory=dict)
     own_rss: dict[str, float] = field(default_factory=dict)
     own_budgets: dict[str, ModelFormBudget] = field(default_factory=dict)
+    screened: dict[str, Any] = field(default_factory=dict)
+    basins: dict[str, tuple[Any, ...]] = field(default_factory=dict)
     data_quality: tuple[ChannelFault, ...] = ()
     measured: TimeHistory | None = None
     modal: ModalEvidence | None = None
