@@ -120,6 +120,7 @@ from coach_rig_ros.diagnosis.selection import (
 from coach_rig_ros.diagnosis.sensitivity import (
     MapFn,
     Method,
+    at_bounds,
     gauss_newton_cov,
     physical_derivative,
 )
@@ -414,7 +415,7 @@ def refit_to_mean(run: DiagnosisRun, explanation: Explanation, outcome: Outcome
         "message": res.message, "ensembles": res.evaluations}}
     refined = dataclasses.replace(
         fit, theta=theta, coded=res.coded, uncertainty=physical_std(cov, dxdc),
-        cov_coded=cov, at_bound=tuple(bool(abs(v) > 1.0 - 1e-7) for v in res.coded),
+        cov_coded=cov, at_bound=at_bounds(res.coded),
         rss=res.rss, residuals=res.residuals, jacobian=res.jacobian, dxdc=dxdc,
         evaluations=fit.evaluations + res.evaluations * b.members, details=details)
     return dataclasses.replace(

@@ -51,6 +51,7 @@ from coach_rig_ros.diagnosis.sensitivity import (
     Hypothesis,
     MapFn,
     SensitivityError,
+    at_bounds,
     physical_derivative,
 )
 
@@ -234,7 +235,7 @@ def screened_fit(s: Screened, h: Hypothesis) -> FitResult:
                "design_rss": [float(v) for v in s.rss]}
     return FitResult(h.name, "screen", tuple(f.name for f in fs), to_physical(fs, c), c,
                      np.full(k, math.nan), np.full((k, k), math.nan),
-                     tuple(bool(abs(v) > 1.0 - 1e-7) for v in c), float(s.rss[s.best]),
+                     at_bounds(c), float(s.rss[s.best]),
                      int(r.size), k, r, len(s.points), False, h.nominal is not None,
                      physical_derivative(fs, c), details)
 

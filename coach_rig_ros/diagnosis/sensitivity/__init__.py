@@ -38,6 +38,7 @@ from coach_rig_ros.diagnosis.sensitivity.config import (
 )
 from coach_rig_ros.diagnosis.sensitivity.fitting import (
     FitResult,
+    at_bounds,
     fit,
     nominal_candidate,
     physical_derivative,
@@ -68,6 +69,7 @@ __all__ = [
     "MapFn",
     "Method",
     "SensitivityError",
+    "at_bounds",
     "fd_jacobian",
     "fit",
     "gauss_newton_cov",

@@ -154,6 +154,11 @@ def _coded_fn(h: Hypothesis) -> Callable[[np.ndarray], np.ndarray]:
     return fn
 
 
+def at_bounds(coded: np.ndarray) -> tuple[bool, ...]:
+    """Which coded parameters sit on a bound of the box (within 1e-7)."""
+    return tuple(bool(abs(v) > 1.0 - 1e-7) for v in np.asarray(coded, dtype=np.float64))
+
+
 def physical_derivative(factors: Sequence[Factor], c: np.ndarray) -> np.ndarray:
     """``(k,)`` :math:`d\\theta_i / dc_i` at coded ``c`` (the coding's chain rule)."""
     return np.array([float(f.dphysical_dcoded(c[i])) for i, f in enumerate(factors)])
@@ -313,7 +318,7 @@ def fit(hypothesis: Hypothesis, method: Method = "lsq", map_fn: MapFn = map,
     else:
         raise SensitivityError(f"fit: method must be 'ccf', 'lsq' or 'ladder', got "
                                f"{method!r}")
-    at_bound = tuple(bool(abs(v) > 1.0 - 1e-7) for v in c)
+    at_bound = at_bounds(c)
     dxdc = physical_derivative(fs, c)
     return FitResult(hypothesis.name, method, names, to_physical(fs, c), c,
                      physical_std(cov, dxdc), cov, at_bound, rss, int(r.size), len(fs), r,
